@@ -1,0 +1,2 @@
+# mocap::render: drawing (to cv::Mat), no I/O. The avatar compositor joins it later.
+mocap_library(render SOURCES src/plot.cc DEPS mocap_opencv)

@@ -1,0 +1,11 @@
+# mocap::common: pure helpers (math, segments, channel names, CSV field parsing). No I/O.
+mocap_library(common SOURCES
+  src/quat.cc
+  src/segments.cc
+  src/channels.cc
+  src/csv.cc
+  src/flags.cc)
+
+# mocap::io: file helpers for the executables (gzip-transparent line reader). Libraries of the
+# product do not link it.
+mocap_library(io SOURCES src/io/line_reader.cc DEPS mocap::common PRIVATE_DEPS ZLIB::ZLIB)

@@ -1,0 +1,35 @@
+#pragma once
+// Reads text lines from a file or stdin ("-"), plain or gzip (detected from the data), through zlib.
+#include <cstdint>
+#include <string>
+
+namespace mocap::io {
+
+class LineReader {
+ public:
+  /// Throws std::runtime_error with the path if it cannot be opened.
+  explicit LineReader(const std::string& path);
+  ~LineReader();
+  LineReader(const LineReader&) = delete;
+  LineReader& operator=(const LineReader&) = delete;
+
+  /// Next line without its '\n' (and '\r'); false at the end. Throws on a read error (corrupt gzip).
+  bool Next(std::string* line);
+  /// 1-based number of the last line returned.
+  int64_t line_number() const { return line_number_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  bool Fill();
+  std::string path_;
+  void* gz_ = nullptr;
+  std::string buf_;
+  size_t pos_ = 0;
+  bool eof_ = false;
+  int64_t line_number_ = 0;
+};
+
+/// Whole file as a string (plain or gzip). Throws std::runtime_error.
+std::string ReadFile(const std::string& path);
+
+}  // namespace mocap::io

@@ -1,0 +1,192 @@
+#pragma once
+// mocap's attitude estimator: the product filter. Pure (no I/O, no clock, no LCM, no allocation).
+//
+// Structure. The body orientation is factored as
+//     q_NB = q_heading * q_tilt * q_IB
+// q_IB   strapdown integration of the bias-corrected gyro (Eq. 1 of the paper, exact exponential);
+//        "I" is an almost-inertial frame that drifts only with the residual gyro bias.
+// q_tilt tilt correction, a rotation about a horizontal axis. The specific force is rotated into I
+//        and low-pass filtered there, where gravity is (nearly) constant and a person's linear
+//        acceleration averages out; q_tilt keeps that filtered vector vertical. This is the
+//        linear-acceleration rejection: a translation does not tilt the estimate, and there is no
+//        lag on rotations, which the gyro carries.
+// q_heading rotation about the NED down axis that turns the horizontal magnetometer reading north,
+//        applied with a first-order gain (time constant tau_mag), only while the field matches its
+//        reference in magnitude and dip (magnetic disturbance rejection).
+// Gyro bias: a 3-state Kalman filter. At rest (detected from gyro and accelerometer deviation) the
+// low-passed gyro measures the bias directly; in motion the tilt corrections measure its horizontal
+// components; the heading corrections measure its vertical component while the field is trusted.
+//
+// Fast initialisation: the first sample gives the attitude (TRIAD); the low-pass filters average the
+// samples received so far until their time constant has passed, so the estimate is the best average,
+// not a slow exponential start.
+// 6D: pass a NaN magnetometer; the heading then changes only with the residual gyro bias.
+// Variable dt: every step takes its own dt (seconds). State(): save/restore bit-exactly.
+#include <cstdint>
+
+#include "mocap/common/quat.h"
+#include "mocap/fusion/earth_frame.h"
+
+namespace mocap::fusion {
+
+struct AttitudeParams {
+  /// Frame of Orientation(). Default NED.
+  EarthFrame frame = EarthFrame::kNed;
+
+  // --- Inclination -------------------------------------------------------------------------
+  /// Time constant of the low-pass of the specific force in the gyro frame, s. Larger rejects
+  /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 2.5 s.
+  double tau_acc = 2.5;
+  /// A sample whose |specific force| differs from the filtered gravity magnitude by more than this
+  /// (m/s^2) is an impact or jerk: it enters the low-pass as the current gravity estimate instead.
+  /// Range > 0; Default 6.0 m/s^2.
+  double acc_reject = 6.0;
+
+  // --- Heading -----------------------------------------------------------------------------
+  /// Time constant of the magnetometer heading correction, s. Range [0.05, 600]. Default 8 s.
+  double tau_mag = 8.0;
+
+  // --- Gyro bias -----------------------------------------------------------------------------
+  /// Estimate the gyro bias. Default true.
+  bool bias_estimation = true;
+  /// Initial bias uncertainty (1 sigma), deg/s. Also the ceiling of the uncertainty. Default 0.5.
+  double bias_sigma_init = 0.5;
+  /// Time in which the bias uncertainty grows back from 0 to bias_sigma_init, s. Models bias
+  /// drift (temperature). Range > 0. Default 200 s.
+  double bias_forgetting_time = 200.0;
+  /// Noise of the bias measurement from the tilt corrections in motion (1 sigma), deg/s. 0 disables
+  /// bias estimation in motion. Default 0.1.
+  double bias_sigma_motion = 0.1;
+  /// Noise of the bias measurement from the heading corrections (1 sigma), deg/s; 0 disables it.
+  /// Default 0.1.
+  double bias_sigma_heading = 0.1;
+  /// Noise of the bias measurement at rest (1 sigma), deg/s. Default 0.03.
+  double bias_sigma_rest = 0.03;
+  /// The bias estimate is clipped to +- this, deg/s. Default 2.0.
+  double bias_clip = 2.0;
+
+  // --- Rest detection ------------------------------------------------------------------------
+  /// Rest detection on. Default true.
+  bool rest_detection = true;
+  /// Rest requires |gyro - its low-pass| below this, deg/s. Default 2.0.
+  double rest_th_gyr = 2.0;
+  /// Rest requires |acc - its low-pass| below this, m/s^2. Default 0.5.
+  double rest_th_acc = 0.5;
+  /// ... for at least this long, s. Default 1.5.
+  double rest_min_time = 1.5;
+  /// Time constant of the low-pass used by rest detection, s. Default 0.5.
+  double rest_filter_tau = 0.5;
+
+  // --- Magnetic disturbance rejection -------------------------------------------------------
+  /// Reject the magnetometer while the field is off its reference. Default true.
+  bool mag_rejection = true;
+  /// Disturbed when ||B| - |B_ref|| > mag_norm_th * |B_ref|. Dimensionless. Default 0.1.
+  double mag_norm_th = 0.1;
+  /// ... or when the dip differs from the reference dip by more than this, deg. Default 10.
+  double mag_dip_th = 10.0;
+  /// The field must have been undisturbed this long before it is used again, s. Default 0.5.
+  double mag_min_undisturbed_time = 0.5;
+  /// Time constant of the reference field's slow adaptation while undisturbed, s. Default 20.
+  double mag_ref_tau = 20.0;
+  /// Time constant of the smoothing of the measured magnitude and dip, s. Default 0.05.
+  double mag_current_tau = 0.05;
+  /// A different field that stays constant this long while the sensor moves becomes the new
+  /// reference (the wearer walked somewhere else), s. Default 20.
+  double mag_new_time = 20.0;
+  /// ... during the first seconds after start a shorter time is enough, s. Default 5.
+  double mag_new_first_time = 5.0;
+  /// ... "moves" means a gyro rate above this, deg/s. Default 20.
+  double mag_new_min_gyr = 20.0;
+  /// Reject samples whose heading disagrees with the gyro-propagated heading by more than this
+  /// once converged, deg (a disturbance with the right magnitude and dip). 0 disables. Default 0.
+  double mag_heading_th = 0.0;
+
+  /// Throws std::invalid_argument naming the first invalid parameter.
+  void Validate() const;
+};
+
+/// Everything the estimator remembers between samples. Plain data: copy it to save, assign it back
+/// to restore; a restored estimator continues bit-for-bit like an uninterrupted one.
+struct AttitudeState {
+  Quat q_IB;                 // gyro strapdown
+  Quat q_tilt;               // I -> tilt-corrected frame
+  Quat q_heading;            // rotation about NED z
+  Vec3 acc_lp1, acc_lp2;     // 2-stage low-pass of the specific force in I, m/s^2
+  double R_lp1[9], R_lp2[9];  // same low-pass of R_IB (row major), for the bias measurement
+  double acc_time;           // time since start, s (for the averaging start)
+  Vec3 bias;                 // rad/s
+  double P[9];               // bias covariance, (rad/s)^2, row major
+  Vec3 rest_gyr_lp, rest_acc_lp;
+  double rest_time;          // s spent below the rest thresholds
+  bool rest;
+  // magnetometer
+  double mag_norm_ref, mag_dip_sin_ref, mag_dip_cos_ref;  // reference |B| and dip (as sin/cos)
+  double mag_norm_cur, mag_h_cur, mag_z_cur;               // smoothed |B| and unit (horizontal, down)
+  double mag_norm_cand, mag_h_cand, mag_z_cand;            // candidate new reference
+  double mag_cand_time;      // s the candidate has been stable while moving
+  double mag_undisturbed_time;
+  double mag_time;           // s of valid magnetometer data seen
+  double mag_heading_gain_n; // samples used so far for the heading average at start
+  bool mag_ref_valid;
+  bool mag_disturbed;
+  bool initialised;
+  int64_t samples;
+  int64_t skipped;
+};
+
+/// Status bits of the last update (segment_orientation_t.FLAG_* use the same values).
+enum AttitudeFlags : uint32_t {
+  kFlagRest = 1,
+  kFlagMagDisturbed = 2,
+  kFlagAccRejected = 4,
+  kFlag6D = 8,
+  kFlagInitialising = 16,
+  kFlagSkipped = 64,
+};
+
+class AttitudeEstimator {
+ public:
+  /// Throws std::invalid_argument naming the parameter if one is out of range.
+  explicit AttitudeEstimator(const AttitudeParams& params = {});
+
+  /// One sample: gyr rad/s, acc m/s^2 (specific force), mag any consistent unit (NaN = none, 6D),
+  /// all in the body (sensor) frame; dt s since the previous sample (ignored on the first).
+  /// Non-finite gyro/acc, a zero accelerometer or dt <= 0 skip the sample (flags() has kFlagSkipped).
+  void Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt);
+
+  /// q_FB: body-to-earth orientation in params().frame.
+  Quat Orientation() const { return NedToFrame(OrientationNed(), params_.frame); }
+  Quat OrientationNed() const { return s_.q_heading * s_.q_tilt * s_.q_IB; }
+  /// Gyro bias estimate, rad/s, body frame, and its 1-sigma uncertainty (sqrt of the largest
+  /// eigenvalue bound: the trace), rad/s.
+  Vec3 bias() const { return s_.bias; }
+  double bias_sigma() const;
+  uint32_t flags() const { return flags_; }
+  bool rest() const { return s_.rest; }
+  bool mag_disturbed() const { return s_.mag_disturbed; }
+
+  const AttitudeState& state() const { return s_; }
+  void set_state(const AttitudeState& s) { s_ = s; }
+  /// Back to the state before the first sample (params kept).
+  void Reset();
+  /// Sets the bias estimate and its uncertainty (1 sigma, rad/s), e.g. from calibration.
+  void SetBias(Vec3 bias, double sigma);
+  const AttitudeParams& params() const { return params_; }
+
+ private:
+  void Initialise(Vec3 acc, Vec3 mag, bool use_mag);
+  void UpdateRest(Vec3 gyr, Vec3 acc, double dt);
+  void UpdateBiasRest(double dt);
+  void UpdateMag(Vec3 mag, Vec3 gyr, double dt, double* heading_rate);
+  void BiasUpdate2(const double h0[3], const double h1[3], double z0, double z1, double r);
+  void BiasUpdate1(const double h[3], double z, double r);
+
+  AttitudeParams params_;
+  AttitudeState s_{};
+  uint32_t flags_ = 0;
+  // Derived once from params_ (units converted).
+  double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_;
+  double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_;
+};
+
+}  // namespace mocap::fusion

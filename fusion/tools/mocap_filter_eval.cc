@@ -1,0 +1,263 @@
+// mocap-filter-eval: scores an attitude filter on BROAD trials with BROAD's metric.
+#include <dirent.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "filter_cli.h"
+#include "mocap/common/csv.h"
+#include "mocap/fusion/orientation_error.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/render/plot.h"
+
+using namespace mocap;
+
+namespace {
+
+constexpr double kRad2Deg = 180.0 / M_PI;
+
+struct Trial {
+  std::string name;
+  std::vector<double> t;
+  std::vector<Vec3> gyr, acc, mag;
+  std::vector<Quat> ref;
+  std::vector<bool> movement;
+  // results
+  std::vector<fusion::OrientationError> err9, err6;
+  fusion::ErrorRmse r9, r6;
+};
+
+void Load(const std::string& dir, Trial* tr) {
+  std::string line, err;
+  {
+    io::LineReader in(dir + "/" + tr->name + ".csv.gz");
+    in.Next(&line);
+    double v[10];
+    while (in.Next(&line)) {
+      if (!csv::ParseNumbers(line, 10, v, &err))
+        throw std::runtime_error(in.path() + ":" + std::to_string(in.line_number()) + ": " + err);
+      tr->t.push_back(v[0]);
+      tr->gyr.push_back({v[1], v[2], v[3]});
+      tr->acc.push_back({v[4], v[5], v[6]});
+      tr->mag.push_back({v[7], v[8], v[9]});
+    }
+  }
+  io::LineReader in(dir + "/" + tr->name + ".truth.csv.gz");
+  in.Next(&line);
+  double v[6];
+  while (in.Next(&line)) {
+    if (!csv::ParseNumbers(line, 6, v, &err))
+      throw std::runtime_error(in.path() + ":" + std::to_string(in.line_number()) + ": " + err);
+    tr->ref.push_back({v[1], v[2], v[3], v[4]});
+    tr->movement.push_back(v[5] != 0);
+  }
+  if (tr->ref.size() != tr->t.size())
+    throw std::runtime_error(tr->name + ": IMU and truth have different row counts");
+}
+
+std::vector<fusion::OrientationError> Run(const fusion::FilterOptions& fo, const Trial& tr, bool six_d) {
+  auto o = fo;
+  o.frame = "ENU";  // BROAD's truth frame
+  auto f = fusion::MakeFilter(o);
+  std::vector<fusion::OrientationError> e(tr.t.size());
+  const Vec3 nan3{NAN, NAN, NAN};
+  for (size_t i = 0; i < tr.t.size(); ++i) {
+    const double dt = i ? tr.t[i] - tr.t[i - 1] : 0.0;
+    f->Update(tr.gyr[i], tr.acc[i], six_d ? nan3 : tr.mag[i], dt);
+    e[i] = fusion::ComputeOrientationError(f->Orientation(), tr.ref[i]);
+  }
+  return e;
+}
+
+std::vector<std::string> ListTrials(const std::string& dir) {
+  std::vector<std::string> names;
+  DIR* d = opendir(dir.c_str());
+  if (!d) throw std::runtime_error("cannot open data folder " + dir);
+  while (dirent* e = readdir(d)) {
+    const std::string n = e->d_name;
+    const std::string suf = ".csv.gz", tsuf = ".truth.csv.gz";
+    if (n.size() > tsuf.size() && n.compare(n.size() - tsuf.size(), tsuf.size(), tsuf) == 0) continue;
+    if (n.size() > suf.size() && n.compare(n.size() - suf.size(), suf.size(), suf) == 0)
+      names.push_back(n.substr(0, n.size() - suf.size()));
+  }
+  closedir(d);
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+int TrialNumber(const std::string& name) { return std::atoi(name.c_str()); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string data = "../shared/data/broad", png = "broad_eval.png", json;
+  int threads = 2;
+  bool help = false;
+  fusion::FilterOptions fo;
+  FlagParser flags("mocap-filter-eval",
+                   "Scores an attitude filter on BROAD trials (IMU + optical truth) with BROAD's metric:\n"
+                   "per trial the RMSE of the total, heading and inclination error over the samples flagged\n"
+                   "'movement' (NaN truth ignored), then the mean over trials. Runs every trial 9D and 6D,\n"
+                   "prints a table, draws the error over time into a PNG. Positional arguments select\n"
+                   "trials by name prefix (e.g. 28 30); none = every trial in --data.");
+  flags.AddString("data", 'd', &data, "DIR", "folder with <trial>.csv.gz and <trial>.truth.csv.gz");
+  flags.AddString("png", 0, &png, "FILE", "error-over-time picture ('' = none)");
+  flags.AddString("json", 0, &json, "FILE", "also write the figures as JSON");
+  flags.AddInt("threads", 'j', &threads, "trials evaluated in parallel");
+  fusion::AddFilterFlags(&flags, &fo);
+  flags.AddBool("help", 'h', &help, "show this help");
+  flags.SetEpilog(fusion::FilterFlagsEpilog());
+  std::vector<Trial> trials;
+  try {
+    const auto pos = flags.Parse(argc, argv);
+    if (help) {
+      std::cout << flags.Help();
+      return 0;
+    }
+    fusion::MakeFilter(fo);  // validate once
+    for (const auto& n : ListTrials(data)) {
+      bool want = pos.empty();
+      for (const auto& p : pos) want |= n.compare(0, p.size(), p) == 0;
+      if (want) trials.push_back(Trial{n, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}});
+    }
+    if (trials.empty()) throw std::runtime_error("no trials found in " + data);
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-filter-eval: " << e.what() << "\n";
+    return 2;
+  }
+
+  std::atomic<size_t> next{0};
+  std::atomic<int> done{0};
+  std::mutex mu;
+  std::string failure;
+  auto worker = [&] {
+    for (size_t i; (i = next++) < trials.size();) {
+      Trial& tr = trials[i];
+      try {
+        Load(data, &tr);
+        tr.err9 = Run(fo, tr, false);
+        tr.err6 = Run(fo, tr, true);
+        tr.r9 = fusion::Rmse(tr.err9, tr.movement);
+        tr.r6 = fusion::Rmse(tr.err6, tr.movement);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> l(mu);
+        failure = e.what();
+      }
+      std::lock_guard<std::mutex> l(mu);
+      std::fprintf(stderr, "\r[%2d/%zu] %-45s", ++done, trials.size(), tr.name.c_str());
+      std::fflush(stderr);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 0; i < std::max(1, threads); ++i) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  std::fprintf(stderr, "\n");
+  if (!failure.empty()) {
+    std::cerr << "mocap-filter-eval: " << failure << "\n";
+    return 1;
+  }
+
+  struct Group {
+    std::string name;
+    std::function<bool(int)> in;
+  };
+  const std::vector<Group> groups = {
+      {"mean, all trials", [](int) { return true; }},
+      {"mean, undisturbed (01-15)", [](int n) { return n < 20; }},
+      {"mean, disturbed (24-36)", [](int n) { return n >= 20; }},
+      {"mean, magnet (28-36)", [](int n) { return n >= 28; }},
+  };
+  std::printf("filter %s; errors in degrees (RMSE over movement samples)\n", fo.filter.c_str());
+  std::printf("%-46s %8s %8s %8s | %8s %8s\n", "trial", "9D tot", "9D head", "9D incl", "6D incl", "6D tot");
+  auto row = [](const std::string& name, double a, double b, double c, double d, double e) {
+    std::printf("%-46s %8.3f %8.3f %8.3f | %8.3f %8.3f\n", name.c_str(), a, b, c, d, e);
+  };
+  for (const auto& tr : trials)
+    row(tr.name, tr.r9.total * kRad2Deg, tr.r9.heading * kRad2Deg, tr.r9.inclination * kRad2Deg,
+        tr.r6.inclination * kRad2Deg, tr.r6.total * kRad2Deg);
+  std::string js = "{\n  \"filter\": \"" + fo.filter + "\",\n  \"trials\": [\n";
+  for (size_t i = 0; i < trials.size(); ++i) {
+    const auto& tr = trials[i];
+    char b[512];
+    std::snprintf(b, sizeof b,
+                  "    {\"name\": \"%s\", \"total_9d\": %.4f, \"heading_9d\": %.4f, \"inclination_9d\": %.4f, "
+                  "\"total_6d\": %.4f, \"inclination_6d\": %.4f}%s\n",
+                  tr.name.c_str(), tr.r9.total * kRad2Deg, tr.r9.heading * kRad2Deg, tr.r9.inclination * kRad2Deg,
+                  tr.r6.total * kRad2Deg, tr.r6.inclination * kRad2Deg, i + 1 < trials.size() ? "," : "");
+    js += b;
+  }
+  js += "  ],\n  \"groups\": [\n";
+  bool first_group = true;
+  for (const auto& g : groups) {
+    double s[5] = {0, 0, 0, 0, 0};
+    int n = 0;
+    for (const auto& tr : trials) {
+      if (!g.in(TrialNumber(tr.name))) continue;
+      s[0] += tr.r9.total; s[1] += tr.r9.heading; s[2] += tr.r9.inclination;
+      s[3] += tr.r6.inclination; s[4] += tr.r6.total;
+      ++n;
+    }
+    if (n == 0) continue;
+    for (double& v : s) v = v / n * kRad2Deg;
+    row(g.name + " (" + std::to_string(n) + ")", s[0], s[1], s[2], s[3], s[4]);
+    char b[512];
+    std::snprintf(b, sizeof b,
+                  "%s    {\"name\": \"%s\", \"trials\": %d, \"total_9d\": %.4f, \"heading_9d\": %.4f, "
+                  "\"inclination_9d\": %.4f, \"inclination_6d\": %.4f, \"total_6d\": %.4f}",
+                  first_group ? "" : ",\n", g.name.c_str(), n, s[0], s[1], s[2], s[3], s[4]);
+    js += b;
+    first_group = false;
+  }
+  js += "\n  ]\n}\n";
+  if (!json.empty()) {
+    std::ofstream(json) << js;
+  }
+
+  if (!png.empty()) {
+    std::vector<cv::Mat> panels;
+    for (const auto& tr : trials) {
+      render::Series tot{tr.t, {}, cv::Scalar(200, 90, 20), "9D total"};
+      render::Series inc{tr.t, {}, cv::Scalar(40, 160, 40), "9D incl."};
+      render::Series inc6{tr.t, {}, cv::Scalar(30, 30, 220), "6D incl."};
+      for (size_t i = 0; i < tr.t.size(); ++i) {
+        tot.y.push_back(tr.err9[i].total * kRad2Deg);
+        inc.y.push_back(tr.err9[i].inclination * kRad2Deg);
+        inc6.y.push_back(tr.err6[i].inclination * kRad2Deg);
+      }
+      render::PlotOptions po;
+      char title[160];
+      std::snprintf(title, sizeof title, "%s  9D %.2f / 6D incl %.2f deg", tr.name.c_str(),
+                    tr.r9.total * kRad2Deg, tr.r6.inclination * kRad2Deg);
+      po.title = title;
+      po.x_label = "t [s]";
+      po.y_label = "deg";
+      po.y_min = 0;
+      po.y_max = 8;
+      for (size_t i = 0; i < tr.t.size();) {  // shade the evaluated (movement) spans
+        if (!tr.movement[i]) { ++i; continue; }
+        size_t j = i;
+        while (j < tr.t.size() && tr.movement[j]) ++j;
+        po.shaded_x.push_back({tr.t[i], tr.t[j - 1]});
+        i = j;
+      }
+      panels.push_back(render::PlotSeries({tot, inc, inc6}, po, 640, 260));
+    }
+    const cv::Mat img = render::Tile(panels, 2);
+    if (!cv::imwrite(png, img)) {
+      std::cerr << "mocap-filter-eval: cannot write " << png << "\n";
+      return 1;
+    }
+    std::fprintf(stderr, "wrote %s\n", png.c_str());
+  }
+  return 0;
+}
