@@ -59,7 +59,9 @@ inline void RowMajor(const Quat& q, double R[9]) {
 
 void AttitudeParams::Validate() const {
   Require(tau_acc >= 0.05 && tau_acc <= 60, "tau_acc", "in [0.05, 60] s", tau_acc);
-  Require(acc_reject > 0, "acc_reject", "> 0 m/s^2", acc_reject);
+  Require(acc_adapt_gyr >= 0, "acc_adapt_gyr", ">= 0 deg/s", acc_adapt_gyr);
+  Require(acc_adapt_acc >= 0, "acc_adapt_acc", ">= 0 m/s^2", acc_adapt_acc);
+  Require(acc_adapt_tau > 0, "acc_adapt_tau", "> 0 s", acc_adapt_tau);
   Require(tau_mag >= 0.05 && tau_mag <= 600, "tau_mag", "in [0.05, 600] s", tau_mag);
   Require(bias_sigma_init > 0, "bias_sigma_init", "> 0 deg/s", bias_sigma_init);
   Require(bias_forgetting_time > 0, "bias_forgetting_time", "> 0 s", bias_forgetting_time);
@@ -90,6 +92,8 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
   bias_var_heading_ = params_.bias_sigma_heading * params_.bias_sigma_heading * d2;
   bias_var_rest_ = params_.bias_sigma_rest * params_.bias_sigma_rest * d2;
   bias_clip_ = params_.bias_clip * kDeg;
+  acc_adapt_gyr_ = params_.acc_adapt_gyr * kDeg;
+  acc_adapt_acc_ = params_.acc_adapt_acc;
   rest_th_gyr2_ = params_.rest_th_gyr * params_.rest_th_gyr * d2;
   rest_th_acc2_ = params_.rest_th_acc * params_.rest_th_acc;
   mag_cos_dip_th_ = std::cos(params_.mag_dip_th * kDeg);
@@ -100,10 +104,7 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
 
 void AttitudeEstimator::Reset() {
   s_ = AttitudeState{};
-  for (int i = 0; i < 9; ++i) {
-    s_.P[i] = (i % 4 == 0) ? bias_var_init_ : 0.0;
-    s_.R_lp1[i] = s_.R_lp2[i] = (i % 4 == 0) ? 1.0 : 0.0;
-  }
+  for (int i = 0; i < 9; ++i) s_.P[i] = (i % 4 == 0) ? bias_var_init_ : 0.0;
   flags_ = kFlagInitialising;
 }
 
@@ -119,9 +120,13 @@ void AttitudeEstimator::Initialise(Vec3 acc, Vec3 mag, bool use_mag) {
   s_.q_IB = InitialOrientation(acc, use_mag ? mag : Vec3{NAN, NAN, NAN});
   s_.q_tilt = Quat::Identity();
   s_.q_heading = Quat::Identity();
-  s_.acc_lp1 = s_.acc_lp2 = Rotate(s_.q_IB, acc);
-  RowMajor(s_.q_IB, s_.R_lp1);
-  std::copy(s_.R_lp1, s_.R_lp1 + 9, s_.R_lp2);
+  double x[12];
+  const Vec3 a_I = Rotate(s_.q_IB, acc);
+  x[0] = a_I.x, x[1] = a_I.y, x[2] = a_I.z;
+  RowMajor(s_.q_IB, x + 3);
+  for (int i = 0; i < 12; ++i) s_.lp_1[i] = s_.lp_2[i] = x[i];
+  s_.acc_lp = a_I;
+  std::copy(x + 3, x + 12, s_.R_lp);
   s_.rest_gyr_lp = {};
   s_.rest_acc_lp = acc;
   s_.initialised = true;
@@ -324,40 +329,44 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   // 1. Strapdown (Eq. 1, exact exponential over dt).
   s_.q_IB = Normalized(s_.q_IB * FromRotationVector(dt * (gyr - s_.bias)));
 
-  // 2. Specific force into I; impacts enter as the current gravity estimate.
-  Vec3 a_I = Rotate(s_.q_IB, acc);
-  const double g2 = Dot(s_.acc_lp2, s_.acc_lp2);
-  const double an = std::sqrt(an2), gn = std::sqrt(g2);
-  if (std::fabs(an - gn) > params_.acc_reject) {
-    a_I = s_.acc_lp2;
-    flags_ |= kFlagAccRejected;
-  }
+  // 2. Specific force into I. Every sample enters, impacts too: the low-pass relies on the linear
+  // acceleration of a moving person averaging to zero, and a gate that drops large samples biases it
+  // (BROAD trial 15: 29% of the samples are more than 6 m/s^2 off gravity).
+  const Vec3 a_I = Rotate(s_.q_IB, acc);
   s_.acc_time += dt;
-  double R_IB[9];
-  RowMajor(s_.q_IB, R_IB);
+  double x[12];
+  x[0] = a_I.x, x[1] = a_I.y, x[2] = a_I.z;
+  RowMajor(s_.q_IB, x + 3);
   if (s_.acc_time < params_.tau_acc) {
-    // Start: running mean of everything so far (fast initialisation).
+    // Start: running mean of everything so far (fast initialisation); both stages hold the mean.
     const double k = dt / s_.acc_time;
-    Lp(s_.acc_lp1, a_I, k);
-    s_.acc_lp2 = s_.acc_lp1;
-    for (int i = 0; i < 9; ++i) {
-      Lp(s_.R_lp1[i], R_IB[i], k);
-      s_.R_lp2[i] = s_.R_lp1[i];
+    for (int i = 0; i < 12; ++i) {
+      s_.lp_1[i] += k * (x[i] - s_.lp_1[i]);
+      s_.lp_2[i] = s_.lp_1[i];
     }
     flags_ |= kFlagInitialising;
   } else {
-    // Two first-order stages of tau/2 each: low-frequency delay tau_acc.
-    const double k = dt / (0.5 * params_.tau_acc + dt);
-    Lp(s_.acc_lp1, a_I, k);
-    Lp(s_.acc_lp2, s_.acc_lp1, k);
-    for (int i = 0; i < 9; ++i) {
-      Lp(s_.R_lp1[i], R_IB[i], k);
-      Lp(s_.R_lp2[i], s_.R_lp1[i], k);
+    const double ka = dt / (params_.acc_adapt_tau + dt);
+    const Vec3 w = gyr - s_.bias, lin = a_I - s_.acc_lp;
+    Lp(s_.act_gyr2, Dot(w, w), ka);
+    Lp(s_.act_acc2, Dot(lin, lin), ka);
+    double tau = params_.tau_acc;
+    if (acc_adapt_acc_ > 0) tau *= 1.0 + std::sqrt(s_.act_acc2) / acc_adapt_acc_;
+    if (acc_adapt_gyr_ > 0) tau /= 1.0 + std::sqrt(s_.act_gyr2) / acc_adapt_gyr_;
+    // Two critically damped first-order stages of tau/2 each: DC group delay tau. (A Butterworth
+    // pair with the same delay rejects more at 1 Hz but tracks the drift worse: BROAD inclination
+    // 0.85 deg against 0.78 deg.)
+    const double k = dt / (0.5 * tau + dt);
+    for (int i = 0; i < 12; ++i) {
+      s_.lp_1[i] += k * (x[i] - s_.lp_1[i]);
+      s_.lp_2[i] += k * (s_.lp_1[i] - s_.lp_2[i]);
     }
   }
+  s_.acc_lp = {s_.lp_2[0], s_.lp_2[1], s_.lp_2[2]};
+  std::copy(s_.lp_2 + 3, s_.lp_2 + 12, s_.R_lp);
 
   // 3. Tilt: turn the filtered specific force onto NED up (0, 0, -1), fully, every step.
-  const Vec3 v = Normalized(Rotate(s_.q_tilt, s_.acc_lp2));
+  const Vec3 v = Normalized(Rotate(s_.q_tilt, s_.acc_lp));
   const double w = std::sqrt(std::max(0.5 * (1.0 - v.z), 1e-12));
   const double cx = -v.y / (2.0 * w), cy = v.x / (2.0 * w);  // half-angle vector of the correction
   s_.q_tilt = Normalized(Quat{w, cx, cy, 0.0} * s_.q_tilt);
@@ -374,15 +383,15 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
       UpdateBiasRest(dt);
     } else {
       const bool started = !(flags_ & kFlagInitialising);
-      if (bias_var_motion_ > 0 && started && !(flags_ & kFlagAccRejected)) {
+      if (bias_var_motion_ > 0 && started) {
         // The correction rate -c/dt measures the horizontal bias error in the tilt frame through
         // the low-passed R_TB (the correction lags the drift by the same low-pass).
         double Rt[9], H[9];
         RowMajor(s_.q_tilt, Rt);
         for (int i = 0; i < 3; ++i)
           for (int j = 0; j < 3; ++j)
-            H[3 * i + j] = Rt[3 * i] * s_.R_lp2[j] + Rt[3 * i + 1] * s_.R_lp2[3 + j] +
-                           Rt[3 * i + 2] * s_.R_lp2[6 + j];
+            H[3 * i + j] = Rt[3 * i] * s_.R_lp[j] + Rt[3 * i + 1] * s_.R_lp[3 + j] +
+                           Rt[3 * i + 2] * s_.R_lp[6 + j];
         const double z0 = -2.0 * cx / dt, z1 = -2.0 * cy / dt;
         BiasUpdate2(H, H + 3, z0, z1, bias_var_motion_ / dt);
       }

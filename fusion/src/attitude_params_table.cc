@@ -17,7 +17,9 @@ struct Entry {
 const std::vector<Entry>& Table() {
   static const std::vector<Entry> t = {
       {{"tau_acc", "s", "low-pass time constant of the specific force in the gyro frame"}, &AttitudeParams::tau_acc},
-      {{"acc_reject", "m/s^2", "|acc| off the gravity estimate by more than this = impact, not used"}, &AttitudeParams::acc_reject},
+      {{"acc_adapt_gyr", "deg/s", "rotation rate that halves the tilt time constant (0 = off)"}, &AttitudeParams::acc_adapt_gyr},
+      {{"acc_adapt_acc", "m/s^2", "linear acceleration that doubles the tilt time constant (0 = off)"}, &AttitudeParams::acc_adapt_acc},
+      {{"acc_adapt_tau", "s", "smoothing of the rotation rate and linear acceleration for the adaptation"}, &AttitudeParams::acc_adapt_tau},
       {{"tau_mag", "s", "heading correction time constant"}, &AttitudeParams::tau_mag},
       {{"bias_estimation", "bool", "estimate the gyro bias"}, nullptr, &AttitudeParams::bias_estimation},
       {{"bias_sigma_init", "deg/s", "initial and maximal bias uncertainty (1 sigma)"}, &AttitudeParams::bias_sigma_init},

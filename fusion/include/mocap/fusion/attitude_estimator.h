@@ -37,10 +37,17 @@ struct AttitudeParams {
   /// Time constant of the low-pass of the specific force in the gyro frame, s. Larger rejects
   /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 2.5 s.
   double tau_acc = 2.5;
-  /// A sample whose |specific force| differs from the filtered gravity magnitude by more than this
-  /// (m/s^2) is an impact or jerk: it enters the low-pass as the current gravity estimate instead.
-  /// Range > 0; Default 6.0 m/s^2.
-  double acc_reject = 6.0;
+  /// Adaptive tilt time constant: the effective time constant is
+  ///   tau_acc * (1 + a_lin / acc_adapt_acc) / (1 + w / acc_adapt_gyr)
+  /// with w the recent RMS rotation rate and a_lin the recent RMS linear acceleration (both
+  /// smoothed over acc_adapt_tau). Fast rotation exposes the gyro's scale and alignment errors (trust
+  /// the accelerometer more); strong linear acceleration corrupts the gravity direction (trust it less).
+  /// deg/s, 0 disables the rotation term. Default 100.
+  double acc_adapt_gyr = 100.0;
+  /// m/s^2, 0 disables the acceleration term. Default 2.
+  double acc_adapt_acc = 2.0;
+  /// Smoothing time of w and a_lin, s. Range > 0. Default 1.
+  double acc_adapt_tau = 1.0;
 
   // --- Heading -----------------------------------------------------------------------------
   /// Time constant of the magnetometer heading correction, s. Range [0.05, 600]. Default 8 s.
@@ -111,9 +118,13 @@ struct AttitudeState {
   Quat q_IB;                 // gyro strapdown
   Quat q_tilt;               // I -> tilt-corrected frame
   Quat q_heading;            // rotation about NED z
-  Vec3 acc_lp1, acc_lp2;     // 2-stage low-pass of the specific force in I, m/s^2
-  double R_lp1[9], R_lp2[9];  // same low-pass of R_IB (row major), for the bias measurement
+  // Two-stage low-pass of 12 channels: the specific force in I (m/s^2) and R_IB (row major, for
+  // the bias measurement).
+  double lp_1[12], lp_2[12];
+  Vec3 acc_lp;               // filtered specific force in I (= lp_y1[0..2])
+  double R_lp[9];            // filtered R_IB (= lp_y1[3..11])
   double acc_time;           // time since start, s (for the averaging start)
+  double act_gyr2, act_acc2;  // smoothed |w|^2 (rad/s)^2 and |a_lin|^2 (m/s^2)^2
   Vec3 bias;                 // rad/s
   double P[9];               // bias covariance, (rad/s)^2, row major
   Vec3 rest_gyr_lp, rest_acc_lp;
@@ -138,7 +149,6 @@ struct AttitudeState {
 enum AttitudeFlags : uint32_t {
   kFlagRest = 1,
   kFlagMagDisturbed = 2,
-  kFlagAccRejected = 4,
   kFlag6D = 8,
   kFlagInitialising = 16,
   kFlagSkipped = 64,
@@ -186,6 +196,7 @@ class AttitudeEstimator {
   uint32_t flags_ = 0;
   // Derived once from params_ (units converted).
   double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_;
+  double acc_adapt_gyr_, acc_adapt_acc_;
   double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_;
 };
 
