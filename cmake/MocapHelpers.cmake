@@ -22,6 +22,8 @@ function(mocap_library name)
   target_compile_features(mocap_${name} PUBLIC cxx_std_17)
   target_link_libraries(mocap_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   mocap_warnings(mocap_${name})
+  # sqrt() without the errno branch; results are unchanged (IEEE), errno is never read.
+  target_compile_options(mocap_${name} PRIVATE -fno-math-errno)
   install(TARGETS mocap_${name} EXPORT mocapTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -10,6 +10,7 @@ namespace mocap::fusion {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
+constexpr int kRenormEvery = 16;  // unit-quaternion products drift ~1e-16 per step
 
 void Require(bool ok, const char* name, const char* what, double value) {
   if (!ok)
@@ -21,25 +22,7 @@ void Require(bool ok, const char* name, const char* what, double value) {
 inline void Lp(double& y, double x, double k) { y += k * (x - y); }
 inline void Lp(Vec3& y, Vec3 x, double k) { y += k * (x - y); }
 
-// Inverse of a symmetric positive definite 3x3 matrix (row major).
-void Inverse3(const double a[9], double inv[9]) {
-  const double c00 = a[4] * a[8] - a[5] * a[7];
-  const double c01 = a[5] * a[6] - a[3] * a[8];
-  const double c02 = a[3] * a[7] - a[4] * a[6];
-  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-  const double id = 1.0 / det;
-  inv[0] = c00 * id;
-  inv[1] = (a[2] * a[7] - a[1] * a[8]) * id;
-  inv[2] = (a[1] * a[5] - a[2] * a[4]) * id;
-  inv[3] = c01 * id;
-  inv[4] = (a[0] * a[8] - a[2] * a[6]) * id;
-  inv[5] = (a[2] * a[3] - a[0] * a[5]) * id;
-  inv[6] = c02 * id;
-  inv[7] = (a[1] * a[6] - a[0] * a[7]) * id;
-  inv[8] = (a[0] * a[4] - a[1] * a[3]) * id;
-}
-
-// Rotation about the NED z axis by a small or large angle a (rad).
+// Rotation about the NED z axis by a (small or large) angle a, radians.
 inline Quat RotZ(double a) {
   const double h = 0.5 * a;
   if (std::fabs(h) < 1e-3) {
@@ -50,9 +33,39 @@ inline Quat RotZ(double a) {
 }
 
 inline void RowMajor(const Quat& q, double R[9]) {
-  const Mat3 M = ToRotationMatrix(q);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) R[3 * r + c] = M.m[r][c];
+  const double w = q.w, x = q.x, y = q.y, z = q.z;
+  const double xx = x * x, yy = y * y, zz = z * z, xy = x * y, xz = x * z, yz = y * z, wx = w * x,
+               wy = w * y, wz = w * z;
+  R[0] = 1 - 2 * (yy + zz), R[1] = 2 * (xy - wz), R[2] = 2 * (xz + wy);
+  R[3] = 2 * (xy + wz), R[4] = 1 - 2 * (xx + zz), R[5] = 2 * (yz - wx);
+  R[6] = 2 * (xz - wy), R[7] = 2 * (yz + wx), R[8] = 1 - 2 * (xx + yy);
+}
+
+// Solve the symmetric positive definite system S X = B in place (n <= 3, m columns), Cholesky.
+void CholeskySolve(double* S, int n, double* B, int m) {
+  for (int j = 0; j < n; ++j) {
+    double d = S[j * n + j];
+    for (int k = 0; k < j; ++k) d -= S[j * n + k] * S[j * n + k];
+    d = std::sqrt(d);
+    S[j * n + j] = d;
+    for (int i = j + 1; i < n; ++i) {
+      double v = S[i * n + j];
+      for (int k = 0; k < j; ++k) v -= S[i * n + k] * S[j * n + k];
+      S[i * n + j] = v / d;
+    }
+  }
+  for (int c = 0; c < m; ++c) {
+    for (int i = 0; i < n; ++i) {  // L y = b
+      double v = B[i * m + c];
+      for (int k = 0; k < i; ++k) v -= S[i * n + k] * B[k * m + c];
+      B[i * m + c] = v / S[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; --i) {  // L^T x = y
+      double v = B[i * m + c];
+      for (int k = i + 1; k < n; ++k) v -= S[k * n + i] * B[k * m + c];
+      B[i * m + c] = v / S[i * n + i];
+    }
+  }
 }
 
 }  // namespace
@@ -66,9 +79,11 @@ void AttitudeParams::Validate() const {
   Require(bias_sigma_init > 0, "bias_sigma_init", "> 0 deg/s", bias_sigma_init);
   Require(bias_forgetting_time > 0, "bias_forgetting_time", "> 0 s", bias_forgetting_time);
   Require(bias_sigma_motion >= 0, "bias_sigma_motion", ">= 0 deg/s", bias_sigma_motion);
-  Require(bias_sigma_heading >= 0, "bias_sigma_heading", ">= 0 deg/s", bias_sigma_heading);
   Require(bias_sigma_rest > 0, "bias_sigma_rest", "> 0 deg/s", bias_sigma_rest);
   Require(bias_clip > 0, "bias_clip", "> 0 deg/s", bias_clip);
+  Require(scale_sigma_init > 0 && scale_sigma_init < 0.5, "scale_sigma_init", "in (0, 0.5)", scale_sigma_init);
+  Require(scale_forgetting_time > 0, "scale_forgetting_time", "> 0 s", scale_forgetting_time);
+  Require(scale_clip > 0 && scale_clip < 0.5, "scale_clip", "in (0, 0.5)", scale_clip);
   Require(rest_th_gyr > 0, "rest_th_gyr", "> 0 deg/s", rest_th_gyr);
   Require(rest_th_acc > 0, "rest_th_acc", "> 0 m/s^2", rest_th_acc);
   Require(rest_min_time >= 0, "rest_min_time", ">= 0 s", rest_min_time);
@@ -89,9 +104,9 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
   const double d2 = kDeg * kDeg;
   bias_var_init_ = params_.bias_sigma_init * params_.bias_sigma_init * d2;
   bias_var_motion_ = params_.bias_sigma_motion * params_.bias_sigma_motion * d2;
-  bias_var_heading_ = params_.bias_sigma_heading * params_.bias_sigma_heading * d2;
   bias_var_rest_ = params_.bias_sigma_rest * params_.bias_sigma_rest * d2;
   bias_clip_ = params_.bias_clip * kDeg;
+  scale_var_init_ = params_.scale_sigma_init * params_.scale_sigma_init;
   acc_adapt_gyr_ = params_.acc_adapt_gyr * kDeg;
   acc_adapt_acc_ = params_.acc_adapt_acc;
   rest_th_gyr2_ = params_.rest_th_gyr * params_.rest_th_gyr * d2;
@@ -104,37 +119,47 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
 
 void AttitudeEstimator::Reset() {
   s_ = AttitudeState{};
-  for (int i = 0; i < 9; ++i) s_.P[i] = (i % 4 == 0) ? bias_var_init_ : 0.0;
+  s_.gain = {1, 1, 1};
+  for (int i = 0; i < 6; ++i) s_.P[7 * i] = i < 3 ? bias_var_init_ : scale_var_init_;
+  s_.tau_eff = params_.tau_acc;
+  s_.c_dt = -1;
   flags_ = kFlagInitialising;
 }
 
 void AttitudeEstimator::SetBias(Vec3 bias, double sigma) {
   s_.bias = bias;
-  for (int i = 0; i < 9; ++i) s_.P[i] = (i % 4 == 0) ? sigma * sigma : 0.0;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 6; ++j) s_.P[6 * i + j] = s_.P[6 * j + i] = 0.0;
+    s_.P[7 * i] = sigma * sigma;
+  }
 }
 
-double AttitudeEstimator::bias_sigma() const { return std::sqrt(s_.P[0] + s_.P[4] + s_.P[8]); }
+double AttitudeEstimator::bias_sigma() const { return std::sqrt(s_.P[0] + s_.P[7] + s_.P[14]); }
 
 void AttitudeEstimator::Initialise(Vec3 acc, Vec3 mag, bool use_mag) {
   // TRIAD from the first sample; the tilt low-pass starts from this sample in I.
   s_.q_IB = InitialOrientation(acc, use_mag ? mag : Vec3{NAN, NAN, NAN});
   s_.q_tilt = Quat::Identity();
   s_.q_heading = Quat::Identity();
-  double x[12];
-  const Vec3 a_I = Rotate(s_.q_IB, acc);
-  x[0] = a_I.x, x[1] = a_I.y, x[2] = a_I.z;
-  RowMajor(s_.q_IB, x + 3);
-  for (int i = 0; i < 12; ++i) s_.lp_1[i] = s_.lp_2[i] = x[i];
-  s_.acc_lp = a_I;
-  std::copy(x + 3, x + 12, s_.R_lp);
+  s_.acc_lp1 = s_.acc_lp2 = Rotate(s_.q_IB, acc);
+  RowMajor(s_.q_IB, s_.R_lp1);
+  std::copy(s_.R_lp1, s_.R_lp1 + 9, s_.R_lp2);
   s_.rest_gyr_lp = {};
   s_.rest_acc_lp = acc;
   s_.initialised = true;
   flags_ = kFlagInitialising | (use_mag ? 0u : static_cast<uint32_t>(kFlag6D));
 }
 
-void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc, double dt) {
-  const double k = dt / (params_.rest_filter_tau + dt);
+void AttitudeEstimator::Coefficients(double dt) {
+  // Recomputed only when dt changes (constant-rate streams pay this once).
+  s_.c_dt = dt;
+  s_.c_k_rest = dt / (params_.rest_filter_tau + dt);
+  s_.c_k_mag = dt / (params_.tau_mag + dt);
+  s_.c_k_act = dt / (params_.acc_adapt_tau + dt);
+}
+
+void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc) {
+  const double k = s_.c_k_rest;
   Lp(s_.rest_gyr_lp, gyr, k);
   Lp(s_.rest_acc_lp, acc, k);
   const Vec3 dg = gyr - s_.rest_gyr_lp;
@@ -143,149 +168,230 @@ void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc, double dt) {
   // deviations small but is not rest.
   const bool still = Dot(dg, dg) < rest_th_gyr2_ && Dot(da, da) < rest_th_acc2_ &&
                      Dot(s_.rest_gyr_lp, s_.rest_gyr_lp) < bias_clip_ * bias_clip_;
-  s_.rest_time = still ? s_.rest_time + dt : 0.0;
+  s_.rest_time = still ? s_.rest_time + s_.c_dt : 0.0;
   s_.rest = still && s_.rest_time >= params_.rest_min_time;
 }
 
-// Kalman update of the bias with a 2-row measurement z = H (b_true - b) + v, var(v) = r.
-void AttitudeEstimator::BiasUpdate2(const double h0[3], const double h1[3], double z0, double z1,
-                                    double r) {
+// Kalman update of x = [bias, gain] with `rows` measurements z = H (x_true - x) + v, var(v) = r.
+void AttitudeEstimator::KalmanUpdate(const double* H, int rows, const double* z, double r) {
   double* P = s_.P;
-  double PH0[3], PH1[3];  // P H^T columns
-  for (int i = 0; i < 3; ++i) {
-    PH0[i] = P[3 * i] * h0[0] + P[3 * i + 1] * h0[1] + P[3 * i + 2] * h0[2];
-    PH1[i] = P[3 * i] * h1[0] + P[3 * i + 1] * h1[1] + P[3 * i + 2] * h1[2];
-  }
-  const double s00 = h0[0] * PH0[0] + h0[1] * PH0[1] + h0[2] * PH0[2] + r;
-  const double s01 = h0[0] * PH1[0] + h0[1] * PH1[1] + h0[2] * PH1[2];
-  const double s11 = h1[0] * PH1[0] + h1[1] * PH1[1] + h1[2] * PH1[2] + r;
-  const double id = 1.0 / (s00 * s11 - s01 * s01);
-  const double i00 = s11 * id, i01 = -s01 * id, i11 = s00 * id;
-  double K0[3], K1[3];
-  for (int i = 0; i < 3; ++i) {
-    K0[i] = PH0[i] * i00 + PH1[i] * i01;
-    K1[i] = PH0[i] * i01 + PH1[i] * i11;
-  }
-  s_.bias.x += K0[0] * z0 + K1[0] * z1;
-  s_.bias.y += K0[1] * z0 + K1[1] * z1;
-  s_.bias.z += K0[2] * z0 + K1[2] * z1;
-  // P -= K (H P) = K0 PH0^T + K1 PH1^T (P symmetric).
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) P[3 * i + j] -= K0[i] * PH0[j] + K1[i] * PH1[j];
+  double PHt[6 * 3];  // P H^T, 6 x rows
+  for (int i = 0; i < 6; ++i)
+    for (int m = 0; m < rows; ++m) {
+      double v = 0;
+      for (int j = 0; j < 6; ++j) v += P[6 * i + j] * H[6 * m + j];
+      PHt[rows * i + m] = v;
+    }
+  double S[9];  // H P H^T + r I
+  for (int a = 0; a < rows; ++a)
+    for (int b = 0; b < rows; ++b) {
+      double v = a == b ? r : 0.0;
+      for (int j = 0; j < 6; ++j) v += H[6 * a + j] * PHt[rows * j + b];
+      S[rows * a + b] = v;
+    }
+  // K^T = S^-1 (P H^T)^T: solve S K^T = H P (rows x 6).
+  double Kt[3 * 6];
+  for (int m = 0; m < rows; ++m)
+    for (int i = 0; i < 6; ++i) Kt[6 * m + i] = PHt[rows * i + m];
+  CholeskySolve(S, rows, Kt, 6);
+  double dx[6] = {0, 0, 0, 0, 0, 0};
+  for (int i = 0; i < 6; ++i)
+    for (int m = 0; m < rows; ++m) dx[i] += Kt[6 * m + i] * z[m];
+  s_.bias += Vec3{dx[0], dx[1], dx[2]};
+  s_.gain += Vec3{dx[3], dx[4], dx[5]};
+  // P -= K (H P) = K (P H^T)^T
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) {
+      double v = 0;
+      for (int m = 0; m < rows; ++m) v += Kt[6 * m + i] * PHt[rows * j + m];
+      P[6 * i + j] -= v;
+    }
 }
 
-void AttitudeEstimator::BiasUpdate1(const double h[3], double z, double r) {
-  double* P = s_.P;
-  double PH[3];
-  for (int i = 0; i < 3; ++i) PH[i] = P[3 * i] * h[0] + P[3 * i + 1] * h[1] + P[3 * i + 2] * h[2];
-  const double s = h[0] * PH[0] + h[1] * PH[1] + h[2] * PH[2] + r;
-  const double is = 1.0 / s;
-  s_.bias.x += PH[0] * is * z;
-  s_.bias.y += PH[1] * is * z;
-  s_.bias.z += PH[2] * is * z;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) P[3 * i + j] -= PH[i] * PH[j] * is;
-}
-
-void AttitudeEstimator::UpdateBiasRest(double dt) {
-  // z = low-passed gyro, H = I: K = P (P + r I)^-1.
-  double* P = s_.P;
-  const double r = bias_var_rest_ / dt;
-  double S[9], Si[9], K[9];
-  for (int i = 0; i < 9; ++i) S[i] = P[i] + ((i % 4 == 0) ? r : 0.0);
-  Inverse3(S, Si);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      K[3 * i + j] = P[3 * i] * Si[j] + P[3 * i + 1] * Si[3 + j] + P[3 * i + 2] * Si[6 + j];
-  const Vec3 e = s_.rest_gyr_lp - s_.bias;
-  s_.bias.x += K[0] * e.x + K[1] * e.y + K[2] * e.z;
-  s_.bias.y += K[3] * e.x + K[4] * e.y + K[5] * e.z;
-  s_.bias.z += K[6] * e.x + K[7] * e.y + K[8] * e.z;
-  double KP[9];
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      KP[3 * i + j] = K[3 * i] * P[j] + K[3 * i + 1] * P[3 + j] + K[3 * i + 2] * P[6 + j];
-  for (int i = 0; i < 9; ++i) P[i] -= KP[i];
-}
-
-void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt, double* heading_rate) {
-  *heading_rate = 0.0;
-  const Quat q_TB = s_.q_tilt * s_.q_IB;
-  const Vec3 m_T = Rotate(q_TB, mag);  // tilt-corrected, before the heading correction
-  const double hx = m_T.x, hy = m_T.y;
-  const double n = Norm(m_T);
-  const double h = std::sqrt(hx * hx + hy * hy);
-  const double hu = h / n, zu = m_T.z / n;  // unit (horizontal, down) components
-
-  s_.mag_time += dt;
-  if (!s_.mag_ref_valid) {
-    s_.mag_norm_ref = s_.mag_norm_cur = s_.mag_norm_cand = n;
-    s_.mag_dip_cos_ref = s_.mag_h_cur = s_.mag_h_cand = hu;
-    s_.mag_dip_sin_ref = s_.mag_z_cur = s_.mag_z_cand = zu;
-    s_.mag_ref_valid = true;
-  } else {
-    const double k = dt / (params_.mag_current_tau + dt);
-    Lp(s_.mag_norm_cur, n, k);
-    Lp(s_.mag_h_cur, hu, k);
-    Lp(s_.mag_z_cur, zu, k);
+void AttitudeEstimator::SlowUpdate() {
+  const double T = s_.block_dt;
+  if (s_.mag_ref_valid && s_.block_mag_n > 0) MagDisturbance(s_.block_gyr_last, T);
+  s_.block_mag_n = 0;
+  const double inv_n = 1.0 / s_.block_n;
+  // Tilt time-constant adaptation from the block's RMS rotation rate and linear acceleration.
+  {
+    const double w2 = s_.block_w2_acc.x * inv_n, a2 = s_.block_w2_acc.y * inv_n;
+    const double k = T / (params_.acc_adapt_tau + T);
+    Lp(s_.act_gyr2, w2, k);
+    Lp(s_.act_acc2, a2, k);
+    double tau = params_.tau_acc;
+    if (acc_adapt_acc_ > 0) tau *= 1.0 + std::sqrt(s_.act_acc2) / acc_adapt_acc_;
+    if (acc_adapt_gyr_ > 0) tau /= 1.0 + std::sqrt(s_.act_gyr2) / acc_adapt_gyr_;
+    s_.tau_eff = tau;
   }
-
-  // Heading error of this sample in NED: the horizontal field should point north (+x).
-  const Quat& qh = s_.q_heading;  // (c, 0, 0, s): cos(d) = c^2 - s^2, sin(d) = 2cs
-  const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
-  const double nx = cd * hx - sd * hy, ny = sd * hx + cd * hy;
-  const double err = std::atan2(ny, nx);
-
-  bool disturbed = false;
-  if (params_.mag_rejection) {
-    auto off = [&](double norm_a, double h_a, double z_a, double norm_b, double h_b, double z_b) {
-      const double c = (h_a * h_b + z_a * z_b) / std::sqrt((h_a * h_a + z_a * z_a) * (h_b * h_b + z_b * z_b));
-      return std::fabs(norm_a - norm_b) > params_.mag_norm_th * norm_b || c < mag_cos_dip_th_;
-    };
-    disturbed = off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_ref, s_.mag_dip_cos_ref,
-                    s_.mag_dip_sin_ref);
-    const bool converged = s_.mag_heading_gain_n * dt > params_.tau_mag;
-    if (!disturbed && mag_heading_th_ > 0 && converged && std::fabs(err) > mag_heading_th_)
-      disturbed = true;
-    if (disturbed) {
-      // A new, steady field while moving becomes the reference after mag_new_time.
-      if (off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_cand, s_.mag_h_cand,
-              s_.mag_z_cand)) {
-        s_.mag_norm_cand = s_.mag_norm_cur;
-        s_.mag_h_cand = s_.mag_h_cur;
-        s_.mag_z_cand = s_.mag_z_cur;
-        s_.mag_cand_time = 0.0;
-      } else {
-        const double k = dt / (params_.mag_ref_tau + dt);
-        Lp(s_.mag_norm_cand, s_.mag_norm_cur, k);
-        Lp(s_.mag_h_cand, s_.mag_h_cur, k);
-        Lp(s_.mag_z_cand, s_.mag_z_cur, k);
-        if (Dot(gyr, gyr) > mag_new_min_gyr2_) s_.mag_cand_time += dt;
-        const double need = converged ? params_.mag_new_time : params_.mag_new_first_time;
-        if (s_.mag_cand_time >= need) {
-          s_.mag_norm_ref = s_.mag_norm_cand;
-          s_.mag_dip_cos_ref = s_.mag_h_cand;
-          s_.mag_dip_sin_ref = s_.mag_z_cand;
-          s_.mag_cand_time = 0.0;
-          s_.mag_undisturbed_time = params_.mag_min_undisturbed_time;
-          disturbed = false;
-        }
-      }
+  // Low-pass of the block means of R_IB and R_IB diag(u), matched to the tilt low-pass (two stages
+  // of tau/2) so that they describe the same, delayed, past as the correction does.
+  const bool starting = s_.acc_time < params_.tau_acc;
+  const double k = starting ? T / s_.acc_time : T / (0.5 * s_.tau_eff + T);
+  double Rm[9], RUm[9];
+  RowMajor(Normalized(s_.block_q), Rm);
+  const Vec3 um = inv_n * s_.block_u;
+  for (int r = 0; r < 3; ++r) {
+    RUm[3 * r] = Rm[3 * r] * um.x;
+    RUm[3 * r + 1] = Rm[3 * r + 1] * um.y;
+    RUm[3 * r + 2] = Rm[3 * r + 2] * um.z;
+  }
+  for (int i = 0; i < 9; ++i) {
+    Lp(s_.R_lp1[i], Rm[i], k);
+    Lp(s_.RU_lp1[i], RUm[i], k);
+    if (starting) {
+      s_.R_lp2[i] = s_.R_lp1[i];
+      s_.RU_lp2[i] = s_.RU_lp1[i];
+    } else {
+      Lp(s_.R_lp2[i], s_.R_lp1[i], k);
+      Lp(s_.RU_lp2[i], s_.RU_lp1[i], k);
     }
   }
-  s_.mag_disturbed = disturbed;
-  if (disturbed) {
+
+  if (params_.bias_estimation) {
+    // Prediction: uncertainty grows back toward its initial value (bias and gain drift).
+    const double gb = bias_var_init_ / params_.bias_forgetting_time * T;
+    const double gs = scale_var_init_ / params_.scale_forgetting_time * T;
+    for (int i = 0; i < 3; ++i) {
+      s_.P[7 * i] = std::min(s_.P[7 * i] + gb, bias_var_init_);
+      s_.P[7 * (i + 3)] = std::min(s_.P[7 * (i + 3)] + gs, scale_var_init_);
+    }
+    if (s_.rest) {
+      // z = low-passed gyro - bias, H = [I 0].
+      const double H[18] = {1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
+      const Vec3 e = s_.rest_gyr_lp - s_.bias;
+      const double z[3] = {e.x, e.y, e.z};
+      KalmanUpdate(H, 3, z, bias_var_rest_ / T);
+    } else if (bias_var_motion_ > 0 && !starting) {
+      // The tilt correction rate -c/T measures, in the tilt frame's horizontal plane, the error of
+      // the rate the integration used: e = (b_true - b) - diag(u) (gain_true - gain) / gain, seen
+      // through the low-passed rotation.
+      double Rt[9];
+      RowMajor(s_.q_tilt, Rt);
+      double H[12];
+      for (int m = 0; m < 2; ++m)
+        for (int j = 0; j < 3; ++j) {
+          double hb = 0, hs = 0;
+          for (int l = 0; l < 3; ++l) {
+            hb += Rt[3 * m + l] * s_.R_lp2[3 * l + j];
+            hs += Rt[3 * m + l] * s_.RU_lp2[3 * l + j];
+          }
+          H[6 * m + j] = hb;
+          H[6 * m + 3 + j] = params_.scale_estimation ? -hs : 0.0;
+        }
+      const double z[2] = {-s_.block_c[0] / T, -s_.block_c[1] / T};
+      KalmanUpdate(H, 2, z, bias_var_motion_ / T);
+    }
+    s_.bias.x = std::clamp(s_.bias.x, -bias_clip_, bias_clip_);
+    s_.bias.y = std::clamp(s_.bias.y, -bias_clip_, bias_clip_);
+    s_.bias.z = std::clamp(s_.bias.z, -bias_clip_, bias_clip_);
+    const double lo = 1.0 - params_.scale_clip, hi = 1.0 + params_.scale_clip;
+    s_.gain.x = std::clamp(s_.gain.x, lo, hi);
+    s_.gain.y = std::clamp(s_.gain.y, lo, hi);
+    s_.gain.z = std::clamp(s_.gain.z, lo, hi);
+  }
+  s_.block_n = 0;
+  s_.block_dt = 0;
+  s_.block_q = Quat{0, 0, 0, 0};
+  s_.block_u = {};
+  s_.block_c[0] = s_.block_c[1] = 0;
+  s_.block_w2_acc = {};
+}
+
+void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
+  // Per sample: the heading correction. The disturbance test (magnitude, dip, candidate field) runs
+  // every kSlowEvery samples on the latest sample, in MagDisturbance(); a disturbance is therefore
+  // seen within kSlowEvery samples, during which the heading moves by at most
+  // kSlowEvery * dt / tau_mag of the error (16 * 0.01 s / 8 s = 2%).
+  const Quat q_TB = s_.q_tilt * s_.q_IB;
+  const Vec3 m_T = Rotate(q_TB, mag);  // tilt-corrected, before the heading correction
+  s_.mag_last_T = m_T;
+  s_.mag_time += dt;
+  if (!s_.mag_ref_valid) {
+    MagDisturbance(gyr, dt);
+  }
+  if (s_.mag_disturbed) {
     s_.mag_undisturbed_time = 0.0;
     flags_ |= kFlagMagDisturbed;
     return;
   }
   s_.mag_undisturbed_time += dt;
-  if (s_.mag_undisturbed_time < params_.mag_min_undisturbed_time && s_.mag_time > params_.mag_min_undisturbed_time)
+  if (s_.mag_undisturbed_time < params_.mag_min_undisturbed_time &&
+      s_.mag_time > params_.mag_min_undisturbed_time)
     return;
+  // Heading error in NED: the horizontal field should point north (+x).
+  const Quat& qh = s_.q_heading;  // (c, 0, 0, s): cos(d) = c^2 - s^2, sin(d) = 2cs
+  const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
+  const double nx = cd * m_T.x - sd * m_T.y, ny = sd * m_T.x + cd * m_T.y;
+  // atan2 only for large errors; below 0.05 rad ny/nx is exact to 0.1% of the error.
+  const double err = (nx > 0 && std::fabs(ny) < 0.05 * nx) ? ny / nx : std::atan2(ny, nx);
+  if (mag_heading_th_ > 0 && s_.mag_heading_gain_n * dt > params_.tau_mag && std::fabs(err) > mag_heading_th_) {
+    flags_ |= kFlagMagDisturbed;
+    return;
+  }
+  // First-order heading correction; at start the running mean of the heading errors.
+  s_.mag_heading_gain_n += 1.0;
+  const double k = std::max(s_.c_k_mag, 1.0 / s_.mag_heading_gain_n);
+  s_.q_heading = RotZ(-k * err) * s_.q_heading;
+}
 
-  if (params_.mag_rejection) {
+void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
+  const Vec3 m_T = s_.mag_last_T;
+  const double h2 = m_T.x * m_T.x + m_T.y * m_T.y;
+  const double n = std::sqrt(h2 + m_T.z * m_T.z);
+  const double hu = std::sqrt(h2) / n, zu = m_T.z / n;  // unit (horizontal, down) parts
+  if (!s_.mag_ref_valid) {
+    s_.mag_norm_ref = s_.mag_norm_cur = s_.mag_norm_cand = n;
+    s_.mag_dip_cos_ref = s_.mag_h_cur = s_.mag_h_cand = hu;
+    s_.mag_dip_sin_ref = s_.mag_z_cur = s_.mag_z_cand = zu;
+    s_.mag_ref_valid = true;
+    s_.mag_disturbed = false;
+    return;
+  }
+  const double k_cur = dt / (params_.mag_current_tau + dt);
+  Lp(s_.mag_norm_cur, n, k_cur);
+  Lp(s_.mag_h_cur, hu, k_cur);
+  Lp(s_.mag_z_cur, zu, k_cur);
+  if (!params_.mag_rejection) {
+    s_.mag_disturbed = false;
+    return;
+  }
+  // Off a reference: magnitude beyond mag_norm_th, or the angle between the (h, z) directions
+  // beyond mag_dip_th (the stored directions are close to unit; renormalised here).
+  auto off = [&](double norm_a, double h_a, double z_a, double norm_b, double h_b, double z_b) {
+    if (std::fabs(norm_a - norm_b) > params_.mag_norm_th * norm_b) return true;
+    const double c = h_a * h_b + z_a * z_b;
+    return c < mag_cos_dip_th_ * std::sqrt((h_a * h_a + z_a * z_a) * (h_b * h_b + z_b * z_b));
+  };
+  bool disturbed = off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_ref, s_.mag_dip_cos_ref,
+                       s_.mag_dip_sin_ref);
+  const double k_ref = dt / (params_.mag_ref_tau + dt);
+  if (disturbed) {
+    // A new, steady field while moving becomes the reference after mag_new_time.
+    if (off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_cand, s_.mag_h_cand, s_.mag_z_cand)) {
+      s_.mag_norm_cand = s_.mag_norm_cur;
+      s_.mag_h_cand = s_.mag_h_cur;
+      s_.mag_z_cand = s_.mag_z_cur;
+      s_.mag_cand_time = 0.0;
+    } else {
+      Lp(s_.mag_norm_cand, s_.mag_norm_cur, k_ref);
+      Lp(s_.mag_h_cand, s_.mag_h_cur, k_ref);
+      Lp(s_.mag_z_cand, s_.mag_z_cur, k_ref);
+      if (Dot(gyr, gyr) > mag_new_min_gyr2_) s_.mag_cand_time += dt;
+      const bool converged = s_.mag_heading_gain_n * s_.c_dt > params_.tau_mag;
+      const double need = converged ? params_.mag_new_time : params_.mag_new_first_time;
+      if (s_.mag_cand_time >= need) {
+        s_.mag_norm_ref = s_.mag_norm_cand;
+        s_.mag_dip_cos_ref = s_.mag_h_cand;
+        s_.mag_dip_sin_ref = s_.mag_z_cand;
+        s_.mag_cand_time = 0.0;
+        s_.mag_undisturbed_time = params_.mag_min_undisturbed_time;
+        disturbed = false;
+      }
+    }
+  } else {
     // The reference follows slow, undisturbed changes (running mean at start).
-    const double k = dt / std::max(params_.mag_ref_tau + dt, s_.mag_time);
+    const double k = s_.mag_time < params_.mag_ref_tau ? std::min(1.0, dt / s_.mag_time) : k_ref;
     Lp(s_.mag_norm_ref, s_.mag_norm_cur, k);
     Lp(s_.mag_dip_cos_ref, s_.mag_h_cur, k);
     Lp(s_.mag_dip_sin_ref, s_.mag_z_cur, k);
@@ -294,13 +400,7 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt, double* heading
     s_.mag_z_cand = s_.mag_z_cur;
     s_.mag_cand_time = 0.0;
   }
-
-  // First-order heading correction; at start the running mean of the heading errors.
-  s_.mag_heading_gain_n += 1.0;
-  const double k = std::max(dt / (params_.tau_mag + dt), 1.0 / s_.mag_heading_gain_n);
-  const double corr = -k * err;
-  s_.q_heading = Normalized(RotZ(corr) * s_.q_heading);
-  if (s_.mag_heading_gain_n * dt > params_.tau_mag) *heading_rate = corr / dt;
+  s_.mag_disturbed = disturbed;
 }
 
 void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
@@ -320,93 +420,73 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     flags_ = kFlagSkipped;
     return;
   }
+  if (dt != s_.c_dt) Coefficients(dt);
   ++s_.samples;
   flags_ = use_mag ? 0u : static_cast<uint32_t>(kFlag6D);
 
-  if (params_.rest_detection) UpdateRest(gyr, acc, dt);
+  if (params_.rest_detection) UpdateRest(gyr, acc);
   if (s_.rest) flags_ |= kFlagRest;
 
-  // 1. Strapdown (Eq. 1, exact exponential over dt).
-  s_.q_IB = Normalized(s_.q_IB * FromRotationVector(dt * (gyr - s_.bias)));
+  // 1. Strapdown (Eq. 1, exact exponential over dt) with the bias- and gain-corrected rate. At
+  // confident rest the attitude is held: the rotation is zero, only noise would be integrated.
+  const Vec3 u = gyr - s_.bias;
+  const Vec3 w{s_.gain.x * u.x, s_.gain.y * u.y, s_.gain.z * u.z};
+  const Vec3 dev = s_.rest_gyr_lp - s_.bias;
+  const bool hold = s_.rest && params_.rest_hold && Dot(dev, dev) < 0.01 * rest_th_gyr2_;
+  if (!hold) {
+    s_.q_IB = s_.q_IB * FromRotationVector(dt * w);
+    if (s_.samples % kRenormEvery == 0) s_.q_IB = Normalized(s_.q_IB);
+  }
 
-  // 2. Specific force into I. Every sample enters, impacts too: the low-pass relies on the linear
-  // acceleration of a moving person averaging to zero, and a gate that drops large samples biases it
-  // (BROAD trial 15: 29% of the samples are more than 6 m/s^2 off gravity).
+  // 2. Specific force into I, low-passed there. Every sample enters, impacts too: the low-pass relies
+  // on the linear acceleration of a moving person averaging to zero, and a gate that drops large
+  // samples biases it (BROAD trial 15: 29% of the samples are more than 6 m/s^2 off gravity).
   const Vec3 a_I = Rotate(s_.q_IB, acc);
   s_.acc_time += dt;
-  double x[12];
-  x[0] = a_I.x, x[1] = a_I.y, x[2] = a_I.z;
-  RowMajor(s_.q_IB, x + 3);
   if (s_.acc_time < params_.tau_acc) {
-    // Start: running mean of everything so far (fast initialisation); both stages hold the mean.
-    const double k = dt / s_.acc_time;
-    for (int i = 0; i < 12; ++i) {
-      s_.lp_1[i] += k * (x[i] - s_.lp_1[i]);
-      s_.lp_2[i] = s_.lp_1[i];
-    }
+    // Start: running mean of everything so far (fast initialisation); both stages hold it.
+    Lp(s_.acc_lp1, a_I, dt / s_.acc_time);
+    s_.acc_lp2 = s_.acc_lp1;
     flags_ |= kFlagInitialising;
   } else {
-    const double ka = dt / (params_.acc_adapt_tau + dt);
-    const Vec3 w = gyr - s_.bias, lin = a_I - s_.acc_lp;
-    Lp(s_.act_gyr2, Dot(w, w), ka);
-    Lp(s_.act_acc2, Dot(lin, lin), ka);
-    double tau = params_.tau_acc;
-    if (acc_adapt_acc_ > 0) tau *= 1.0 + std::sqrt(s_.act_acc2) / acc_adapt_acc_;
-    if (acc_adapt_gyr_ > 0) tau /= 1.0 + std::sqrt(s_.act_gyr2) / acc_adapt_gyr_;
     // Two critically damped first-order stages of tau/2 each: DC group delay tau. (A Butterworth
     // pair with the same delay rejects more at 1 Hz but tracks the drift worse: BROAD inclination
     // 0.85 deg against 0.78 deg.)
-    const double k = dt / (0.5 * tau + dt);
-    for (int i = 0; i < 12; ++i) {
-      s_.lp_1[i] += k * (x[i] - s_.lp_1[i]);
-      s_.lp_2[i] += k * (s_.lp_1[i] - s_.lp_2[i]);
-    }
+    const double k = dt / (0.5 * s_.tau_eff + dt);
+    Lp(s_.acc_lp1, a_I, k);
+    Lp(s_.acc_lp2, s_.acc_lp1, k);
   }
-  s_.acc_lp = {s_.lp_2[0], s_.lp_2[1], s_.lp_2[2]};
-  std::copy(s_.lp_2 + 3, s_.lp_2 + 12, s_.R_lp);
 
-  // 3. Tilt: turn the filtered specific force onto NED up (0, 0, -1), fully, every step.
-  const Vec3 v = Normalized(Rotate(s_.q_tilt, s_.acc_lp));
-  const double w = std::sqrt(std::max(0.5 * (1.0 - v.z), 1e-12));
-  const double cx = -v.y / (2.0 * w), cy = v.x / (2.0 * w);  // half-angle vector of the correction
-  s_.q_tilt = Normalized(Quat{w, cx, cy, 0.0} * s_.q_tilt);
-
-  // 4. Heading.
-  double heading_rate = 0.0;
-  if (use_mag) UpdateMag(mag, gyr, dt, &heading_rate);
-
-  // 5. Gyro bias.
-  if (params_.bias_estimation) {
-    const double grow = bias_var_init_ / params_.bias_forgetting_time * dt;
-    for (int i = 0; i < 9; i += 4) s_.P[i] = std::min(s_.P[i] + grow, bias_var_init_);
-    if (s_.rest) {
-      UpdateBiasRest(dt);
-    } else {
-      const bool started = !(flags_ & kFlagInitialising);
-      if (bias_var_motion_ > 0 && started) {
-        // The correction rate -c/dt measures the horizontal bias error in the tilt frame through
-        // the low-passed R_TB (the correction lags the drift by the same low-pass).
-        double Rt[9], H[9];
-        RowMajor(s_.q_tilt, Rt);
-        for (int i = 0; i < 3; ++i)
-          for (int j = 0; j < 3; ++j)
-            H[3 * i + j] = Rt[3 * i] * s_.R_lp[j] + Rt[3 * i + 1] * s_.R_lp[3 + j] +
-                           Rt[3 * i + 2] * s_.R_lp[6 + j];
-        const double z0 = -2.0 * cx / dt, z1 = -2.0 * cy / dt;
-        BiasUpdate2(H, H + 3, z0, z1, bias_var_motion_ / dt);
-      }
-      if (bias_var_heading_ > 0 && heading_rate != 0.0) {
-        // Heading corrections measure the bias about the earth vertical: row 2 of R_NB.
-        const Quat q_NB = OrientationNed();
-        const double h[3] = {2 * (q_NB.x * q_NB.z - q_NB.w * q_NB.y), 2 * (q_NB.y * q_NB.z + q_NB.w * q_NB.x),
-                             1 - 2 * (q_NB.x * q_NB.x + q_NB.y * q_NB.y)};
-        BiasUpdate1(h, -heading_rate, bias_var_heading_ / dt);
-      }
-    }
-    s_.bias.x = std::clamp(s_.bias.x, -bias_clip_, bias_clip_);
-    s_.bias.y = std::clamp(s_.bias.y, -bias_clip_, bias_clip_);
-    s_.bias.z = std::clamp(s_.bias.z, -bias_clip_, bias_clip_);
+  // 3. Heading, with the tilt of the previous sample (this sample's tilt step is ~1e-5 rad), so it
+  // does not wait for the tilt step below.
+  if (use_mag) {
+    UpdateMag(mag, gyr, dt);
+    ++s_.block_mag_n;
+    if (s_.samples % kRenormEvery == 0) s_.q_heading = Normalized(s_.q_heading);
   }
+
+  // 4. Tilt: turn the filtered specific force onto NED up (0, 0, -1), fully, every step.
+  // The shortest rotation taking v onto -z is proportional to (n - v_z, -v_y, v_x, 0), whose squared
+  // norm is 2 n (n - v_z): one square root and one division for the whole correction.
+  const Vec3 v = Rotate(s_.q_tilt, s_.acc_lp2);
+  const double vn = std::sqrt(Dot(v, v));
+  const double f = 1.0 / std::sqrt(std::max(2.0 * vn * (vn - v.z), 1e-300));
+  const double cw = (vn - v.z) * f, cx = -v.y * f, cy = v.x * f;  // cx, cy: half-angle vector
+  s_.q_tilt = Quat{cw, cx, cy, 0.0} * s_.q_tilt;
+  if (s_.samples % kRenormEvery == 0) s_.q_tilt = Normalized(s_.q_tilt);
+
+  // 5. Block sums for the slow update (adaptation, bias and gain). The block is short (kSlowEvery
+  // samples), so the rotation and the rate are averaged separately and multiplied once per block.
+  const Vec3 lin = a_I - s_.acc_lp2;
+  s_.block_w2_acc.x += Dot(w, w);
+  s_.block_w2_acc.y += Dot(lin, lin);
+  s_.block_q = s_.block_q + s_.q_IB;
+  s_.block_u += u;
+  s_.block_gyr_last = w;
+  s_.block_c[0] += 2.0 * cx;
+  s_.block_c[1] += 2.0 * cy;
+  s_.block_dt += dt;
+  if (++s_.block_n >= kSlowEvery) SlowUpdate();
 }
 
 }  // namespace mocap::fusion

@@ -83,9 +83,12 @@ inline constexpr Vec3 RotateInverse(const Quat& q, Vec3 v) { return Rotate(Conj(
 inline Quat FromRotationVector(Vec3 r) {
   const double a2 = Dot(r, r);
   double c, s;  // cos(|r|/2), sin(|r|/2)/|r|
-  if (a2 < 1e-6) {  // |r| < 1e-3 rad: truncation error of the series < 1e-16
-    c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0;
-    s = 0.5 - a2 / 48.0;
+  if (a2 < 1e-2) {
+    // |r| < 0.1 rad (a sensor step at up to 10 rad/s x 10 ms): Taylor series in h^2 = a2/4 to h^8;
+    // the first omitted terms, h^10/10! and h^10/11!, are < 3e-20.
+    const double h2 = 0.25 * a2;
+    c = 1.0 + h2 * (-1.0 / 2 + h2 * (1.0 / 24 + h2 * (-1.0 / 720 + h2 * (1.0 / 40320))));
+    s = 0.5 * (1.0 + h2 * (-1.0 / 6 + h2 * (1.0 / 120 + h2 * (-1.0 / 5040 + h2 * (1.0 / 362880)))));
   } else {
     const double a = std::sqrt(a2);
     c = std::cos(0.5 * a);

@@ -13,9 +13,13 @@
 // q_heading rotation about the NED down axis that turns the horizontal magnetometer reading north,
 //        applied with a first-order gain (time constant tau_mag), only while the field matches its
 //        reference in magnitude and dip (magnetic disturbance rejection).
-// Gyro bias: a 3-state Kalman filter. At rest (detected from gyro and accelerometer deviation) the
-// low-passed gyro measures the bias directly; in motion the tilt corrections measure its horizontal
-// components; the heading corrections measure its vertical component while the field is trusted.
+// Gyro bias and scale: a 6-state Kalman filter (bias per axis, gain per axis). At rest (detected
+// from gyro and accelerometer deviation) the low-passed gyro measures the bias directly, and the
+// attitude is held (zero-rate update: no angle random walk at rest). In motion the tilt corrections
+// measure the error of the rate the gyro integration used, in the earth's horizontal plane; through
+// the low-passed rotation (and rotation times rate) they observe bias and scale. Low-cost MEMS gyros
+// have scale errors of 0.2-3%; uncorrected, every fast turn tilts the estimate.
+// Cost: the Kalman filter and the adaptation run every kSlowEvery samples on block averages.
 //
 // Fast initialisation: the first sample gives the attitude (TRIAD); the low-pass filters average the
 // samples received so far until their time constant has passed, so the estimate is the best average,
@@ -53,9 +57,18 @@ struct AttitudeParams {
   /// Time constant of the magnetometer heading correction, s. Range [0.05, 600]. Default 8 s.
   double tau_mag = 8.0;
 
-  // --- Gyro bias -----------------------------------------------------------------------------
+  // --- Gyro bias and scale -------------------------------------------------------------------
   /// Estimate the gyro bias. Default true.
   bool bias_estimation = true;
+  /// Estimate the gyro scale factor (gain) per axis from the tilt corrections during rotation.
+  /// Default true.
+  bool scale_estimation = true;
+  /// Initial (and maximal) uncertainty of the gyro gain, 1 sigma, fraction (0.01 = 1%). Default 0.01.
+  double scale_sigma_init = 0.01;
+  /// Time for the gain uncertainty to grow back to scale_sigma_init, s. Default 2000.
+  double scale_forgetting_time = 2000.0;
+  /// The gain estimate is clipped to 1 +- this. Default 0.05.
+  double scale_clip = 0.05;
   /// Initial bias uncertainty (1 sigma), deg/s. Also the ceiling of the uncertainty. Default 0.5.
   double bias_sigma_init = 0.5;
   /// Time in which the bias uncertainty grows back from 0 to bias_sigma_init, s. Models bias
@@ -64,9 +77,6 @@ struct AttitudeParams {
   /// Noise of the bias measurement from the tilt corrections in motion (1 sigma), deg/s. 0 disables
   /// bias estimation in motion. Default 0.1.
   double bias_sigma_motion = 0.1;
-  /// Noise of the bias measurement from the heading corrections (1 sigma), deg/s; 0 disables it.
-  /// Default 0.1.
-  double bias_sigma_heading = 0.1;
   /// Noise of the bias measurement at rest (1 sigma), deg/s. Default 0.03.
   double bias_sigma_rest = 0.03;
   /// The bias estimate is clipped to +- this, deg/s. Default 2.0.
@@ -83,6 +93,9 @@ struct AttitudeParams {
   double rest_min_time = 1.5;
   /// Time constant of the low-pass used by rest detection, s. Default 0.5.
   double rest_filter_tau = 0.5;
+  /// At rest, hold the attitude (integrate no rotation) while the low-passed gyro is within
+  /// rest_th_gyr / 10 of the bias estimate. Default true.
+  bool rest_hold = true;
 
   // --- Magnetic disturbance rejection -------------------------------------------------------
   /// Reject the magnetometer while the field is off its reference. Default true.
@@ -116,22 +129,33 @@ struct AttitudeParams {
 /// to restore; a restored estimator continues bit-for-bit like an uninterrupted one.
 struct AttitudeState {
   Quat q_IB;                 // gyro strapdown
-  Quat q_tilt;               // I -> tilt-corrected frame
-  Quat q_heading;            // rotation about NED z
-  // Two-stage low-pass of 12 channels: the specific force in I (m/s^2) and R_IB (row major, for
-  // the bias measurement).
-  double lp_1[12], lp_2[12];
-  Vec3 acc_lp;               // filtered specific force in I (= lp_y1[0..2])
-  double R_lp[9];            // filtered R_IB (= lp_y1[3..11])
+  Quat q_tilt;               // I -> tilt-corrected frame T
+  Quat q_heading;            // rotation about NED z, T -> N
+  Vec3 acc_lp1, acc_lp2;     // two-stage low-pass of the specific force in I, m/s^2
   double acc_time;           // time since start, s (for the averaging start)
+  double tau_eff;            // current adapted tilt time constant, s
   double act_gyr2, act_acc2;  // smoothed |w|^2 (rad/s)^2 and |a_lin|^2 (m/s^2)^2
-  Vec3 bias;                 // rad/s
-  double P[9];               // bias covariance, (rad/s)^2, row major
+  // Kalman filter of x = [bias (rad/s) x3, gain x3]; P row major 6x6.
+  Vec3 bias;
+  Vec3 gain;
+  double P[36];
+  // Block accumulators between slow updates (sums over the block).
+  int block_n;
+  double block_dt;
+  Quat block_q;                    // sum of q_IB
+  Vec3 block_u;                    // sum of the bias-corrected gyro, rad/s
+  double block_c[2];               // sum of the tilt correction angles (x, y), rad
+  Vec3 block_w2_acc;               // (sum |w|^2, sum |a_lin|^2, unused)
+  Vec3 block_gyr_last;             // corrected rate of the last sample, rad/s
+  int block_mag_n;                 // magnetometer samples in the block
+  Vec3 mag_last_T;                 // last field sample in the tilt frame
+  double R_lp1[9], R_lp2[9], RU_lp1[9], RU_lp2[9];  // low-passed block means
+  // rest detection
   Vec3 rest_gyr_lp, rest_acc_lp;
   double rest_time;          // s spent below the rest thresholds
   bool rest;
   // magnetometer
-  double mag_norm_ref, mag_dip_sin_ref, mag_dip_cos_ref;  // reference |B| and dip (as sin/cos)
+  double mag_norm_ref, mag_dip_cos_ref, mag_dip_sin_ref;  // reference |B| and dip (unit (h, z))
   double mag_norm_cur, mag_h_cur, mag_z_cur;               // smoothed |B| and unit (horizontal, down)
   double mag_norm_cand, mag_h_cand, mag_z_cand;            // candidate new reference
   double mag_cand_time;      // s the candidate has been stable while moving
@@ -143,6 +167,8 @@ struct AttitudeState {
   bool initialised;
   int64_t samples;
   int64_t skipped;
+  // coefficients cached for the last dt (recomputed when dt changes)
+  double c_dt, c_k_rest, c_k_mag, c_k_act;
 };
 
 /// Status bits of the last update (segment_orientation_t.FLAG_* use the same values).
@@ -167,9 +193,13 @@ class AttitudeEstimator {
   /// q_FB: body-to-earth orientation in params().frame.
   Quat Orientation() const { return NedToFrame(OrientationNed(), params_.frame); }
   Quat OrientationNed() const { return s_.q_heading * s_.q_tilt * s_.q_IB; }
-  /// Gyro bias estimate, rad/s, body frame, and its 1-sigma uncertainty (sqrt of the largest
-  /// eigenvalue bound: the trace), rad/s.
+  /// Number of samples between Kalman (bias/scale) and adaptation updates.
+  static constexpr int kSlowEvery = 16;
+  /// Gyro bias estimate, rad/s, body frame, and its 1-sigma uncertainty (sqrt of the trace of its
+  /// covariance), rad/s.
   Vec3 bias() const { return s_.bias; }
+  /// Gyro gain estimate per axis (true rate = gain * (measured - bias)).
+  Vec3 gain() const { return s_.gain; }
   double bias_sigma() const;
   uint32_t flags() const { return flags_; }
   bool rest() const { return s_.rest; }
@@ -185,17 +215,18 @@ class AttitudeEstimator {
 
  private:
   void Initialise(Vec3 acc, Vec3 mag, bool use_mag);
-  void UpdateRest(Vec3 gyr, Vec3 acc, double dt);
-  void UpdateBiasRest(double dt);
-  void UpdateMag(Vec3 mag, Vec3 gyr, double dt, double* heading_rate);
-  void BiasUpdate2(const double h0[3], const double h1[3], double z0, double z1, double r);
-  void BiasUpdate1(const double h[3], double z, double r);
+  void Coefficients(double dt);
+  void UpdateRest(Vec3 gyr, Vec3 acc);
+  void UpdateMag(Vec3 mag, Vec3 gyr, double dt);
+  void MagDisturbance(Vec3 gyr, double dt);
+  void SlowUpdate();
+  void KalmanUpdate(const double* H, int rows, const double* z, double r);
 
   AttitudeParams params_;
   AttitudeState s_{};
   uint32_t flags_ = 0;
   // Derived once from params_ (units converted).
-  double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_;
+  double bias_var_init_, bias_var_motion_, bias_var_rest_, bias_clip_, scale_var_init_;
   double acc_adapt_gyr_, acc_adapt_acc_;
   double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_;
 };
