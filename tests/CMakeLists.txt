@@ -1,1 +1,30 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+function(mocap_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE MOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  mocap_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)
+endfunction()
+
+mocap_test(mocap_common_tests SOURCES
+  common/quat_test.cc common/channels_test.cc common/csv_flags_test.cc
+  DEPS mocap::common)
+
+mocap_test(mocap_lcmtypes_tests SOURCES lcmtypes/lcmtypes_test.cc DEPS mocap::lcmtypes)
+
+mocap_test(mocap_fusion_tests SOURCES
+  fusion/attitude_estimator_test.cc
+  fusion/gauss_newton_filter_test.cc
+  fusion/broad_regression_test.cc
+  DEPS mocap::fusion mocap::io)
+# Figures measured on the bundled trial with the default parameters (see the test's comment).
+target_compile_definitions(mocap_fusion_tests PRIVATE
+  TRIAL36_TOTAL_9D=1.0 TRIAL36_INCL_9D=0.6 TRIAL36_INCL_6D=0.6)
+
+mocap_test(mocap_tools_tests SOURCES tools/mocap_filter_cli_test.cc DEPS mocap::common ZLIB::ZLIB)
+target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_FILE:mocap-filter>")
+add_dependencies(mocap_tools_tests mocap-filter)

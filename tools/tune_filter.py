@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Coordinate-descent search of ONE global mocap filter parameter set over all BROAD trials.
 
-Objective (lower is better): mean 9D total + mean 9D inclination + mean 6D inclination
+Objective (lower is better): mean 9D total + W * (mean 9D inclination + mean 6D inclination)
 + 0.5 * mean total of the magnet trials (28-36), all in degrees, from mocap-filter-eval --json.
 Usage: tools/tune_filter.py [--eval build/bin/mocap-filter-eval] [--data DIR] [--rounds N] [NAME=VALUE ...]
 """
 import argparse, json, subprocess, sys, tempfile, os
+W_INC = 1.0
 
-PARAMS = ["tau_acc", "acc_adapt_gyr", "acc_adapt_acc", "acc_adapt_tau", "tau_mag", "bias_sigma_motion",
+PARAMS = ["scale_sigma_init", "scale_forgetting_time", "tau_acc", "acc_adapt_gyr", "acc_adapt_acc", "acc_adapt_tau", "tau_mag", "bias_sigma_motion",
           "bias_sigma_rest", "bias_forgetting_time", "rest_th_gyr", "rest_th_acc", "rest_min_time",
           "rest_filter_tau", "mag_norm_th", "mag_dip_th", "mag_min_undisturbed_time", "mag_ref_tau",
           "mag_current_tau"]
@@ -24,7 +25,7 @@ def run(ev, data, params):
     js = json.load(open(path)); os.unlink(path)
     g = {x["name"]: x for x in js["groups"]}
     a, m = g["mean, all trials"], g["mean, magnet (28-36)"]
-    J = a["total_9d"] + a["inclination_9d"] + a["inclination_6d"] + 0.5 * m["total_9d"]
+    J = a["total_9d"] + W_INC * (a["inclination_9d"] + a["inclination_6d"]) + 0.5 * m["total_9d"]
     return J, a | {"magnet_total": m["total_9d"]}
 
 def main():
@@ -32,8 +33,11 @@ def main():
     ap.add_argument("--eval", default="build/bin/mocap-filter-eval")
     ap.add_argument("--data", default="../shared/data/broad")
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--inclination-weight", type=float, default=1.0)
     ap.add_argument("start", nargs="*")
     a = ap.parse_args()
+    global W_INC
+    W_INC = a.inclination_weight
     p = {}
     for kv in a.start:
         k, v = kv.split("="); p[k] = float(v)

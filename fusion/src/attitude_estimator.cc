@@ -172,41 +172,42 @@ void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc) {
   s_.rest = still && s_.rest_time >= params_.rest_min_time;
 }
 
-// Kalman update of x = [bias, gain] with `rows` measurements z = H (x_true - x) + v, var(v) = r.
-void AttitudeEstimator::KalmanUpdate(const double* H, int rows, const double* z, double r) {
-  double* P = s_.P;
-  double PHt[6 * 3];  // P H^T, 6 x rows
+// Kalman update of x = [bias, gain] (6 states) with M measurements z = H (x_true - x) + v,
+// var(v) = r. M is a template parameter so that every loop has fixed bounds.
+namespace {
+template <int M>
+void KalmanUpdate6(double* P, const double* H, const double* z, double r, Vec3* bias, Vec3* gain) {
+  double PHt[6 * M];  // P H^T
   for (int i = 0; i < 6; ++i)
-    for (int m = 0; m < rows; ++m) {
+    for (int m = 0; m < M; ++m) {
       double v = 0;
       for (int j = 0; j < 6; ++j) v += P[6 * i + j] * H[6 * m + j];
-      PHt[rows * i + m] = v;
+      PHt[M * i + m] = v;
     }
-  double S[9];  // H P H^T + r I
-  for (int a = 0; a < rows; ++a)
-    for (int b = 0; b < rows; ++b) {
+  double S[M * M];  // H P H^T + r I
+  for (int a = 0; a < M; ++a)
+    for (int b = 0; b < M; ++b) {
       double v = a == b ? r : 0.0;
-      for (int j = 0; j < 6; ++j) v += H[6 * a + j] * PHt[rows * j + b];
-      S[rows * a + b] = v;
+      for (int j = 0; j < 6; ++j) v += H[6 * a + j] * PHt[M * j + b];
+      S[M * a + b] = v;
     }
-  // K^T = S^-1 (P H^T)^T: solve S K^T = H P (rows x 6).
-  double Kt[3 * 6];
-  for (int m = 0; m < rows; ++m)
-    for (int i = 0; i < 6; ++i) Kt[6 * m + i] = PHt[rows * i + m];
-  CholeskySolve(S, rows, Kt, 6);
+  double Kt[M * 6];  // K^T = S^-1 (H P)
+  for (int m = 0; m < M; ++m)
+    for (int i = 0; i < 6; ++i) Kt[6 * m + i] = PHt[M * i + m];
+  CholeskySolve(S, M, Kt, 6);
   double dx[6] = {0, 0, 0, 0, 0, 0};
   for (int i = 0; i < 6; ++i)
-    for (int m = 0; m < rows; ++m) dx[i] += Kt[6 * m + i] * z[m];
-  s_.bias += Vec3{dx[0], dx[1], dx[2]};
-  s_.gain += Vec3{dx[3], dx[4], dx[5]};
-  // P -= K (H P) = K (P H^T)^T
-  for (int i = 0; i < 6; ++i)
+    for (int m = 0; m < M; ++m) dx[i] += Kt[6 * m + i] * z[m];
+  *bias += Vec3{dx[0], dx[1], dx[2]};
+  *gain += Vec3{dx[3], dx[4], dx[5]};
+  for (int i = 0; i < 6; ++i)  // P -= K (H P)
     for (int j = 0; j < 6; ++j) {
       double v = 0;
-      for (int m = 0; m < rows; ++m) v += Kt[6 * m + i] * PHt[rows * j + m];
+      for (int m = 0; m < M; ++m) v += Kt[6 * m + i] * PHt[M * j + m];
       P[6 * i + j] -= v;
     }
 }
+}  // namespace
 
 void AttitudeEstimator::SlowUpdate() {
   const double T = s_.block_dt;
@@ -261,7 +262,7 @@ void AttitudeEstimator::SlowUpdate() {
       const double H[18] = {1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
       const Vec3 e = s_.rest_gyr_lp - s_.bias;
       const double z[3] = {e.x, e.y, e.z};
-      KalmanUpdate(H, 3, z, bias_var_rest_ / T);
+      KalmanUpdate6<3>(s_.P, H, z, bias_var_rest_ / T, &s_.bias, &s_.gain);
     } else if (bias_var_motion_ > 0 && !starting) {
       // The tilt correction rate -c/T measures, in the tilt frame's horizontal plane, the error of
       // the rate the integration used: e = (b_true - b) - diag(u) (gain_true - gain) / gain, seen
@@ -280,7 +281,7 @@ void AttitudeEstimator::SlowUpdate() {
           H[6 * m + 3 + j] = params_.scale_estimation ? -hs : 0.0;
         }
       const double z[2] = {-s_.block_c[0] / T, -s_.block_c[1] / T};
-      KalmanUpdate(H, 2, z, bias_var_motion_ / T);
+      KalmanUpdate6<2>(s_.P, H, z, bias_var_motion_ / T, &s_.bias, &s_.gain);
     }
     s_.bias.x = std::clamp(s_.bias.x, -bias_clip_, bias_clip_);
     s_.bias.y = std::clamp(s_.bias.y, -bias_clip_, bias_clip_);
@@ -332,7 +333,9 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
   // First-order heading correction; at start the running mean of the heading errors.
   s_.mag_heading_gain_n += 1.0;
   const double k = std::max(s_.c_k_mag, 1.0 / s_.mag_heading_gain_n);
-  s_.q_heading = RotZ(-k * err) * s_.q_heading;
+  // q_heading has only w and z: the product with a z rotation is a 2D rotation of (w, z).
+  const Quat r = RotZ(-k * err);
+  s_.q_heading = {r.w * qh.w - r.z * qh.z, 0.0, 0.0, r.w * qh.z + r.z * qh.w};
 }
 
 void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
@@ -467,12 +470,34 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
 
   // 4. Tilt: turn the filtered specific force onto NED up (0, 0, -1), fully, every step.
   // The shortest rotation taking v onto -z is proportional to (n - v_z, -v_y, v_x, 0), whose squared
-  // norm is 2 n (n - v_z): one square root and one division for the whole correction.
+  // norm is 2 n (n - v_z). Each step corrects fully, so v is within ~1e-5 rad of -z after the first
+  // sample; then (e2 = horizontal^2 / v_z^2 < 1e-6) a series in e2 replaces the square roots:
+  // 1/n = (1 - e2/2 + 3 e2^2/8) / |v_z| and the half angle is s = (1 + e2/8) h / 2 with h the unit
+  // horizontal part, exact to ~e2^3 (< 1e-18); cw = sqrt(1 - s^2) to the same order.
   const Vec3 v = Rotate(s_.q_tilt, s_.acc_lp2);
-  const double vn = std::sqrt(Dot(v, v));
-  const double f = 1.0 / std::sqrt(std::max(2.0 * vn * (vn - v.z), 1e-300));
-  const double cw = (vn - v.z) * f, cx = -v.y * f, cy = v.x * f;  // cx, cy: half-angle vector
-  s_.q_tilt = Quat{cw, cx, cy, 0.0} * s_.q_tilt;
+  const double hz2 = v.x * v.x + v.y * v.y;
+  double cw, cx, cy;  // correction quaternion (cw, cx, cy, 0); cx, cy: half-angle vector
+  if (v.z < 0 && hz2 < 1e-6 * v.z * v.z) {
+    const double iz = -1.0 / v.z;
+    const double e2 = hz2 * iz * iz;
+    const double in = iz * (1.0 + e2 * (-0.5 + 0.375 * e2));
+    const double g = 0.5 * in * (1.0 + 0.125 * e2);
+    cx = -v.y * g;
+    cy = v.x * g;
+    const double s2 = cx * cx + cy * cy;
+    cw = 1.0 - s2 * (0.5 + 0.125 * s2);
+  } else {
+    const double vn = std::sqrt(Dot(v, v));
+    const double f = 1.0 / std::sqrt(std::max(2.0 * vn * (vn - v.z), 1e-300));
+    cw = (vn - v.z) * f;
+    cx = -v.y * f;
+    cy = v.x * f;
+  }
+  {  // (cw, cx, cy, 0) * q_tilt, with the zero term dropped
+    const Quat& t = s_.q_tilt;
+    s_.q_tilt = {cw * t.w - cx * t.x - cy * t.y, cw * t.x + cx * t.w - cy * t.z,
+                 cw * t.y + cx * t.z + cy * t.w, cw * t.z + cx * t.y - cy * t.x};
+  }
   if (s_.samples % kRenormEvery == 0) s_.q_tilt = Normalized(s_.q_tilt);
 
   // 5. Block sums for the slow update (adaptation, bias and gain). The block is short (kSlowEvery

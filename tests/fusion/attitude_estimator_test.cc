@@ -32,7 +32,7 @@ struct RunResult {
   std::vector<Quat> q;  // estimate after each sample (NED)
 };
 
-RunResult Run(AttitudeEstimator* f, const std::vector<testing::Sample>& s, bool six_d = false) {
+RunResult RunFilter(AttitudeEstimator* f, const std::vector<testing::Sample>& s, bool six_d = false) {
   RunResult r;
   for (size_t i = 0; i < s.size(); ++i) {
     const double dt = i ? s[i].t - s[i - 1].t : 0.0;
@@ -61,7 +61,7 @@ TEST(AttitudeEstimator, StationaryConvergesInEveryCubeAttitude) {
   for (const Quat& q : attitudes) {
     AttitudeEstimator f;
     const auto s = testing::Generate(testing::Static(q), 0, 20, 100, MemsNoise(seed++));
-    Run(&f, s);
+    RunFilter(&f, s);
     EXPECT_LT(AngleDeg(f.OrientationNed(), q), 0.1) << "attitude " << q.w << "," << q.x << "," << q.y << "," << q.z;
   }
 }
@@ -71,7 +71,7 @@ TEST(AttitudeEstimator, PitchNinetyIsTrackedThroughWithoutSingularity) {
   AttitudeEstimator f;
   const auto tr = testing::ConstantRate(Quat::Identity(), {0, 1, 0}, 30 * kDeg);
   const auto s = testing::Generate(tr, 0, 15, 100);
-  const auto r = Run(&f, s);
+  const auto r = RunFilter(&f, s);
   double worst = 0;
   for (size_t i = 0; i < s.size(); ++i) worst = std::max(worst, AngleDeg(r.q[i], s[i].q_NB));
   EXPECT_LT(worst, 0.1);
@@ -82,7 +82,7 @@ TEST(AttitudeEstimator, ConstantRateRotationIsTracked) {
   AttitudeEstimator f;
   const auto tr = testing::ConstantRate(FromEulerZYX({0.3, 0.2, -0.4}), {1, -2, 0.5}, 90 * kDeg);
   const auto s = testing::Generate(tr, 0, 20, 200, MemsNoise(7));
-  const auto r = Run(&f, s);
+  const auto r = RunFilter(&f, s);
   double worst = 0;
   for (size_t i = 200; i < s.size(); ++i) worst = std::max(worst, AngleDeg(r.q[i], s[i].q_NB));
   EXPECT_LT(worst, 1.0);
@@ -93,7 +93,7 @@ TEST(AttitudeEstimator, InjectedGyroBiasIsEstimatedAtRest) {
   AttitudeEstimator f;
   const auto s = testing::Generate(testing::Static(FromEulerZYX({1.0, 0.3, -0.2})), 0, 30, 100,
                                    MemsNoise(3, bias_deg));
-  Run(&f, s);
+  RunFilter(&f, s);
   // Noise of the estimate: 0.1 deg/s per sample averaged over >= 10 s at 100 Hz -> 0.003 deg/s.
   EXPECT_NEAR(f.bias().x / kDeg, bias_deg.x, 0.02);
   EXPECT_NEAR(f.bias().y / kDeg, bias_deg.y, 0.02);
@@ -108,7 +108,7 @@ TEST(AttitudeEstimator, TenMinutesAtRestWithBiasedGyroDriftLessThanATenthDegree)
   const auto s = testing::Generate(testing::Static(q), 0, 600, 100, MemsNoise(11, {0.5, -0.3, 0.4}));
   for (bool six_d : {false, true}) {
     AttitudeEstimator f;
-    const auto r = Run(&f, s, six_d);
+    const auto r = RunFilter(&f, s, six_d);
     const Quat q10 = r.q[1000];
     double worst = 0;
     for (size_t i = 1000; i < r.q.size(); ++i) worst = std::max(worst, AngleDeg(r.q[i], six_d ? q10 : q));
@@ -191,7 +191,7 @@ TEST(AttitudeEstimator, SixDInclinationIsExactAndHeadingOnlyDriftsWithResidualBi
   for (auto& m : moving) m.t += 20.01;
   s.insert(s.end(), moving.begin(), moving.end());
   AttitudeEstimator f;
-  const auto r = Run(&f, s, true);
+  const auto r = RunFilter(&f, s, true);
   EXPECT_TRUE(f.flags() & kFlag6D);
   double worst_inc = 0, h0 = 0, inc = 0, h_end = 0;
   SplitError(r.q[1990], s[1990].q_NB, &h0, &inc);
@@ -215,7 +215,7 @@ TEST(AttitudeEstimator, LinearAccelerationDoesNotTiltTheEstimate) {
   const auto s = testing::Generate(tr, 0, 60, 100, MemsNoise(31));
   AttitudeEstimator f;
   GaussNewtonFilter paper;
-  const auto r = Run(&f, s);
+  const auto r = RunFilter(&f, s);
   double worst = 0, worst_paper = 0;
   for (size_t i = 0; i < s.size(); ++i) {
     paper.Update(s[i].gyr, s[i].acc, s[i].mag, i ? 0.01 : 0.0);
@@ -241,7 +241,7 @@ TEST(AttitudeEstimator, MagnetDoesNotPullTheHeadingAndHeadingRecoversAfterwards)
   for (auto& x : s)
     if (x.t >= 30 && x.t < 60) x.mag += RotateInverse(x.q_NB, magnet);
   AttitudeEstimator f;
-  const auto r = Run(&f, s);
+  const auto r = RunFilter(&f, s);
   double worst_during = 0, worst_after = 0;
   bool flagged = false;
   for (size_t i = 0; i < s.size(); ++i) {
@@ -286,7 +286,7 @@ TEST(AttitudeEstimator, FastInitialisationFromTheFirstSamples) {
   AttitudeEstimator f;
   f.Update(s[0].gyr, s[0].acc, s[0].mag, 0);
   EXPECT_LT(AngleDeg(f.OrientationNed(), q), 3.0);
-  Run(&f, s);
+  RunFilter(&f, s);
   EXPECT_LT(AngleDeg(f.OrientationNed(), q), 0.5);
 }
 
@@ -313,7 +313,7 @@ TEST(AttitudeEstimator, SaveRestoreEqualsContinuousRun) {
   const auto tr = testing::ConstantRate(FromEulerZYX({0.3, 0.4, 0.5}), {1, 0.2, -0.3}, 50 * kDeg);
   const auto s = testing::Generate(tr, 0, 20, 100, MemsNoise(61, {0.3, 0.3, 0.3}));
   AttitudeEstimator a;
-  Run(&a, s);
+  RunFilter(&a, s);
   AttitudeEstimator b;
   const size_t half = s.size() / 2;
   for (size_t i = 0; i < half; ++i) b.Update(s[i].gyr, s[i].acc, s[i].mag, i ? s[i].t - s[i - 1].t : 0.0);
@@ -334,8 +334,8 @@ TEST(AttitudeEstimator, EnuOutputIsTheSameRotationInTheOtherFrame) {
   AttitudeEstimator ned;
   const Quat q = FromEulerZYX({0.8, -0.3, 0.6});
   const auto s = testing::Generate(testing::Static(q), 0, 5, 100);
-  Run(&enu, s);
-  Run(&ned, s);
+  RunFilter(&enu, s);
+  RunFilter(&ned, s);
   // Body z axis expressed in ENU equals NED's with x/y swapped and z negated.
   const Vec3 z_enu = Rotate(enu.Orientation(), {0, 0, 1});
   const Vec3 z_ned = Rotate(ned.Orientation(), {0, 0, 1});
@@ -350,7 +350,7 @@ TEST(AttitudeEstimator, EnuOutputIsTheSameRotationInTheOtherFrame) {
 TEST(AttitudeEstimator, BadSamplesAreSkippedAndFlagged) {
   AttitudeEstimator f;
   const auto s = testing::Generate(testing::Static(FromEulerZYX({0.1, 0.2, 0.3})), 0, 2, 100);
-  Run(&f, s);
+  RunFilter(&f, s);
   const Quat before = f.OrientationNed();
   f.Update({NAN, 0, 0}, s[0].acc, s[0].mag, 0.01);
   EXPECT_TRUE(f.flags() & kFlagSkipped);

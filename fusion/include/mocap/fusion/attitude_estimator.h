@@ -39,23 +39,24 @@ struct AttitudeParams {
 
   // --- Inclination -------------------------------------------------------------------------
   /// Time constant of the low-pass of the specific force in the gyro frame, s. Larger rejects
-  /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 2.5 s.
-  double tau_acc = 2.5;
+  /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 2 s.
+  double tau_acc = 2.0;
   /// Adaptive tilt time constant: the effective time constant is
   ///   tau_acc * (1 + a_lin / acc_adapt_acc) / (1 + w / acc_adapt_gyr)
   /// with w the recent RMS rotation rate and a_lin the recent RMS linear acceleration (both
   /// smoothed over acc_adapt_tau). Fast rotation exposes the gyro's scale and alignment errors (trust
   /// the accelerometer more); strong linear acceleration corrupts the gravity direction (trust it less).
-  /// deg/s, 0 disables the rotation term. Default 100.
-  double acc_adapt_gyr = 100.0;
-  /// m/s^2, 0 disables the acceleration term. Default 2.
-  double acc_adapt_acc = 2.0;
-  /// Smoothing time of w and a_lin, s. Range > 0. Default 1.
-  double acc_adapt_tau = 1.0;
+  /// deg/s, 0 disables the rotation term. Default 150.
+  double acc_adapt_gyr = 150.0;
+  /// m/s^2, 0 disables the acceleration term. Default 1.
+  double acc_adapt_acc = 1.0;
+  /// Smoothing time of w and a_lin, s. Range > 0. Default 7.5.
+  double acc_adapt_tau = 7.5;
 
   // --- Heading -----------------------------------------------------------------------------
-  /// Time constant of the magnetometer heading correction, s. Range [0.05, 600]. Default 8 s.
-  double tau_mag = 8.0;
+  /// Time constant of the magnetometer heading correction, s. Range [0.05, 600]. Default 16 s (long: it averages the orientation-dependent
+  /// residual of the magnetometer calibration and the tilt error, amplified by tan(dip), out of the heading).
+  double tau_mag = 16.0;
 
   // --- Gyro bias and scale -------------------------------------------------------------------
   /// Estimate the gyro bias. Default true.
@@ -63,8 +64,9 @@ struct AttitudeParams {
   /// Estimate the gyro scale factor (gain) per axis from the tilt corrections during rotation.
   /// Default true.
   bool scale_estimation = true;
-  /// Initial (and maximal) uncertainty of the gyro gain, 1 sigma, fraction (0.01 = 1%). Default 0.01.
-  double scale_sigma_init = 0.01;
+  /// Initial (and maximal) uncertainty of the gyro gain, 1 sigma, fraction (0.002 = 0.2%). Default 0.002:
+  /// a tight prior, so only sustained evidence moves the gain.
+  double scale_sigma_init = 0.002;
   /// Time for the gain uncertainty to grow back to scale_sigma_init, s. Default 2000.
   double scale_forgetting_time = 2000.0;
   /// The gain estimate is clipped to 1 +- this. Default 0.05.
@@ -72,25 +74,25 @@ struct AttitudeParams {
   /// Initial bias uncertainty (1 sigma), deg/s. Also the ceiling of the uncertainty. Default 0.5.
   double bias_sigma_init = 0.5;
   /// Time in which the bias uncertainty grows back from 0 to bias_sigma_init, s. Models bias
-  /// drift (temperature). Range > 0. Default 200 s.
-  double bias_forgetting_time = 200.0;
+  /// drift (temperature). Range > 0. Default 600 s.
+  double bias_forgetting_time = 600.0;
   /// Noise of the bias measurement from the tilt corrections in motion (1 sigma), deg/s. 0 disables
-  /// bias estimation in motion. Default 0.1.
-  double bias_sigma_motion = 0.1;
-  /// Noise of the bias measurement at rest (1 sigma), deg/s. Default 0.03.
-  double bias_sigma_rest = 0.03;
+  /// bias estimation in motion. Default 0.3.
+  double bias_sigma_motion = 0.3;
+  /// Noise of the bias measurement at rest (1 sigma), deg/s. Default 0.5.
+  double bias_sigma_rest = 0.5;
   /// The bias estimate is clipped to +- this, deg/s. Default 2.0.
   double bias_clip = 2.0;
 
   // --- Rest detection ------------------------------------------------------------------------
   /// Rest detection on. Default true.
   bool rest_detection = true;
-  /// Rest requires |gyro - its low-pass| below this, deg/s. Default 2.0.
-  double rest_th_gyr = 2.0;
-  /// Rest requires |acc - its low-pass| below this, m/s^2. Default 0.5.
-  double rest_th_acc = 0.5;
-  /// ... for at least this long, s. Default 1.5.
-  double rest_min_time = 1.5;
+  /// Rest requires |gyro - its low-pass| below this, deg/s. Default 4.5.
+  double rest_th_gyr = 4.5;
+  /// Rest requires |acc - its low-pass| below this, m/s^2. Default 1.1.
+  double rest_th_acc = 1.1;
+  /// ... for at least this long, s. Default 0.7.
+  double rest_min_time = 0.7;
   /// Time constant of the low-pass used by rest detection, s. Default 0.5.
   double rest_filter_tau = 0.5;
   /// At rest, hold the attitude (integrate no rotation) while the low-passed gyro is within
@@ -100,16 +102,16 @@ struct AttitudeParams {
   // --- Magnetic disturbance rejection -------------------------------------------------------
   /// Reject the magnetometer while the field is off its reference. Default true.
   bool mag_rejection = true;
-  /// Disturbed when ||B| - |B_ref|| > mag_norm_th * |B_ref|. Dimensionless. Default 0.1.
-  double mag_norm_th = 0.1;
-  /// ... or when the dip differs from the reference dip by more than this, deg. Default 10.
-  double mag_dip_th = 10.0;
-  /// The field must have been undisturbed this long before it is used again, s. Default 0.5.
-  double mag_min_undisturbed_time = 0.5;
-  /// Time constant of the reference field's slow adaptation while undisturbed, s. Default 20.
-  double mag_ref_tau = 20.0;
-  /// Time constant of the smoothing of the measured magnitude and dip, s. Default 0.05.
-  double mag_current_tau = 0.05;
+  /// Disturbed when ||B| - |B_ref|| > mag_norm_th * |B_ref|. Dimensionless. Default 0.2.
+  double mag_norm_th = 0.2;
+  /// ... or when the dip differs from the reference dip by more than this, deg. Default 7.
+  double mag_dip_th = 7.0;
+  /// The field must have been undisturbed this long before it is used again, s. Default 0.2.
+  double mag_min_undisturbed_time = 0.2;
+  /// Time constant of the reference field's slow adaptation while undisturbed, s. Default 30.
+  double mag_ref_tau = 30.0;
+  /// Time constant of the smoothing of the measured magnitude and dip, s. Default 0.01.
+  double mag_current_tau = 0.01;
   /// A different field that stays constant this long while the sensor moves becomes the new
   /// reference (the wearer walked somewhere else), s. Default 20.
   double mag_new_time = 20.0;
@@ -220,7 +222,6 @@ class AttitudeEstimator {
   void UpdateMag(Vec3 mag, Vec3 gyr, double dt);
   void MagDisturbance(Vec3 gyr, double dt);
   void SlowUpdate();
-  void KalmanUpdate(const double* H, int rows, const double* z, double r);
 
   AttitudeParams params_;
   AttitudeState s_{};
