@@ -79,6 +79,7 @@ void AttitudeParams::Validate() const {
   Require(bias_sigma_init > 0, "bias_sigma_init", "> 0 deg/s", bias_sigma_init);
   Require(bias_forgetting_time > 0, "bias_forgetting_time", "> 0 s", bias_forgetting_time);
   Require(bias_sigma_motion >= 0, "bias_sigma_motion", ">= 0 deg/s", bias_sigma_motion);
+  Require(bias_sigma_heading >= 0, "bias_sigma_heading", ">= 0 deg/s", bias_sigma_heading);
   Require(bias_sigma_rest > 0, "bias_sigma_rest", "> 0 deg/s", bias_sigma_rest);
   Require(bias_clip > 0, "bias_clip", "> 0 deg/s", bias_clip);
   Require(scale_sigma_init > 0 && scale_sigma_init < 0.5, "scale_sigma_init", "in (0, 0.5)", scale_sigma_init);
@@ -104,6 +105,7 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
   const double d2 = kDeg * kDeg;
   bias_var_init_ = params_.bias_sigma_init * params_.bias_sigma_init * d2;
   bias_var_motion_ = params_.bias_sigma_motion * params_.bias_sigma_motion * d2;
+  bias_var_heading_ = params_.bias_sigma_heading * params_.bias_sigma_heading * d2;
   bias_var_rest_ = params_.bias_sigma_rest * params_.bias_sigma_rest * d2;
   bias_clip_ = params_.bias_clip * kDeg;
   scale_var_init_ = params_.scale_sigma_init * params_.scale_sigma_init;
@@ -176,7 +178,7 @@ void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc) {
 // var(v) = r. M is a template parameter so that every loop has fixed bounds.
 namespace {
 template <int M>
-void KalmanUpdate6(double* P, const double* H, const double* z, double r, Vec3* bias, Vec3* gain) {
+void KalmanUpdate6(double* P, const double* H, const double* z, const double* r, Vec3* bias, Vec3* gain) {
   double PHt[6 * M];  // P H^T
   for (int i = 0; i < 6; ++i)
     for (int m = 0; m < M; ++m) {
@@ -187,7 +189,7 @@ void KalmanUpdate6(double* P, const double* H, const double* z, double r, Vec3* 
   double S[M * M];  // H P H^T + r I
   for (int a = 0; a < M; ++a)
     for (int b = 0; b < M; ++b) {
-      double v = a == b ? r : 0.0;
+      double v = a == b ? r[a] : 0.0;
       for (int j = 0; j < 6; ++j) v += H[6 * a + j] * PHt[M * j + b];
       S[M * a + b] = v;
     }
@@ -262,15 +264,18 @@ void AttitudeEstimator::SlowUpdate() {
       const double H[18] = {1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
       const Vec3 e = s_.rest_gyr_lp - s_.bias;
       const double z[3] = {e.x, e.y, e.z};
-      KalmanUpdate6<3>(s_.P, H, z, bias_var_rest_ / T, &s_.bias, &s_.gain);
-    } else if (bias_var_motion_ > 0 && !starting) {
-      // The tilt correction rate -c/T measures, in the tilt frame's horizontal plane, the error of
-      // the rate the integration used: e = (b_true - b) - diag(u) (gain_true - gain) / gain, seen
-      // through the low-passed rotation.
+      const double r[3] = {bias_var_rest_ / T, bias_var_rest_ / T, bias_var_rest_ / T};
+      KalmanUpdate6<3>(s_.P, H, z, r, &s_.bias, &s_.gain);
+    } else if (bias_var_motion_ > 0 && s_.acc_time > params_.tau_acc + 2.0 * s_.tau_eff) {
+      // In motion, once the tilt has settled from its start (before that, its convergence would
+      // read as bias). The tilt correction rate -c/T measures, in the tilt frame's horizontal
+      // plane, the error of the rate the integration used: e = (b_true - b) - diag(u) (gain_true -
+      // gain) / gain, seen through the low-passed rotation. While the field is trusted, the heading
+      // correction rate measures the vertical component the same way (row 2).
       double Rt[9];
       RowMajor(s_.q_tilt, Rt);
-      double H[12];
-      for (int m = 0; m < 2; ++m)
+      double H[18];
+      for (int m = 0; m < 3; ++m)
         for (int j = 0; j < 3; ++j) {
           double hb = 0, hs = 0;
           for (int l = 0; l < 3; ++l) {
@@ -280,8 +285,25 @@ void AttitudeEstimator::SlowUpdate() {
           H[6 * m + j] = hb;
           H[6 * m + 3 + j] = params_.scale_estimation ? -hs : 0.0;
         }
-      const double z[2] = {-s_.block_c[0] / T, -s_.block_c[1] / T};
-      KalmanUpdate6<2>(s_.P, H, z, bias_var_motion_ / T, &s_.bias, &s_.gain);
+      const double z[3] = {-s_.block_c[0] / T, -s_.block_c[1] / T, -s_.block_heading / T};
+      const double r[3] = {bias_var_motion_ / T, bias_var_motion_ / T, bias_var_heading_ / T};
+      // The heading row only in steady state: the field trusted without a break for tau_mag (the
+      // correction is not still recovering from a disturbance or the start), and the innovation
+      // within 3 sigma of what the bias uncertainty and the measurement noise allow.
+      bool heading = bias_var_heading_ > 0 && s_.block_heading_n == s_.block_n &&
+                     s_.mag_undisturbed_time > params_.tau_mag &&
+                     s_.mag_heading_gain_n * s_.c_dt > params_.tau_mag;
+      if (heading) {
+        double hph = r[2];
+        for (int i = 0; i < 6; ++i)
+          for (int j = 0; j < 6; ++j) hph += H[12 + i] * s_.P[6 * i + j] * H[12 + j];
+        heading = z[2] * z[2] < 9.0 * hph;
+      }
+      if (heading) {
+        KalmanUpdate6<3>(s_.P, H, z, r, &s_.bias, &s_.gain);
+      } else {
+        KalmanUpdate6<2>(s_.P, H, z, r, &s_.bias, &s_.gain);
+      }
     }
     s_.bias.x = std::clamp(s_.bias.x, -bias_clip_, bias_clip_);
     s_.bias.y = std::clamp(s_.bias.y, -bias_clip_, bias_clip_);
@@ -296,6 +318,8 @@ void AttitudeEstimator::SlowUpdate() {
   s_.block_q = Quat{0, 0, 0, 0};
   s_.block_u = {};
   s_.block_c[0] = s_.block_c[1] = 0;
+  s_.block_heading = 0;
+  s_.block_heading_n = 0;
   s_.block_w2_acc = {};
 }
 
@@ -330,9 +354,20 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
     flags_ |= kFlagMagDisturbed;
     return;
   }
-  // First-order heading correction; at start the running mean of the heading errors.
+  // First-order heading correction. At start the running mean of the heading errors, restarted at
+  // the end of the tilt's start phase: a tilt error before it (x tan(dip)) would stay in the mean.
+  if (s_.acc_time < params_.tau_acc) {
+    s_.mag_start_n += 1.0;  // mean over the tilt start phase
+  } else if (s_.mag_start_n > 0) {
+    // Tilt settled: the heading mean starts again, the start-phase mean counting as a quarter of
+    // its samples (a full restart would jump to the next single, noisy sample).
+    s_.mag_heading_gain_n = 0.25 * s_.mag_start_n;
+    s_.mag_start_n = 0;
+  }
   s_.mag_heading_gain_n += 1.0;
   const double k = std::max(s_.c_k_mag, 1.0 / s_.mag_heading_gain_n);
+  s_.block_heading += -k * err;
+  ++s_.block_heading_n;
   // q_heading has only w and z: the product with a z rotation is a 2D rotation of (w, z).
   const Quat r = RotZ(-k * err);
   s_.q_heading = {r.w * qh.w - r.z * qh.z, 0.0, 0.0, r.w * qh.z + r.z * qh.w};

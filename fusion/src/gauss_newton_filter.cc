@@ -73,9 +73,13 @@ Quat GaussNewtonFilter::CorrectionStep(const Quat& q, Vec3 h_B, Vec3 b_B, bool u
     const Vec3 eh = h_B - hp, eb = b_B - bp;
     e << eh.x, eh.y, eh.z, rho * eb.x, rho * eb.y, rho * eb.z;
     Eigen::Matrix3d S = J.topRows(rows).transpose() * J.topRows(rows);
-    // In 6D the rotation about the vertical is unobservable: S is singular along hp. A tiny ridge
-    // keeps that component of the step zero (J^T e has none) without touching the rest.
-    S += 1e-12 * Eigen::Matrix3d::Identity();
+    if (!use_mag) {
+      // 6D: the rotation about the vertical (hp) is unobservable, S is singular along hp. J^T e has
+      // no component there, so adding hp hp^T fixes that component of the step at zero and leaves
+      // the others exactly as they were (a ridge would amplify rounding noise along hp instead).
+      const Eigen::Vector3d n(hp.x, hp.y, hp.z);
+      S += n * n.transpose();
+    }
     const Eigen::Vector3d delta = S.ldlt().solve(J.topRows(rows).transpose() * e.head(rows));
     // Eq. 19: the tangent step is q (x) v with v = (0, delta/2).
     return q * Quat{0, 0.5 * delta.x(), 0.5 * delta.y(), 0.5 * delta.z()};
@@ -96,7 +100,12 @@ Quat GaussNewtonFilter::CorrectionStep(const Quat& q, Vec3 h_B, Vec3 b_B, bool u
   const Vec3 eh = h_B - hp, eb = b_B - bp;
   e << eh.x, eh.y, eh.z, rho * eb.x, rho * eb.y, rho * eb.z;
   Eigen::Matrix4d S = X.topRows(rows).transpose() * X.topRows(rows);
-  S += 1e-12 * Eigen::Matrix4d::Identity();
+  if (!use_mag) {
+    // 6D: the null direction is the tangent q (x) (0, hp), the rotation about the vertical.
+    const Quat nq = q * Quat{0, hp.x, hp.y, hp.z};
+    const Eigen::Vector4d n(nq.w, nq.x, nq.y, nq.z);
+    S += n * n.transpose();
+  }
   const Eigen::Vector4d dq = S.ldlt().solve(X.topRows(rows).transpose() * e.head(rows));
   return {dq(0), dq(1), dq(2), dq(3)};
 }
@@ -121,15 +130,16 @@ void GaussNewtonFilter::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   }
   const Vec3 h_B = (-1.0 / an) * acc;
   const Vec3 b_B = use_mag ? (1.0 / mn) * mag : Vec3{};
-  const Quat qdot = 0.5 * (q_NB_ * Quat{0, gyr.x, gyr.y, gyr.z});
   const double alpha = params_.gain * dt;  // Eq. 14
-  // Eq. 15; with more than one iteration the fit is refined about the updated estimate.
-  Quat dq = CorrectionStep(q_NB_, h_B, b_B, use_mag);
-  Quat q = q_NB_ + alpha * dq + dt * qdot;
-  for (int it = 1; it < params_.iterations; ++it) {
-    q = Normalized(q);
-    dq = CorrectionStep(q, h_B, b_B, use_mag);
+  // Eq. 15 with both terms at the time of the sample: the rate term first (forward Euler, Eq. 1),
+  // then the Gauss-Newton step (Eq. 11-13) about that prediction. Literally, with the step taken
+  // about q_n against the newer measurement, the estimate leads by |w| dt.
+  const Quat qdot = 0.5 * (q_NB_ * Quat{0, gyr.x, gyr.y, gyr.z});
+  Quat q = Normalized(q_NB_ + dt * qdot);
+  for (int it = 0; it < params_.iterations; ++it) {
+    const Quat dq = CorrectionStep(q, h_B, b_B, use_mag);
     q = q + alpha * dq;
+    if (it + 1 < params_.iterations) q = Normalized(q);
   }
   q_NB_ = Normalized(q);
 }

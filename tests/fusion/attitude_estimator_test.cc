@@ -103,15 +103,16 @@ TEST(AttitudeEstimator, InjectedGyroBiasIsEstimatedAtRest) {
 
 TEST(AttitudeEstimator, TenMinutesAtRestWithBiasedGyroDriftLessThanATenthDegree) {
   // 9D and 6D; 0.5 deg/s bias (drift 300 deg over 10 min if uncorrected). Drift is measured from
-  // 10 s (rest detected, bias known) to 600 s; in 6D the inclination must also stay within 0.1 deg.
+  // 30 s (rest detected, bias and heading settled) to 600 s, against the truth in 9D and against the
+  // estimate at 30 s in 6D (heading is free there); the inclination must stay within 0.1 deg.
   const Quat q = FromEulerZYX({-0.7, 0.1, 0.25});
   const auto s = testing::Generate(testing::Static(q), 0, 600, 100, MemsNoise(11, {0.5, -0.3, 0.4}));
   for (bool six_d : {false, true}) {
     AttitudeEstimator f;
     const auto r = RunFilter(&f, s, six_d);
-    const Quat q10 = r.q[1000];
+    const Quat q30 = r.q[3000];
     double worst = 0;
-    for (size_t i = 1000; i < r.q.size(); ++i) worst = std::max(worst, AngleDeg(r.q[i], six_d ? q10 : q));
+    for (size_t i = 3000; i < r.q.size(); ++i) worst = std::max(worst, AngleDeg(r.q[i], six_d ? q30 : q));
     EXPECT_LT(worst, 0.1) << (six_d ? "6D" : "9D");
     double h, inc;
     SplitError(r.q.back(), q, &h, &inc);
@@ -230,33 +231,51 @@ TEST(AttitudeEstimator, LinearAccelerationDoesNotTiltTheEstimate) {
   EXPECT_GT(worst_paper, 2.0) << "the paper's filter is expected to tilt with the acceleration";
 }
 
+// Stands still for `rest` seconds (as for the reference pose), then turns slowly about the vertical.
+std::vector<testing::Sample> RestThenTurn(double rest, double t_end, unsigned seed, Vec3 bias_deg) {
+  const Quat q0 = FromEulerZYX({0.0, 0.15, 0.1});
+  const double rate = 5 * kDeg;
+  testing::Trajectory tr{[=](double t) { return FromAxisAngle({0, 0, 1}, rate * std::max(0.0, t - rest)) * q0; },
+                         [=](double t) { return t <= rest ? Vec3{} : RotateInverse(q0, Vec3{0, 0, rate}); }};
+  return testing::Generate(tr, 0, t_end, 100, MemsNoise(seed, bias_deg));
+}
+
 TEST(AttitudeEstimator, MagnetDoesNotPullTheHeadingAndHeadingRecoversAfterwards) {
-  // Rotating slowly about the vertical; between 30 s and 60 s a magnet adds a field of 60% of the
-  // earth's along a fixed earth direction. Heading must stay within 1 deg during the disturbance
-  // (gyro only) and be back within 0.5 deg 10 s after it ends.
-  const auto tr = testing::ConstantRate(FromEulerZYX({0.0, 0.15, 0.1}), {0, 0, 1}, 5 * kDeg);
-  const Vec3 field = testing::EarthField();
+  // 10 s still, then turning slowly; between 40 s and 70 s a magnet adds a field of 60% of the
+  // earth's along a fixed direction. The heading stays within 1 deg during the disturbance (gyro
+  // only: residual bias x 30 s) and is back within 0.5 deg 10 s after it ends.
+  std::vector<testing::Sample> s = RestThenTurn(10, 100, 41, {0.2, 0.1, -0.2});
   const Vec3 magnet = 30.0 * Normalized(Vec3{0.2, 1.0, -0.3});
-  std::vector<testing::Sample> s = testing::Generate(tr, 0, 90, 100, MemsNoise(41, {0.2, 0.1, -0.2}), field);
   for (auto& x : s)
-    if (x.t >= 30 && x.t < 60) x.mag += RotateInverse(x.q_NB, magnet);
+    if (x.t >= 40 && x.t < 70) x.mag += RotateInverse(x.q_NB, magnet);
   AttitudeEstimator f;
-  const auto r = RunFilter(&f, s);
   double worst_during = 0, worst_after = 0;
   bool flagged = false;
   for (size_t i = 0; i < s.size(); ++i) {
+    f.Update(s[i].gyr, s[i].acc, s[i].mag, i ? 0.01 : 0.0);
     double h, inc;
-    SplitError(r.q[i], s[i].q_NB, &h, &inc);
-    if (s[i].t >= 30 && s[i].t < 60) worst_during = std::max(worst_during, h);
-    if (s[i].t >= 70) worst_after = std::max(worst_after, h);
+    SplitError(f.OrientationNed(), s[i].q_NB, &h, &inc);
+    if (s[i].t >= 40 && s[i].t < 70) worst_during = std::max(worst_during, h);
+    if (s[i].t >= 80) worst_after = std::max(worst_after, h);
+    if (s[i].t > 41 && s[i].t < 69) flagged |= f.mag_disturbed();
   }
-  // Re-run to look at the flag in the middle of the disturbance.
-  AttitudeEstimator g;
-  for (size_t i = 0; i < 4500; ++i) g.Update(s[i].gyr, s[i].acc, s[i].mag, i ? 0.01 : 0.0);
-  flagged = g.mag_disturbed();
   EXPECT_TRUE(flagged);
   EXPECT_LT(worst_during, 1.0);
   EXPECT_LT(worst_after, 0.5);
+}
+
+TEST(AttitudeEstimator, VerticalBiasIsLearnedFromTheHeadingWithoutRest) {
+  // Never still: the accelerometer cannot see a bias about the vertical, the heading corrections
+  // can. After 120 s of turning the vertical bias (0.3 deg/s) is known to within 0.1 deg/s and the
+  // heading error is well below the bias x tau_mag (4.8 deg) a filter without it would keep.
+  std::vector<testing::Sample> s = RestThenTurn(0, 120, 45, {0.0, 0.0, 0.3});
+  AttitudeEstimator f;
+  double h = 0, inc = 0;
+  for (size_t i = 0; i < s.size(); ++i) f.Update(s[i].gyr, s[i].acc, s[i].mag, i ? 0.01 : 0.0);
+  SplitError(f.OrientationNed(), s.back().q_NB, &h, &inc);
+  // The body z axis is nearly vertical here: the bias about it is the vertical bias.
+  EXPECT_NEAR(f.bias().z / kDeg, 0.3, 0.1);
+  EXPECT_LT(h, 1.5);
 }
 
 TEST(AttitudeEstimator, PermanentlyChangedFieldBecomesTheNewReference) {

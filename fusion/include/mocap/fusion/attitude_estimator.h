@@ -79,18 +79,25 @@ struct AttitudeParams {
   /// Noise of the bias measurement from the tilt corrections in motion (1 sigma), deg/s. 0 disables
   /// bias estimation in motion. Default 0.3.
   double bias_sigma_motion = 0.3;
-  /// Noise of the bias measurement at rest (1 sigma), deg/s. Default 0.5.
-  double bias_sigma_rest = 0.5;
+  /// Noise of the bias measurement from the heading corrections while the field is trusted
+  /// (1 sigma), deg/s: it observes the bias about the earth vertical, which the accelerometer cannot.
+  /// Weak by default: on real recordings the heading corrections also carry the magnetometer's
+  /// orientation-dependent calibration residue (BROAD 9D total: 1.82 deg without it, 1.91 with 1.0,
+  /// 2.05 with 0.3), but without it a wearer who never stands still keeps a vertical bias forever.
+  /// 0 disables. Default 1.0.
+  double bias_sigma_heading = 1.0;
+  /// Noise of the bias measurement at rest (1 sigma), deg/s. Default 0.1.
+  double bias_sigma_rest = 0.1;
   /// The bias estimate is clipped to +- this, deg/s. Default 2.0.
   double bias_clip = 2.0;
 
   // --- Rest detection ------------------------------------------------------------------------
   /// Rest detection on. Default true.
   bool rest_detection = true;
-  /// Rest requires |gyro - its low-pass| below this, deg/s. Default 4.5.
-  double rest_th_gyr = 4.5;
-  /// Rest requires |acc - its low-pass| below this, m/s^2. Default 1.1.
-  double rest_th_acc = 1.1;
+  /// Rest requires |gyro - its low-pass| below this, deg/s. Default 2.
+  double rest_th_gyr = 2.0;
+  /// Rest requires |acc - its low-pass| below this, m/s^2. Default 0.5.
+  double rest_th_acc = 0.5;
   /// ... for at least this long, s. Default 0.7.
   double rest_min_time = 0.7;
   /// Time constant of the low-pass used by rest detection, s. Default 0.5.
@@ -147,6 +154,8 @@ struct AttitudeState {
   Quat block_q;                    // sum of q_IB
   Vec3 block_u;                    // sum of the bias-corrected gyro, rad/s
   double block_c[2];               // sum of the tilt correction angles (x, y), rad
+  double block_heading;            // sum of the heading corrections, rad
+  int block_heading_n;             // samples with a heading correction in the block
   Vec3 block_w2_acc;               // (sum |w|^2, sum |a_lin|^2, unused)
   Vec3 block_gyr_last;             // corrected rate of the last sample, rad/s
   int block_mag_n;                 // magnetometer samples in the block
@@ -164,6 +173,7 @@ struct AttitudeState {
   double mag_undisturbed_time;
   double mag_time;           // s of valid magnetometer data seen
   double mag_heading_gain_n; // samples used so far for the heading average at start
+  double mag_start_n;        // samples of that average during the tilt start phase
   bool mag_ref_valid;
   bool mag_disturbed;
   bool initialised;
@@ -227,7 +237,7 @@ class AttitudeEstimator {
   AttitudeState s_{};
   uint32_t flags_ = 0;
   // Derived once from params_ (units converted).
-  double bias_var_init_, bias_var_motion_, bias_var_rest_, bias_clip_, scale_var_init_;
+  double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_, scale_var_init_;
   double acc_adapt_gyr_, acc_adapt_acc_;
   double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_;
 };

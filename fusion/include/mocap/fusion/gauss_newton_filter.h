@@ -12,8 +12,10 @@
 //
 // Notes on the equations (see shared/FILTER_NOTES.md): the accelerometer measures specific force, so
 // h = -a/|a|; the full form uses q* (not q^-1) in y(q) so that X has full rank 4 (y scales with |q|^2).
-// The rate term uses the gyro sample of the current step over dt, and the output is the estimate at
-// the time of that sample (no one-step lead).
+// Eq. 15 is applied predict-then-correct: the rate term with the gyro sample of this step over dt,
+// then the Gauss-Newton step about that prediction against this step's accelerometer and
+// magnetometer, so the output is the estimate at the time of the sample. (Literally, both terms at
+// q_n, the estimate leads by |w| dt: 0.45 deg at 90 deg/s and 200 Hz.)
 #include "mocap/common/quat.h"
 #include "mocap/fusion/earth_frame.h"
 
