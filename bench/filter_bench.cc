@@ -68,6 +68,36 @@ const std::vector<In>& Inputs() {
   return v;
 }
 
+// Cost reference: a fixed-gain, Mahony-style complementary filter (proportional-integral
+// feedback of the cross products between measured and predicted gravity and field directions),
+// the cost class of the fastest public AHRS filters. Written here from the method's equations
+// for timing only; it is not one of mocap's filters.
+class ReferenceComplementary {
+ public:
+  void Update(Vec3 g, Vec3 a, Vec3 m, double dt) {
+    const double an = Norm(a);
+    if (an == 0) return;
+    a = a / an;
+    const Vec3 v = RotateInverse(q_, {0, 0, -1});  // predicted specific-force direction (NED up)
+    Vec3 e = Cross(a, v);
+    if (IsFinite(m)) {
+      const Vec3 mu = Normalized(m);
+      const Vec3 h = Rotate(q_, mu);
+      const Vec3 b{std::sqrt(h.x * h.x + h.y * h.y), 0.0, h.z};
+      e += Cross(mu, RotateInverse(q_, b));
+    }
+    integral_ += (ki_ * dt) * e;
+    const Vec3 w = g + kp_ * e + integral_;
+    q_ = q_ + (0.5 * dt) * (q_ * Quat{0, w.x, w.y, w.z});
+    q_ = Normalized(q_);
+  }
+
+ private:
+  Quat q_;
+  Vec3 integral_;
+  double kp_ = 1.0, ki_ = 0.01;
+};
+
 template <class F>
 void Loop(benchmark::State& state, F& f, bool six_d) {
   const auto& in = Inputs();
@@ -103,6 +133,12 @@ void BM_PaperFull9D(benchmark::State& s) {
 
 }  // namespace
 
+void BM_Reference9D(benchmark::State& s) {
+  ReferenceComplementary f;
+  Loop(s, f, false);
+}
+
+BENCHMARK(BM_Reference9D);
 BENCHMARK(BM_Estimator9D);
 BENCHMARK(BM_Estimator6D);
 BENCHMARK(BM_PaperReduced9D);

@@ -4,11 +4,13 @@
 
 namespace mocap::fusion {
 
-void AddFilterFlags(FlagParser* p, FilterOptions* o) {
+void AddFilterFlags(FlagParser* p, FilterOptions* o, bool io_flags) {
   p->AddString("filter", 0, &o->filter, "NAME",
                "mocap (the product estimator) or paper (the seed paper's Gauss-Newton filter)");
-  p->AddString("frame", 0, &o->frame, "NED|ENU", "earth frame of the output quaternion");
-  p->AddBool("6d", 0, &o->six_d, "ignore the magnetometer (gyro + accelerometer only)");
+  if (io_flags) {
+    p->AddString("frame", 0, &o->frame, "NED|ENU", "earth frame of the output quaternion");
+    p->AddBool("6d", 0, &o->six_d, "ignore the magnetometer (gyro + accelerometer only)");
+  }
   p->AddCustom("param", 'p', "NAME=VALUE", "set a mocap filter parameter (repeatable; list below)",
                [o](const std::string& kv) {
                  const size_t eq = kv.find('=');

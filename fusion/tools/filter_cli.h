@@ -17,7 +17,9 @@ struct FilterOptions {
   std::string form = "reduced";
 };
 
-void AddFilterFlags(FlagParser* parser, FilterOptions* o);
+/// io_flags: also --frame and --6d (tools that choose the frame and the magnetometer themselves
+/// leave them out).
+void AddFilterFlags(FlagParser* parser, FilterOptions* o, bool io_flags = true);
 /// Validates (throws FlagError / std::invalid_argument with the flag or parameter name).
 FilterKind ResolveKind(const FilterOptions& o);
 EarthFrame ResolveFrame(const FilterOptions& o);

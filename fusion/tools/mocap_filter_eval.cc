@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
   flags.AddString("png", 0, &png, "FILE", "error-over-time picture ('' = none)");
   flags.AddString("json", 0, &json, "FILE", "also write the figures as JSON");
   flags.AddInt("threads", 'j', &threads, "trials evaluated in parallel");
-  fusion::AddFilterFlags(&flags, &fo);
+  fusion::AddFilterFlags(&flags, &fo, /*io_flags=*/false);
   flags.AddBool("help", 'h', &help, "show this help");
   flags.SetEpilog(fusion::FilterFlagsEpilog());
   std::vector<Trial> trials;
