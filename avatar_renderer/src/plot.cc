@@ -65,7 +65,7 @@ cv::Mat PlotSeries(const std::vector<Series>& series, const PlotOptions& o, int 
   for (const auto& s : series) {
     std::vector<cv::Point> pts;
     auto flush = [&] {
-      if (pts.size() > 1) cv::polylines(roi, pts, false, s.color, 1, cv::LINE_AA);
+      if (pts.size() > 1) cv::polylines(roi, pts, false, s.color, s.thickness, cv::LINE_AA);
       pts.clear();
     };
     // Decimate to about 2 points per pixel column (min/max kept) so long series stay light.

@@ -226,11 +226,15 @@ int main(int argc, char** argv) {
   if (!png.empty()) {
     std::vector<cv::Mat> panels;
     for (const auto& tr : trials) {
+      // 6D inclination first and wide: where it equals the 9D one (the mocap filter's magnetometer
+      // only turns about the vertical) the 9D line runs on top of it.
+      render::Series inc6{tr.t, {}, cv::Scalar(150, 150, 255), "6D incl.", 3};
       render::Series tot{tr.t, {}, cv::Scalar(200, 90, 20), "9D total"};
-      render::Series inc{tr.t, {}, cv::Scalar(40, 160, 40), "9D incl."};
-      render::Series inc6{tr.t, {}, cv::Scalar(30, 30, 220), "6D incl."};
+      render::Series head{tr.t, {}, cv::Scalar(0, 150, 230), "9D heading"};
+      render::Series inc{tr.t, {}, cv::Scalar(40, 140, 40), "9D incl."};
       for (size_t i = 0; i < tr.t.size(); ++i) {
         tot.y.push_back(tr.err9[i].total * kRad2Deg);
+        head.y.push_back(tr.err9[i].heading * kRad2Deg);
         inc.y.push_back(tr.err9[i].inclination * kRad2Deg);
         inc6.y.push_back(tr.err6[i].inclination * kRad2Deg);
       }
@@ -250,9 +254,9 @@ int main(int argc, char** argv) {
         po.shaded_x.push_back({tr.t[i], tr.t[j - 1]});
         i = j;
       }
-      panels.push_back(render::PlotSeries({tot, inc, inc6}, po, 640, 260));
+      panels.push_back(render::PlotSeries({inc6, tot, head, inc}, po, 640, 260));
     }
-    const cv::Mat img = render::Tile(panels, 2);
+    const cv::Mat img = render::Tile(panels, panels.size() > 1 ? 2 : 1);
     if (!cv::imwrite(png, img)) {
       std::cerr << "mocap-filter-eval: cannot write " << png << "\n";
       return 1;

@@ -11,6 +11,7 @@ struct Series {
   std::vector<double> x, y;  // NaN y values break the line
   cv::Scalar color{0, 0, 0};  // BGR
   std::string label;
+  int thickness = 1;  // pixels
 };
 
 struct PlotOptions {
