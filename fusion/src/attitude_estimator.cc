@@ -348,8 +348,15 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
   const Quat& qh = s_.q_heading;  // (c, 0, 0, s): cos(d) = c^2 - s^2, sin(d) = 2cs
   const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
   const double nx = cd * m_T.x - sd * m_T.y, ny = sd * m_T.x + cd * m_T.y;
-  // atan2 only for large errors; below 0.05 rad ny/nx is exact to 0.1% of the error.
-  const double err = (nx > 0 && std::fabs(ny) < 0.05 * nx) ? ny / nx : std::atan2(ny, nx);
+  // atan2 only for large errors: for |ny/nx| < 0.4 (22 deg) the odd series of atan to x^9 is
+  // exact to x^11/11 < 4e-6 rad, and odd, so it adds no bias to the heading.
+  double err;
+  if (nx > 0 && std::fabs(ny) < 0.4 * nx) {
+    const double x = ny / nx, x2 = x * x;
+    err = x * (1.0 + x2 * (-1.0 / 3 + x2 * (1.0 / 5 + x2 * (-1.0 / 7 + x2 * (1.0 / 9)))));
+  } else {
+    err = std::atan2(ny, nx);
+  }
   if (mag_heading_th_ > 0 && s_.mag_heading_gain_n * dt > params_.tau_mag && std::fabs(err) > mag_heading_th_) {
     flags_ |= kFlagMagDisturbed;
     return;
