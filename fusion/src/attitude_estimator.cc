@@ -157,7 +157,6 @@ void AttitudeEstimator::Coefficients(double dt) {
   s_.c_dt = dt;
   s_.c_k_rest = dt / (params_.rest_filter_tau + dt);
   s_.c_k_mag = dt / (params_.tau_mag + dt);
-  s_.c_k_act = dt / (params_.acc_adapt_tau + dt);
 }
 
 void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc) {
@@ -218,7 +217,7 @@ void AttitudeEstimator::SlowUpdate() {
   const double inv_n = 1.0 / s_.block_n;
   // Tilt time-constant adaptation from the block's RMS rotation rate and linear acceleration.
   {
-    const double w2 = s_.block_w2_acc.x * inv_n, a2 = s_.block_w2_acc.y * inv_n;
+    const double w2 = s_.block_w2 * inv_n, a2 = s_.block_a2 * inv_n;
     const double k = T / (params_.acc_adapt_tau + T);
     Lp(s_.act_gyr2, w2, k);
     Lp(s_.act_acc2, a2, k);
@@ -320,7 +319,7 @@ void AttitudeEstimator::SlowUpdate() {
   s_.block_c[0] = s_.block_c[1] = 0;
   s_.block_heading = 0;
   s_.block_heading_n = 0;
-  s_.block_w2_acc = {};
+  s_.block_w2 = s_.block_a2 = 0;
 }
 
 void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
@@ -545,8 +544,8 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   // 5. Block sums for the slow update (adaptation, bias and gain). The block is short (kSlowEvery
   // samples), so the rotation and the rate are averaged separately and multiplied once per block.
   const Vec3 lin = a_I - s_.acc_lp2;
-  s_.block_w2_acc.x += Dot(w, w);
-  s_.block_w2_acc.y += Dot(lin, lin);
+  s_.block_w2 += Dot(w, w);
+  s_.block_a2 += Dot(lin, lin);
   s_.block_q = s_.block_q + s_.q_IB;
   s_.block_u += u;
   s_.block_gyr_last = w;

@@ -3,24 +3,16 @@
 namespace mocap::fusion {
 namespace {
 
-class EstimatorAdapter final : public OrientationFilter {
+// Any filter with Update(gyr, acc, mag, dt) and Orientation() behind the common interface.
+template <class Filter, class Params>
+class Adapter final : public OrientationFilter {
  public:
-  explicit EstimatorAdapter(const AttitudeParams& p) : f_(p) {}
+  explicit Adapter(const Params& p) : f_(p) {}
   void Update(Vec3 g, Vec3 a, Vec3 m, double dt) override { f_.Update(g, a, m, dt); }
   Quat Orientation() const override { return f_.Orientation(); }
 
  private:
-  AttitudeEstimator f_;
-};
-
-class GaussNewtonAdapter final : public OrientationFilter {
- public:
-  explicit GaussNewtonAdapter(const GaussNewtonParams& p) : f_(p) {}
-  void Update(Vec3 g, Vec3 a, Vec3 m, double dt) override { f_.Update(g, a, m, dt); }
-  Quat Orientation() const override { return f_.Orientation(); }
-
- private:
-  GaussNewtonFilter f_;
+  Filter f_;
 };
 
 }  // namespace
@@ -38,11 +30,11 @@ std::unique_ptr<OrientationFilter> MakeFilter(FilterKind kind, const AttitudePar
   if (kind == FilterKind::kGaussNewton) {
     GaussNewtonParams p = gauss_newton;
     p.frame = frame;
-    return std::make_unique<GaussNewtonAdapter>(p);
+    return std::make_unique<Adapter<GaussNewtonFilter, GaussNewtonParams>>(p);
   }
   AttitudeParams p = attitude;
   p.frame = frame;
-  return std::make_unique<EstimatorAdapter>(p);
+  return std::make_unique<Adapter<AttitudeEstimator, AttitudeParams>>(p);
 }
 
 }  // namespace mocap::fusion

@@ -17,15 +17,18 @@
 // from gyro and accelerometer deviation) the low-passed gyro measures the bias directly, and the
 // attitude is held (zero-rate update: no angle random walk at rest). In motion the tilt corrections
 // measure the error of the rate the gyro integration used, in the earth's horizontal plane; through
-// the low-passed rotation (and rotation times rate) they observe bias and scale. Low-cost MEMS gyros
-// have scale errors of 0.2-3%; uncorrected, every fast turn tilts the estimate.
-// Cost: the Kalman filter and the adaptation run every kSlowEvery samples on block averages.
+// the low-passed rotation (and rotation times rate) they observe bias and scale; while the field is
+// trusted, the heading corrections observe the bias about the vertical. Low-cost MEMS gyros have
+// scale errors of 0.2-3%; uncorrected, every fast turn tilts the estimate.
+// Cost: the Kalman filter, the tilt time-constant adaptation and the magnetic disturbance test run
+// every kSlowEvery samples on block sums.
 //
-// Fast initialisation: the first sample gives the attitude (TRIAD); the low-pass filters average the
-// samples received so far until their time constant has passed, so the estimate is the best average,
-// not a slow exponential start.
+// Fast initialisation: the first sample gives the attitude (TRIAD); the low-pass filters and the
+// heading average the samples received so far until their time constants have passed, so the
+// estimate is the best average, not a slow exponential start.
 // 6D: pass a NaN magnetometer; the heading then changes only with the residual gyro bias.
-// Variable dt: every step takes its own dt (seconds). State(): save/restore bit-exactly.
+// Variable dt: every step takes its own dt (seconds). state()/set_state(): save/restore bit-exactly.
+// See fusion/README.md for the measured accuracy and every parameter.
 #include <cstdint>
 
 #include "mocap/common/quat.h"
@@ -156,7 +159,8 @@ struct AttitudeState {
   double block_c[2];               // sum of the tilt correction angles (x, y), rad
   double block_heading;            // sum of the heading corrections, rad
   int block_heading_n;             // samples with a heading correction in the block
-  Vec3 block_w2_acc;               // (sum |w|^2, sum |a_lin|^2, unused)
+  double block_w2;                 // sum |w|^2, (rad/s)^2
+  double block_a2;                 // sum |a_lin|^2, (m/s^2)^2
   Vec3 block_gyr_last;             // corrected rate of the last sample, rad/s
   int block_mag_n;                 // magnetometer samples in the block
   Vec3 mag_last_T;                 // last field sample in the tilt frame
@@ -180,7 +184,7 @@ struct AttitudeState {
   int64_t samples;
   int64_t skipped;
   // coefficients cached for the last dt (recomputed when dt changes)
-  double c_dt, c_k_rest, c_k_mag, c_k_act;
+  double c_dt, c_k_rest, c_k_mag;
 };
 
 /// Status bits of the last update (segment_orientation_t.FLAG_* use the same values).
