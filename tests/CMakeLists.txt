@@ -28,3 +28,7 @@ target_compile_definitions(mocap_fusion_tests PRIVATE
 mocap_test(mocap_tools_tests SOURCES tools/mocap_filter_cli_test.cc DEPS mocap::common ZLIB::ZLIB)
 target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_FILE:mocap-filter>")
 add_dependencies(mocap_tools_tests mocap-filter)
+
+mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc
+  DEPS mocap::sensor mocap::io)
+target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")

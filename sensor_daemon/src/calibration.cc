@@ -1,0 +1,157 @@
+#include "mocap/sensor/calibration.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+namespace mocap::sensor {
+namespace {
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+  return s;
+}
+
+std::vector<double> Numbers(std::string_view v, size_t n, const std::string& where) {
+  std::vector<double> out;
+  while (true) {
+    v = Trim(v);
+    if (v.empty()) break;
+    size_t e = 0;
+    while (e < v.size() && !std::isspace(static_cast<unsigned char>(v[e]))) ++e;
+    double d = 0;
+    const auto r = std::from_chars(v.data(), v.data() + e, d);
+    if (r.ec != std::errc() || r.ptr != v.data() + e)
+      throw std::invalid_argument(where + ": '" + std::string(v.substr(0, e)) + "' is not a number");
+    out.push_back(d);
+    v.remove_prefix(e);
+  }
+  if (out.size() != n)
+    throw std::invalid_argument(where + ": expected " + std::to_string(n) + " numbers, got " +
+                                std::to_string(out.size()));
+  return out;
+}
+
+double Det(const Mat3& M) {
+  const auto& m = M.m;
+  return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+         m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+}
+
+std::string Fmt(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+std::string Fmt(Vec3 v) { return Fmt(v.x) + " " + Fmt(v.y) + " " + Fmt(v.z); }
+std::string Fmt(const Mat3& M) {
+  std::string s;
+  for (int r = 0; r < 3; ++r) {
+    if (r) s += "  ";
+    s += Fmt(M.m[r][0]) + " " + Fmt(M.m[r][1]) + " " + Fmt(M.m[r][2]);
+  }
+  return s;
+}
+
+}  // namespace
+
+Vec3 TriadCalibration::Apply(Vec3 nominal) const { return matrix * (nominal - offset); }
+Vec3 TriadCalibration::Apply(const int32_t c[3]) const {
+  return Apply(Vec3{lsb * c[0], lsb * c[1], lsb * c[2]});
+}
+
+Calibration Calibration::Nominal(const CountScale& lsb, const std::string& id) {
+  Calibration c;
+  c.sensor_id = id;
+  c.gyro.lsb = lsb.gyro;
+  c.accel.lsb = lsb.accel;
+  c.mag.lsb = lsb.mag;
+  return c;
+}
+
+std::string FormatCalibration(const Calibration& c) {
+  std::ostringstream o;
+  o << "# mocap sensor calibration. calibrated = matrix * (counts * lsb - offset)\n";
+  o << "format = mocap-calibration-1\n";
+  o << "sensor_id = " << c.sensor_id << "\n";
+  auto triad = [&](const char* name, const TriadCalibration& t, const char* unit) {
+    o << name << ".lsb = " << Fmt(t.lsb) << "    # " << unit << " per count\n";
+    o << name << ".offset = " << Fmt(t.offset) << "    # " << unit << "\n";
+    o << name << ".matrix = " << Fmt(t.matrix) << "\n";
+  };
+  triad("gyro", c.gyro, "rad/s");
+  triad("accel", c.accel, "m/s^2");
+  o << "mag.present = " << (c.mag_present ? "true" : "false") << "\n";
+  triad("mag", c.mag, "uT");
+  if (std::isfinite(c.field_strength_uT)) o << "field.strength_uT = " << Fmt(c.field_strength_uT) << "\n";
+  if (std::isfinite(c.field_dip_deg)) o << "field.dip_deg = " << Fmt(c.field_dip_deg) << "\n";
+  for (const auto& [k, v] : c.quality) o << "quality." << k << " = " << v << "\n";
+  return o.str();
+}
+
+Calibration ParseCalibration(std::string_view text, const std::string& src) {
+  Calibration c;
+  std::set<std::string> seen;
+  int line_no = 0;
+  while (!text.empty()) {
+    const size_t nl = text.find('\n');
+    std::string_view line = text.substr(0, nl);
+    text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
+    ++line_no;
+    const size_t hash = line.find('#');
+    if (hash != std::string_view::npos) line = line.substr(0, hash);
+    line = Trim(line);
+    if (line.empty()) continue;
+    const size_t eq = line.find('=');
+    const std::string where = src + ":" + std::to_string(line_no);
+    if (eq == std::string_view::npos) throw std::invalid_argument(where + ": expected 'key = value'");
+    const std::string key(Trim(line.substr(0, eq)));
+    const std::string_view val = Trim(line.substr(eq + 1));
+    const std::string kw = where + ": " + key;
+    if (!seen.insert(key).second) throw std::invalid_argument(kw + " given twice");
+    auto triad = [&](TriadCalibration& t, const std::string& prefix) -> bool {
+      if (key == prefix + ".lsb") {
+        t.lsb = Numbers(val, 1, kw)[0];
+        if (!(t.lsb > 0)) throw std::invalid_argument(kw + " must be > 0");
+      } else if (key == prefix + ".offset") {
+        const auto v = Numbers(val, 3, kw);
+        t.offset = {v[0], v[1], v[2]};
+      } else if (key == prefix + ".matrix") {
+        const auto v = Numbers(val, 9, kw);
+        for (int i = 0; i < 9; ++i) t.matrix.m[i / 3][i % 3] = v[i];
+        if (std::fabs(Det(t.matrix)) < 1e-6) throw std::invalid_argument(kw + " is singular");
+      } else {
+        return false;
+      }
+      return true;
+    };
+    if (key == "format") {
+      if (val != "mocap-calibration-1")
+        throw std::invalid_argument(kw + ": unknown format '" + std::string(val) + "'");
+    } else if (key == "sensor_id") {
+      c.sensor_id = std::string(val);
+    } else if (key == "mag.present") {
+      if (val != "true" && val != "false") throw std::invalid_argument(kw + " must be true or false");
+      c.mag_present = val == "true";
+    } else if (key == "field.strength_uT") {
+      c.field_strength_uT = Numbers(val, 1, kw)[0];
+    } else if (key == "field.dip_deg") {
+      c.field_dip_deg = Numbers(val, 1, kw)[0];
+    } else if (key.rfind("quality.", 0) == 0) {
+      c.quality[key.substr(8)] = std::string(val);
+    } else if (!triad(c.gyro, "gyro") && !triad(c.accel, "accel") && !triad(c.mag, "mag")) {
+      throw std::invalid_argument(kw + ": unknown key");
+    }
+  }
+  for (const char* k : {"format", "gyro.lsb", "accel.lsb"})
+    if (!seen.count(k)) throw std::invalid_argument(src + ": missing key " + k);
+  if (c.mag_present && !seen.count("mag.lsb")) throw std::invalid_argument(src + ": missing key mag.lsb");
+  return c;
+}
+
+}  // namespace mocap::sensor
