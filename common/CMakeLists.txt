@@ -4,7 +4,8 @@ mocap_library(common SOURCES
   src/segments.cc
   src/channels.cc
   src/csv.cc
-  src/flags.cc)
+  src/flags.cc
+  src/key_value.cc)
 
 # mocap::io: file helpers for the executables (gzip-transparent line reader). Libraries of the
 # product do not link it.

@@ -12,3 +12,16 @@ mocap_library(sensor SOURCES
   src/mag_flip_detector.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
+
+# The daemon's parts (I/O: files, serial ports, clocks) as a library for the daemon and its tests.
+add_library(mocap_sensord_lib STATIC app/sensord.cc)
+target_link_libraries(mocap_sensord_lib PUBLIC mocap::sensor mocap::io mocap::common)
+target_include_directories(mocap_sensord_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/app)
+target_compile_definitions(mocap_sensord_lib PRIVATE
+  MOCAP_SOURCE_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  MOCAP_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mocap")
+mocap_warnings(mocap_sensord_lib)
+
+mocap_executable(mocap-sensord SOURCES app/mocap_sensord.cc
+  DEPS mocap_sensord_lib mocap::lcmtypes Threads::Threads)
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mocap)

@@ -4,6 +4,32 @@
 
 namespace mocap {
 
+Mat3 operator*(const Mat3& a, const Mat3& b) {
+  Mat3 r;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r.m[i][j] = a.m[i][0] * b.m[0][j] + a.m[i][1] * b.m[1][j] + a.m[i][2] * b.m[2][j];
+  return r;
+}
+
+double Determinant(const Mat3& M) {
+  const auto& a = M.m;
+  return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+         a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+}
+
+Mat3 Inverse(const Mat3& M) {
+  const auto& a = M.m;
+  const double id = 1.0 / Determinant(M);
+  Mat3 r;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      // (adjugate)_ij = cofactor_ji
+      const int r1 = (j + 1) % 3, r2 = (j + 2) % 3, c1 = (i + 1) % 3, c2 = (i + 2) % 3;
+      r.m[i][j] = (a[r1][c1] * a[r2][c2] - a[r1][c2] * a[r2][c1]) * id;
+    }
+  return r;
+}
+
 Mat3 ToRotationMatrix(const Quat& q) {
   const double w = q.w, x = q.x, y = q.y, z = q.z;
   Mat3 R;

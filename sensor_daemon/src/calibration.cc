@@ -37,12 +37,6 @@ std::vector<double> Numbers(std::string_view v, size_t n, const std::string& whe
   return out;
 }
 
-double Det(const Mat3& M) {
-  const auto& m = M.m;
-  return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
-         m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-}
-
 std::string Fmt(double v) {
   char b[40];
   std::snprintf(b, sizeof b, "%.10g", v);
@@ -124,7 +118,7 @@ Calibration ParseCalibration(std::string_view text, const std::string& src) {
       } else if (key == prefix + ".matrix") {
         const auto v = Numbers(val, 9, kw);
         for (int i = 0; i < 9; ++i) t.matrix.m[i / 3][i % 3] = v[i];
-        if (std::fabs(Det(t.matrix)) < 1e-6) throw std::invalid_argument(kw + " is singular");
+        if (std::fabs(Determinant(t.matrix)) < 1e-6) throw std::invalid_argument(kw + " is singular");
       } else {
         return false;
       }

@@ -8,11 +8,40 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kG = 9.80665;
 
-Vec3 Symmetric(const Vec3& diag, const Vec3& off, Vec3 x) {
-  return {diag.x * x.x + off.x * x.y + off.y * x.z, off.x * x.x + diag.y * x.y + off.z * x.z,
-          off.y * x.x + off.z * x.y + diag.z * x.z};
-}
 }  // namespace
+
+Mat3 TriadErrors::Sensitivity() const {
+  Mat3 C;
+  const double s[3] = {1 + scale.x, 1 + scale.y, 1 + scale.z};
+  const double m[3][3] = {{1, misalignment.x, misalignment.y},
+                          {misalignment.x, 1, misalignment.z},
+                          {misalignment.y, misalignment.z, 1}};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) C.m[r][c] = m[r][c] * s[c];
+  return C;
+}
+
+Mat3 ErrorModel::SoftIron() const {
+  Mat3 W;
+  W.m[0][0] = soft_iron_diag.x, W.m[1][1] = soft_iron_diag.y, W.m[2][2] = soft_iron_diag.z;
+  W.m[0][1] = W.m[1][0] = soft_iron_off.x;
+  W.m[0][2] = W.m[2][0] = soft_iron_off.y;
+  W.m[1][2] = W.m[2][1] = soft_iron_off.z;
+  return W;
+}
+
+ErrorModel::Inverse ErrorModel::ExactInverse() const {
+  // gyro/accel: reading = C x + o. Magnetometer: reading = C_m (W B + h) + o_m.
+  Inverse inv;
+  inv.gyro = mocap::Inverse(gyro.Sensitivity());
+  inv.gyro_offset = gyro.offset;
+  inv.accel = mocap::Inverse(accel.Sensitivity());
+  inv.accel_offset = accel.offset;
+  const Mat3 Cm = mag.Sensitivity();
+  inv.mag = mocap::Inverse(Cm * SoftIron());
+  inv.mag_offset = Cm * hard_iron + mag.offset;
+  return inv;
+}
 
 int32_t ToCounts(double value, double lsb, bool* saturated) {
   const double c = std::nearbyint(value / lsb);
@@ -60,8 +89,7 @@ Vec3 ErrorGenerator::Apply(const TriadErrors& e, Vec3 x, Vec3* walk, double dt, 
     const double s = e.bias_walk * std::sqrt(dt);
     *walk += Vec3{s * n01_(rng_), s * n01_(rng_), s * n01_(rng_)};
   }
-  const Vec3 sx{(1 + e.scale.x) * x.x, (1 + e.scale.y) * x.y, (1 + e.scale.z) * x.z};
-  Vec3 y = Symmetric({1, 1, 1}, e.misalignment, sx) + e.offset + *walk;
+  Vec3 y = e.Sensitivity() * x + e.offset + *walk;
   if (e.noise_density > 0) {
     const double s = e.noise_density * std::sqrt(0.5 * rate_hz);
     y += Vec3{s * n01_(rng_), s * n01_(rng_), s * n01_(rng_)};
@@ -88,7 +116,7 @@ RawSample ErrorGenerator::Read(int64_t t_us, Vec3 gyro, Vec3 f, Vec3 field, doub
   }
   // An upset field flips the permalloy film's magnetisation: the sensitivity inverts until set/reset.
   if (Norm(field) > model_.flip_threshold_uT) flipped_ = true;
-  Vec3 b = Symmetric(model_.soft_iron_diag, model_.soft_iron_off, field);
+  Vec3 b = model_.SoftIron() * field;
   if (flipped_) b = -1.0 * b;
   b += model_.hard_iron;
   const Vec3 m = Apply(model_.mag, b, &walk_mag_, dt, rate_hz);

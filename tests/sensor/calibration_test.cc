@@ -33,17 +33,7 @@ Outcome RunSession(const Motion& motion, const SimulatorConfig& cfg, ProcedureOp
   return o;
 }
 
-// The sensitivity the simulator applies to a triad (reading = C x + offset): C = M S.
-Mat3 Sensitivity(const TriadErrors& e) {
-  Mat3 C;
-  const double s[3] = {1 + e.scale.x, 1 + e.scale.y, 1 + e.scale.z};
-  const double m[3][3] = {{1, e.misalignment.x, e.misalignment.y},
-                          {e.misalignment.x, 1, e.misalignment.z},
-                          {e.misalignment.y, e.misalignment.z, 1}};
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) C.m[r][c] = m[r][c] * s[c];
-  return C;
-}
+Mat3 Sensitivity(const TriadErrors& e) { return e.Sensitivity(); }
 
 // max |(cal.matrix * C) - I|: the residual scale/misalignment after calibration.
 double ResidualScale(const TriadCalibration& cal, const Mat3& C) {

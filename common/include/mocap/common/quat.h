@@ -134,6 +134,11 @@ struct Mat3 {
             m[2][0] * v.x + m[2][1] * v.y + m[2][2] * v.z};
   }
 };
+Mat3 operator*(const Mat3& a, const Mat3& b);
+double Determinant(const Mat3& m);
+/// Inverse by cofactors; the caller checks Determinant() first where it may be singular.
+Mat3 Inverse(const Mat3& m);
+
 Mat3 ToRotationMatrix(const Quat& q);
 /// Nearest unit quaternion of a rotation matrix (Shepperd's method, branch on the largest term).
 Quat FromRotationMatrix(const Mat3& R);

@@ -26,6 +26,8 @@ struct TriadErrors {
   double noise_density = 0; // white noise density, unit/sqrt(Hz): per-sample sigma = density*sqrt(rate/2)
   double bias_walk = 0;     // bias random walk, unit/sqrt(s): the bias changes by sigma*sqrt(dt)
   double range = 0;         // full scale, unit (counts saturate at +-32767)
+  /// The sensitivity C = M S (reading = C x + offset + walk + noise).
+  Mat3 Sensitivity() const;
 };
 
 struct ErrorModel {
@@ -36,6 +38,15 @@ struct ErrorModel {
   double flip_threshold_uT = 3000.0;
   bool has_magnetometer = true;
   CountScale lsb;
+  /// The soft-iron matrix W (symmetric).
+  Mat3 SoftIron() const;
+  /// The exact calibration of this board (what a perfect calibration recovers), for the
+  /// simulator's "sim-truth" calibration: corrected = matrix * (nominal - offset).
+  struct Inverse {
+    Mat3 gyro, accel, mag;
+    Vec3 gyro_offset, accel_offset, mag_offset;
+  };
+  Inverse ExactInverse() const;
 
   /// Realistic low-cost MEMS board (MPU-9250 class) with errors drawn from `seed`: gyro null
   /// offset +-1.5 deg/s (1 sigma 0.8), scale +-1.5%, misalignment 0.5 deg, noise 0.01 deg/s/sqrt(Hz),

@@ -1,0 +1,551 @@
+#include "sensord.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "mocap/common/channels.h"
+#include "mocap/common/key_value.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/sensor/bvh.h"
+#include "mocap/sensor/line_protocol.h"
+
+namespace mocap::sensord {
+
+int64_t NowUtime() {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+int64_t MonotonicUs() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Config
+
+namespace {
+struct KeyDoc {
+  const char* key;
+  const char* doc;
+};
+const KeyDoc kKeys[] = {
+    {"sensor_id", "unique sensor id (default <wearer>-<segment>)"},
+    {"wearer", "wearer name, [A-Za-z0-9_-]{1,32} (default wearer1)"},
+    {"segment", "segment the sensor is on: pelvis chest head l_upper_arm l_forearm l_hand r_upper_arm r_forearm r_hand l_thigh l_shank l_foot r_thigh r_shank r_foot (default pelvis)"},
+    {"source", "sim | serial | replay (default sim)"},
+    {"calibration", "calibration file, 'none' (nominal scale, FLAG_UNCALIBRATED), 'sim-truth' (the simulator's exact inverse), 'auto' (sim-truth for sim, otherwise required) (default auto)"},
+    {"rate_hz", "sample rate, Hz, 1..1000 (default 100)"},
+    {"lcm_url", "LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)"},
+    {"channel_prefix", "text before MOCAP/ in every channel (default none)"},
+    {"publish_raw", "also publish marg_raw_sample_t on .../RAW (default false)"},
+    {"queue_size", "samples buffered between acquisition and publishing, 10..100000 (default 2000)"},
+    {"duration", "stop after this many seconds, 0 = run until SIGINT/SIGTERM (default 0)"},
+    {"health_period", "seconds between health messages (default 1)"},
+    {"mag_auto_set_reset", "send a set/reset pulse when a polarity flip is detected (default true)"},
+    {"serial.device", "serial device path (default /dev/ttyUSB0)"},
+    {"serial.baud", "baud rate: 9600 19200 38400 57600 115200 230400 460800 921600 (default 115200)"},
+    {"serial.reopen_max", "longest backoff between reopen attempts, s (default 2)"},
+    {"replay.file", "raw CSV recording (t_us,gx,gy,gz,ax,ay,az,mx,my,mz,temp; gzip accepted)"},
+    {"replay.fast", "replay as fast as possible instead of paced by the recorded time (default false)"},
+    {"replay.loop", "start again at the end (default false)"},
+    {"sim.seed", "simulator seed: noise and the board's drawn errors (default 1)"},
+    {"sim.motion", "static | tilt_table | calibration | bvh (default bvh)"},
+    {"sim.bvh_file", "BVH clip (default the bundled CMU 09_01 run)"},
+    {"sim.bvh_joint", "BVH joint to follow (default the CMU joint of the segment)"},
+    {"sim.errors", "lowcost (a low-cost MEMS board, errors drawn from the seed) | ideal (default lowcost)"},
+    {"sim.field_strength", "site field strength, uT (default 50)"},
+    {"sim.field_dip", "site field dip, deg (default 65)"},
+    {"sim.field_declination", "site declination, deg (default 3)"},
+    {"sim.disturbance", "t0 t1 bx by bz: a world-fixed field (uT, NED) during [t0, t1) s; repeatable"},
+};
+}  // namespace
+
+std::string Config::KeysHelp() {
+  std::string s;
+  for (const auto& k : kKeys) {
+    std::string line = std::string("  ") + k.key;
+    if (line.size() < 24) line += std::string(24 - line.size(), ' ');
+    s += line + k.doc + "\n";
+  }
+  return s;
+}
+
+void Config::Set(const std::string& key, const std::string& v, const std::string& where) {
+  const std::string w = where.empty() ? key : where + ": " + key;
+  if (key == "sensor_id") sensor_id = v;
+  else if (key == "wearer") wearer = v;
+  else if (key == "segment") segment = v;
+  else if (key == "source") source = v;
+  else if (key == "calibration") calibration = v;
+  else if (key == "rate_hz") rate_hz = ParseDouble(v, w);
+  else if (key == "lcm_url") lcm_url = v;
+  else if (key == "channel_prefix") channel_prefix = v;
+  else if (key == "publish_raw") publish_raw = ParseBool(v, w);
+  else if (key == "queue_size") queue_size = static_cast<int>(ParseLong(v, w));
+  else if (key == "duration") duration = ParseDouble(v, w);
+  else if (key == "health_period") health_period = ParseDouble(v, w);
+  else if (key == "mag_auto_set_reset") mag_auto_set_reset = ParseBool(v, w);
+  else if (key == "serial.device") serial_device = v;
+  else if (key == "serial.baud") serial_baud = static_cast<int>(ParseLong(v, w));
+  else if (key == "serial.reopen_max") serial_reopen_max = ParseDouble(v, w);
+  else if (key == "replay.file") replay_file = v;
+  else if (key == "replay.fast") replay_fast = ParseBool(v, w);
+  else if (key == "replay.loop") replay_loop = ParseBool(v, w);
+  else if (key == "sim.seed") sim_seed = static_cast<uint64_t>(ParseLong(v, w));
+  else if (key == "sim.motion") sim_motion = v;
+  else if (key == "sim.bvh_file") sim_bvh_file = v;
+  else if (key == "sim.bvh_joint") sim_bvh_joint = v;
+  else if (key == "sim.errors") sim_errors = v;
+  else if (key == "sim.field_strength") sim_field_strength = ParseDouble(v, w);
+  else if (key == "sim.field_dip") sim_field_dip = ParseDouble(v, w);
+  else if (key == "sim.field_declination") sim_field_declination = ParseDouble(v, w);
+  else if (key == "sim.disturbance") {
+    std::istringstream in(v);
+    double n[5];
+    for (double& x : n)
+      if (!(in >> x)) throw std::invalid_argument(w + ": want 't0 t1 bx by bz', got '" + v + "'");
+    sim_disturbances.push_back({n[0], n[1], {n[2], n[3], n[4]}, {}});
+  } else {
+    throw std::invalid_argument(w + ": unknown key (see --help)");
+  }
+}
+
+void Config::Validate() const {
+  auto bad = [](const std::string& key, const std::string& why) { throw std::invalid_argument(key + ": " + why); };
+  if (!channels::IsValidWearerName(wearer)) bad("wearer", "'" + wearer + "' is not [A-Za-z0-9_-]{1,32}");
+  if (!SegmentFromName(segment)) bad("segment", "unknown segment '" + segment + "'");
+  if (source != "sim" && source != "serial" && source != "replay") bad("source", "'" + source + "' is not sim, serial or replay");
+  if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
+  if (queue_size < 10 || queue_size > 100000) bad("queue_size", "must be in 10..100000");
+  if (!(duration >= 0)) bad("duration", "must be >= 0");
+  if (!(health_period > 0)) bad("health_period", "must be > 0");
+  if (source == "replay" && replay_file.empty()) bad("replay.file", "required for source = replay");
+  if (source != "sim" && calibration == "sim-truth") bad("calibration", "sim-truth needs source = sim");
+  if (sim_motion != "static" && sim_motion != "tilt_table" && sim_motion != "calibration" && sim_motion != "bvh")
+    bad("sim.motion", "'" + sim_motion + "' is not static, tilt_table, calibration or bvh");
+  if (sim_errors != "lowcost" && sim_errors != "ideal") bad("sim.errors", "'" + sim_errors + "' is not lowcost or ideal");
+  if (!(serial_reopen_max > 0)) bad("serial.reopen_max", "must be > 0");
+  const int bauds[] = {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600};
+  bool ok = false;
+  for (int b : bauds) ok |= b == serial_baud;
+  if (!ok) bad("serial.baud", std::to_string(serial_baud) + " is not a supported rate");
+}
+
+std::string Config::Dump() const {
+  std::ostringstream o;
+  o << "# mocap-sensord effective configuration\n";
+  o << "sensor_id = " << sensor_id << "\nwearer = " << wearer << "\nsegment = " << segment << "\nsource = " << source
+    << "\ncalibration = " << calibration << "\nrate_hz = " << rate_hz << "\nlcm_url = " << lcm_url
+    << "\nchannel_prefix = " << channel_prefix << "\npublish_raw = " << (publish_raw ? "true" : "false")
+    << "\nqueue_size = " << queue_size << "\nduration = " << duration << "\nhealth_period = " << health_period
+    << "\nmag_auto_set_reset = " << (mag_auto_set_reset ? "true" : "false") << "\nserial.device = " << serial_device
+    << "\nserial.baud = " << serial_baud << "\nserial.reopen_max = " << serial_reopen_max
+    << "\nreplay.file = " << replay_file << "\nreplay.fast = " << (replay_fast ? "true" : "false")
+    << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nsim.seed = " << sim_seed
+    << "\nsim.motion = " << sim_motion << "\nsim.bvh_file = " << sim_bvh_file << "\nsim.bvh_joint = " << sim_bvh_joint
+    << "\nsim.errors = " << sim_errors << "\nsim.field_strength = " << sim_field_strength
+    << "\nsim.field_dip = " << sim_field_dip << "\nsim.field_declination = " << sim_field_declination << "\n";
+  for (const auto& d : sim_disturbances)
+    o << "sim.disturbance = " << d.t0 << " " << d.t1 << " " << d.field_W.x << " " << d.field_W.y << " "
+      << d.field_W.z << "\n";
+  return o.str();
+}
+
+void LoadConfigText(Config* cfg, const std::string& text, const std::string& source) {
+  for (const auto& kv : ParseKeyValues(text, source)) cfg->Set(kv.key, kv.value, kv.where);
+}
+
+std::string DataDir() {
+  for (const char* d : {MOCAP_SOURCE_DATA_DIR, MOCAP_INSTALL_DATA_DIR}) {
+    if (access((std::string(d) + "/bvh/09_01.bvh").c_str(), R_OK) == 0) return d;
+  }
+  return MOCAP_SOURCE_DATA_DIR;
+}
+
+std::string CmuJointForSegment(Segment s) {
+  switch (s) {
+    case Segment::kPelvis: return "Hips";
+    case Segment::kChest: return "Spine1";
+    case Segment::kHead: return "Head";
+    case Segment::kLeftUpperArm: return "LeftArm";
+    case Segment::kLeftForearm: return "LeftForeArm";
+    case Segment::kLeftHand: return "LeftHand";
+    case Segment::kRightUpperArm: return "RightArm";
+    case Segment::kRightForearm: return "RightForeArm";
+    case Segment::kRightHand: return "RightHand";
+    case Segment::kLeftThigh: return "LeftUpLeg";
+    case Segment::kLeftShank: return "LeftLeg";
+    case Segment::kLeftFoot: return "LeftFoot";
+    case Segment::kRightThigh: return "RightUpLeg";
+    case Segment::kRightShank: return "RightLeg";
+    case Segment::kRightFoot: return "RightFoot";
+  }
+  return "Hips";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Simulated source: paced in real time on absolute deadlines.
+
+namespace {
+
+sensor::ErrorModel SimErrors(const Config& c) {
+  return c.sim_errors == "ideal" ? sensor::ErrorModel::Ideal() : sensor::ErrorModel::LowCostMems(c.sim_seed);
+}
+
+class SimSource final : public Source {
+ public:
+  explicit SimSource(const Config& c) : rate_(c.rate_hz) {
+    if (c.sim_motion == "static") {
+      motion_ = std::make_unique<sensor::StaticMotion>(FromEulerZYX({0.3, 0.05, -0.02}));
+    } else if (c.sim_motion == "tilt_table") {
+      motion_ = std::make_unique<sensor::ScriptedMotion>(sensor::ScriptedMotion::TiltTable(Quat::Identity()));
+    } else if (c.sim_motion == "calibration") {
+      motion_ = std::make_unique<sensor::SegmentedMotion>(sensor::SegmentedMotion::CalibrationSession());
+    } else {
+      const std::string file = c.sim_bvh_file.empty() ? DataDir() + "/bvh/09_01.bvh" : c.sim_bvh_file;
+      clip_ = sensor::ParseBvh(io::ReadFile(file));
+      const std::string joint =
+          c.sim_bvh_joint.empty() ? CmuJointForSegment(*SegmentFromName(c.segment)) : c.sim_bvh_joint;
+      const int j = clip_.Find(joint);
+      if (j < 0) throw std::invalid_argument("sim.bvh_joint: no joint '" + joint + "' in " + file);
+      motion_ = std::make_unique<sensor::BvhMotion>(clip_, j, Vec3{0, 0, 0});
+    }
+    sensor::SimulatorConfig sc;
+    sc.errors = SimErrors(c);
+    sc.seed = c.sim_seed * 7919 + 17;
+    sc.site = {c.sim_field_strength, c.sim_field_dip, c.sim_field_declination};
+    sc.disturbances = c.sim_disturbances;
+    sim_ = std::make_unique<sensor::MargSimulator>(*motion_, sc);
+    start_mono_ = MonotonicUs();
+  }
+  bool Read(Acquired* out, bool* eof) override {
+    *eof = false;
+    const int64_t due = start_mono_ + static_cast<int64_t>(std::llround(n_ * 1e6 / rate_));
+    timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    out->utime = NowUtime();
+    out->raw = sim_->Sample(n_ / rate_, rate_);
+    out->gap_before = false;
+    ++n_;
+    return true;
+  }
+  void SetReset() override { sim_->SetReset(); }
+  std::string Describe() const override { return "sim"; }
+
+ private:
+  double rate_;
+  sensor::BvhClip clip_;
+  std::unique_ptr<sensor::Motion> motion_;
+  std::unique_ptr<sensor::MargSimulator> sim_;
+  int64_t start_mono_;
+  long n_ = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Serial source: termios raw mode, line protocol, reopen with backoff.
+
+speed_t BaudConstant(int baud) {
+  switch (baud) {
+    case 9600: return B9600;
+    case 19200: return B19200;
+    case 38400: return B38400;
+    case 57600: return B57600;
+    case 115200: return B115200;
+    case 230400: return B230400;
+    case 460800: return B460800;
+    default: return B921600;
+  }
+}
+
+class SerialSource final : public Source {
+ public:
+  SerialSource(const Config& c, Counters* counters)
+      : path_(c.serial_device), baud_(c.serial_baud), reopen_max_(c.serial_reopen_max), rate_(c.rate_hz),
+        counters_(counters) {
+    if (!Open()) {
+      // Not fatal: a device that is not plugged in yet is reopened with backoff.
+      gap_start_ = NowUtime();
+      reopening_ = true;
+    }
+  }
+  ~SerialSource() override {
+    if (fd_ >= 0) close(fd_);
+  }
+  bool reopening() const override { return reopening_; }
+  std::string Describe() const override { return "serial:" + path_; }
+
+  void SetReset() override {
+    if (fd_ < 0) return;
+    const std::string cmd = sensor::FormatCommand("SR");
+    if (write(fd_, cmd.data(), cmd.size()) < 0) counters_->Error("serial write: " + std::string(std::strerror(errno)));
+  }
+
+  bool Read(Acquired* out, bool* eof) override {
+    *eof = false;
+    if (fd_ < 0) {
+      const int64_t now = MonotonicUs();
+      if (now < next_try_) {
+        usleep(static_cast<useconds_t>(std::min<int64_t>(next_try_ - now, 100000)));
+        return false;
+      }
+      if (!Open()) {
+        backoff_ = std::min(backoff_ * 2, reopen_max_);
+        next_try_ = MonotonicUs() + static_cast<int64_t>(backoff_ * 1e6);
+        return false;
+      }
+      counters_->reopens++;
+      counters_->last_gap_us = NowUtime() - gap_start_;
+      gap_pending_ = true;
+      reopening_ = false;
+      backoff_ = 0.1;
+    }
+    while (true) {
+      // A complete line already buffered?
+      const size_t nl = buf_.find('\n');
+      if (nl != std::string::npos) {
+        std::string line = buf_.substr(0, nl);
+        buf_.erase(0, nl + 1);
+        if (line.empty() || line == "\r") continue;
+        sensor::RawSample s;
+        const sensor::LineError e = sensor::ParseMargLine(line, &s);
+        if (e != sensor::LineError::kOk) {
+          counters_->malformed++;
+          counters_->Error(std::string("malformed line: ") + sensor::LineErrorName(e));
+          continue;
+        }
+        out->raw = s;
+        out->utime = NowUtime();
+        // Device-time gap: samples lost on the wire.
+        if (last_device_us_ >= 0) {
+          const double dt = 1e-6 * static_cast<double>(s.device_time_us - last_device_us_);
+          const long missing = std::lround(dt * rate_) - 1;
+          if (missing > 0 && missing < 100000) counters_->dropped += missing;
+        }
+        last_device_us_ = s.device_time_us;
+        out->gap_before = gap_pending_;
+        gap_pending_ = false;
+        return true;
+      }
+      if (buf_.size() > 4 * sensor::kMaxLineLength) {  // garbage without line ends
+        counters_->malformed++;
+        counters_->Error("malformed input: no line end");
+        buf_.clear();
+      }
+      pollfd p{fd_, POLLIN, 0};
+      const int r = poll(&p, 1, 100);
+      if (r == 0) return false;
+      if (r < 0) {
+        if (errno == EINTR) return false;
+        Lost(std::string("poll: ") + std::strerror(errno));
+        return false;
+      }
+      char chunk[512];
+      const ssize_t n = read(fd_, chunk, sizeof chunk);
+      if (n > 0) {
+        buf_.append(chunk, static_cast<size_t>(n));
+        continue;
+      }
+      if (n < 0 && (errno == EAGAIN || errno == EINTR)) return false;
+      // EOF, EIO or hangup: the device went away.
+      Lost(n == 0 ? "device closed" : std::string("read: ") + std::strerror(errno));
+      return false;
+    }
+  }
+
+ private:
+  bool Open() {
+    const int fd = open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) {
+      counters_->Error("open " + path_ + ": " + std::strerror(errno));
+      return false;
+    }
+    termios t{};
+    if (tcgetattr(fd, &t) == 0) {
+      cfmakeraw(&t);
+      t.c_cflag |= CLOCAL | CREAD;
+      t.c_cc[VMIN] = 0;
+      t.c_cc[VTIME] = 0;
+      cfsetispeed(&t, BaudConstant(baud_));
+      cfsetospeed(&t, BaudConstant(baud_));
+      tcsetattr(fd, TCSANOW, &t);
+    }
+    fd_ = fd;
+    buf_.clear();
+    return true;
+  }
+  void Lost(const std::string& why) {
+    counters_->Error("serial " + path_ + ": " + why + "; reopening");
+    close(fd_);
+    fd_ = -1;
+    reopening_ = true;
+    gap_start_ = NowUtime();
+    backoff_ = 0.1;
+    next_try_ = MonotonicUs() + 100000;
+  }
+
+  std::string path_;
+  int baud_;
+  double reopen_max_, rate_;
+  Counters* counters_;
+  int fd_ = -1;
+  std::string buf_;
+  bool reopening_ = false, gap_pending_ = false;
+  int64_t gap_start_ = 0, next_try_ = 0, last_device_us_ = -1;
+  double backoff_ = 0.1;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Replay source: a raw CSV, paced by the recorded device time or as fast as possible.
+
+class ReplaySource final : public Source {
+ public:
+  ReplaySource(const Config& c, Counters* counters)
+      : file_(c.replay_file), fast_(c.replay_fast), loop_(c.replay_loop), counters_(counters) {
+    Start();
+  }
+  std::string Describe() const override { return "replay:" + file_; }
+  bool has_magnetometer() const override { return has_mag_; }
+  bool Read(Acquired* out, bool* eof) override {
+    *eof = false;
+    std::string line, err;
+    while (true) {
+      if (!reader_->Next(&line)) {
+        if (!loop_) {
+          *eof = true;
+          return false;
+        }
+        Start();
+        continue;
+      }
+      if (line.empty()) continue;
+      sensor::RawSample s;
+      if (!sensor::ParseRawCsvLine(line, &s, &err)) {
+        counters_->malformed++;
+        counters_->Error(file_ + ":" + std::to_string(reader_->line_number()) + ": " + err);
+        continue;
+      }
+      has_mag_ = !(s.flags & sensor::kRawMagAbsent);
+      if (!fast_) {
+        if (t0_device_ < 0) {
+          t0_device_ = s.device_time_us;
+          t0_mono_ = MonotonicUs();
+        }
+        const int64_t due = t0_mono_ + (s.device_time_us - t0_device_);
+        timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+        }
+      }
+      out->raw = s;
+      out->utime = NowUtime();
+      out->gap_before = false;
+      return true;
+    }
+  }
+
+ private:
+  void Start() {
+    reader_ = std::make_unique<io::LineReader>(file_);
+    std::string header;
+    if (!reader_->Next(&header) || header.rfind("t_us,", 0) != 0)
+      throw std::runtime_error(file_ + ":1: expected the header " + std::string(sensor::kRawCsvHeader));
+    t0_device_ = -1;
+  }
+  std::string file_;
+  bool fast_, loop_;
+  Counters* counters_;
+  std::unique_ptr<io::LineReader> reader_;
+  int64_t t0_device_ = -1, t0_mono_ = 0;
+  bool has_mag_ = true;
+};
+
+}  // namespace
+
+std::unique_ptr<Source> MakeSimSource(const Config& cfg, sensor::CountScale* lsb) {
+  *lsb = SimErrors(cfg).lsb;
+  return std::make_unique<SimSource>(cfg);
+}
+std::unique_ptr<Source> MakeSerialSource(const Config& cfg, Counters* c) { return std::make_unique<SerialSource>(cfg, c); }
+std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* c) { return std::make_unique<ReplaySource>(cfg, c); }
+
+sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale& sim_lsb) {
+  std::string how = cfg.calibration;
+  if (how == "auto") {
+    if (cfg.source == "sim") how = "sim-truth";
+    else throw std::runtime_error("calibration: required for source = " + cfg.source + " (a file, or 'none')");
+  }
+  if (how == "none") return sensor::Calibration::Nominal(sim_lsb, cfg.sensor_id);
+  if (how == "sim-truth") {
+    // The exact inverse of the simulated board's scale, misalignment and iron, and its offsets.
+    const sensor::ErrorModel e = SimErrors(cfg);
+    sensor::Calibration c = sensor::Calibration::Nominal(e.lsb, cfg.sensor_id);
+    const auto inv = e.ExactInverse();
+    c.gyro.matrix = inv.gyro;
+    c.gyro.offset = inv.gyro_offset;
+    c.accel.matrix = inv.accel;
+    c.accel.offset = inv.accel_offset;
+    c.mag.matrix = inv.mag;
+    c.mag.offset = inv.mag_offset;
+    c.mag_present = e.has_magnetometer;
+    c.field_strength_uT = cfg.sim_field_strength;
+    c.field_dip_deg = cfg.sim_field_dip;
+    c.quality["verdict"] = "sim-truth";
+    return c;
+  }
+  std::string text;
+  try {
+    text = io::ReadFile(how);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("calibration: ") + e.what());
+  }
+  try {
+    return sensor::ParseCalibration(text, how);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("calibration: ") + e.what());
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Calibrator
+
+Calibrator::Calibrator(const sensor::Calibration& cal, bool calibrated, Counters* counters)
+    : cal_(cal), calibrated_(calibrated), counters_(counters), flip_(cal.field_dip_deg) {}
+
+Calibrator::Out Calibrator::Apply(const Acquired& a, double dt) {
+  Out o;
+  o.gyro = cal_.gyro.Apply(a.raw.gyro);
+  o.accel = cal_.accel.Apply(a.raw.accel);
+  const bool mag = !(a.raw.flags & sensor::kRawMagAbsent) && cal_.mag_present;
+  o.mag = mag ? cal_.mag.Apply(a.raw.mag) : Vec3{NAN, NAN, NAN};
+  o.flags = static_cast<int32_t>(a.raw.flags & (sensor::kRawGyroSaturated | sensor::kRawAccelSaturated |
+                                               sensor::kRawMagSaturated));
+  if (!mag) o.flags |= 8;  // FLAG_MAG_INVALID
+  if (!calibrated_) o.flags |= 32;
+  if (a.gap_before) o.flags |= 64;
+  if (o.flags & 7) counters_->saturated++;
+  if (mag) {
+    const bool was = flipped_;
+    flipped_ = flip_.Update(o.accel, o.mag, dt);
+    if (flipped_) o.flags |= 16 | 8;  // FLAG_MAG_FLIPPED | FLAG_MAG_INVALID
+    if (flipped_ && !was) {
+      o.flip_detected_now = true;
+      counters_->mag_flips++;
+      counters_->Error("magnetometer polarity flipped (upset field): set/reset needed");
+    }
+  }
+  return o;
+}
+
+}  // namespace mocap::sensord

@@ -1,0 +1,139 @@
+#pragma once
+// mocap-sensord's parts (this code does I/O: files, serial ports, clocks; the pure parts live in
+// mocap::sensor). Linked by the daemon and by its tests.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "mocap/common/segments.h"
+#include "mocap/sensor/calibration.h"
+#include "mocap/sensor/mag_flip_detector.h"
+#include "mocap/sensor/motion.h"
+#include "mocap/sensor/raw_sample.h"
+#include "mocap/sensor/simulator.h"
+
+namespace mocap::sensord {
+
+/// Every configuration key (file: "key = value"; flags override; see --help and the README).
+struct Config {
+  std::string sensor_id;            // default: "<wearer>-<segment>"
+  std::string wearer = "wearer1";
+  std::string segment = "pelvis";
+  std::string source = "sim";       // sim | serial | replay
+  std::string calibration = "auto"; // file | none | sim-truth | auto (sim-truth for sim, else required)
+  double rate_hz = 100;             // 1..1000 (sim: generated; serial: nominal, for gap and rate figures)
+  std::string lcm_url;              // default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0
+  std::string channel_prefix;       // before "MOCAP/"
+  bool publish_raw = false;
+  int queue_size = 2000;            // samples buffered between acquisition and publishing
+  double duration = 0;              // s, 0 = until SIGINT/SIGTERM
+  double health_period = 1.0;       // s
+  bool mag_auto_set_reset = true;   // issue a set/reset pulse when a polarity flip is detected
+  // serial
+  std::string serial_device = "/dev/ttyUSB0";
+  int serial_baud = 115200;
+  double serial_reopen_max = 2.0;   // s, longest backoff between reopen attempts
+  // replay
+  std::string replay_file;
+  bool replay_fast = false;         // false: paced by the recorded device time
+  bool replay_loop = false;
+  // sim
+  uint64_t sim_seed = 1;
+  std::string sim_motion = "bvh";   // static | tilt_table | calibration | bvh
+  std::string sim_bvh_file;         // default: the bundled CMU clip 09_01 (run)
+  std::string sim_bvh_joint;        // default: the CMU joint of `segment`
+  std::string sim_errors = "lowcost";  // lowcost | ideal
+  double sim_field_strength = 50, sim_field_dip = 65, sim_field_declination = 3;
+  std::vector<sensor::MagneticDisturbance> sim_disturbances;  // sim.disturbance = t0 t1 bx by bz (uT, world)
+
+  /// Sets one key; throws std::invalid_argument naming `where` and the key on a bad value.
+  void Set(const std::string& key, const std::string& value, const std::string& where);
+  /// Checks the whole configuration; throws std::invalid_argument naming the key.
+  void Validate() const;
+  /// The effective configuration in the file format.
+  std::string Dump() const;
+  /// Key list with one-line descriptions (for --help).
+  static std::string KeysHelp();
+};
+
+/// Loads "key = value" text into cfg (throws with file:line and key).
+void LoadConfigText(Config* cfg, const std::string& text, const std::string& source);
+
+/// The bundled data folder (the BVH clip): the source tree's, or the installed share/mocap.
+std::string DataDir();
+/// CMU joint name for a segment ("l_forearm" -> "LeftForeArm").
+std::string CmuJointForSegment(Segment s);
+
+/// One acquired sample and when it was acquired.
+struct Acquired {
+  sensor::RawSample raw;
+  int64_t utime = 0;     // host acquisition time, us since the epoch
+  bool gap_before = false;
+};
+
+/// Counters shared between the acquisition and the publishing side.
+struct Counters {
+  std::atomic<int64_t> acquired{0}, published{0}, dropped{0}, malformed{0}, saturated{0}, mag_flips{0},
+      reopens{0}, last_gap_us{0};
+  std::mutex mu;
+  std::string last_error;
+  void Error(const std::string& e) {
+    std::lock_guard<std::mutex> l(mu);
+    last_error = e;
+  }
+  std::string LastError() {
+    std::lock_guard<std::mutex> l(mu);
+    return last_error;
+  }
+};
+
+/// A source of raw samples. Read() blocks for at most ~100 ms; returns false when nothing came
+/// (timeout, or the source is reopening), `*eof` true when a finite source ended.
+class Source {
+ public:
+  virtual ~Source() = default;
+  virtual bool Read(Acquired* out, bool* eof) = 0;
+  virtual void SetReset() {}
+  virtual std::string Describe() const = 0;
+  virtual bool reopening() const { return false; }
+  virtual bool has_magnetometer() const { return true; }
+};
+
+std::unique_ptr<Source> MakeSimSource(const Config& cfg, sensor::CountScale* lsb);
+std::unique_ptr<Source> MakeSerialSource(const Config& cfg, Counters* counters);
+std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* counters);
+
+/// The calibration to apply (file, nominal or the simulator's exact inverse). Throws
+/// std::runtime_error with the file name on a missing or invalid file.
+sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale& sim_lsb);
+
+/// Raw -> calibrated sample with flags (saturation, flip, gap, uncalibrated), and the flip
+/// detector. Pure apart from the counters.
+class Calibrator {
+ public:
+  Calibrator(const sensor::Calibration& cal, bool calibrated, Counters* counters);
+  struct Out {
+    Vec3 gyro, accel, mag;
+    int32_t flags = 0;
+    bool flip_detected_now = false;  // rising edge of the flip detector
+  };
+  Out Apply(const Acquired& a, double dt);
+  void ResetFlip() { flip_.Reset(); flipped_ = false; }
+
+ private:
+  sensor::Calibration cal_;
+  bool calibrated_;
+  Counters* counters_;
+  sensor::MagFlipDetector flip_;
+  bool flipped_ = false;
+};
+
+int64_t NowUtime();     // CLOCK_REALTIME, us
+int64_t MonotonicUs();  // CLOCK_MONOTONIC, us
+
+}  // namespace mocap::sensord
