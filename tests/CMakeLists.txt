@@ -32,3 +32,7 @@ add_dependencies(mocap_tools_tests mocap-filter)
 mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc
   DEPS mocap::sensor mocap::io)
 target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
+
+mocap_test(mocap_sensord_tests SOURCES sensor/sensord_test.cc DEPS mocap::sensor mocap::lcmtypes util)
+target_compile_definitions(mocap_sensord_tests PRIVATE MOCAP_SENSORD_BIN="$<TARGET_FILE:mocap-sensord>")
+add_dependencies(mocap_sensord_tests mocap-sensord)

@@ -352,6 +352,12 @@ class SerialSource final : public Source {
         Lost(std::string("poll: ") + std::strerror(errno));
         return false;
       }
+      if ((p.revents & (POLLHUP | POLLERR | POLLNVAL)) && !(p.revents & POLLIN)) {
+        // A pty whose master closed (a USB adapter pulled) reports a hangup, and a non-blocking
+        // read then says EAGAIN forever: the device is gone.
+        Lost("hangup");
+        return false;
+      }
       char chunk[512];
       const ssize_t n = read(fd_, chunk, sizeof chunk);
       if (n > 0) {

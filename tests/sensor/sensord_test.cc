@@ -1,0 +1,295 @@
+// mocap-sensord as a real process: serial input through a pty (garbage, a pulled device), replay of
+// a raw recording, configuration errors. The daemon publishes into an LCM log (file:// provider),
+// which the test reads back.
+#include <fcntl.h>
+#include <pty.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "mocap/marg_sample_t.hpp"
+#include "mocap/sensor/line_protocol.h"
+#include "mocap/sensor/motion.h"
+#include "mocap/sensor/simulator.h"
+#include "mocap/sensor_health_t.hpp"
+
+namespace {
+
+using namespace mocap;
+using namespace std::chrono_literals;
+
+std::string TempDir() {
+  static std::string dir = [] {
+    char tmpl[] = "/tmp/mocap_sensord_test_XXXXXX";
+    return std::string(mkdtemp(tmpl));
+  }();
+  return dir;
+}
+
+struct Proc {
+  pid_t pid = -1;
+  std::string err_path;
+};
+
+Proc Spawn(const std::vector<std::string>& args, const std::string& name) {
+  Proc p;
+  p.err_path = TempDir() + "/" + name + ".stderr";
+  p.pid = fork();
+  if (p.pid == 0) {
+    const int fd = open(p.err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 2);
+    dup2(fd, 1);
+    for (int f = 3; f < 1024; ++f) close(f);
+    std::vector<char*> av;
+    av.push_back(const_cast<char*>(MOCAP_SENSORD_BIN));
+    for (const auto& a : args) av.push_back(const_cast<char*>(a.c_str()));
+    av.push_back(nullptr);
+    execv(MOCAP_SENSORD_BIN, av.data());
+    _exit(127);
+  }
+  return p;
+}
+
+int Wait(const Proc& p, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int st = 0;
+  while (std::chrono::steady_clock::now() < end) {
+    if (waitpid(p.pid, &st, WNOHANG) == p.pid) return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    std::this_thread::sleep_for(20ms);
+  }
+  kill(p.pid, SIGKILL);
+  waitpid(p.pid, &st, 0);
+  return -2;
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+struct Log {
+  std::vector<marg_sample_t> samples;
+  std::vector<sensor_health_t> health;
+};
+
+Log ReadLog(const std::string& path, const std::string& marg, const std::string& health) {
+  Log out;
+  lcm::LogFile log(path, "r");
+  EXPECT_TRUE(log.good()) << path;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (ev->channel == marg) {
+      marg_sample_t m;
+      EXPECT_GE(m.decode(ev->data, 0, ev->datalen), 0);
+      out.samples.push_back(m);
+    } else if (ev->channel == health) {
+      sensor_health_t h;
+      EXPECT_GE(h.decode(ev->data, 0, ev->datalen), 0);
+      out.health.push_back(h);
+    }
+  }
+  return out;
+}
+
+// A simulated board printing the line protocol into a pty master.
+class FakeBoard {
+ public:
+  FakeBoard() : motion_(FromEulerZYX({0.2, 0.1, 0.0})), sim_(motion_, Config()) {}
+  static sensor::SimulatorConfig Config() {
+    sensor::SimulatorConfig c;
+    c.errors = sensor::ErrorModel::LowCostMems(3);
+    return c;
+  }
+  // Opens a new pty and points `link` at its slave.
+  void Plug(const std::string& link) {
+    int slave = -1;
+    char name[128];
+    ASSERT_EQ(openpty(&master_, &slave, name, nullptr, nullptr), 0);
+    fcntl(master_, F_SETFD, FD_CLOEXEC);  // the daemon must not hold the "cable" open
+    termios t{};
+    tcgetattr(slave, &t);
+    cfmakeraw(&t);
+    tcsetattr(slave, TCSANOW, &t);
+    close(slave);
+    unlink(link.c_str());
+    ASSERT_EQ(symlink(name, link.c_str()), 0);
+  }
+  void Pull() {
+    close(master_);
+    master_ = -1;
+  }
+  void WriteSample() {
+    const sensor::RawSample r = sim_.Sample(1e-6 * static_cast<double>(t_us_), 100);
+    sensor::RawSample s = r;
+    s.device_time_us = t_us_;
+    Write(sensor::FormatMargLine(s));
+    t_us_ += 10000;
+    ++written_;
+  }
+  void Write(const std::string& bytes) { ASSERT_EQ(write(master_, bytes.data(), bytes.size()), static_cast<ssize_t>(bytes.size())); }
+  void SkipSamples(int n) { t_us_ += 10000LL * n; }
+  int written() const { return written_; }
+  ~FakeBoard() {
+    if (master_ >= 0) close(master_);
+  }
+
+ private:
+  sensor::StaticMotion motion_;
+  sensor::MargSimulator sim_;
+  int master_ = -1;
+  int64_t t_us_ = 1000000;
+  int written_ = 0;
+};
+
+TEST(Sensord, SerialThroughAPtyWithGarbageAndAPulledDevice) {
+  const std::string link = TempDir() + "/ttyMOCAP", log = TempDir() + "/serial.log";
+  FakeBoard board;
+  board.Plug(link);
+  const Proc p = Spawn({"--source", "serial", "--device", link, "--calibration", "none", "--rate", "100",
+                        "--lcm-url", "file://" + log + "?mode=w", "--set", "health_period=0.5",
+                        "--set", "serial.reopen_max=0.2", "--duration", "7", "--wearer", "pty"},
+                       "serial");
+  std::this_thread::sleep_for(700ms);  // the daemon opens the port
+  auto pace = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      board.WriteSample();
+      std::this_thread::sleep_for(10ms);
+    }
+  };
+  pace(100);
+  // Garbage: 7 bad lines of every kind, and bytes without any line end (counted once).
+  const std::vector<std::string> garbage = {
+      "garbage\r\n", "$MARG,1,2,3*00\r\n", "$MARG,1,2,3,4,5,6,7,8,9,10,20.0*FF\r\n",
+      sensor::FormatCommand("MARG,1,2,x,4,5,6,7,8,9,10,20.0"), sensor::FormatCommand("MARG,1,2,99999,4,5,6,7,8,9,10,1"),
+      "$MARG,12345,1,2\r\n", std::string("\x00\x01\x02\xff\r\n", 6)};
+  for (const auto& g : garbage) board.Write(g);
+  pace(100);
+  // Pull the device for ~1 s; the board's clock runs on (100 samples never arrive).
+  board.Pull();
+  std::this_thread::sleep_for(1000ms);
+  board.SkipSamples(100);
+  board.Plug(link);
+  std::this_thread::sleep_for(600ms);  // backoff <= 0.2 s: reopened by now
+  pace(150);
+  EXPECT_EQ(Wait(p, 15), 0) << Slurp(p.err_path);
+
+  const Log l = ReadLog(log, "MOCAP/pty/pelvis/MARG", "MOCAP/pty/pelvis/HEALTH");
+  // Every valid line written while the port was open arrived, in order, numbered without gaps.
+  EXPECT_EQ(static_cast<int>(l.samples.size()), board.written());
+  for (size_t i = 0; i < l.samples.size(); ++i) ASSERT_EQ(l.samples[i].seq, static_cast<int64_t>(i));
+  // The first sample after the reopen carries FLAG_GAP_BEFORE; uncalibrated samples say so.
+  ASSERT_GT(l.samples.size(), 201u);
+  EXPECT_TRUE(l.samples[200].flags & marg_sample_t::FLAG_GAP_BEFORE);
+  EXPECT_FALSE(l.samples[199].flags & marg_sample_t::FLAG_GAP_BEFORE);
+  EXPECT_TRUE(l.samples[0].flags & marg_sample_t::FLAG_UNCALIBRATED);
+  // Health counters match what was injected.
+  ASSERT_FALSE(l.health.empty());
+  const sensor_health_t& h = l.health.back();
+  EXPECT_EQ(h.malformed_input, static_cast<int64_t>(garbage.size()));
+  EXPECT_EQ(h.samples_dropped, 100);
+  EXPECT_EQ(h.samples_published, board.written());
+  EXPECT_GE(h.reopens, 1);
+  EXPECT_GT(h.last_gap_us, 800000);
+  EXPECT_LT(h.last_gap_us, 2500000);
+  bool saw_reopening = false;
+  for (const auto& x : l.health) saw_reopening |= x.state == sensor_health_t::STATE_REOPENING;
+  EXPECT_TRUE(saw_reopening);
+  EXPECT_EQ(h.source, "serial:" + link);
+}
+
+TEST(Sensord, ReplaysARawRecordingAsFastAsPossible) {
+  const std::string csv = TempDir() + "/rec.csv", log = TempDir() + "/replay.log";
+  {
+    std::ofstream f(csv);
+    f << sensor::kRawCsvHeader << "\n";
+    sensor::StaticMotion still(Quat::Identity());
+    sensor::MargSimulator sim(still, FakeBoard::Config());
+    for (int i = 0; i < 500; ++i) {
+      f << sensor::FormatRawCsvLine(sim.Sample(i * 0.01, 100)) << "\n";
+      if (i == 100 || i == 200 || i == 300) f << "1,2,not-a-number,4\n";
+    }
+  }
+  const Proc p = Spawn({"--source", "replay", "--replay", csv, "--calibration", "none", "--set", "replay.fast=true",
+                        "--lcm-url", "file://" + log + "?mode=w", "--wearer", "rep", "--segment", "l_hand"},
+                       "replay");
+  EXPECT_EQ(Wait(p, 20), 0) << Slurp(p.err_path);
+  const Log l = ReadLog(log, "MOCAP/rep/l_hand/MARG", "MOCAP/rep/l_hand/HEALTH");
+  EXPECT_EQ(l.samples.size(), 500u);
+  ASSERT_FALSE(l.health.empty());
+  EXPECT_EQ(l.health.back().malformed_input, 3);
+  EXPECT_EQ(l.health.back().samples_published, 500);
+  // Nominal scale: at rest the z specific force reads about -g.
+  EXPECT_NEAR(l.samples[10].accel[2], -9.81, 0.8);
+}
+
+TEST(Sensord, CalibratedSimulatedSamplesAreInSiUnits) {
+  const std::string log = TempDir() + "/sim.log";
+  const Proc p = Spawn({"--set", "sim.motion=static", "--duration", "1.5", "--lcm-url", "file://" + log + "?mode=w",
+                        "--wearer", "sim", "--rate", "200"},
+                       "sim");
+  EXPECT_EQ(Wait(p, 10), 0) << Slurp(p.err_path);
+  const Log l = ReadLog(log, "MOCAP/sim/pelvis/MARG", "MOCAP/sim/pelvis/HEALTH");
+  ASSERT_GT(l.samples.size(), 250u);
+  double g = 0, b = 0;
+  for (const auto& s : l.samples) {
+    g += std::sqrt(s.accel[0] * s.accel[0] + s.accel[1] * s.accel[1] + s.accel[2] * s.accel[2]);
+    b += std::sqrt(s.mag[0] * s.mag[0] + s.mag[1] * s.mag[1] + s.mag[2] * s.mag[2]);
+    EXPECT_TRUE(s.flags & marg_sample_t::FLAG_SIMULATED);
+    EXPECT_FALSE(s.flags & marg_sample_t::FLAG_UNCALIBRATED);
+  }
+  EXPECT_NEAR(g / l.samples.size(), 9.80665, 0.01);  // sim-truth calibration: errors removed
+  EXPECT_NEAR(b / l.samples.size(), 50.0, 0.1);
+}
+
+TEST(Sensord, ConfigurationErrorsNameTheKeyAndExitTwo) {
+  auto run = [](const std::vector<std::string>& args) {
+    const Proc p = Spawn(args, "cfg");
+    const int rc = Wait(p, 10);
+    return std::make_pair(rc, Slurp(p.err_path));
+  };
+  const std::string bad_cal = TempDir() + "/bad.cal";
+  std::ofstream(bad_cal) << "format = mocap-calibration-1\ngyro.lsb = 0.001\naccel.lsb = x\n";
+  const std::string conf = TempDir() + "/d.conf";
+  std::ofstream(conf) << "wearer = alice\nrate_hz = 5000\n";
+  struct Case {
+    std::vector<std::string> args;
+    std::string expect;
+  } cases[] = {
+      {{"--source", "serial"}, "calibration: required"},
+      {{"--source", "serial", "--calibration", TempDir() + "/missing.cal"}, "missing.cal"},
+      {{"--source", "serial", "--calibration", bad_cal}, "accel.lsb"},
+      {{"--segment", "tail"}, "segment"},
+      {{"--set", "sim.motion=dance"}, "sim.motion"},
+      {{"-c", conf}, "rate_hz"},
+      {{"--set", "bogus=1"}, "bogus: unknown key"},
+      {{"--source", "replay"}, "replay.file"},
+  };
+  for (const auto& c : cases) {
+    const auto [rc, err] = run(c.args);
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_NE(err.find(c.expect), std::string::npos) << err;
+  }
+  // --dump-config shows the layered result: file, then flags.
+  const Proc p = Spawn({"-c", conf, "--rate", "250", "--dump-config"}, "dump");
+  EXPECT_EQ(Wait(p, 10), 0);
+  const std::string dump = Slurp(p.err_path);
+  EXPECT_NE(dump.find("wearer = alice"), std::string::npos) << dump;
+  EXPECT_NE(dump.find("rate_hz = 250"), std::string::npos) << dump;
+}
+
+}  // namespace
