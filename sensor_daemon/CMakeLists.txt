@@ -25,3 +25,5 @@ mocap_warnings(mocap_sensord_lib)
 mocap_executable(mocap-sensord SOURCES app/mocap_sensord.cc
   DEPS mocap_sensord_lib mocap::lcmtypes Threads::Threads)
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mocap)
+mocap_executable(mocap-calibrate SOURCES app/mocap_calibrate.cc
+  DEPS mocap_sensord_lib mocap::lcmtypes)

@@ -36,3 +36,19 @@ target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${P
 mocap_test(mocap_sensord_tests SOURCES sensor/sensord_test.cc DEPS mocap::sensor mocap::lcmtypes util)
 target_compile_definitions(mocap_sensord_tests PRIVATE MOCAP_SENSORD_BIN="$<TARGET_FILE:mocap-sensord>")
 add_dependencies(mocap_sensord_tests mocap-sensord)
+
+# Real multicast, only inside a private network namespace with a loopback multicast route: ctest
+# runs the test binary through unshare (root, which the README's setup has). Skipped tests are
+# reported as such by GoogleTest inside that one ctest entry.
+add_executable(mocap_sensord_multicast_tests sensor/sensord_multicast_test.cc)
+target_link_libraries(mocap_sensord_multicast_tests PRIVATE mocap::lcmtypes GTest::gtest GTest::gtest_main)
+target_compile_definitions(mocap_sensord_multicast_tests PRIVATE MOCAP_SENSORD_BIN="$<TARGET_FILE:mocap-sensord>")
+mocap_warnings(mocap_sensord_multicast_tests)
+add_dependencies(mocap_sensord_multicast_tests mocap-sensord)
+add_test(NAME SensordMulticast.InPrivateNetworkNamespace
+  COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_sensord_multicast_tests>")
+set_tests_properties(SensordMulticast.InPrivateNetworkNamespace PROPERTIES TIMEOUT 120)
+
+mocap_test(mocap_calibrate_tests SOURCES sensor/calibrate_cli_test.cc DEPS mocap::sensor mocap::io)
+target_compile_definitions(mocap_calibrate_tests PRIVATE MOCAP_CALIBRATE_BIN="$<TARGET_FILE:mocap-calibrate>")
+add_dependencies(mocap_calibrate_tests mocap-calibrate)

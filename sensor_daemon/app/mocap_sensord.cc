@@ -22,6 +22,7 @@
 #include "mocap/io/line_reader.h"
 #include "mocap/marg_raw_sample_t.hpp"
 #include "mocap/marg_sample_t.hpp"
+#include "mocap/sensor/line_protocol.h"
 #include "mocap/sensor_health_t.hpp"
 #include "sensord.h"
 
@@ -165,6 +166,15 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  FILE* record = nullptr;
+  if (!cfg.record_raw.empty()) {
+    record = std::fopen(cfg.record_raw.c_str(), "w");
+    if (!record) {
+      std::cerr << "mocap-sensord: record_raw: cannot write " << cfg.record_raw << "\n";
+      return 2;
+    }
+    std::fprintf(record, "%s\n", sensor::kRawCsvHeader);
+  }
   lcm::LCM lcm(cfg.lcm_url);
   if (!lcm.good()) {
     std::cerr << "mocap-sensord: cannot open LCM " << cfg.lcm_url << "\n";
@@ -297,6 +307,7 @@ int main(int argc, char** argv) {
         calib.ResetFlip();
         log.Warn("flip", "magnetometer polarity flip detected: set/reset pulse sent");
       }
+      if (record) std::fprintf(record, "%s\n", sensor::FormatRawCsvLine(a.raw).c_str());
       m.utime = a.utime;
       m.seq = seq;
       for (int i = 0; i < 3; ++i) {
@@ -348,6 +359,7 @@ int main(int argc, char** argv) {
   }
   acq.join();
   publish_health(true);
+  if (record) std::fclose(record);
   const std::string err = counters.LastError();
   if (log_level != "warn")
     std::fprintf(stderr, "mocap-sensord: stopped: %lld published, %lld dropped, %lld malformed%s%s\n",

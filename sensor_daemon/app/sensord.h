@@ -30,6 +30,7 @@ struct Config {
   std::string lcm_url;              // default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0
   std::string channel_prefix;       // before "MOCAP/"
   bool publish_raw = false;
+  std::string record_raw;           // also append every raw sample to this CSV (for calibration/replay)
   int queue_size = 2000;            // samples buffered between acquisition and publishing
   double duration = 0;              // s, 0 = until SIGINT/SIGTERM
   double health_period = 1.0;       // s

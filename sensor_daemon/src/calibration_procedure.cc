@@ -103,6 +103,7 @@ bool CalibrationProcedure::WindowStill() const {
 void CalibrationProcedure::NextStep() {
   ++step_;
   redo_ = 0;
+  hinted_ = false;
   capture_.clear();
   window_.clear();
   last_progress_decile_ = -1;
@@ -142,7 +143,22 @@ std::vector<ProcedureEvent> CalibrationProcedure::Feed(double t, const RawSample
 
   if (IsStatic(step)) {
     if (state_ == State::kWaitStill) {
-      if (still) {
+      bool pose_ok = true;
+      if (still && IsAccel(step)) {
+        // Still, but is it the asked face? If not, the person has not turned it yet: wait, and say
+        // once what the sensor shows (no capture, no redo).
+        const int k = AccelIndex(step);
+        const Vec3 expect = (k % 2 == 0 ? 1.0 : -1.0) * Axis(k / 2);
+        Vec3 mean;
+        for (const auto& w : window_) mean += w.a;
+        const Vec3 dir = Normalized(mean);
+        pose_ok = Dot(dir, expect) >= std::cos(opt_.axis_tolerance_deg * kDeg);
+        if (!pose_ok && !hinted_) {
+          hinted_ = true;
+          Emit(ProcedureEvent::kPrompt, "the sensor shows " + AxisName(dir) + " up: " + CalStepPrompt(step, opt_.turn_angle_deg));
+        }
+      }
+      if (still && pose_ok) {
         state_ = State::kCapture;
         phase_start_ = t;
         capture_.clear();

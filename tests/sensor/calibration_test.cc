@@ -129,22 +129,29 @@ TEST(Calibration, MovingDuringAStillCaptureIsRefusedWithWhatToRedo) {
   EXPECT_TRUE(o.proc.finished()) << "after the wobble the capture is taken again";
 }
 
-TEST(Calibration, WrongFaceUpIsRefused) {
+TEST(Calibration, WrongFaceUpWaitsAndSaysWhatItSees) {
+  // +Y up while +X is asked: no capture; one hint naming what the sensor shows.
   SimulatorConfig cfg;
   cfg.errors = ErrorModel::LowCostMems(2);
-  StaticMotion flat(FromTwoVectors({0, 1, 0}, {0, 0, -1}));  // +Y up while +X is asked
+  StaticMotion flat(FromTwoVectors({0, 1, 0}, {0, 0, -1}));
   ProcedureOptions opt;
   opt.steps = {CalStep::kAccelPosX};
-  opt.max_redo = 1;
   MargSimulator sim(flat, cfg);
   opt.lsb = cfg.errors.lsb;
   CalibrationProcedure p(opt);
   p.Start();
-  std::string last;
-  for (int i = 0; i < 2000 && !p.failed(); ++i)
-    for (const auto& e : p.Feed(i / 100.0, sim.Sample(i / 100.0, 100))) last = e.text;
-  EXPECT_TRUE(p.failed());
-  EXPECT_NE(last.find("expected +X up, found +Y up"), std::string::npos) << last;
+  int hints = 0;
+  for (int i = 0; i < 2000; ++i)
+    for (const auto& e : p.Feed(i / 100.0, sim.Sample(i / 100.0, 100))) {
+      EXPECT_NE(e.kind, ProcedureEvent::kCaptured);
+      if (e.kind == ProcedureEvent::kPrompt) {
+        ++hints;
+        EXPECT_NE(e.text.find("the sensor shows +Y up: Turn the sensor X-axis up"), std::string::npos) << e.text;
+      }
+    }
+  EXPECT_EQ(hints, 1);
+  EXPECT_FALSE(p.finished());
+  EXPECT_FALSE(p.failed());
 }
 
 TEST(Calibration, TooLittleRotationCoverageIsRefused) {

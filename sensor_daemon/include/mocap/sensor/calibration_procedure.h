@@ -91,6 +91,7 @@ class CalibrationProcedure {
   size_t step_ = 0;
   State state_ = State::kWaitStill;
   int redo_ = 0;
+  bool hinted_ = false;  // said what the sensor shows while waiting for the asked face
   std::deque<Sample> window_;      // the last still_time seconds
   std::vector<Sample> capture_;    // current static capture / rotation
   double phase_start_ = 0;

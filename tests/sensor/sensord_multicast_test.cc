@@ -1,0 +1,117 @@
+// mocap-sensord over real udpm:// multicast. ctest runs this binary inside a private network
+// namespace with a loopback multicast route (tests/CMakeLists.txt: unshare -n ...), so nothing can
+// leave the machine; it refuses to run anywhere else.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "mocap/marg_sample_t.hpp"
+#include "mocap/sensor_health_t.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+
+bool InPrivateNamespace() {
+  // Only the loopback interface exists in a fresh namespace from `unshare -n`.
+  std::ifstream f("/proc/net/dev");
+  std::string line;
+  int n = 0;
+  bool only_lo = true;
+  while (std::getline(f, line)) {
+    if (++n <= 2) continue;
+    const auto colon = line.find(':');
+    std::string name = line.substr(0, colon);
+    name.erase(0, name.find_first_not_of(' '));
+    only_lo &= name == "lo";
+  }
+  return only_lo;
+}
+
+struct Rx {
+  std::vector<mocap::marg_sample_t> samples;
+  std::vector<mocap::sensor_health_t> health;
+  std::vector<int64_t> rx_utime;
+  void Marg(const lcm::ReceiveBuffer* rb, const std::string&, const mocap::marg_sample_t* m) {
+    samples.push_back(*m);
+    rx_utime.push_back(rb->recv_utime);
+  }
+  void Health(const lcm::ReceiveBuffer*, const std::string&, const mocap::sensor_health_t* h) { health.push_back(*h); }
+};
+
+void RunAt(double rate, double seconds, int port) {
+  const std::string url = "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0&recv_buf_size=4194304";
+  lcm::LCM lcm(url);
+  ASSERT_TRUE(lcm.good());
+  Rx rx;
+  lcm.subscribe("MCAST/MOCAP/mc/l_shank/MARG", &Rx::Marg, &rx);
+  lcm.subscribe("MCAST/MOCAP/mc/l_shank/HEALTH", &Rx::Health, &rx);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    for (int f = 3; f < 1024; ++f) close(f);
+    const std::string r = std::to_string(rate);
+    execl(MOCAP_SENSORD_BIN, MOCAP_SENSORD_BIN, "--lcm-url", url.c_str(), "--wearer", "mc", "--segment", "l_shank",
+          "--rate", r.c_str(), "--prefix", "MCAST/", "--log-level", "warn", nullptr);
+    _exit(127);
+  }
+  // Receive for `seconds`, then SIGTERM: the daemon must exit 0 and its final health report arrive.
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < t_end) lcm.handleTimeout(50);
+  kill(pid, SIGTERM);
+  const auto drain_end = std::chrono::steady_clock::now() + 1500ms;
+  int st = 0;
+  bool exited = false;
+  while (std::chrono::steady_clock::now() < drain_end) {
+    lcm.handleTimeout(50);
+    if (!exited && waitpid(pid, &st, WNOHANG) == pid) exited = true;
+  }
+  if (!exited) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &st, 0);
+  }
+  ASSERT_TRUE(exited) << "daemon did not stop on SIGTERM";
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+
+  ASSERT_GT(rx.samples.size(), 10u);
+  // Nothing lost over multicast: sequence numbers contiguous, and the last health report counts
+  // exactly what arrived.
+  for (size_t i = 1; i < rx.samples.size(); ++i) ASSERT_EQ(rx.samples[i].seq, rx.samples[i - 1].seq + 1);
+  ASSERT_FALSE(rx.health.empty());
+  EXPECT_EQ(rx.health.back().samples_published, static_cast<int64_t>(rx.samples.size()));
+  EXPECT_EQ(rx.health.back().samples_dropped, 0);
+  // The configured rate, from the acquisition timestamps (the first and last sample).
+  const double span = 1e-6 * static_cast<double>(rx.samples.back().utime - rx.samples.front().utime);
+  const double achieved = (rx.samples.size() - 1) / span;
+  EXPECT_NEAR(achieved / rate, 1.0, 0.01) << achieved << " Hz";
+  // Health at 1 Hz during the run reports the achieved rate.
+  int reports = 0;
+  for (size_t i = 1; i + 1 < rx.health.size(); ++i) {
+    EXPECT_NEAR(rx.health[i].rate_achieved_hz / rate, 1.0, 0.05);
+    ++reports;
+  }
+  EXPECT_GE(reports, static_cast<int>(seconds) - 2);
+  std::printf("rate %.0f Hz: %zu samples in %.2f s (%.2f Hz achieved), health jitter %.1f us\n", rate,
+              rx.samples.size(), span, achieved, rx.health[rx.health.size() / 2].jitter_us);
+}
+
+TEST(SensordMulticast, PublishesAtTheConfiguredRate100Hz) {
+  if (!InPrivateNamespace()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
+  RunAt(100, 4, 7701);
+}
+
+TEST(SensordMulticast, PublishesAtTheConfiguredRate1kHz) {
+  if (!InPrivateNamespace()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
+  RunAt(1000, 4, 7702);
+}
+
+}  // namespace
