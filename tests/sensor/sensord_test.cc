@@ -256,6 +256,25 @@ TEST(Sensord, CalibratedSimulatedSamplesAreInSiUnits) {
   EXPECT_NEAR(b / l.samples.size(), 50.0, 0.1);
 }
 
+TEST(Sensord, PolarityFlipIsDetectedCountedAndResetAutomatically) {
+  // A 3500 uT upset at 1.0-1.3 s flips the simulated magnetometer. The daemon flags the flipped
+  // samples, counts one flip in health, sends the set/reset pulse, and the flag clears.
+  const std::string log = TempDir() + "/flip.log";
+  const Proc p = Spawn({"--set", "sim.motion=static", "--set", "sim.disturbance=1.0 1.3 3500 0 0", "--duration", "5",
+                        "--lcm-url", "file://" + log + "?mode=w", "--wearer", "flip", "--rate", "100"},
+                       "flip");
+  EXPECT_EQ(Wait(p, 15), 0) << Slurp(p.err_path);
+  const Log l = ReadLog(log, "MOCAP/flip/pelvis/MARG", "MOCAP/flip/pelvis/HEALTH");
+  ASSERT_GT(l.samples.size(), 450u);
+  int flagged = 0;
+  for (const auto& s : l.samples) flagged += (s.flags & marg_sample_t::FLAG_MAG_FLIPPED) != 0;
+  EXPECT_GT(flagged, 0);
+  EXPECT_FALSE(l.samples[100].flags & marg_sample_t::FLAG_MAG_FLIPPED);  // before the upset
+  EXPECT_FALSE(l.samples.back().flags & marg_sample_t::FLAG_MAG_FLIPPED);  // after set/reset
+  EXPECT_EQ(l.health.back().mag_flips, 1);
+  EXPECT_NE(Slurp(p.err_path).find("set/reset pulse sent"), std::string::npos);
+}
+
 TEST(Sensord, ConfigurationErrorsNameTheKeyAndExitTwo) {
   auto run = [](const std::vector<std::string>& args) {
     const Proc p = Spawn(args, "cfg");
