@@ -20,23 +20,11 @@
 #include <thread>
 #include <vector>
 
+#include "mocap/io/netns.h"
 #include "mocap/marg_sample_t.hpp"
 
 namespace {
 
-bool OnlyLoopback() {
-  std::ifstream f("/proc/net/dev");
-  std::string line;
-  int n = 0;
-  bool only_lo = true;
-  while (std::getline(f, line)) {
-    if (++n <= 2) continue;
-    std::string name = line.substr(0, line.find(':'));
-    name.erase(0, name.find_first_not_of(' '));
-    only_lo &= name == "lo";
-  }
-  return only_lo;
-}
 
 double CpuSeconds(pid_t pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
@@ -79,7 +67,7 @@ int main(int argc, char** argv) {
     } else rates.push_back(std::atof(argv[i]));
   }
   if (rates.empty()) rates = {100, 1000};
-  if (!OnlyLoopback()) {
+  if (!mocap::io::OnlyLoopbackInterfaces()) {
     if (getenv("MOCAP_BENCH_IN_NS")) {
       std::fprintf(stderr, "mocap-bench-sensord: not in a private network namespace\n");
       return 1;

@@ -41,7 +41,7 @@ add_dependencies(mocap_sensord_tests mocap-sensord)
 # runs the test binary through unshare (root, which the README's setup has). Skipped tests are
 # reported as such by GoogleTest inside that one ctest entry.
 add_executable(mocap_sensord_multicast_tests sensor/sensord_multicast_test.cc)
-target_link_libraries(mocap_sensord_multicast_tests PRIVATE mocap::lcmtypes GTest::gtest GTest::gtest_main)
+target_link_libraries(mocap_sensord_multicast_tests PRIVATE mocap::lcmtypes mocap::io GTest::gtest GTest::gtest_main)
 target_compile_definitions(mocap_sensord_multicast_tests PRIVATE MOCAP_SENSORD_BIN="$<TARGET_FILE:mocap-sensord>")
 mocap_warnings(mocap_sensord_multicast_tests)
 add_dependencies(mocap_sensord_multicast_tests mocap-sensord)

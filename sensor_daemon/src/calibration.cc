@@ -1,5 +1,7 @@
 #include "mocap/sensor/calibration.h"
 
+#include "mocap/common/key_value.h"
+
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -91,22 +93,10 @@ std::string FormatCalibration(const Calibration& c) {
 Calibration ParseCalibration(std::string_view text, const std::string& src) {
   Calibration c;
   std::set<std::string> seen;
-  int line_no = 0;
-  while (!text.empty()) {
-    const size_t nl = text.find('\n');
-    std::string_view line = text.substr(0, nl);
-    text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
-    ++line_no;
-    const size_t hash = line.find('#');
-    if (hash != std::string_view::npos) line = line.substr(0, hash);
-    line = Trim(line);
-    if (line.empty()) continue;
-    const size_t eq = line.find('=');
-    const std::string where = src + ":" + std::to_string(line_no);
-    if (eq == std::string_view::npos) throw std::invalid_argument(where + ": expected 'key = value'");
-    const std::string key(Trim(line.substr(0, eq)));
-    const std::string_view val = Trim(line.substr(eq + 1));
-    const std::string kw = where + ": " + key;
+  for (const KeyValue& kv : ParseKeyValues(text, src)) {
+    const std::string& key = kv.key;
+    const std::string_view val = kv.value;
+    const std::string kw = kv.where + ": " + key;
     if (!seen.insert(key).second) throw std::invalid_argument(kw + " given twice");
     auto triad = [&](TriadCalibration& t, const std::string& prefix) -> bool {
       if (key == prefix + ".lsb") {

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "mocap/io/netns.h"
 #include "mocap/marg_sample_t.hpp"
 #include "mocap/sensor_health_t.hpp"
 
@@ -22,21 +23,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-bool InPrivateNamespace() {
-  // Only the loopback interface exists in a fresh namespace from `unshare -n`.
-  std::ifstream f("/proc/net/dev");
-  std::string line;
-  int n = 0;
-  bool only_lo = true;
-  while (std::getline(f, line)) {
-    if (++n <= 2) continue;
-    const auto colon = line.find(':');
-    std::string name = line.substr(0, colon);
-    name.erase(0, name.find_first_not_of(' '));
-    only_lo &= name == "lo";
-  }
-  return only_lo;
-}
 
 struct Rx {
   std::vector<mocap::marg_sample_t> samples;
@@ -105,12 +91,12 @@ void RunAt(double rate, double seconds, int port) {
 }
 
 TEST(SensordMulticast, PublishesAtTheConfiguredRate100Hz) {
-  if (!InPrivateNamespace()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
+  if (!mocap::io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
   RunAt(100, 4, 7701);
 }
 
 TEST(SensordMulticast, PublishesAtTheConfiguredRate1kHz) {
-  if (!InPrivateNamespace()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
+  if (!mocap::io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
   RunAt(1000, 4, 7702);
 }
 
