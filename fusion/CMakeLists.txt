@@ -6,6 +6,7 @@ mocap_library(fusion SOURCES
   src/attitude_params_table.cc
   src/orientation_filter.cc
   src/orientation_error.cc
+  src/body_model.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 

@@ -20,6 +20,7 @@ mocap_test(mocap_fusion_tests SOURCES
   fusion/attitude_estimator_test.cc
   fusion/gauss_newton_filter_test.cc
   fusion/broad_regression_test.cc
+  fusion/body_model_test.cc
   DEPS mocap::fusion mocap::io)
 # Figures measured on the bundled trial with the default parameters (see the test's comment).
 target_compile_definitions(mocap_fusion_tests PRIVATE

@@ -1,0 +1,111 @@
+#pragma once
+// The paper's articulated body model (pure): 15 segments, each a quaternion/vector pair.
+//
+// Every segment has a frame at its inboard (proximal) end, z down. In the reference pose (standing
+// upright, arms hanging, facing north) every segment frame is aligned with the earth frame W (NED:
+// x north = forward, y east = the wearer's right, z down). A vertex v given in its segment's frame
+// is placed in W by the segment's orientation and its inboard-end position:
+//     p_W(v) = p_W(inboard) + q_WS v q_WS*,    q_WS = q_sensor * q_offset      (Eq. 24-25)
+// so with a sensor on the segment, q_sensor * (q_offset v q_offset*) * q_sensor*. Inboard ends are
+// chained from the root: p_W(inboard of s) = p_W(inboard of parent) + q_W,parent a_s, with a_s the
+// attachment point of s in its parent's frame. The root is the pelvis, its inboard end the midpoint
+// between the hip joints.
+//
+// Sensor-to-segment alignment (Eq. 26): while the wearer stands in the reference pose,
+// q_sensor q_offset = 1, so q_offset = q_sensor^-1. With a heading alignment the wearer may face any
+// direction psi while capturing: the reference segment orientation is then Rz(psi) (rotation about
+// the down axis) for every segment, so q_offset = q_sensor^-1 Rz(psi), and all segments share that
+// forward direction.
+//
+// Untracked segments (no sensor) keep their parent's orientation; an untracked pelvis takes the
+// chest's, and with neither it keeps the reference heading.
+#include <array>
+#include <optional>
+#include <string>
+
+#include "mocap/common/quat.h"
+#include "mocap/common/segments.h"
+
+namespace mocap::fusion {
+
+inline constexpr int kSegments = kNumSegments;
+using SegmentArray = std::array<Quat, kSegments>;
+
+/// Lengths of a wearer's body, m. Segment "length" is its inboard-to-outboard distance.
+struct BodyDimensions {
+  std::array<double, kSegments> length{};  // indexed by Segment
+  double hip_half_width = 0;       // lateral distance of each hip joint from the root, m
+  double shoulder_half_width = 0;  // lateral distance of each shoulder joint from the spine, m
+  double foot_drop = 0;            // ankle height above the sole, m (the foot points forward and down)
+  double height = 0;               // standing height, m (informational when measured)
+
+  /// Standard anthropometric ratios of standing height (Winter, "Biomechanics and Motor Control
+  /// of Human Movement", segment lengths as fractions of H): thigh 0.245 H, shank 0.246 H, ankle
+  /// height 0.039 H, foot 0.152 H, upper arm 0.186 H, forearm 0.146 H, hand 0.108 H, hip-to-shoulder
+  /// 0.288 H (pelvis 0.072 H, chest 0.216 H), neck base to head top 0.182 H, shoulder width 0.259 H,
+  /// hip joint spacing 0.11 H. Throws std::invalid_argument unless 0.5 m <= height <= 2.5 m.
+  static BodyDimensions FromHeight(double height_m);
+  /// Throws std::invalid_argument naming the first non-positive length.
+  void Validate() const;
+};
+
+struct Joints {
+  std::array<Vec3, kSegments> inboard;   // p_W of each segment's inboard end, m
+  std::array<Vec3, kSegments> outboard;  // p_W of each segment's outboard end, m
+};
+
+class BodyModel {
+ public:
+  explicit BodyModel(const BodyDimensions& dims);
+
+  static std::optional<Segment> Parent(Segment s);
+  /// Attachment point of s in its parent's frame (from the parent's inboard end), m.
+  Vec3 Attachment(Segment s) const { return attach_[Index(s)]; }
+  /// Outboard end of s in its own frame (from its inboard end), m.
+  Vec3 Bone(Segment s) const { return bone_[Index(s)]; }
+  const BodyDimensions& dims() const { return dims_; }
+
+  /// Forward kinematics: segment orientations in W and the root position -> every joint, m.
+  Joints Forward(const SegmentArray& q_WS, Vec3 p_W_root) const;
+  /// Eq. 25: vertex v (segment frame, from the inboard end) of segment s in W.
+  Vec3 Vertex(Segment s, const Quat& q_sensor, const Quat& q_offset, Vec3 v, const Joints& joints) const;
+
+ private:
+  static int Index(Segment s) { return static_cast<int>(s); }
+  BodyDimensions dims_;
+  std::array<Vec3, kSegments> attach_, bone_;
+};
+
+/// Per-wearer sensor-to-segment offsets (Eq. 26) and the untracked-segment rule.
+class SensorAlignment {
+ public:
+  /// Eq. 26. q_sensor[s]: the filter's sensor orientation (sensor in W) for every segment that has
+  /// a sensor, std::nullopt for the others, while the wearer stands in the reference pose facing
+  /// heading_rad (rotation about down from north; 0 = north, the paper's reference position).
+  void Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading_rad = 0);
+  /// Heading alignment: the wearer (upright, any arm pose) faces heading_rad now. Every tracked
+  /// segment's offset is turned about the vertical so that its forward (x) axis points there, so all
+  /// segments share one forward direction again (their filters' headings drift apart).
+  void AlignHeading(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading_rad);
+  bool captured() const { return captured_; }
+  bool has_sensor(Segment s) const { return offset_[static_cast<int>(s)].has_value(); }
+  /// q_offset of a segment (identity when it has none).
+  Quat offset(Segment s) const { return offset_[static_cast<int>(s)].value_or(Quat::Identity()); }
+  double heading() const { return heading_; }
+
+  /// Segment orientations from the current sensor orientations: q_sensor * q_offset for tracked
+  /// segments whose sensor is given, the documented rule for the rest.
+  SegmentArray Pose(const std::array<std::optional<Quat>, kSegments>& q_sensor) const;
+
+ private:
+  std::array<std::optional<Quat>, kSegments> offset_;
+  double heading_ = 0;
+  bool captured_ = false;
+};
+
+/// Rotation about the NED down axis by psi (rad): the heading rotation.
+Quat HeadingRotation(double psi);
+/// Heading (rad) of the horizontal projection of a frame's forward (x) axis.
+double ForwardHeading(const Quat& q_WS);
+
+}  // namespace mocap::fusion

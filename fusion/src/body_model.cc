@@ -1,0 +1,161 @@
+#include "mocap/fusion/body_model.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace mocap::fusion {
+namespace {
+constexpr Segment kAll[kSegments] = {
+    Segment::kPelvis,      Segment::kChest,       Segment::kHead,        Segment::kLeftUpperArm,
+    Segment::kLeftForearm, Segment::kLeftHand,    Segment::kRightUpperArm, Segment::kRightForearm,
+    Segment::kRightHand,   Segment::kLeftThigh,   Segment::kLeftShank,   Segment::kLeftFoot,
+    Segment::kRightThigh,  Segment::kRightShank,  Segment::kRightFoot};
+}  // namespace
+
+BodyDimensions BodyDimensions::FromHeight(double h) {
+  if (!(h >= 0.5 && h <= 2.5))
+    throw std::invalid_argument("height must be in [0.5, 2.5] m, got " + std::to_string(h));
+  BodyDimensions d;
+  auto L = [&](Segment s, double f) { d.length[static_cast<int>(s)] = f * h; };
+  L(Segment::kPelvis, 0.072);
+  L(Segment::kChest, 0.216);
+  L(Segment::kHead, 0.182);
+  for (Segment s : {Segment::kLeftUpperArm, Segment::kRightUpperArm}) L(s, 0.186);
+  for (Segment s : {Segment::kLeftForearm, Segment::kRightForearm}) L(s, 0.146);
+  for (Segment s : {Segment::kLeftHand, Segment::kRightHand}) L(s, 0.108);
+  for (Segment s : {Segment::kLeftThigh, Segment::kRightThigh}) L(s, 0.245);
+  for (Segment s : {Segment::kLeftShank, Segment::kRightShank}) L(s, 0.246);
+  for (Segment s : {Segment::kLeftFoot, Segment::kRightFoot}) L(s, 0.152);
+  d.hip_half_width = 0.055 * h;
+  d.shoulder_half_width = 0.1295 * h;
+  d.foot_drop = 0.039 * h;
+  d.height = h;
+  return d;
+}
+
+void BodyDimensions::Validate() const {
+  for (int i = 0; i < kSegments; ++i)
+    if (!(length[i] > 0))
+      throw std::invalid_argument("body.length." + std::string(SegmentName(static_cast<Segment>(i))) +
+                                  " must be > 0 m");
+  if (!(hip_half_width > 0)) throw std::invalid_argument("body.hip_half_width must be > 0 m");
+  if (!(shoulder_half_width > 0)) throw std::invalid_argument("body.shoulder_half_width must be > 0 m");
+  if (!(foot_drop >= 0)) throw std::invalid_argument("body.foot_drop must be >= 0 m");
+}
+
+std::optional<Segment> BodyModel::Parent(Segment s) {
+  switch (s) {
+    case Segment::kPelvis: return std::nullopt;
+    case Segment::kChest: return Segment::kPelvis;
+    case Segment::kHead: return Segment::kChest;
+    case Segment::kLeftUpperArm:
+    case Segment::kRightUpperArm: return Segment::kChest;
+    case Segment::kLeftForearm: return Segment::kLeftUpperArm;
+    case Segment::kLeftHand: return Segment::kLeftForearm;
+    case Segment::kRightForearm: return Segment::kRightUpperArm;
+    case Segment::kRightHand: return Segment::kRightForearm;
+    case Segment::kLeftThigh:
+    case Segment::kRightThigh: return Segment::kPelvis;
+    case Segment::kLeftShank: return Segment::kLeftThigh;
+    case Segment::kLeftFoot: return Segment::kLeftShank;
+    case Segment::kRightShank: return Segment::kRightThigh;
+    case Segment::kRightFoot: return Segment::kRightShank;
+  }
+  return std::nullopt;
+}
+
+BodyModel::BodyModel(const BodyDimensions& d) : dims_(d) {
+  d.Validate();
+  auto len = [&](Segment s) { return d.length[Index(s)]; };
+  // Bones in the reference pose (NED: x forward, y right, z down). The spine and head point up,
+  // limbs hang down, the feet point forward and down to the sole.
+  bone_[Index(Segment::kPelvis)] = {0, 0, -len(Segment::kPelvis)};
+  bone_[Index(Segment::kChest)] = {0, 0, -len(Segment::kChest)};
+  bone_[Index(Segment::kHead)] = {0, 0, -len(Segment::kHead)};
+  for (Segment s : {Segment::kLeftUpperArm, Segment::kRightUpperArm, Segment::kLeftForearm, Segment::kRightForearm,
+                    Segment::kLeftHand, Segment::kRightHand, Segment::kLeftThigh, Segment::kRightThigh,
+                    Segment::kLeftShank, Segment::kRightShank})
+    bone_[Index(s)] = {0, 0, len(s)};
+  for (Segment s : {Segment::kLeftFoot, Segment::kRightFoot}) {
+    const double f = len(s), drop = std::min(d.foot_drop, 0.9 * f);
+    bone_[Index(s)] = {std::sqrt(f * f - drop * drop), 0, drop};  // heel-ankle axis to the toes
+  }
+  // Attachments (parent frame, from the parent's inboard end). Left is -y (west when facing north).
+  attach_[Index(Segment::kPelvis)] = {0, 0, 0};
+  attach_[Index(Segment::kChest)] = bone_[Index(Segment::kPelvis)];
+  attach_[Index(Segment::kHead)] = bone_[Index(Segment::kChest)];
+  attach_[Index(Segment::kLeftUpperArm)] = bone_[Index(Segment::kChest)] + Vec3{0, -d.shoulder_half_width, 0};
+  attach_[Index(Segment::kRightUpperArm)] = bone_[Index(Segment::kChest)] + Vec3{0, d.shoulder_half_width, 0};
+  attach_[Index(Segment::kLeftThigh)] = {0, -d.hip_half_width, 0};
+  attach_[Index(Segment::kRightThigh)] = {0, d.hip_half_width, 0};
+  for (Segment s : {Segment::kLeftForearm, Segment::kLeftHand, Segment::kRightForearm, Segment::kRightHand,
+                    Segment::kLeftShank, Segment::kLeftFoot, Segment::kRightShank, Segment::kRightFoot})
+    attach_[Index(s)] = bone_[Index(*Parent(s))];
+}
+
+Joints BodyModel::Forward(const SegmentArray& q, Vec3 root) const {
+  Joints j;
+  // kAll lists every parent before its children.
+  for (Segment s : kAll) {
+    const int i = Index(s);
+    const auto p = Parent(s);
+    j.inboard[i] = p ? j.inboard[Index(*p)] + Rotate(q[Index(*p)], attach_[i]) : root;
+    j.outboard[i] = j.inboard[i] + Rotate(q[i], bone_[i]);
+  }
+  return j;
+}
+
+Vec3 BodyModel::Vertex(Segment s, const Quat& q_sensor, const Quat& q_offset, Vec3 v, const Joints& joints) const {
+  // q_sensor * (q_offset * v * q_offset*) * q_sensor*  (Eq. 25), then the inboard end.
+  return joints.inboard[Index(s)] + Rotate(q_sensor, Rotate(q_offset, v));
+}
+
+Quat HeadingRotation(double psi) { return FromAxisAngle({0, 0, 1}, psi); }
+
+double ForwardHeading(const Quat& q) {
+  const Vec3 x = Rotate(q, {1, 0, 0});
+  return std::atan2(x.y, x.x);
+}
+
+void SensorAlignment::Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading) {
+  const Quat ref = HeadingRotation(heading);
+  for (int i = 0; i < kSegments; ++i)
+    offset_[i] = q_sensor[i] ? std::optional<Quat>(Normalized(Conj(*q_sensor[i]) * ref)) : std::nullopt;
+  heading_ = heading;
+  captured_ = true;
+}
+
+void SensorAlignment::AlignHeading(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading) {
+  for (int i = 0; i < kSegments; ++i) {
+    if (!offset_[i] || !q_sensor[i]) continue;
+    const Quat q_seg = *q_sensor[i] * *offset_[i];
+    // Turn the segment about the world vertical by (heading - its heading): q' = Rz(d) q_seg.
+    const Quat turn = HeadingRotation(heading - ForwardHeading(q_seg));
+    offset_[i] = Normalized(Conj(*q_sensor[i]) * turn * q_seg);
+  }
+  heading_ = heading;
+}
+
+SegmentArray SensorAlignment::Pose(const std::array<std::optional<Quat>, kSegments>& q_sensor) const {
+  SegmentArray q;
+  std::array<bool, kSegments> known{};
+  for (int i = 0; i < kSegments; ++i) {
+    if (offset_[i] && q_sensor[i]) {
+      q[i] = Normalized(*q_sensor[i] * *offset_[i]);
+      known[i] = true;
+    }
+  }
+  const int pelvis = static_cast<int>(Segment::kPelvis), chest = static_cast<int>(Segment::kChest);
+  if (!known[pelvis]) {
+    q[pelvis] = known[chest] ? q[chest] : HeadingRotation(heading_);
+    known[pelvis] = true;
+  }
+  for (Segment s : kAll) {
+    const int i = static_cast<int>(s);
+    if (!known[i]) q[i] = q[static_cast<int>(*BodyModel::Parent(s))];  // parents come first in kAll
+  }
+  return q;
+}
+
+}  // namespace mocap::fusion

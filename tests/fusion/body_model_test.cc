@@ -1,0 +1,183 @@
+// The paper's body model by analytic cases.
+#include "mocap/fusion/body_model.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace mocap::fusion {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr double kTol = 1e-12;  // a few products of unit quaternions and metre-scale vectors
+
+std::array<std::optional<Quat>, kSegments> AllSensors(const SegmentArray& q_WS, const SegmentArray& mount) {
+  std::array<std::optional<Quat>, kSegments> out;
+  for (int i = 0; i < kSegments; ++i) out[i] = q_WS[i] * mount[i];  // q_sensor = q_WSeg q_SegSensor
+  return out;
+}
+
+SegmentArray RandomMounts(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  SegmentArray m;
+  for (auto& q : m) q = Normalized(Quat{n(rng), n(rng), n(rng), n(rng)});
+  return m;
+}
+
+SegmentArray Identity() {
+  SegmentArray q;
+  q.fill(Quat::Identity());
+  return q;
+}
+
+void ExpectVec(Vec3 a, Vec3 b, double tol, const char* what) {
+  EXPECT_NEAR(a.x, b.x, tol) << what;
+  EXPECT_NEAR(a.y, b.y, tol) << what;
+  EXPECT_NEAR(a.z, b.z, tol) << what;
+}
+
+TEST(BodyModel, ReferencePoseCaptureGivesIdentitySegmentRotations) {
+  // Eq. 26: sensors mounted at arbitrary angles; captured in the reference pose, every segment's
+  // q_sensor * q_offset is the identity (up to q == -q).
+  const SegmentArray mount = RandomMounts(1);
+  const auto sensors = AllSensors(Identity(), mount);
+  SensorAlignment a;
+  a.Capture(sensors);
+  const SegmentArray pose = a.Pose(sensors);
+  for (int i = 0; i < kSegments; ++i) EXPECT_LT(Angle(pose[i]), 1e-12) << i;
+  // The offset is the inverse of the sensor orientation.
+  EXPECT_LT(AngleBetween(a.offset(Segment::kHead), Conj(*sensors[2])), 1e-12);
+}
+
+TEST(BodyModel, ElbowFlexionMovesTheWristForwardByTheForearmLength) {
+  // Right forearm turned 90 deg about east (y): its bone (0, 0, L) points north. The wrist is at
+  // elbow + (L, 0, 0); the untracked hand follows the forearm, its tip L_hand further north.
+  const BodyModel body(BodyDimensions::FromHeight(1.80));
+  const SegmentArray mount = RandomMounts(2);
+  auto sensors = AllSensors(Identity(), mount);
+  sensors[static_cast<int>(Segment::kRightHand)].reset();
+  SensorAlignment a;
+  a.Capture(sensors);
+  SegmentArray q = Identity();
+  q[static_cast<int>(Segment::kRightForearm)] = FromAxisAngle({0, 1, 0}, 90 * kDeg);
+  auto moved = AllSensors(q, mount);
+  moved[static_cast<int>(Segment::kRightHand)].reset();
+  const Joints j = body.Forward(a.Pose(moved), {0, 0, 0});
+  const int fa = static_cast<int>(Segment::kRightForearm), hand = static_cast<int>(Segment::kRightHand);
+  const double L = body.dims().length[fa], Lh = body.dims().length[hand];
+  ExpectVec(j.outboard[fa], j.inboard[fa] + Vec3{L, 0, 0}, kTol, "wrist");
+  ExpectVec(j.inboard[hand], j.outboard[fa], kTol, "hand attaches at the wrist");
+  ExpectVec(j.outboard[hand], j.outboard[fa] + Vec3{Lh, 0, 0}, kTol, "hand tip");
+  // The elbow did not move: the upper arm still hangs straight down from the right shoulder.
+  const int ua = static_cast<int>(Segment::kRightUpperArm);
+  ExpectVec(j.inboard[fa], j.inboard[ua] + Vec3{0, 0, body.dims().length[ua]}, kTol, "elbow");
+  EXPECT_GT(j.inboard[ua].y, 0);  // right = east
+}
+
+TEST(BodyModel, ProportionsFromHeightStandUpright) {
+  // Reference pose: head top to sole = the standing height; the hips at 0.53 H; the feet point
+  // forward; shoulder and hip spacing as in the ratios.
+  for (double H : {1.55, 1.80, 2.02}) {
+    const BodyModel body(BodyDimensions::FromHeight(H));
+    const Joints j = body.Forward(Identity(), {0, 0, 0});
+    const double top = j.outboard[static_cast<int>(Segment::kHead)].z;
+    const double sole = j.outboard[static_cast<int>(Segment::kLeftFoot)].z;
+    EXPECT_NEAR(sole - top, H, 1e-9);
+    EXPECT_NEAR(sole, 0.53 * H, 1e-9);  // root above the sole (z down)
+    EXPECT_GT(j.outboard[static_cast<int>(Segment::kLeftFoot)].x, j.inboard[static_cast<int>(Segment::kLeftFoot)].x);
+    const Vec3 ls = j.inboard[static_cast<int>(Segment::kLeftUpperArm)], rs = j.inboard[static_cast<int>(Segment::kRightUpperArm)];
+    EXPECT_NEAR(rs.y - ls.y, 0.259 * H, 1e-9);
+    const Vec3 lh = j.inboard[static_cast<int>(Segment::kLeftThigh)], rh = j.inboard[static_cast<int>(Segment::kRightThigh)];
+    EXPECT_NEAR(rh.y - lh.y, 0.11 * H, 1e-9);
+  }
+  EXPECT_THROW(BodyDimensions::FromHeight(0.2), std::invalid_argument);
+  BodyDimensions d = BodyDimensions::FromHeight(1.7);
+  d.length[static_cast<int>(Segment::kLeftShank)] = 0;
+  try {
+    BodyModel b(d);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("body.length.l_shank"), std::string::npos) << e.what();
+  }
+}
+
+TEST(BodyModel, ForwardKinematicsChainsFromTheRootInTheEarthFrame) {
+  // Whole body leaning forward 30 deg about the hips (pelvis and everything above rotated about
+  // east), root at (10, -5, -1): the head top is at root + R (0, 0, -(pelvis+chest+head)).
+  const BodyModel body(BodyDimensions::FromHeight(1.75));
+  SegmentArray q = Identity();
+  const Quat lean = FromAxisAngle({0, 1, 0}, -30 * kDeg);  // top toward north
+  for (Segment s : {Segment::kPelvis, Segment::kChest, Segment::kHead, Segment::kLeftUpperArm, Segment::kLeftForearm,
+                    Segment::kLeftHand, Segment::kRightUpperArm, Segment::kRightForearm, Segment::kRightHand})
+    q[static_cast<int>(s)] = lean;
+  const Vec3 root{10, -5, -1};
+  const Joints j = body.Forward(q, root);
+  const auto& L = body.dims().length;
+  const double up = L[0] + L[1] + L[2];
+  ExpectVec(j.outboard[static_cast<int>(Segment::kHead)], root + Rotate(lean, Vec3{0, 0, -up}), 1e-12, "head top");
+  EXPECT_GT(j.outboard[static_cast<int>(Segment::kHead)].x, root.x);  // leaning north
+  // Legs unchanged: the sole is straight below the hip joints.
+  ExpectVec(j.outboard[static_cast<int>(Segment::kLeftShank)],
+            j.inboard[static_cast<int>(Segment::kLeftThigh)] + Vec3{0, 0, L[9] + L[10]}, 1e-12, "ankle");
+  // Eq. 25 for the head's end vertex equals the FK result.
+  const Quat mount = FromEulerZYX({0.3, 0.2, 0.1});
+  const Quat q_sensor = lean * mount, q_offset = Conj(mount);
+  ExpectVec(body.Vertex(Segment::kHead, q_sensor, q_offset, body.Bone(Segment::kHead), j),
+            j.outboard[static_cast<int>(Segment::kHead)], 1e-12, "Eq. 25 vertex");
+}
+
+TEST(BodyModel, HeadingAlignmentSharesOneForwardDirection) {
+  // Capture facing east (90 deg): every segment's reference orientation is Rz(90).
+  const SegmentArray mount = RandomMounts(3);
+  SegmentArray ref;
+  ref.fill(HeadingRotation(90 * kDeg));
+  SensorAlignment a;
+  a.Capture(AllSensors(ref, mount), 90 * kDeg);
+  for (const Quat& q : a.Pose(AllSensors(ref, mount))) EXPECT_NEAR(ForwardHeading(q) / kDeg, 90.0, 1e-9);
+  // Later the sensors' headings drift apart (-4..+4 deg each, about the world vertical); the
+  // wearer faces 45 deg and the heading alignment makes every segment point there again, tilt kept.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> drift(-4 * kDeg, 4 * kDeg);
+  SegmentArray now;
+  now.fill(HeadingRotation(45 * kDeg) * FromAxisAngle({1, 0, 0}, 5 * kDeg));  // slight roll
+  auto sensors = AllSensors(now, mount);
+  for (auto& s : sensors) s = HeadingRotation(drift(rng)) * *s;
+  a.AlignHeading(sensors, 45 * kDeg);
+  for (const Quat& q : a.Pose(sensors)) {
+    EXPECT_NEAR(ForwardHeading(q) / kDeg, 45.0, 1e-9);
+    EXPECT_LT(AngleBetween(q, now[0]), 1e-9);
+  }
+}
+
+TEST(BodyModel, UntrackedSegmentsFollowTheDocumentedRule) {
+  // The paper's experiment: three sensors on one arm only.
+  const SegmentArray mount = RandomMounts(4);
+  std::array<std::optional<Quat>, kSegments> s;
+  for (Segment seg : {Segment::kRightUpperArm, Segment::kRightForearm, Segment::kRightHand})
+    s[static_cast<int>(seg)] = HeadingRotation(30 * kDeg) * mount[static_cast<int>(seg)];  // facing 30 deg
+  SensorAlignment a;
+  a.Capture(s, 30 * kDeg);
+  const Quat raise = HeadingRotation(30 * kDeg) * FromAxisAngle({1, 0, 0}, -80 * kDeg);  // arm sideways up
+  for (Segment seg : {Segment::kRightUpperArm, Segment::kRightForearm, Segment::kRightHand})
+    s[static_cast<int>(seg)] = raise * mount[static_cast<int>(seg)];
+  const SegmentArray q = a.Pose(s);
+  // No pelvis and no chest sensor: the pelvis keeps the reference heading; the rest follow parents.
+  EXPECT_LT(AngleBetween(q[static_cast<int>(Segment::kPelvis)], HeadingRotation(30 * kDeg)), 1e-12);
+  EXPECT_LT(AngleBetween(q[static_cast<int>(Segment::kHead)], q[static_cast<int>(Segment::kPelvis)]), 1e-12);
+  EXPECT_LT(AngleBetween(q[static_cast<int>(Segment::kLeftFoot)], q[static_cast<int>(Segment::kPelvis)]), 1e-12);
+  EXPECT_LT(AngleBetween(q[static_cast<int>(Segment::kRightHand)], raise), 1e-12);
+  // A missing sample for a tracked segment: it follows its parent for that pose.
+  s[static_cast<int>(Segment::kRightHand)].reset();
+  EXPECT_LT(AngleBetween(a.Pose(s)[static_cast<int>(Segment::kRightHand)], raise), 1e-12);
+  // A chest sensor alone: the untracked pelvis takes the chest's orientation.
+  std::array<std::optional<Quat>, kSegments> c;
+  c[static_cast<int>(Segment::kChest)] = mount[1];
+  SensorAlignment b;
+  b.Capture(c);
+  c[static_cast<int>(Segment::kChest)] = FromAxisAngle({0, 0, 1}, 1.0) * mount[1];
+  EXPECT_LT(AngleBetween(b.Pose(c)[0], FromAxisAngle({0, 0, 1}, 1.0)), 1e-12);
+}
+
+}  // namespace
+}  // namespace mocap::fusion
