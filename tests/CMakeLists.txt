@@ -53,3 +53,5 @@ set_tests_properties(SensordMulticast.InPrivateNetworkNamespace PROPERTIES TIMEO
 mocap_test(mocap_calibrate_tests SOURCES sensor/calibrate_cli_test.cc DEPS mocap::sensor mocap::io)
 target_compile_definitions(mocap_calibrate_tests PRIVATE MOCAP_CALIBRATE_BIN="$<TARGET_FILE:mocap-calibrate>")
 add_dependencies(mocap_calibrate_tests mocap-calibrate)
+
+mocap_test(mocap_fusiond_tests SOURCES fusion/fusion_node_test.cc DEPS mocap_fusiond_lib)

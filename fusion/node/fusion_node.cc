@@ -1,0 +1,338 @@
+#include "fusion_node.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <sstream>
+#include <stdexcept>
+
+#include "mocap/body_posture_t.hpp"
+#include "mocap/command_ack_t.hpp"
+#include "mocap/command_t.hpp"
+#include "mocap/common/channels.h"
+#include "mocap/common/key_value.h"
+#include "mocap/fusion/attitude_params_table.h"
+#include "mocap/marg_sample_t.hpp"
+#include "mocap/wearer_health_t.hpp"
+
+namespace mocap::fusion {
+
+int64_t WallUtime() {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+int64_t MonoUtime() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Configuration
+
+std::string FusionConfig::KeysHelp() {
+  return "  lcm_url               LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
+         "  channel_prefix        text before MOCAP/ in every channel (default none)\n"
+         "  wearers               space-separated wearer names to serve; empty = every wearer seen (default)\n"
+         "  rate_hz               posture rate, Hz, 1..1000 (default 100)\n"
+         "  height                default standing height of a wearer, m (default 1.75)\n"
+         "  wearer.<name>.height  standing height of one wearer, m\n"
+         "  capture_after         s after a wearer's first sample: capture the reference pose (-1 = on command\n"
+         "                        only: CMD_CAPTURE_REFERENCE_POSE) (default -1)\n"
+         "  capture_heading       the wearer's facing direction for that capture, deg from north (default 0)\n"
+         "  stale_timeout         s without a sample before a segment is held and flagged stale (default 0.25)\n"
+         "  health_period         s between wearer_health_t messages (default 1)\n"
+         "  duration              stop after this many seconds, 0 = until SIGINT/SIGTERM (default 0)\n"
+         "  attitude.<param>      any attitude filter parameter (see mocap-filter --help)\n";
+}
+
+void FusionConfig::Set(const std::string& key, const std::string& v, const std::string& where) {
+  const std::string w = where.empty() ? key : where + ": " + key;
+  if (key == "lcm_url") lcm_url = v;
+  else if (key == "channel_prefix") channel_prefix = v;
+  else if (key == "wearers") {
+    wearers.clear();
+    std::istringstream in(v);
+    for (std::string n; in >> n;) wearers.push_back(n);
+  } else if (key == "rate_hz") rate_hz = ParseDouble(v, w);
+  else if (key == "height") height = ParseDouble(v, w);
+  else if (key == "capture_after") capture_after = ParseDouble(v, w);
+  else if (key == "capture_heading") capture_heading_deg = ParseDouble(v, w);
+  else if (key == "stale_timeout") stale_timeout = ParseDouble(v, w);
+  else if (key == "health_period") health_period = ParseDouble(v, w);
+  else if (key == "duration") duration = ParseDouble(v, w);
+  else if (key.rfind("attitude.", 0) == 0) {
+    try {
+      SetAttitudeParam(&attitude, key.substr(9), v);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(w + ": " + e.what());
+    }
+  } else if (key.rfind("wearer.", 0) == 0 && key.size() > 14 && key.compare(key.size() - 7, 7, ".height") == 0) {
+    wearer_height[key.substr(7, key.size() - 14)] = ParseDouble(v, w);
+  } else {
+    throw std::invalid_argument(w + ": unknown key (see --help)");
+  }
+}
+
+void FusionConfig::Validate() const {
+  auto bad = [](const std::string& k, const std::string& why) { throw std::invalid_argument(k + ": " + why); };
+  for (const auto& n : wearers)
+    if (!channels::IsValidWearerName(n)) bad("wearers", "'" + n + "' is not [A-Za-z0-9_-]{1,32}");
+  if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
+  if (!(height >= 0.5 && height <= 2.5)) bad("height", "must be in [0.5, 2.5] m");
+  for (const auto& [n, h] : wearer_height)
+    if (!(h >= 0.5 && h <= 2.5)) bad("wearer." + n + ".height", "must be in [0.5, 2.5] m");
+  if (!(stale_timeout > 0)) bad("stale_timeout", "must be > 0");
+  if (!(health_period > 0)) bad("health_period", "must be > 0");
+  if (!(duration >= 0)) bad("duration", "must be >= 0");
+  try {
+    attitude.Validate();
+  } catch (const std::invalid_argument& e) {
+    bad("attitude", e.what());
+  }
+}
+
+std::string FusionConfig::Dump() const {
+  std::ostringstream o;
+  o << "# mocap-fusiond effective configuration\nlcm_url = " << lcm_url << "\nchannel_prefix = " << channel_prefix
+    << "\nwearers =";
+  for (const auto& w : wearers) o << " " << w;
+  o << "\nrate_hz = " << rate_hz << "\nheight = " << height;
+  for (const auto& [n, h] : wearer_height) o << "\nwearer." << n << ".height = " << h;
+  o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
+    << "\nstale_timeout = " << stale_timeout << "\nhealth_period = " << health_period << "\nduration = " << duration
+    << "\n";
+  std::istringstream params(DescribeAttitudeParams(attitude));
+  for (std::string line; std::getline(params, line);) o << "attitude." << line.substr(0, line.find('#')) << "\n";
+  return o.str();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Node
+
+FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external)
+    : cfg_(cfg), own_lcm_(external ? nullptr : new lcm::LCM(cfg.lcm_url)), lcm_(external ? *external : *own_lcm_) {
+  if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
+  for (const auto& w : cfg_.wearers) Find(w, true);
+  const std::string regex = cfg_.wearers.size() == 1 ? channels::MargRegex(cfg_.wearers[0], cfg_.channel_prefix)
+                                                     : channels::MargRegex("", cfg_.channel_prefix);
+  auto* s = lcm_.subscribe(regex, &FusionNode::OnMarg, this);
+  s->setQueueCapacity(10000);
+  lcm_.subscribe(channels::Command(cfg_.channel_prefix), &FusionNode::OnCommand, this);
+}
+
+FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
+  auto it = wearers_.find(name);
+  if (it != wearers_.end()) return &it->second;
+  if (!create) return nullptr;
+  Wearer w;
+  w.name = name;
+  const auto h = cfg_.wearer_height.find(name);
+  TrackerParams tp;
+  tp.attitude = cfg_.attitude;
+  tp.stale_timeout = cfg_.stale_timeout;
+  w.tracker = std::make_unique<WearerTracker>(BodyDimensions::FromHeight(h != cfg_.wearer_height.end() ? h->second : cfg_.height), tp);
+  return &wearers_.emplace(name, std::move(w)).first->second;
+}
+
+void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel) {
+  // Never let anything escape into LCM: a bad message is counted and skipped.
+  channels::SegmentChannel sc;
+  if (!channels::ParseSegmentChannel(channel, &sc, cfg_.channel_prefix)) {
+    ++malformed_unknown_;
+    return;
+  }
+  const bool serve_all = cfg_.wearers.empty();
+  Wearer* w = Find(sc.wearer, serve_all);
+  if (!w) return;  // not ours
+  marg_sample_t m;
+  if (m.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0 || m.wearer != sc.wearer ||
+      m.segment != static_cast<int8_t>(sc.segment)) {
+    w->tracker->CountMalformed();
+    return;
+  }
+  SegmentSample x;
+  x.utime = m.utime;
+  x.seq = m.seq;
+  x.gyro = {m.gyro[0], m.gyro[1], m.gyro[2]};
+  x.accel = {m.accel[0], m.accel[1], m.accel[2]};
+  const bool mag_ok = !(m.flags & (marg_sample_t::FLAG_MAG_INVALID | marg_sample_t::FLAG_MAG_FLIPPED));
+  x.mag = mag_ok ? Vec3{m.mag[0], m.mag[1], m.mag[2]} : Vec3{NAN, NAN, NAN};
+  w->tracker->Add(sc.segment, x);
+  if (w->first_utime < 0) {
+    w->first_utime = m.utime;
+    w->first_mono = MonoUtime();
+  }
+}
+
+void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
+  command_t c;
+  if (c.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) {
+    ++malformed_unknown_;
+    return;
+  }
+  for (auto& [name, w] : wearers_) {
+    if (!c.wearer.empty() && c.wearer != name) continue;
+    command_ack_t ack;
+    ack.command_id = c.command_id;
+    ack.node = "fusiond";
+    ack.wearer = name;
+    ack.ok = true;
+    double heading = 0;
+    if (!c.argument.empty()) {
+      try {
+        heading = ParseDouble(c.argument, "heading") * M_PI / 180.0;
+      } catch (const std::exception& e) {
+        ack.ok = false;
+        ack.message = e.what();
+      }
+    }
+    if (ack.ok) {
+      switch (c.command) {
+        case command_t::CMD_CAPTURE_REFERENCE_POSE:
+          ack.message = "reference pose captured for " + std::to_string(w.tracker->CaptureReferencePose(heading)) +
+                        " segments";
+          break;
+        case command_t::CMD_ALIGN_HEADING:
+          w.tracker->AlignHeading(heading);
+          ack.message = "heading aligned";
+          break;
+        case command_t::CMD_RESET_FILTERS:
+          w.tracker->ResetFilters();
+          ack.message = "filters reset";
+          break;
+        default:
+          continue;  // not for this process
+      }
+    }
+    ack.utime = WallUtime();
+    lcm_.publish(channels::CommandAck(cfg_.channel_prefix), &ack);
+  }
+}
+
+void FusionNode::PublishPostures(int64_t now) {
+  for (auto& [name, w] : wearers_) {
+    if (w.first_utime < 0) continue;  // nothing heard yet
+    if (cfg_.capture_after >= 0 && !w.auto_captured &&
+        MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
+      w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0);
+      w.auto_captured = true;
+    }
+    const PostureOut p = w.tracker->Posture(now, {0, 0, 0});
+    body_posture_t m;
+    m.utime = p.newest_utime;
+    m.seq = w.seq++;
+    m.wearer = name;
+    for (int i = 0; i < kSegments; ++i) {
+      const Quat& q = p.q_WS[i];
+      m.q_ws[i][0] = q.w, m.q_ws[i][1] = q.x, m.q_ws[i][2] = q.y, m.q_ws[i][3] = q.z;
+      for (int k = 0; k < 3; ++k) {
+        m.p_w_inboard[i][k] = p.joints.inboard[i][k];
+        m.p_w_outboard[i][k] = p.joints.outboard[i][k];
+      }
+      m.segment_state[i] = static_cast<int8_t>(p.state[i]);
+      m.segment_age_us[i] = static_cast<int32_t>(std::clamp<int64_t>(p.age_us[i], -1, INT32_MAX));
+    }
+    for (int k = 0; k < 3; ++k) {
+      m.p_w_root[k] = NAN;
+      m.root_sigma[k] = NAN;
+    }
+    m.root_state = body_posture_t::ROOT_NONE;
+    m.flags = 0;
+    m.publish_utime = WallUtime();
+    lcm_.publish(channels::Posture(name, cfg_.channel_prefix), &m);
+    if (p.newest_utime > 0) w.latency_ms.push_back(1e-3f * static_cast<float>(m.publish_utime - p.newest_utime));
+    ++w.postures_in_period;
+    ++postures_;
+  }
+}
+
+void FusionNode::PublishHealth(int64_t now) {
+  for (auto& [name, w] : wearers_) {
+    const PostureOut p = w.tracker->Posture(now, {0, 0, 0});
+    const TrackerCounters& c = w.tracker->counters();
+    wearer_health_t h;
+    h.utime = now;
+    h.wearer = name;
+    for (int i = 0; i < kSegments; ++i) {
+      h.segment_state[i] = static_cast<int8_t>(p.state[i]);
+      const int64_t n = w.tracker->segment_samples(static_cast<Segment>(i));
+      h.segment_rate_hz[i] = static_cast<float>((n - w.samples_at_last_health[i]) / cfg_.health_period);
+      w.samples_at_last_health[i] = n;
+      h.segment_age_ms[i] = p.age_us[i] < 0 ? -1 : static_cast<int32_t>(std::min<int64_t>(p.age_us[i] / 1000, INT32_MAX));
+    }
+    h.samples_received = c.received;
+    h.samples_lost = c.lost;
+    h.samples_duplicate = c.duplicate;
+    h.samples_out_of_order = c.out_of_order;
+    h.samples_malformed = c.malformed;
+    auto pct = [&](double q) -> double {
+      if (w.latency_ms.empty()) return NAN;
+      std::vector<float> v = w.latency_ms;
+      const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+      return static_cast<double>(v[k]);
+    };
+    h.latency_p50_ms = static_cast<float>(pct(0.5));
+    h.latency_p99_ms = static_cast<float>(pct(0.99));
+    h.posture_rate_hz = static_cast<float>(w.postures_in_period / cfg_.health_period);
+    h.root_state = body_posture_t::ROOT_NONE;
+    lcm_.publish(channels::WearerHealth(name, cfg_.channel_prefix), &h);
+    w.postures_in_period = 0;
+    w.latency_ms.clear();
+  }
+}
+
+void FusionNode::Spin(double seconds) {
+  const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
+  const int64_t health = static_cast<int64_t>(cfg_.health_period * 1e6);
+  const int64_t start = MonoUtime(), end = start + static_cast<int64_t>(seconds * 1e6);
+  if (next_tick_ == 0) {
+    next_tick_ = start + period;
+    next_health_ = start + health;
+  }
+  while (true) {
+    const int64_t now = MonoUtime();
+    if (now >= next_tick_) {
+      PublishPostures(WallUtime());
+      next_tick_ += period;
+      if (now - next_tick_ > 10 * period) next_tick_ = now + period;  // fell far behind: resync
+    }
+    if (now >= next_health_) {
+      PublishHealth(WallUtime());
+      next_health_ += health;
+    }
+    if (now >= end) break;
+    const int64_t wait_us = std::max<int64_t>(0, std::min({next_tick_, next_health_, end}) - MonoUtime());
+    lcm_.handleTimeout(static_cast<int>((wait_us + 999) / 1000));
+  }
+}
+
+int FusionNode::Run(const std::atomic<bool>& stop) {
+  const int64_t start = MonoUtime();
+  while (!stop) {
+    if (cfg_.duration > 0 && MonoUtime() - start >= static_cast<int64_t>(cfg_.duration * 1e6)) break;
+    Spin(0.1);
+  }
+  PublishHealth(WallUtime());
+  return 0;
+}
+
+FusionNode::Totals FusionNode::totals() const {
+  Totals t;
+  for (const auto& [name, w] : wearers_) {
+    const auto& c = w.tracker->counters();
+    t.received += c.received;
+    t.lost += c.lost;
+    t.duplicate += c.duplicate;
+    t.out_of_order += c.out_of_order;
+    t.malformed += c.malformed;
+  }
+  t.malformed += malformed_unknown_;
+  t.postures = postures_;
+  return t;
+}
+
+}  // namespace mocap::fusion

@@ -1,0 +1,81 @@
+#pragma once
+// mocap-fusiond's node: LCM in -> WearerTracker per wearer -> LCM out. Reads the clock and does
+// LCM, so it lives outside the pure library; tests run it in-process over memq://.
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "mocap/fusion/wearer_tracker.h"
+
+namespace mocap::fusion {
+
+struct FusionConfig {
+  std::string lcm_url;               // default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0
+  std::string channel_prefix;        // before "MOCAP/"
+  std::vector<std::string> wearers;  // empty = every wearer seen on the network
+  double rate_hz = 100;              // posture rate, 1..1000
+  double height = 1.75;              // default standing height of a wearer, m
+  std::map<std::string, double> wearer_height;  // wearer.<name>.height
+  double capture_after = -1;         // s after a wearer's first sample: capture the reference pose (-1 = on command only)
+  double capture_heading_deg = 0;    // facing direction for that capture, deg from north
+  double stale_timeout = 0.25;       // s
+  double health_period = 1.0;        // s
+  double duration = 0;               // s, 0 = until SIGINT/SIGTERM
+  AttitudeParams attitude;           // attitude.<param> keys
+
+  void Set(const std::string& key, const std::string& value, const std::string& where);
+  void Validate() const;
+  std::string Dump() const;
+  static std::string KeysHelp();
+};
+
+class FusionNode {
+ public:
+  /// external: an LCM instance to use instead of opening cfg.lcm_url (tests share a memq://).
+  explicit FusionNode(const FusionConfig& cfg, lcm::LCM* external = nullptr);
+  /// Runs until `stop` is set or the configured duration has passed. Returns 0.
+  int Run(const std::atomic<bool>& stop);
+  /// Handles messages and publishes on schedule for `seconds` (wall clock).
+  void Spin(double seconds);
+  /// Totals over all wearers (for the final log line and tests).
+  struct Totals {
+    int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, postures = 0;
+  };
+  Totals totals() const;
+
+ private:
+  struct Wearer {
+    std::string name;
+    std::unique_ptr<WearerTracker> tracker;
+    int64_t first_utime = -1;
+    int64_t first_mono = -1;
+    bool auto_captured = false;
+    int64_t seq = 0;
+    int64_t postures_in_period = 0;
+    std::vector<float> latency_ms;
+    std::array<int64_t, kSegments> samples_at_last_health{};
+  };
+  void OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel);
+  void OnCommand(const lcm::ReceiveBuffer* rb, const std::string& channel);
+  Wearer* Find(const std::string& name, bool create);
+  void PublishPostures(int64_t now_utime);
+  void PublishHealth(int64_t now_utime);
+
+  FusionConfig cfg_;
+  std::unique_ptr<lcm::LCM> own_lcm_;
+  lcm::LCM& lcm_;
+  int64_t next_tick_ = 0, next_health_ = 0;
+  std::map<std::string, Wearer> wearers_;
+  int64_t malformed_unknown_ = 0;  // undecodable messages on channels of no known wearer
+  int64_t postures_ = 0;
+};
+
+int64_t WallUtime();
+int64_t MonoUtime();
+
+}  // namespace mocap::fusion

@@ -1,0 +1,156 @@
+// The fusion node in-process over memq:// with injected faults: two wearers, duplicates, an
+// out-of-order and an undecodable message, a sequence gap, a sensor that stops and comes back, and
+// the reference-pose command.
+#include "fusion_node.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <random>
+
+#include "mocap/body_posture_t.hpp"
+#include "mocap/command_ack_t.hpp"
+#include "mocap/command_t.hpp"
+#include "mocap/common/channels.h"
+#include "mocap/marg_sample_t.hpp"
+#include "mocap/wearer_health_t.hpp"
+
+namespace mocap::fusion {
+namespace {
+
+struct Sink {
+  std::map<std::string, std::vector<body_posture_t>> postures;
+  std::map<std::string, std::vector<wearer_health_t>> health;
+  std::vector<command_ack_t> acks;
+  void Posture(const lcm::ReceiveBuffer*, const std::string&, const body_posture_t* p) { postures[p->wearer].push_back(*p); }
+  void Health(const lcm::ReceiveBuffer*, const std::string&, const wearer_health_t* h) { health[h->wearer].push_back(*h); }
+  void Ack(const lcm::ReceiveBuffer*, const std::string&, const command_ack_t* a) { acks.push_back(*a); }
+};
+
+struct Sensor {
+  std::string wearer;
+  Segment seg;
+  Quat mount;  // sensor in the segment frame; the wearer stands in the reference pose (facing north)
+  int64_t seq = 0;
+};
+
+marg_sample_t Sample(const Sensor& s, int64_t seq, int64_t utime) {
+  const Vec3 field{20, 1, 45};
+  marg_sample_t m;
+  m.utime = utime;
+  m.seq = seq;
+  m.sensor_id = s.wearer + "-" + std::string(SegmentName(s.seg));
+  m.wearer = s.wearer;
+  m.segment = static_cast<int8_t>(s.seg);
+  const Vec3 a = RotateInverse(s.mount, {0, 0, -9.81}), b = RotateInverse(s.mount, field);
+  for (int i = 0; i < 3; ++i) {
+    m.gyro[i] = 0;
+    m.accel[i] = a[i];
+    m.mag[i] = b[i];
+  }
+  m.temperature = 25;
+  m.flags = 0;
+  return m;
+}
+
+TEST(FusionNode, ManyWearersWithInjectedFaults) {
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  FusionConfig cfg;
+  cfg.rate_hz = 100;
+  cfg.stale_timeout = 0.25;
+  FusionNode node(cfg, &lcm);
+  Sink sink;
+  lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
+  lcm.subscribe("MOCAP/[^/]+/HEALTH", &Sink::Health, &sink);
+  lcm.subscribe("MOCAP/CMD_ACK", &Sink::Ack, &sink);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 1);
+  auto mount = [&] { return Normalized(Quat{n(rng), n(rng), n(rng), n(rng)}); };
+  std::vector<Sensor> sensors = {{"alice", Segment::kRightUpperArm, mount()}, {"alice", Segment::kRightForearm, mount()},
+                                 {"alice", Segment::kRightHand, mount()},     {"bob", Segment::kPelvis, mount()},
+                                 {"bob", Segment::kLeftThigh, mount()}};
+  std::vector<std::pair<int, int8_t>> thigh_states;  // step, l_thigh state in bob's newest posture
+  for (int step = 0; step < 300; ++step) {
+    const int64_t now = WallUtime();
+    for (auto& s : sensors) {
+      if (s.wearer == "bob" && s.seg == Segment::kLeftThigh && step >= 150 && step < 200) continue;  // stops
+      if (s.wearer == "bob" && s.seg == Segment::kPelvis && step == 80) s.seq += 3;                  // 3 lost
+      const marg_sample_t m = Sample(s, s.seq++, now);
+      lcm.publish(channels::Marg(s.wearer, s.seg), &m);
+      if (s.wearer == "alice" && s.seg == Segment::kRightForearm) {
+        if (step == 50) lcm.publish(channels::Marg(s.wearer, s.seg), &m);  // duplicate
+        if (step == 60) {
+          const marg_sample_t old = Sample(s, s.seq - 6, now - 60000);  // out of order
+          lcm.publish(channels::Marg(s.wearer, s.seg), &old);
+        }
+      }
+    }
+    if (step == 70) {
+      const uint8_t junk[5] = {1, 2, 3, 4, 5};
+      lcm.publish(channels::Marg("alice", Segment::kRightHand), junk, sizeof junk);  // undecodable
+    }
+    if (step == 120) {
+      command_t c;
+      c.utime = now;
+      c.command_id = 42;
+      c.wearer = "alice";
+      c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
+      c.argument = "";
+      lcm.publish(channels::Command(), &c);
+    }
+    node.Spin(0.01);
+    if (!sink.postures["bob"].empty())
+      thigh_states.emplace_back(step, sink.postures["bob"].back().segment_state[static_cast<int>(Segment::kLeftThigh)]);
+  }
+  const body_posture_t last = sink.postures["alice"].back();  // while all sensors were live
+  node.Spin(1.1);  // one more health report (and every segment goes stale: no samples any more)
+  // Both wearers were posed at ~100 Hz throughout (3.0 s + 1.1 s of spinning).
+  for (const char* w : {"alice", "bob"}) {
+    const auto& p = sink.postures[w];
+    ASSERT_GT(p.size(), 300u) << w;
+    const double span = 1e-6 * static_cast<double>(p.back().publish_utime - p.front().publish_utime);
+    EXPECT_NEAR((p.size() - 1) / span, 100.0, 5.0) << w;
+    for (size_t i = 1; i < p.size(); ++i) ASSERT_EQ(p[i].seq, p[i - 1].seq + 1);
+  }
+  // The stalled sensor was flagged stale while silent and tracked again after it came back.
+  bool stale = false, back = false;
+  for (const auto& [step, st] : thigh_states) {
+    if (step > 185 && step < 200) stale |= st == body_posture_t::SEGMENT_STALE;
+    if (step > 230) back = st != body_posture_t::SEGMENT_STALE;
+  }
+  EXPECT_TRUE(stale);
+  EXPECT_TRUE(back);
+  // Counters match the faults.
+  ASSERT_FALSE(sink.health["alice"].empty());
+  const wearer_health_t& ha = sink.health["alice"].back();
+  EXPECT_EQ(ha.samples_duplicate, 1);
+  EXPECT_EQ(ha.samples_out_of_order, 1);
+  EXPECT_EQ(ha.samples_malformed, 1);
+  EXPECT_EQ(ha.samples_lost, 0);
+  EXPECT_EQ(ha.samples_received, 900);
+  const wearer_health_t& hb = sink.health["bob"].back();
+  EXPECT_EQ(hb.samples_lost, 3);  // the pelvis's sequence gap; the silent thigh is stale, not lost
+  EXPECT_EQ(hb.samples_duplicate, 0);
+  EXPECT_GT(hb.posture_rate_hz, 0);
+  EXPECT_TRUE(std::isfinite(ha.latency_p50_ms));
+  // The capture command was carried out and answered; alice's segments are now in the reference
+  // pose (identity), whatever the sensor mounting.
+  ASSERT_EQ(sink.acks.size(), 1u);
+  EXPECT_TRUE(sink.acks[0].ok);
+  EXPECT_EQ(sink.acks[0].command_id, 42);
+  EXPECT_NE(sink.acks[0].message.find("3 segments"), std::string::npos) << sink.acks[0].message;
+  for (Segment s : {Segment::kRightUpperArm, Segment::kRightForearm, Segment::kRightHand}) {
+    const int i = static_cast<int>(s);
+    const Quat q{last.q_ws[i][0], last.q_ws[i][1], last.q_ws[i][2], last.q_ws[i][3]};
+    EXPECT_LT(Angle(q) * 180 / M_PI, 1.0) << SegmentName(s);
+    EXPECT_EQ(last.segment_state[i], body_posture_t::SEGMENT_TRACKED) << SegmentName(s);
+  }
+  EXPECT_EQ(last.segment_state[static_cast<int>(Segment::kLeftFoot)], body_posture_t::SEGMENT_UNTRACKED);
+  EXPECT_EQ(sink.postures["alice"].back().segment_state[static_cast<int>(Segment::kRightHand)],
+            body_posture_t::SEGMENT_STALE);
+}
+
+}  // namespace
+}  // namespace mocap::fusion
