@@ -42,6 +42,7 @@ std::string FusionConfig::KeysHelp() {
          "  capture_after         s after a wearer's first sample: capture the reference pose (-1 = on command\n"
          "                        only: CMD_CAPTURE_REFERENCE_POSE) (default -1)\n"
          "  capture_heading       the wearer's facing direction for that capture, deg from north (default 0)\n"
+         "  declination           the site's magnetic declination, deg east of true north (default 0)\n"
          "  stale_timeout         s without a sample before a segment is held and flagged stale (default 0.25)\n"
          "  health_period         s between wearer_health_t messages (default 1)\n"
          "  duration              stop after this many seconds, 0 = until SIGINT/SIGTERM (default 0)\n"
@@ -61,6 +62,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "capture_after") capture_after = ParseDouble(v, w);
   else if (key == "capture_heading") capture_heading_deg = ParseDouble(v, w);
   else if (key == "stale_timeout") stale_timeout = ParseDouble(v, w);
+  else if (key == "declination") declination_deg = ParseDouble(v, w);
   else if (key == "health_period") health_period = ParseDouble(v, w);
   else if (key == "duration") duration = ParseDouble(v, w);
   else if (key.rfind("attitude.", 0) == 0) {
@@ -102,7 +104,7 @@ std::string FusionConfig::Dump() const {
   o << "\nrate_hz = " << rate_hz << "\nheight = " << height;
   for (const auto& [n, h] : wearer_height) o << "\nwearer." << n << ".height = " << h;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
-    << "\nstale_timeout = " << stale_timeout << "\nhealth_period = " << health_period << "\nduration = " << duration
+    << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout << "\nhealth_period = " << health_period << "\nduration = " << duration
     << "\n";
   std::istringstream params(DescribeAttitudeParams(attitude));
   for (std::string line; std::getline(params, line);) o << "attitude." << line.substr(0, line.find('#')) << "\n";
@@ -133,6 +135,7 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   TrackerParams tp;
   tp.attitude = cfg_.attitude;
   tp.stale_timeout = cfg_.stale_timeout;
+  tp.declination = cfg_.declination_deg * M_PI / 180.0;
   w.tracker = std::make_unique<WearerTracker>(BodyDimensions::FromHeight(h != cfg_.wearer_height.end() ? h->second : cfg_.height), tp);
   return &wearers_.emplace(name, std::move(w)).first->second;
 }
@@ -160,6 +163,7 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   x.accel = {m.accel[0], m.accel[1], m.accel[2]};
   const bool mag_ok = !(m.flags & (marg_sample_t::FLAG_MAG_INVALID | marg_sample_t::FLAG_MAG_FLIPPED));
   x.mag = mag_ok ? Vec3{m.mag[0], m.mag[1], m.mag[2]} : Vec3{NAN, NAN, NAN};
+  x.gyro_saturated = (m.flags & marg_sample_t::FLAG_GYRO_SATURATED) != 0;
   w->tracker->Add(sc.segment, x);
   if (w->first_utime < 0) {
     w->first_utime = m.utime;

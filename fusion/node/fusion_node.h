@@ -24,6 +24,7 @@ struct FusionConfig {
   double capture_after = -1;         // s after a wearer's first sample: capture the reference pose (-1 = on command only)
   double capture_heading_deg = 0;    // facing direction for that capture, deg from north
   double stale_timeout = 0.25;       // s
+  double declination_deg = 0;        // site magnetic declination, deg east of true north
   double health_period = 1.0;        // s
   double duration = 0;               // s, 0 = until SIGINT/SIGTERM
   AttitudeParams attitude;           // attitude.<param> keys

@@ -76,6 +76,9 @@ void AttitudeParams::Validate() const {
   Require(acc_adapt_acc >= 0, "acc_adapt_acc", ">= 0 m/s^2", acc_adapt_acc);
   Require(acc_adapt_tau > 0, "acc_adapt_tau", "> 0 s", acc_adapt_tau);
   Require(tau_mag >= 0.05 && tau_mag <= 600, "tau_mag", "in [0.05, 600] s", tau_mag);
+  Require(saturation_recovery_time >= 0, "saturation_recovery_time", ">= 0 s", saturation_recovery_time);
+  Require(saturation_tau_acc >= 0.05, "saturation_tau_acc", ">= 0.05 s", saturation_tau_acc);
+  Require(saturation_tau_mag >= 0.05, "saturation_tau_mag", ">= 0.05 s", saturation_tau_mag);
   Require(bias_sigma_init > 0, "bias_sigma_init", "> 0 deg/s", bias_sigma_init);
   Require(bias_forgetting_time > 0, "bias_forgetting_time", "> 0 s", bias_forgetting_time);
   Require(bias_sigma_motion >= 0, "bias_sigma_motion", ">= 0 deg/s", bias_sigma_motion);
@@ -265,7 +268,7 @@ void AttitudeEstimator::SlowUpdate() {
       const double z[3] = {e.x, e.y, e.z};
       const double r[3] = {bias_var_rest_ / T, bias_var_rest_ / T, bias_var_rest_ / T};
       KalmanUpdate6<3>(s_.P, H, z, r, &s_.bias, &s_.gain);
-    } else if (bias_var_motion_ > 0 && s_.acc_time > params_.tau_acc + 2.0 * s_.tau_eff) {
+    } else if (bias_var_motion_ > 0 && s_.acc_time > params_.tau_acc + 2.0 * s_.tau_eff && s_.recovery_time <= 0) {
       // In motion, once the tilt has settled from its start (before that, its convergence would
       // read as bias). The tilt correction rate -c/T measures, in the tilt frame's horizontal
       // plane, the error of the rate the integration used: e = (b_true - b) - diag(u) (gain_true -
@@ -371,7 +374,8 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
     s_.mag_start_n = 0;
   }
   s_.mag_heading_gain_n += 1.0;
-  const double k = std::max(s_.c_k_mag, 1.0 / s_.mag_heading_gain_n);
+  double k = std::max(s_.c_k_mag, 1.0 / s_.mag_heading_gain_n);
+  if (s_.recovery_time > 0) k = std::max(k, dt / (params_.saturation_tau_mag + dt));
   s_.block_heading += -k * err;
   ++s_.block_heading_n;
   // q_heading has only w and z: the product with a z rotation is a 2D rotation of (w, z).
@@ -402,8 +406,12 @@ void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
   }
   // Off a reference: magnitude beyond mag_norm_th, or the angle between the (h, z) directions
   // beyond mag_dip_th (the stored directions are close to unit; renormalised here).
+  // During a saturation recovery the tilt is known to be wrong, so the dip (measured in the tilt
+  // frame) says nothing about the field: only the orientation-independent magnitude is tested.
+  const bool recovering = s_.recovery_time > 0;
   auto off = [&](double norm_a, double h_a, double z_a, double norm_b, double h_b, double z_b) {
     if (std::fabs(norm_a - norm_b) > params_.mag_norm_th * norm_b) return true;
+    if (recovering) return false;
     const double c = h_a * h_b + z_a * z_b;
     return c < mag_cos_dip_th_ * std::sqrt((h_a * h_a + z_a * z_a) * (h_b * h_b + z_b * z_b));
   };
@@ -466,6 +474,10 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   }
   if (dt != s_.c_dt) Coefficients(dt);
   ++s_.samples;
+  // The recovery window runs down only while the heading is being corrected (or there is no
+  // magnetometer): a disturbed field must not use it up.
+  if (s_.recovery_time > 0 && (!use_mag || !s_.mag_disturbed))
+    s_.recovery_time = std::max(0.0, s_.recovery_time - dt);
   flags_ = use_mag ? 0u : static_cast<uint32_t>(kFlag6D);
 
   if (params_.rest_detection) UpdateRest(gyr, acc);
@@ -496,7 +508,8 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     // Two critically damped first-order stages of tau/2 each: DC group delay tau. (A Butterworth
     // pair with the same delay rejects more at 1 Hz but tracks the drift worse: BROAD inclination
     // 0.85 deg against 0.78 deg.)
-    const double k = dt / (0.5 * s_.tau_eff + dt);
+    const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
+    const double k = dt / (0.5 * tau + dt);
     Lp(s_.acc_lp1, a_I, k);
     Lp(s_.acc_lp2, s_.acc_lp1, k);
   }

@@ -34,6 +34,7 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
     g.first_utime = x.utime;
     dt = 0;
   }
+  if (x.gyro_saturated) g.filter->MarkGyroSaturated();
   g.filter->Update(x.gyro, x.accel, x.mag, dt);
   g.last_seq = x.seq;
   g.last_utime = x.utime;
@@ -45,7 +46,13 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
 std::optional<Quat> WearerTracker::SensorOrientation(Segment s) const {
   const Seg& g = seg_[static_cast<int>(s)];
   if (!g.filter) return std::nullopt;
-  return g.filter->OrientationNed();
+  // Magnetic NED -> true NED: the magnetic north is `declination` east of true north.
+  return HeadingRotation(params_.declination) * g.filter->OrientationNed();
+}
+
+uint32_t WearerTracker::FilterFlags(Segment s) const {
+  const Seg& g = seg_[static_cast<int>(s)];
+  return g.filter ? g.filter->flags() : 0u;
 }
 
 std::array<std::optional<Quat>, kSegments> WearerTracker::Sensors() const {

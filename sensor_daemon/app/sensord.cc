@@ -176,27 +176,6 @@ std::string DataDir() {
   return MOCAP_SOURCE_DATA_DIR;
 }
 
-std::string CmuJointForSegment(Segment s) {
-  switch (s) {
-    case Segment::kPelvis: return "Hips";
-    case Segment::kChest: return "Spine1";
-    case Segment::kHead: return "Head";
-    case Segment::kLeftUpperArm: return "LeftArm";
-    case Segment::kLeftForearm: return "LeftForeArm";
-    case Segment::kLeftHand: return "LeftHand";
-    case Segment::kRightUpperArm: return "RightArm";
-    case Segment::kRightForearm: return "RightForeArm";
-    case Segment::kRightHand: return "RightHand";
-    case Segment::kLeftThigh: return "LeftUpLeg";
-    case Segment::kLeftShank: return "LeftLeg";
-    case Segment::kLeftFoot: return "LeftFoot";
-    case Segment::kRightThigh: return "RightUpLeg";
-    case Segment::kRightShank: return "RightLeg";
-    case Segment::kRightFoot: return "RightFoot";
-  }
-  return "Hips";
-}
-
 // ---------------------------------------------------------------------------------------------
 // Simulated source: paced in real time on absolute deadlines.
 
@@ -219,7 +198,7 @@ class SimSource final : public Source {
       const std::string file = c.sim_bvh_file.empty() ? DataDir() + "/bvh/09_01.bvh" : c.sim_bvh_file;
       clip_ = sensor::ParseBvh(io::ReadFile(file));
       const std::string joint =
-          c.sim_bvh_joint.empty() ? CmuJointForSegment(*SegmentFromName(c.segment)) : c.sim_bvh_joint;
+          c.sim_bvh_joint.empty() ? sensor::CmuJointForSegment(*SegmentFromName(c.segment)) : c.sim_bvh_joint;
       const int j = clip_.Find(joint);
       if (j < 0) throw std::invalid_argument("sim.bvh_joint: no joint '" + joint + "' in " + file);
       motion_ = std::make_unique<sensor::BvhMotion>(clip_, j, Vec3{0, 0, 0});

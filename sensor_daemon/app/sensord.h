@@ -67,8 +67,6 @@ void LoadConfigText(Config* cfg, const std::string& text, const std::string& sou
 
 /// The bundled data folder (the BVH clip): the source tree's, or the installed share/mocap.
 std::string DataDir();
-/// CMU joint name for a segment ("l_forearm" -> "LeftForeArm").
-std::string CmuJointForSegment(Segment s);
 
 /// One acquired sample and when it was acquired.
 struct Acquired {

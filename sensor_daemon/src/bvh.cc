@@ -162,4 +162,46 @@ std::vector<JointPose> ForwardKinematics(const BvhClip& clip, int frame, double 
   return out;
 }
 
+std::string CmuJointForSegment(Segment s) {
+  switch (s) {
+    case Segment::kPelvis: return "Hips";
+    case Segment::kChest: return "Spine1";
+    case Segment::kHead: return "Head";
+    case Segment::kLeftUpperArm: return "LeftArm";
+    case Segment::kLeftForearm: return "LeftForeArm";
+    case Segment::kLeftHand: return "LeftHand";
+    case Segment::kRightUpperArm: return "RightArm";
+    case Segment::kRightForearm: return "RightForeArm";
+    case Segment::kRightHand: return "RightHand";
+    case Segment::kLeftThigh: return "LeftUpLeg";
+    case Segment::kLeftShank: return "LeftLeg";
+    case Segment::kLeftFoot: return "LeftFoot";
+    case Segment::kRightThigh: return "RightUpLeg";
+    case Segment::kRightShank: return "RightLeg";
+    case Segment::kRightFoot: return "RightFoot";
+  }
+  return "Hips";
+}
+
+std::string CmuOutboardJoint(Segment s) {
+  switch (s) {
+    case Segment::kPelvis: return "Spine";
+    case Segment::kChest: return "Neck1";
+    case Segment::kHead: return "Head_end";
+    case Segment::kLeftUpperArm: return "LeftForeArm";
+    case Segment::kLeftForearm: return "LeftHand";
+    case Segment::kLeftHand: return "LeftHandIndex1";
+    case Segment::kRightUpperArm: return "RightForeArm";
+    case Segment::kRightForearm: return "RightHand";
+    case Segment::kRightHand: return "RightHandIndex1";
+    case Segment::kLeftThigh: return "LeftLeg";
+    case Segment::kLeftShank: return "LeftFoot";
+    case Segment::kLeftFoot: return "LeftToeBase";
+    case Segment::kRightThigh: return "RightLeg";
+    case Segment::kRightShank: return "RightFoot";
+    case Segment::kRightFoot: return "RightToeBase";
+  }
+  return "Spine";
+}
+
 }  // namespace mocap::sensor

@@ -43,7 +43,8 @@ ScriptedMotion ScriptedMotion::TiltTable(const Quat& q0, double angle, double ra
   return ScriptedMotion(q0, std::move(steps));
 }
 
-BvhMotion::BvhMotion(const BvhClip& clip, int joint, Vec3 offset_J, bool skip_first_frame, double unit_m)
+BvhMotion::BvhMotion(const BvhClip& clip, int joint, Vec3 offset_J, bool skip_first_frame, double unit_m,
+                     double smoothing_s)
     : dt_(clip.frame_time) {
   if (joint < 0 || joint >= static_cast<int>(clip.joints.size()))
     throw std::invalid_argument("BvhMotion: no such joint");
@@ -56,7 +57,34 @@ BvhMotion::BvhMotion(const BvhClip& clip, int joint, Vec3 offset_J, bool skip_fi
     p_.push_back(pose[joint].p_W + Rotate(q, offset_J));
   }
   if (q_.size() < 2) throw std::invalid_argument("BvhMotion: the clip needs at least two frames");
+  if (smoothing_s > 0) {
+    // Gaussian low-pass of the positions (a normalised kernel of +-3 sigma). The ends are padded by
+    // odd reflection (p(-k) = 2 p(0) - p(k)), which keeps the velocity there: clamped ends would
+    // stop a clip that starts in motion and add an impulse no body makes.
+    const double sf = smoothing_s / dt_;
+    const long r = static_cast<long>(std::ceil(3 * sf));
+    std::vector<double> w(2 * r + 1);
+    double wsum = 0;
+    for (long k = -r; k <= r; ++k) wsum += (w[k + r] = std::exp(-0.5 * (k / sf) * (k / sf)));
+    const long n = static_cast<long>(p_.size());
+    std::vector<Vec3> out(p_.size());
+    for (long i = 0; i < n; ++i) {
+      Vec3 acc;
+      for (long k = -r; k <= r; ++k) acc += w[k + r] * PaddedPoint(i + k);
+      out[i] = (1.0 / wsum) * acc;
+    }
+    p_ = std::move(out);
+  }
 }
+
+Vec3 BvhMotion::PaddedPoint(long k) const {
+  const long n = static_cast<long>(p_.size());
+  if (k < 0) return 2.0 * p_.front() - p_[static_cast<size_t>(std::min(-k, n - 1))];
+  if (k >= n) return 2.0 * p_.back() - p_[static_cast<size_t>(std::max(2 * (n - 1) - k, 0L))];
+  return p_[static_cast<size_t>(k)];
+}
+
+Vec3 BvhMotion::InitialVelocity() const { return (1.0 / dt_) * (p_[1] - p_[0]); }
 
 double BvhMotion::Fold(double t) const {
   const double d = duration();
@@ -76,7 +104,7 @@ MotionState BvhMotion::At(double t_in) const {
   // Constant body rate across a frame interval: exact for the slerp path.
   m.w_S = (1.0 / dt_) * ToRotationVector(Conj(q_[i]) * q_[i + 1]);
   // Catmull-Rom through p[i-1..i+2] (clamped at the ends): position and its second derivative.
-  auto P = [&](long k) { return p_[static_cast<size_t>(std::clamp<long>(k, 0, static_cast<long>(n) - 1))]; };
+  auto P = [&](long k) { return PaddedPoint(k); };  // odd reflection at the ends, as above
   const long k = static_cast<long>(i);
   const Vec3 p0 = P(k - 1), p1 = P(k), p2 = P(k + 1), p3 = P(k + 2);
   const double s2 = s * s, s3 = s2 * s;

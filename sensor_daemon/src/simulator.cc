@@ -31,7 +31,12 @@ MargSimulator::Truth MargSimulator::TruthAt(double t) const {
 
 RawSample MargSimulator::Sample(double t, double rate_hz) {
   const Truth tr = TruthAt(t);
-  RawSample r = gen_.Read(std::llround(t * 1e6), tr.gyro, tr.specific_force, tr.field, rate_hz);
+  Vec3 gyro = tr.gyro;
+  if (config_.gyro_interval_mean && t > 0) {
+    const double dt = 1.0 / rate_hz;
+    gyro = (1.0 / dt) * ToRotationVector(Conj(motion_.At(std::max(0.0, t - dt)).q_WS) * tr.motion.q_WS);
+  }
+  RawSample r = gen_.Read(std::llround(t * 1e6), gyro, tr.specific_force, tr.field, rate_hz);
   r.temperature = static_cast<float>(config_.temperature_c);
   return r;
 }

@@ -61,6 +61,15 @@ struct AttitudeParams {
   /// residual of the magnetometer calibration and the tilt error, amplified by tan(dip), out of the heading).
   double tau_mag = 16.0;
 
+  // --- Gyro saturation -----------------------------------------------------------------------
+  /// After MarkGyroSaturated() (the sample's gyro hit its range: the integrated rotation is wrong),
+  /// for this long the tilt and heading converge fast and the bias/gain are not learnt, s. Default 3.
+  double saturation_recovery_time = 3.0;
+  /// Tilt time constant during the recovery, s. Default 0.3.
+  double saturation_tau_acc = 0.3;
+  /// Heading time constant during the recovery, s. Default 1.
+  double saturation_tau_mag = 1.0;
+
   // --- Gyro bias and scale -------------------------------------------------------------------
   /// Estimate the gyro bias. Default true.
   bool bias_estimation = true;
@@ -167,6 +176,7 @@ struct AttitudeState {
   double R_lp1[9], R_lp2[9], RU_lp1[9], RU_lp2[9];  // low-passed block means
   // rest detection
   Vec3 rest_gyr_lp, rest_acc_lp;
+  double recovery_time;      // s of fast convergence left after a gyro saturation
   double rest_time;          // s spent below the rest thresholds
   bool rest;
   // magnetometer
@@ -225,6 +235,9 @@ class AttitudeEstimator {
   void set_state(const AttitudeState& s) { s_ = s; }
   /// Back to the state before the first sample (params kept).
   void Reset();
+  /// The gyro of the last sample was saturated (from the sensor's flags): recover fast.
+  void MarkGyroSaturated() { s_.recovery_time = params_.saturation_recovery_time; }
+  bool recovering() const { return s_.recovery_time > 0; }
   /// Sets the bias estimate and its uncertainty (1 sigma, rad/s), e.g. from calibration.
   void SetBias(Vec3 bias, double sigma);
   const AttitudeParams& params() const { return params_; }

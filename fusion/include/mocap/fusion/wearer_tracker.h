@@ -18,6 +18,9 @@ struct TrackerParams {
   double stale_timeout = 0.25;    // s without a sample before a segment is held and flagged stale
   double settle_time = 1.0;       // s after a segment's first sample before it counts as tracked
   double max_dt = 0.5;            // s; a longer gap restarts the segment's filter
+  /// Magnetic declination of the site, rad (east of true north). The filters' north is magnetic
+  /// north; their orientations are turned by it about the vertical so that W's x axis is true north.
+  double declination = 0;
 };
 
 /// One calibrated MARG sample of a segment (SI, sensor frame; mag NaN = none).
@@ -25,6 +28,7 @@ struct SegmentSample {
   int64_t utime = 0;  // acquisition time, us
   int64_t seq = 0;
   Vec3 gyro, accel, mag;
+  bool gyro_saturated = false;  // marg_sample_t.FLAG_GYRO_SATURATED
 };
 
 enum class SampleResult { kAccepted, kDuplicate, kOutOfOrder, kMalformed };
@@ -70,6 +74,8 @@ class WearerTracker {
   /// Current sensor orientation of a segment (NED), if it has ever reported.
   std::optional<Quat> SensorOrientation(Segment s) const;
   const BodyModel& body() const { return body_; }
+  /// The last update's AttitudeFlags of a segment's filter (0 if it has none).
+  uint32_t FilterFlags(Segment s) const;
   /// Samples received per segment since construction.
   int64_t segment_samples(Segment s) const { return seg_[static_cast<int>(s)].samples; }
 

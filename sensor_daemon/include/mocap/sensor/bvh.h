@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "mocap/common/quat.h"
+#include "mocap/common/segments.h"
 
 namespace mocap::sensor {
 
@@ -48,5 +49,10 @@ std::vector<JointPose> ForwardKinematics(const BvhClip& clip, int frame, double 
 
 /// The rotation taking clip-frame vectors (Y up, facing +Z, left +X) to NED.
 Quat ClipToNed();
+
+/// The CMU skeleton's joint for a segment ("l_forearm" -> "LeftForeArm"), and the joint at the
+/// segment's outboard end ("LeftHand"; end sites are "<joint>_end").
+std::string CmuJointForSegment(Segment s);
+std::string CmuOutboardJoint(Segment s);
 
 }  // namespace mocap::sensor

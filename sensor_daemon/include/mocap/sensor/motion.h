@@ -67,15 +67,22 @@ class ScriptedMotion final : public Motion {
 /// `offset_J` (m, joint frame) on it. Frame 0 of CMU clips (a T-pose) is skipped when
 /// `skip_first_frame`. Orientation is interpolated by slerp, the point by Catmull-Rom (continuous
 /// velocity); after the end the clip plays backwards and forwards again (continuous pose).
+/// The point's positions are low-passed (Gaussian, `smoothing_s` standard deviation) before they
+/// are differentiated: optical marker jitter of a millimetre, differentiated twice at 120 fps, gives
+/// accelerations of 100 g that no body has (measured on CMU clips: RMS 76-185 m/s^2 unsmoothed).
+/// 20 ms keeps human motion (gain 0.82 at 5 Hz, 0.45 at 10 Hz) and removes the jitter.
 class BvhMotion final : public Motion {
  public:
   BvhMotion(const BvhClip& clip, int joint, Vec3 offset_J, bool skip_first_frame = true,
-            double unit_m = 0.0564444);
+            double unit_m = 0.0564444, double smoothing_s = 0.02);
   MotionState At(double t) const override;
   double duration() const override { return (q_.size() - 1) * dt_; }
+  /// Velocity of the point at the start, m/s (a clip may begin in motion).
+  Vec3 InitialVelocity() const;
 
  private:
   double Fold(double t) const;
+  Vec3 PaddedPoint(long k) const;
   std::vector<Quat> q_;
   std::vector<Vec3> p_;
   double dt_;

@@ -31,6 +31,10 @@ struct SimulatorConfig {
   std::vector<MagneticDisturbance> disturbances;
   double temperature_c = 25.0;
   uint64_t seed = 1;
+  /// The gyro reports the mean rate over the sample interval (exact rotation from the previous
+  /// sample time to this one), as a MEMS gyro behind its digital low-pass does; false: the
+  /// instantaneous rate. Default true.
+  bool gyro_interval_mean = true;
 };
 
 class MargSimulator {

@@ -1,0 +1,303 @@
+// mocap-posture-bench: posture accuracy on human motion. For each CMU-skeleton BVH clip a full
+// simulated wearer: 15 sensors, each with its own drawn low-cost MEMS errors and a random mounting
+// on its segment, each calibrated first by the guided procedure on a simulated session (the real
+// calibration), then worn: 20 s standing in the reference pose (captured after 19 s, Eq. 26), a
+// move into the clip's first frame (speeding up smoothly to its initial velocity, 3 s), then the clip; the leg
+// sensors pass a magnetic disturbance. The
+// samples go through the same code as the daemons (calibration as mocap-sensord applies it, the
+// WearerTracker of mocap-fusiond), in-process, without the LCM transport. Scores against the clip:
+// per-segment orientation RMSE (deg) and joint position error (cm, the body model's forward
+// kinematics with the estimated against the true orientations; lengths measured from the clip).
+//   mocap-posture-bench [--json FILE] [--arm] [--seed N] CLIP.bvh...
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "mocap/fusion/attitude_params_table.h"
+#include "mocap/fusion/wearer_tracker.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/sensor/bvh.h"
+#include "mocap/sensor/calibration_procedure.h"
+#include "mocap/sensor/motion.h"
+#include "mocap/sensor/simulator.h"
+
+using namespace mocap;
+using namespace mocap::sensor;
+using namespace mocap::fusion;
+
+namespace {
+
+constexpr double kRate = 100;
+double kTransition = 3;  // s, --transition
+constexpr double kHold = 20, kCaptureAt = 19;
+
+// A sensor worn on one BVH joint: the reference pose, a move into the clip, the clip; mounted with
+// orientation `mount` (sensor in the joint frame).
+class WornSensor final : public Motion {
+ public:
+  WornSensor(const BvhMotion& clip, const Quat& q_ref, const Quat& mount) : clip_(clip), ref_(q_ref), mount_(mount) {
+    const Quat q1 = clip.At(0).q_WS;
+    r_ = ToRotationVector(Conj(q_ref) * (Dot(q_ref, q1) < 0 ? -1.0 * q1 : q1));
+  }
+  MotionState At(double t) const override {
+    MotionState j;
+    if (t < kHold) {
+      j = {ref_, {}, {}, clip_.At(0).p_W};
+    } else if (t < kHold + kTransition) {
+      const double u = (t - kHold) / kTransition;
+      // The wearer also speeds up from rest to the clip's initial velocity, smoothly (raised-cosine
+      // speed profile: no acceleration at either end, peak pi/2 times the mean).
+      const double a = 0.5 * M_PI / kTransition * std::sin(M_PI * u);
+      j = {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / kTransition) * r_, a * clip_.InitialVelocity(),
+           clip_.At(0).p_W};
+    } else {
+      j = clip_.At(t - kHold - kTransition);
+    }
+    return {Normalized(j.q_WS * mount_), RotateInverse(mount_, j.w_S), std::getenv("MOCAP_BENCH_NOACC") ? Vec3{} : j.a_W, j.p_W};
+  }
+  double duration() const override { return kHold + kTransition + clip_.duration(); }
+  Quat Joint(double t) const { return At(t).q_WS * Conj(mount_); }
+
+ private:
+  const BvhMotion& clip_;
+  Quat ref_, mount_;
+  Vec3 r_;
+};
+
+struct ClipResult {
+  std::string name;
+  double duration = 0;
+  std::array<double, kSegments> rmse{};
+  double mean_rmse = 0, worst_rmse = 0, joint_cm = 0, joint_max_cm = 0;
+  int segments = 0;
+};
+
+Calibration CalibrateBoard(const ErrorModel& e, uint64_t seed) {
+  const auto session = SegmentedMotion::CalibrationSession();
+  SimulatorConfig cfg;
+  cfg.errors = e;
+  cfg.seed = seed;
+  MargSimulator sim(session, cfg);
+  ProcedureOptions opt;
+  opt.lsb = e.lsb;
+  opt.field_strength_uT = cfg.site.strength_uT;
+  CalibrationProcedure p(opt);
+  p.Start();
+  for (long i = 0; !p.finished() && !p.failed() && i < kRate * (session.duration() + 5); ++i)
+    p.Feed(i / kRate, sim.Sample(i / kRate, kRate));
+  if (!p.finished()) throw std::runtime_error("calibration of a simulated board failed");
+  return p.result();
+}
+
+int g_trace = -1;  // segment index to trace (--trace NAME)
+AttitudeParams g_attitude;  // -p NAME=VALUE
+
+ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
+  const BvhClip clip = ParseBvh(io::ReadFile(path));
+  ClipResult res;
+  res.name = path.substr(path.rfind('/') + 1);
+  const auto pose0 = ForwardKinematics(clip, 1);
+  // Body dimensions measured from the clip's skeleton (frame 1).
+  BodyDimensions dims = BodyDimensions::FromHeight(1.75);
+  std::array<int, kSegments> joint{}, out{};
+  for (int i = 0; i < kSegments; ++i) {
+    const Segment s = static_cast<Segment>(i);
+    joint[i] = clip.Find(CmuJointForSegment(s));
+    out[i] = clip.Find(CmuOutboardJoint(s));
+    if (joint[i] < 0 || out[i] < 0) throw std::runtime_error(path + ": not a CMU skeleton (no " + CmuJointForSegment(s) + ")");
+    dims.length[i] = Norm(pose0[out[i]].p_W - pose0[joint[i]].p_W);
+  }
+  dims.hip_half_width = 0.5 * Norm(pose0[joint[9]].p_W - pose0[joint[12]].p_W);
+  dims.shoulder_half_width = 0.5 * Norm(pose0[joint[3]].p_W - pose0[joint[6]].p_W);
+  dims.foot_drop = 0.3 * dims.length[11];
+  const BodyModel body(dims);
+  // A_s: our segment frame -> the joint frame, so that q_true = q_WJ A_s and the reference pose
+  // (q_true = I) is q_WJ = A_s^-1. The bone of the segment in the joint frame, from frame 1.
+  std::array<Quat, kSegments> A;
+  for (int i = 0; i < kSegments; ++i) {
+    const Vec3 bone_W = pose0[out[i]].p_W - pose0[joint[i]].p_W;
+    const Vec3 bone_J = Normalized(RotateInverse(pose0[joint[i]].q_WJ, bone_W));
+    A[i] = FromTwoVectors(Normalized(body.Bone(static_cast<Segment>(i))), bone_J);
+  }
+  std::vector<int> worn;
+  for (int i = 0; i < kSegments; ++i) {
+    const Segment s = static_cast<Segment>(i);
+    if (!arm_only || s == Segment::kRightUpperArm || s == Segment::kRightForearm || s == Segment::kRightHand)
+      worn.push_back(i);
+  }
+  std::vector<std::unique_ptr<BvhMotion>> clips;
+  std::vector<std::unique_ptr<WornSensor>> motions;
+  std::vector<std::unique_ptr<MargSimulator>> sims;
+  std::vector<Calibration> cals;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n01(0, 1);
+  for (int i : worn) {
+    const Segment s = static_cast<Segment>(i);
+    // The sensor at mid-segment.
+    const Vec3 mid_J = 0.5 * RotateInverse(pose0[joint[i]].q_WJ, pose0[out[i]].p_W - pose0[joint[i]].p_W);
+    clips.push_back(std::make_unique<BvhMotion>(clip, joint[i], mid_J));
+    const Quat mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
+    motions.push_back(std::make_unique<WornSensor>(*clips.back(), Conj(A[i]), mount));
+    SimulatorConfig cfg;
+    cfg.errors = std::getenv("MOCAP_BENCH_IDEAL") ? ErrorModel::Ideal() : ErrorModel::LowCostMems(seed * 100 + i);
+    cfg.errors.gyro.bias_walk = 0.002 * M_PI / 180;
+    cfg.seed = seed * 1000 + i;
+    const bool leg = s >= Segment::kLeftThigh;
+    const double t_mid = kHold + kTransition + 0.4 * clips.back()->duration();
+    if (leg) cfg.disturbances.push_back({t_mid, t_mid + std::min(3.0, 0.3 * clips.back()->duration()), {0, 15, 10}, {}});
+    cals.push_back(CalibrateBoard(cfg.errors, cfg.seed + 7));
+    sims.push_back(std::make_unique<MargSimulator>(*motions.back(), cfg));
+  }
+  TrackerParams tp;
+  tp.attitude = g_attitude;
+  tp.declination = SiteField{}.declination_deg * M_PI / 180;  // the site's declination, as configured
+  WearerTracker tracker(dims, tp);
+  const double t_end = kHold + kTransition + clips[0]->duration();
+  std::array<double, kSegments> se{};
+  double joint_sum = 0, joint_max = 0;
+  long n_eval = 0;
+  bool captured = false;
+  for (long k = 0; k / kRate <= t_end; ++k) {
+    const double t = k / kRate;
+    const int64_t utime = 1'700'000'000'000'000 + static_cast<int64_t>(std::llround(t * 1e6));
+    for (size_t w = 0; w < worn.size(); ++w) {
+      const RawSample r = sims[w]->Sample(t, kRate);
+      SegmentSample x;
+      x.utime = utime;
+      x.seq = k;
+      x.gyro = cals[w].gyro.Apply(r.gyro);
+      x.accel = cals[w].accel.Apply(r.accel);
+      x.mag = cals[w].mag.Apply(r.mag);
+      x.gyro_saturated = (r.flags & kRawGyroSaturated) != 0;
+      tracker.Add(static_cast<Segment>(worn[w]), x);
+    }
+    if (!captured && t >= kCaptureAt) {
+      tracker.CaptureReferencePose(0);
+      captured = true;
+    }
+    if (t < kHold + kTransition) continue;
+    const PostureOut p = tracker.Posture(utime, {0, 0, 0});
+    SegmentArray q_true;
+    for (int i = 0; i < kSegments; ++i) q_true[i] = Quat::Identity();
+    for (size_t w = 0; w < worn.size(); ++w) q_true[worn[w]] = motions[w]->Joint(t) * A[worn[w]];
+    // Untracked segments follow the model's rule in both (the comparison is of what is tracked).
+    if (arm_only) {
+      for (int i = 0; i < kSegments; ++i)
+        if (std::find(worn.begin(), worn.end(), i) == worn.end()) q_true[i] = p.q_WS[i];
+    }
+    for (int i : worn) {
+      const double e = AngleBetween(p.q_WS[i], q_true[i]);
+      se[i] += e * e;
+      if (i == g_trace && k % 25 == 0) std::fprintf(stderr, "trace %s t=%.2f err=%.2f deg flags=%u\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(), t - kHold - kTransition, e * 180 / M_PI, tracker.FilterFlags(static_cast<Segment>(i)));
+    }
+    const Joints je = body.Forward(p.q_WS, {0, 0, 0}), jt = body.Forward(q_true, {0, 0, 0});
+    double js = 0;
+    int nj = 0;
+    for (int i : worn) {
+      const double d = Norm(je.outboard[i] - jt.outboard[i]);
+      js += d;
+      joint_max = std::max(joint_max, d);
+      ++nj;
+    }
+    joint_sum += js / nj;
+    ++n_eval;
+  }
+  res.duration = clips[0]->duration();
+  for (int i : worn) {
+    res.rmse[i] = std::sqrt(se[i] / n_eval) * 180 / M_PI;
+    res.mean_rmse += res.rmse[i];
+    res.worst_rmse = std::max(res.worst_rmse, res.rmse[i]);
+  }
+  res.segments = static_cast<int>(worn.size());
+  res.mean_rmse /= worn.size();
+  res.joint_cm = 100 * joint_sum / n_eval;
+  res.joint_max_cm = 100 * joint_max;
+  return res;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string json;
+  bool arm = false, verbose = false;
+  uint64_t seed = 1;
+  std::vector<std::string> clips;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--json" && i + 1 < argc) json = argv[++i];
+    else if (a == "--arm") arm = true;
+    else if (a == "-v" || a == "--verbose") verbose = true;
+    else if (a == "--transition" && i + 1 < argc) kTransition = std::atof(argv[++i]);
+    else if ((a == "-p" || a == "--param") && i + 1 < argc) {
+      const std::string kv = argv[++i];
+      try {
+        SetAttitudeParam(&g_attitude, kv.substr(0, kv.find('=')), kv.substr(kv.find('=') + 1));
+        g_attitude.Validate();
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "mocap-posture-bench: %s\n", e.what());
+        return 2;
+      }
+    }
+    else if (a == "--trace" && i + 1 < argc) {
+      const auto seg = SegmentFromName(argv[++i]);
+      if (!seg) {
+        std::fprintf(stderr, "mocap-posture-bench: --trace: unknown segment %s\n", argv[i]);
+        return 2;
+      }
+      g_trace = static_cast<int>(*seg);
+    }
+    else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
+    else if (a == "-h" || a == "--help") {
+      std::printf(
+          "usage: mocap-posture-bench [--json FILE] [--arm] [--seed N] [-v] [--trace SEGMENT] [-p NAME=VALUE] [--transition S] CLIP.bvh...\n"
+          "Simulated wearer per CMU-skeleton clip: 15 sensors with drawn low-cost MEMS errors and random\n"
+          "mountings, each calibrated by the guided procedure, 20 s in the reference pose (captured),\n"
+          "a magnetic disturbance on the legs; fused as mocap-fusiond does. Prints per clip the mean and\n"
+          "worst segment orientation RMSE (deg) and the joint position error (cm); --json writes per clip\n"
+          "segment_rmse_deg and joint_error_cm. --arm: the paper's experiment, three sensors on the\n"
+          "right arm. -v: per-segment RMSE. --trace: one segment's error over time (stderr).\n"
+          "--transition: the move (and speed-up) from the reference pose into the clip, s (default 3).\n");
+      return 0;
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "mocap-posture-bench: unknown flag %s\n", a.c_str());
+      return 2;
+    } else clips.push_back(a);
+  }
+  if (clips.empty()) {
+    std::fprintf(stderr, "mocap-posture-bench: give at least one BVH clip (see --help)\n");
+    return 2;
+  }
+  std::printf("posture accuracy, %s, seed %llu\n", arm ? "three sensors on the right arm (the paper's experiment)"
+                                                       : "15 sensors", static_cast<unsigned long long>(seed));
+  std::printf("%-14s %8s | %14s %14s | %12s %12s\n", "clip", "dur s", "seg RMSE mean", "seg RMSE max", "joint cm", "joint max cm");
+  std::string js = "{\n  \"clips\": [\n";
+  int failures = 0;
+  for (size_t c = 0; c < clips.size(); ++c) {
+    try {
+      std::fprintf(stderr, "[%zu/%zu] %s\n", c + 1, clips.size(), clips[c].c_str());
+      const ClipResult r = RunClip(clips[c], arm, seed);
+      std::printf("%-14s %8.2f | %14.3f %14.3f | %12.3f %12.3f\n", r.name.c_str(), r.duration, r.mean_rmse,
+                  r.worst_rmse, r.joint_cm, r.joint_max_cm);
+      if (verbose) {
+        for (int i = 0; i < kSegments; ++i)
+          if (r.rmse[i] > 0) std::printf("    %-12s %7.3f deg\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(), r.rmse[i]);
+      }
+      char b[256];
+      std::snprintf(b, sizeof b, "    {\"clip\": \"%s\", \"segment_rmse_deg\": %.4f, \"joint_error_cm\": %.4f}%s\n",
+                    r.name.c_str(), r.mean_rmse, r.joint_cm, c + 1 < clips.size() ? "," : "");
+      js += b;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "mocap-posture-bench: %s: %s\n", clips[c].c_str(), e.what());
+      ++failures;
+    }
+  }
+  js += "  ]\n}\n";
+  if (!json.empty()) std::ofstream(json) << js;
+  return failures ? 1 : 0;
+}
