@@ -8,6 +8,7 @@ mocap_library(fusion SOURCES
   src/orientation_error.cc
   src/body_model.cc
   src/wearer_tracker.cc
+  src/posture_export.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 

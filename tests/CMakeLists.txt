@@ -21,7 +21,8 @@ mocap_test(mocap_fusion_tests SOURCES
   fusion/gauss_newton_filter_test.cc
   fusion/broad_regression_test.cc
   fusion/body_model_test.cc
-  DEPS mocap::fusion mocap::io)
+  fusion/posture_export_test.cc
+  DEPS mocap::fusion mocap::io mocap::sensor)
 # Figures measured on the bundled trial with the default parameters (see the test's comment).
 target_compile_definitions(mocap_fusion_tests PRIVATE
   TRIAL36_TOTAL_9D=1.07 TRIAL36_INCL_9D=0.57 TRIAL36_INCL_6D=0.57)
@@ -55,3 +56,7 @@ target_compile_definitions(mocap_calibrate_tests PRIVATE MOCAP_CALIBRATE_BIN="$<
 add_dependencies(mocap_calibrate_tests mocap-calibrate)
 
 mocap_test(mocap_fusiond_tests SOURCES fusion/fusion_node_test.cc DEPS mocap_fusiond_lib)
+
+mocap_test(mocap_export_tests SOURCES tools/mocap_export_cli_test.cc DEPS mocap::fusion mocap::sensor mocap::io mocap::lcmtypes)
+target_compile_definitions(mocap_export_tests PRIVATE MOCAP_EXPORT_BIN="$<TARGET_FILE:mocap-export>")
+add_dependencies(mocap_export_tests mocap-export)

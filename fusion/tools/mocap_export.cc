@@ -1,0 +1,153 @@
+// mocap-export: postures (a recorded LCM log, or live) -> BVH (one wearer) and CSV (every wearer).
+#include <signal.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <regex>
+
+#include "mocap/body_posture_t.hpp"
+#include "mocap/common/channels.h"
+#include "mocap/common/flags.h"
+#include "mocap/fusion/posture_export.h"
+
+using namespace mocap;
+using namespace mocap::fusion;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+struct Collector {
+  std::map<std::string, std::vector<PostureFrame>> frames;
+  long undecodable = 0;
+  std::regex channel;
+  void Add(const void* data, int size) {
+    body_posture_t p;
+    if (p.decode(data, 0, size) < 0) {
+      ++undecodable;
+      return;
+    }
+    PostureFrame f;
+    f.utime = p.utime;
+    for (int i = 0; i < kNumSegments; ++i) {
+      f.q_WS[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
+      f.inboard[i] = {p.p_w_inboard[i][0], p.p_w_inboard[i][1], p.p_w_inboard[i][2]};
+      f.outboard[i] = {p.p_w_outboard[i][0], p.p_w_outboard[i][1], p.p_w_outboard[i][2]};
+      f.state[i] = p.segment_state[i];
+    }
+    frames[p.wearer].push_back(f);
+  }
+  void Handle(const lcm::ReceiveBuffer* rb, const std::string&) { Add(rb->data, static_cast<int>(rb->data_size)); }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string input, lcm_url, wearer, bvh, csv, prefix;
+  double duration = 10;
+  bool help = false;
+  FlagParser flags("mocap-export",
+                   "Exports postures (body_posture_t on MOCAP/<wearer>/POSTURE) from a recorded LCM log (-i) or\n"
+                   "live (-l, for --duration s) to BVH (one wearer: a standard hierarchy Blender imports, Y up,\n"
+                   "cm, facing +Z) and CSV (every wearer: per segment the NED quaternion and joint positions).\n"
+                   "A truncated or corrupt log is read up to the damage. Exit: 0 written, 1 no postures or I/O\n"
+                   "error, 2 bad flags.");
+  flags.AddString("input-file", 'i', &input, "LOG", "LCM log to read (default: live)");
+  flags.AddString("lcm-url", 'l', &lcm_url, "URL", "live: LCM URL (default $LCM_DEFAULT_URL)");
+  flags.AddDouble("duration", 0, &duration, "live: seconds to record");
+  flags.AddString("wearer", 'w', &wearer, "NAME", "wearer for the BVH (default: the first seen)");
+  flags.AddString("bvh", 0, &bvh, "FILE", "BVH output");
+  flags.AddString("csv", 0, &csv, "FILE", "CSV output");
+  flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix");
+  flags.AddBool("help", 'h', &help, "show this help");
+  try {
+    const auto pos = flags.Parse(argc, argv);
+    if (help) {
+      std::cout << flags.Help();
+      return 0;
+    }
+    if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
+    if (bvh.empty() && csv.empty()) throw FlagError("nothing to write: give --bvh FILE and/or --csv FILE");
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-export: " << e.what() << "\n";
+    return 2;
+  }
+  Collector col;
+  col.channel = std::regex(channels::PostureRegex(prefix));
+  long events = 0;
+  if (!input.empty()) {
+    lcm::LogFile log(input, "r");
+    if (!log.good()) {
+      std::cerr << "mocap-export: cannot read " << input << "\n";
+      return 1;
+    }
+    while (const lcm::LogEvent* ev = log.readNextEvent()) {
+      ++events;
+      if (std::regex_match(ev->channel, col.channel)) col.Add(ev->data, ev->datalen);
+    }
+    // readNextEvent stops at the end or at damage (a bad sync word, a short event).
+    std::fprintf(stderr, "mocap-export: %s: read %ld events\n", input.c_str(), events);
+  } else {
+    if (lcm_url.empty()) {
+      const char* env = std::getenv("LCM_DEFAULT_URL");
+      lcm_url = env ? env : "udpm://239.255.76.67:7667?ttl=0";
+    }
+    lcm::LCM lcm(lcm_url);
+    if (!lcm.good()) {
+      std::cerr << "mocap-export: cannot open LCM " << lcm_url << "\n";
+      return 1;
+    }
+    lcm.subscribe(channels::PostureRegex(prefix), &Collector::Handle, &col);
+    signal(SIGINT, OnSignal);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration);
+    while (!g_stop && std::chrono::steady_clock::now() < end) lcm.handleTimeout(100);
+  }
+  if (col.undecodable) std::fprintf(stderr, "mocap-export: %ld undecodable posture messages skipped\n", col.undecodable);
+  if (col.frames.empty()) {
+    std::fprintf(stderr, "mocap-export: no postures found\n");
+    return 1;
+  }
+  if (!csv.empty()) {
+    std::ofstream out(csv);
+    out << PostureCsvHeader();
+    for (const auto& [w, fs] : col.frames)
+      for (const auto& f : fs) out << PostureCsvRows(w, f);
+    if (!out) {
+      std::cerr << "mocap-export: cannot write " << csv << "\n";
+      return 1;
+    }
+  }
+  if (!bvh.empty()) {
+    if (wearer.empty()) wearer = col.frames.begin()->first;
+    const auto it = col.frames.find(wearer);
+    if (it == col.frames.end()) {
+      std::cerr << "mocap-export: no postures of wearer '" << wearer << "'\n";
+      return 1;
+    }
+    // Frame time: the median interval of the postures.
+    std::vector<int64_t> dts;
+    for (size_t i = 1; i < it->second.size(); ++i) dts.push_back(it->second[i].utime - it->second[i - 1].utime);
+    double ft = 0.01;
+    if (!dts.empty()) {
+      std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
+      if (dts[dts.size() / 2] > 0) ft = 1e-6 * static_cast<double>(dts[dts.size() / 2]);
+    }
+    std::ofstream out(bvh);
+    out << WriteBvh(it->second, ft);
+    if (!out) {
+      std::cerr << "mocap-export: cannot write " << bvh << "\n";
+      return 1;
+    }
+    std::fprintf(stderr, "mocap-export: %s: %zu frames of %s at %.1f Hz\n", bvh.c_str(), it->second.size(),
+                 wearer.c_str(), 1.0 / ft);
+  }
+  return 0;
+}
