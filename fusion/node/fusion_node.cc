@@ -247,7 +247,11 @@ void FusionNode::PublishPostures(int64_t now) {
     m.flags = 0;
     m.publish_utime = WallUtime();
     lcm_.publish(channels::Posture(name, cfg_.channel_prefix), &m);
-    if (p.newest_utime > 0) w.latency_ms.push_back(1e-3f * static_cast<float>(m.publish_utime - p.newest_utime));
+    if (p.newest_utime > 0) {
+      const int64_t lat = m.publish_utime - p.newest_utime;
+      w.latency_ms.push_back(1e-3f * static_cast<float>(lat));
+      ++latency_hist_[static_cast<size_t>(std::clamp<int64_t>(lat / 10, 0, 5000))];
+    }
     ++w.postures_in_period;
     ++postures_;
   }
@@ -336,6 +340,17 @@ FusionNode::Totals FusionNode::totals() const {
   }
   t.malformed += malformed_unknown_;
   t.postures = postures_;
+  int64_t n = 0;
+  for (int64_t c : latency_hist_) n += c;
+  int64_t acc = 0;
+  for (size_t i = 0; i < latency_hist_.size() && n > 0; ++i) {
+    acc += latency_hist_[i];
+    if (std::isnan(t.latency_p50_ms) && acc >= 0.5 * n) t.latency_p50_ms = 0.01 * (i + 0.5);
+    if (acc >= 0.99 * n) {
+      t.latency_p99_ms = 0.01 * (i + 0.5);
+      break;
+    }
+  }
   return t;
 }
 

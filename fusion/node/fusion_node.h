@@ -2,6 +2,7 @@
 // mocap-fusiond's node: LCM in -> WearerTracker per wearer -> LCM out. Reads the clock and does
 // LCM, so it lives outside the pure library; tests run it in-process over memq://.
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -46,6 +47,7 @@ class FusionNode {
   /// Totals over all wearers (for the final log line and tests).
   struct Totals {
     int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, postures = 0;
+    double latency_p50_ms = NAN, latency_p99_ms = NAN;  // newest sample's acquisition -> publish, whole run
   };
   Totals totals() const;
 
@@ -73,6 +75,7 @@ class FusionNode {
   int64_t next_tick_ = 0, next_health_ = 0;
   std::map<std::string, Wearer> wearers_;
   int64_t malformed_unknown_ = 0;  // undecodable messages on channels of no known wearer
+  std::vector<int64_t> latency_hist_ = std::vector<int64_t>(5001, 0);  // 10 us bins to 50 ms, then overflow
   int64_t postures_ = 0;
 };
 
