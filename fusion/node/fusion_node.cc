@@ -38,7 +38,9 @@ std::string FusionConfig::KeysHelp() {
          "  wearers               space-separated wearer names to serve; empty = every wearer seen (default)\n"
          "  rate_hz               posture rate, Hz, 1..1000 (default 100)\n"
          "  height                default standing height of a wearer, m (default 1.75)\n"
-         "  wearer.<name>.height  standing height of one wearer, m\n"
+         "  wearer.<name>.height  standing height of one wearer, m (segment lengths from standard ratios)\n"
+         "  wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width, .foot_drop\n"
+         "                        measured dimensions of one wearer, m (override the ratios)\n"
          "  capture_after         s after a wearer's first sample: capture the reference pose (-1 = on command\n"
          "                        only: CMD_CAPTURE_REFERENCE_POSE) (default -1)\n"
          "  capture_heading       the wearer's facing direction for that capture, deg from north (default 0)\n"
@@ -71,8 +73,18 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(w + ": " + e.what());
     }
-  } else if (key.rfind("wearer.", 0) == 0 && key.size() > 14 && key.compare(key.size() - 7, 7, ".height") == 0) {
-    wearer_height[key.substr(7, key.size() - 14)] = ParseDouble(v, w);
+  } else if (key.rfind("wearer.", 0) == 0 && key.find('.', 7) != std::string::npos) {
+    const size_t dot = key.find('.', 7);
+    const std::string name = key.substr(7, dot - 7), what = key.substr(dot + 1);
+    if (what == "height") {
+      wearer_height[name] = ParseDouble(v, w);
+    } else if ((what.rfind("length.", 0) == 0 && SegmentFromName(what.substr(7))) || what == "hip_half_width" ||
+               what == "shoulder_half_width" || what == "foot_drop") {
+      wearer_dims[name][what] = ParseDouble(v, w);
+    } else {
+      throw std::invalid_argument(w + ": unknown key (wearer.<name>.height, .length.<segment>, .hip_half_width, "
+                                      ".shoulder_half_width, .foot_drop)");
+    }
   } else {
     throw std::invalid_argument(w + ": unknown key (see --help)");
   }
@@ -86,6 +98,13 @@ void FusionConfig::Validate() const {
   if (!(height >= 0.5 && height <= 2.5)) bad("height", "must be in [0.5, 2.5] m");
   for (const auto& [n, h] : wearer_height)
     if (!(h >= 0.5 && h <= 2.5)) bad("wearer." + n + ".height", "must be in [0.5, 2.5] m");
+  for (const auto& [n, d] : wearer_dims) {
+    try {
+      DimensionsOf(n).Validate();
+    } catch (const std::invalid_argument& e) {
+      bad("wearer." + n, e.what());
+    }
+  }
   if (!(stale_timeout > 0)) bad("stale_timeout", "must be > 0");
   if (!(health_period > 0)) bad("health_period", "must be > 0");
   if (!(duration >= 0)) bad("duration", "must be >= 0");
@@ -96,6 +115,20 @@ void FusionConfig::Validate() const {
   }
 }
 
+BodyDimensions FusionConfig::DimensionsOf(const std::string& name) const {
+  const auto h = wearer_height.find(name);
+  BodyDimensions d = BodyDimensions::FromHeight(h != wearer_height.end() ? h->second : height);
+  const auto it = wearer_dims.find(name);
+  if (it == wearer_dims.end()) return d;
+  for (const auto& [what, v] : it->second) {
+    if (what == "hip_half_width") d.hip_half_width = v;
+    else if (what == "shoulder_half_width") d.shoulder_half_width = v;
+    else if (what == "foot_drop") d.foot_drop = v;
+    else d.length[static_cast<int>(*SegmentFromName(what.substr(7)))] = v;
+  }
+  return d;
+}
+
 std::string FusionConfig::Dump() const {
   std::ostringstream o;
   o << "# mocap-fusiond effective configuration\nlcm_url = " << lcm_url << "\nchannel_prefix = " << channel_prefix
@@ -103,6 +136,8 @@ std::string FusionConfig::Dump() const {
   for (const auto& w : wearers) o << " " << w;
   o << "\nrate_hz = " << rate_hz << "\nheight = " << height;
   for (const auto& [n, h] : wearer_height) o << "\nwearer." << n << ".height = " << h;
+  for (const auto& [n, d] : wearer_dims)
+    for (const auto& [what, v] : d) o << "\nwearer." << n << "." << what << " = " << v;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout << "\nhealth_period = " << health_period << "\nduration = " << duration
     << "\n";
@@ -131,12 +166,11 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   if (!create) return nullptr;
   Wearer w;
   w.name = name;
-  const auto h = cfg_.wearer_height.find(name);
   TrackerParams tp;
   tp.attitude = cfg_.attitude;
   tp.stale_timeout = cfg_.stale_timeout;
   tp.declination = cfg_.declination_deg * M_PI / 180.0;
-  w.tracker = std::make_unique<WearerTracker>(BodyDimensions::FromHeight(h != cfg_.wearer_height.end() ? h->second : cfg_.height), tp);
+  w.tracker = std::make_unique<WearerTracker>(cfg_.DimensionsOf(name), tp);
   return &wearers_.emplace(name, std::move(w)).first->second;
 }
 

@@ -22,6 +22,10 @@ struct FusionConfig {
   double rate_hz = 100;              // posture rate, 1..1000
   double height = 1.75;              // default standing height of a wearer, m
   std::map<std::string, double> wearer_height;  // wearer.<name>.height
+  /// Measured dimensions, m: wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width,
+  /// .foot_drop (override the ratios of the height).
+  std::map<std::string, std::map<std::string, double>> wearer_dims;
+  BodyDimensions DimensionsOf(const std::string& wearer) const;
   double capture_after = -1;         // s after a wearer's first sample: capture the reference pose (-1 = on command only)
   double capture_heading_deg = 0;    // facing direction for that capture, deg from north
   double stale_timeout = 0.25;       // s
