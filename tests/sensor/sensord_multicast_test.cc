@@ -1,4 +1,4 @@
-// mocap-sensord over real udpm:// multicast. ctest runs this binary inside a private network
+// mocap-sensord (and with it mocap-fusiond and mocap-cmd) over real udpm:// multicast. ctest runs this binary inside a private network
 // namespace with a loopback multicast route (tests/CMakeLists.txt: unshare -n ...), so nothing can
 // leave the machine; it refuses to run anywhere else.
 #include <signal.h>
@@ -16,6 +16,8 @@
 #include <vector>
 
 #include "mocap/io/netns.h"
+#include "mocap/body_posture_t.hpp"
+#include "mocap/common/quat.h"
 #include "mocap/marg_sample_t.hpp"
 #include "mocap/sensor_health_t.hpp"
 
@@ -98,6 +100,72 @@ TEST(SensordMulticast, PublishesAtTheConfiguredRate100Hz) {
 TEST(SensordMulticast, PublishesAtTheConfiguredRate1kHz) {
   if (!mocap::io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
   RunAt(1000, 4, 7702);
+}
+
+pid_t Start(const std::vector<std::string>& args) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    for (int f = 3; f < 1024; ++f) close(f);
+    std::vector<char*> av;
+    for (const auto& a : args) av.push_back(const_cast<char*>(a.c_str()));
+    av.push_back(nullptr);
+    execv(av[0], av.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int WaitExit(pid_t pid, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int st = 0;
+  while (std::chrono::steady_clock::now() < end) {
+    if (waitpid(pid, &st, WNOHANG) == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    std::this_thread::sleep_for(20ms);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &st, 0);
+  return -2;
+}
+
+struct PostureRx {
+  std::vector<mocap::body_posture_t> p;
+  void Handle(const lcm::ReceiveBuffer*, const std::string&, const mocap::body_posture_t* m) { p.push_back(*m); }
+};
+
+TEST(FusiondMulticast, SensorsFusionAndTheCaptureCommandAsProcesses) {
+  // Three sensor daemons on a still arm, the fusion process, and mocap-cmd capturing the reference
+  // pose from the command line: every process over real multicast; after the capture the arm's
+  // segments are in the reference pose (identity) and tracked; everything exits 0.
+  if (!mocap::io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace";
+  const std::string url = "udpm://239.255.76.67:7703?ttl=0&recv_buf_size=4194304";
+  lcm::LCM lcm(url);
+  ASSERT_TRUE(lcm.good());
+  PostureRx rx;
+  lcm.subscribe("FU/MOCAP/arm/POSTURE", &PostureRx::Handle, &rx);
+  std::vector<pid_t> sensors;
+  for (const char* seg : {"r_upper_arm", "r_forearm", "r_hand"})
+    sensors.push_back(Start({MOCAP_SENSORD_BIN, "--lcm-url", url, "--wearer", "arm", "--segment", seg, "--prefix", "FU/",
+                             "--set", "sim.motion=static", "--duration", "9", "--log-level", "warn"}));
+  const pid_t fusion = Start({MOCAP_FUSIOND_BIN, "--lcm-url", url, "--prefix", "FU/", "--duration", "9"});
+  auto spin = [&](double s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
+    while (std::chrono::steady_clock::now() < end) lcm.handleTimeout(20);
+  };
+  spin(4);  // filters converge on the still arm
+  const pid_t cmd = Start({MOCAP_CMD_BIN, "capture-reference-pose", "--wearer", "arm", "--lcm-url", url, "--prefix",
+                           "FU/", "--timeout", "3"});
+  spin(3);
+  EXPECT_EQ(WaitExit(cmd, 5), 0);
+  spin(1);
+  ASSERT_GT(rx.p.size(), 300u);
+  const auto& last = rx.p.back();
+  for (int s : {6, 7, 8}) {
+    const mocap::Quat q{last.q_ws[s][0], last.q_ws[s][1], last.q_ws[s][2], last.q_ws[s][3]};
+    EXPECT_LT(mocap::Angle(q) * 180 / M_PI, 1.0) << s;
+    EXPECT_EQ(last.segment_state[s], mocap::body_posture_t::SEGMENT_TRACKED) << s;
+  }
+  for (pid_t p : sensors) EXPECT_EQ(WaitExit(p, 5), 0);
+  EXPECT_EQ(WaitExit(fusion, 5), 0);
 }
 
 }  // namespace

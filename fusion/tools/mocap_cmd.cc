@@ -1,0 +1,98 @@
+// mocap-cmd: sends one command to the running processes and prints their answers.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <lcm/lcm-cpp.hpp>
+#include <random>
+
+#include "mocap/command_ack_t.hpp"
+#include "mocap/command_t.hpp"
+#include "mocap/common/channels.h"
+#include "mocap/common/flags.h"
+
+using namespace mocap;
+
+namespace {
+struct Acks {
+  int64_t id = 0;
+  int ok = 0, failed = 0;
+  void Handle(const lcm::ReceiveBuffer*, const std::string&, const command_ack_t* a) {
+    if (a->command_id != id) return;
+    (a->ok ? ok : failed)++;
+    std::printf("%s %s [%s]: %s\n", a->ok ? "ok" : "FAILED", a->node.c_str(), a->wearer.c_str(), a->message.c_str());
+  }
+};
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string lcm_url, wearer, argument, prefix;
+  double timeout = 2.0;
+  int expect = 1;
+  bool help = false;
+  FlagParser flags("mocap-cmd",
+                   "Sends a command on MOCAP/CMD and prints the answers from MOCAP/CMD_ACK.\n"
+                   "Usage: mocap-cmd COMMAND [options], COMMAND one of:\n"
+                   "  capture-reference-pose  the wearer stands in the reference pose now (argument: facing heading, deg)\n"
+                   "  align-heading           the wearer faces the given heading now (argument: deg)\n"
+                   "  reset-filters           restart the attitude filters\n"
+                   "  set-origin-here         positioning: the next good fix becomes the site origin\n"
+                   "  mag-set-reset           sensors: magnetometer set/reset pulse\n"
+                   "  save-state              save filter state (argument: file)\n"
+                   "Exit: 0 when at least --expect answers said ok within --timeout, 1 otherwise, 2 bad flags.");
+  flags.AddString("lcm-url", 'l', &lcm_url, "URL", "LCM URL (default $LCM_DEFAULT_URL)");
+  flags.AddString("wearer", 'w', &wearer, "NAME", "target wearer (default: every wearer)");
+  flags.AddString("argument", 'a', &argument, "TEXT", "command argument");
+  flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix");
+  flags.AddDouble("timeout", 't', &timeout, "seconds to wait for answers");
+  flags.AddInt("expect", 0, &expect, "answers needed for success");
+  flags.AddBool("help", 'h', &help, "show this help");
+  int8_t code = 0;
+  try {
+    const auto pos = flags.Parse(argc, argv);
+    if (help) {
+      std::cout << flags.Help();
+      return 0;
+    }
+    if (pos.size() != 1) throw FlagError("give exactly one COMMAND (see --help)");
+    const std::string c = pos[0];
+    code = c == "capture-reference-pose" ? command_t::CMD_CAPTURE_REFERENCE_POSE
+           : c == "align-heading"        ? command_t::CMD_ALIGN_HEADING
+           : c == "reset-filters"        ? command_t::CMD_RESET_FILTERS
+           : c == "set-origin-here"      ? command_t::CMD_SET_ORIGIN_HERE
+           : c == "mag-set-reset"        ? command_t::CMD_MAG_SET_RESET
+           : c == "save-state"           ? command_t::CMD_SAVE_STATE
+                                         : 0;
+    if (!code) throw FlagError("unknown command '" + c + "' (see --help)");
+    if (!wearer.empty() && !channels::IsValidWearerName(wearer)) throw FlagError("--wearer: bad name '" + wearer + "'");
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-cmd: " << e.what() << "\n";
+    return 2;
+  }
+  if (lcm_url.empty()) {
+    const char* env = std::getenv("LCM_DEFAULT_URL");
+    lcm_url = env ? env : "udpm://239.255.76.67:7667?ttl=0";
+  }
+  lcm::LCM lcm(lcm_url);
+  if (!lcm.good()) {
+    std::cerr << "mocap-cmd: cannot open LCM " << lcm_url << "\n";
+    return 1;
+  }
+  Acks acks;
+  acks.id = static_cast<int64_t>(std::random_device{}()) << 16 | std::random_device{}() % 65536;
+  lcm.subscribe(channels::CommandAck(prefix), &Acks::Handle, &acks);
+  command_t cmd;
+  cmd.utime = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  cmd.command_id = acks.id;
+  cmd.wearer = wearer;
+  cmd.command = code;
+  cmd.argument = argument;
+  lcm.publish(channels::Command(prefix), &cmd);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
+  while (std::chrono::steady_clock::now() < end && acks.ok < expect) lcm.handleTimeout(50);
+  if (acks.ok < expect) {
+    std::fprintf(stderr, "mocap-cmd: %d of %d answers ok within %.1f s\n", acks.ok, expect, timeout);
+    return 1;
+  }
+  return 0;
+}
