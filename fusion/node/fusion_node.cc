@@ -41,6 +41,9 @@ std::string FusionConfig::KeysHelp() {
          "  wearer.<name>.height  standing height of one wearer, m (segment lengths from standard ratios)\n"
          "  wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width, .foot_drop\n"
          "                        measured dimensions of one wearer, m (override the ratios)\n"
+         "  publish_on_arrival    publish a wearer's posture as soon as every live segment has a new sample,\n"
+         "                        at most once per 0.8 posture period; when no complete set has come for\n"
+         "                        1.5 periods (a stalled sensor) the rate_hz tick publishes (default true)\n"
          "  capture_after         s after a wearer's first sample: capture the reference pose (-1 = on command\n"
          "                        only: CMD_CAPTURE_REFERENCE_POSE) (default -1)\n"
          "  capture_heading       the wearer's facing direction for that capture, deg from north (default 0)\n"
@@ -62,6 +65,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   } else if (key == "rate_hz") rate_hz = ParseDouble(v, w);
   else if (key == "height") height = ParseDouble(v, w);
   else if (key == "capture_after") capture_after = ParseDouble(v, w);
+  else if (key == "publish_on_arrival") publish_on_arrival = ParseBool(v, w);
   else if (key == "capture_heading") capture_heading_deg = ParseDouble(v, w);
   else if (key == "stale_timeout") stale_timeout = ParseDouble(v, w);
   else if (key == "declination") declination_deg = ParseDouble(v, w);
@@ -203,6 +207,23 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
     w->first_utime = m.utime;
     w->first_mono = MonoUtime();
   }
+  // Low latency: publish as soon as every live segment has delivered the samples for this instant,
+  // but no more often than the posture rate (the tick still covers a wearer whose sensors stall).
+  if (cfg_.publish_on_arrival) {
+    const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
+    if (MonoUtime() - w->last_publish_mono >= period * 4 / 5 && FreshSet(*w, WallUtime())) PublishPosture(*w, WallUtime(), true);
+  }
+}
+
+bool FusionNode::FreshSet(const Wearer& w, int64_t now) const {
+  const PostureOut p = w.tracker->Posture(now, {0, 0, 0});
+  int live = 0;
+  for (int i = 0; i < kSegments; ++i) {
+    if (p.state[i] == SegmentState::kUntracked || p.state[i] == SegmentState::kStale) continue;
+    ++live;
+    if (w.tracker->segment_samples(static_cast<Segment>(i)) <= w.samples_at_last_posture[i]) return false;
+  }
+  return live > 0;
 }
 
 void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
@@ -251,8 +272,19 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
 }
 
 void FusionNode::PublishPostures(int64_t now) {
+  const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
   for (auto& [name, w] : wearers_) {
     if (w.first_utime < 0) continue;  // nothing heard yet
+    // With publishing on arrival the tick is the fallback: only when no complete set of samples
+    // has come for 1.5 periods (a stalled or lost sensor).
+    if (cfg_.publish_on_arrival && MonoUtime() - w.last_arrival_mono < period * 3 / 2) continue;
+    PublishPosture(w, now, false);
+  }
+}
+
+void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
+  const std::string& name = w.name;
+  {
     if (cfg_.capture_after >= 0 && !w.auto_captured &&
         MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
       w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0);
@@ -288,6 +320,9 @@ void FusionNode::PublishPostures(int64_t now) {
     }
     ++w.postures_in_period;
     ++postures_;
+    for (int i = 0; i < kSegments; ++i) w.samples_at_last_posture[i] = w.tracker->segment_samples(static_cast<Segment>(i));
+    w.last_publish_mono = MonoUtime();
+    if (on_arrival) w.last_arrival_mono = w.last_publish_mono;
   }
 }
 

@@ -26,6 +26,7 @@ struct FusionConfig {
   /// .foot_drop (override the ratios of the height).
   std::map<std::string, std::map<std::string, double>> wearer_dims;
   BodyDimensions DimensionsOf(const std::string& wearer) const;
+  bool publish_on_arrival = true;    // publish when all live segments have a new sample (else on the tick)
   double capture_after = -1;         // s after a wearer's first sample: capture the reference pose (-1 = on command only)
   double capture_heading_deg = 0;    // facing direction for that capture, deg from north
   double stale_timeout = 0.25;       // s
@@ -66,11 +67,16 @@ class FusionNode {
     int64_t postures_in_period = 0;
     std::vector<float> latency_ms;
     std::array<int64_t, kSegments> samples_at_last_health{};
+    std::array<int64_t, kSegments> samples_at_last_posture{};
+    int64_t last_publish_mono = 0;
+    int64_t last_arrival_mono = 0;  // last posture published on arrival
   };
   void OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel);
   void OnCommand(const lcm::ReceiveBuffer* rb, const std::string& channel);
   Wearer* Find(const std::string& name, bool create);
   void PublishPostures(int64_t now_utime);
+  void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);
+  bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
 
   FusionConfig cfg_;
