@@ -29,9 +29,9 @@ mocap_find_opencv()
 
 add_subdirectory(lcmtypes)
 add_subdirectory(common)
+add_subdirectory(positioning)
 add_subdirectory(fusion)
 add_subdirectory(sensor_daemon)
-add_subdirectory(positioning)
 add_subdirectory(avatar_renderer)
 
 if(MOCAP_BUILD_BENCHMARKS)

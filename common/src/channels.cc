@@ -62,6 +62,8 @@ std::string MargRegex(std::string_view wearer, std::string_view p) {
   return EscapeRegex(p) + "MOCAP/" + (wearer.empty() ? std::string("[^/]+") : EscapeRegex(wearer)) +
          "/[a-z_]+/MARG";
 }
+std::string EscapeForRegex(std::string_view t) { return EscapeRegex(t); }
+
 std::string PostureRegex(std::string_view p) { return EscapeRegex(p) + "MOCAP/[^/]+/POSTURE"; }
 
 bool ParseSegmentChannel(std::string_view ch, SegmentChannel* out, std::string_view prefix) {

@@ -14,6 +14,7 @@
 #include "mocap/common/key_value.h"
 #include "mocap/fusion/attitude_params_table.h"
 #include "mocap/marg_sample_t.hpp"
+#include "mocap/root_fix_t.hpp"
 #include "mocap/wearer_health_t.hpp"
 
 namespace mocap::fusion {
@@ -162,6 +163,45 @@ FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external)
   auto* s = lcm_.subscribe(regex, &FusionNode::OnMarg, this);
   s->setQueueCapacity(10000);
   lcm_.subscribe(channels::Command(cfg_.channel_prefix), &FusionNode::OnCommand, this);
+  lcm_.subscribe(channels::EscapeForRegex(cfg_.channel_prefix) + "MOCAP/[^/]+/FIX", &FusionNode::OnFix, this);
+}
+
+void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string&) {
+  root_fix_t f;
+  if (f.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) {
+    ++malformed_unknown_;
+    return;
+  }
+  Wearer* w = Find(f.wearer, cfg_.wearers.empty() && channels::IsValidWearerName(f.wearer));
+  if (!w) return;
+  if (f.fix_type == root_fix_t::FIX_NONE || !std::isfinite(f.p_local[0]) || !std::isfinite(f.p_local[1]) ||
+      !std::isfinite(f.p_local[2]))
+    return;  // a lost fix: the root filter extrapolates, then reports the root lost
+  const auto seg = SegmentFromIndex(f.antenna_segment);
+  if (!seg) return;
+  // Root = antenna - (the carrying segment's inboard end relative to the root) - R(q_seg) lever.
+  const PostureOut p = w->tracker->Posture(f.utime, {0, 0, 0});
+  const int i = static_cast<int>(*seg);
+  const Vec3 root = positioning::RootFromAntenna({f.p_local[0], f.p_local[1], f.p_local[2]}, p.joints.inboard[i],
+                                                 p.q_WS[i], {f.lever_arm[0], f.lever_arm[1], f.lever_arm[2]});
+  Vec3 sigma{f.sigma_local[0], f.sigma_local[1], f.sigma_local[2]};
+  for (int k = 0; k < 3; ++k)
+    if (!(sigma[k] > 0)) sigma[k] = 5.0;  // unknown: an autonomous receiver's
+  ++w->fixes;
+  if (!w->root.AddFix(root, sigma, f.utime, WallUtime())) ++w->fixes_rejected;
+  w->have_fix = true;
+}
+
+Vec3 FusionNode::RootOf(Wearer& w, int64_t now, double sigma[3], int8_t* state) {
+  if (!w.have_fix) {
+    for (int k = 0; k < 3; ++k) sigma[k] = NAN;
+    *state = body_posture_t::ROOT_NONE;
+    return {0, 0, 0};
+  }
+  const positioning::RootFilter::Out r = w.root.At(now);
+  for (int k = 0; k < 3; ++k) sigma[k] = r.sigma[k];
+  *state = static_cast<int8_t>(r.state);
+  return r.p_W;
 }
 
 FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
@@ -290,7 +330,10 @@ void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
       w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0);
       w.auto_captured = true;
     }
-    const PostureOut p = w.tracker->Posture(now, {0, 0, 0});
+    double root_sigma[3];
+    int8_t root_state = 0;
+    const Vec3 root = RootOf(w, now, root_sigma, &root_state);
+    const PostureOut p = w.tracker->Posture(now, root);
     body_posture_t m;
     m.utime = p.newest_utime;
     m.seq = w.seq++;
@@ -306,10 +349,10 @@ void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
       m.segment_age_us[i] = static_cast<int32_t>(std::clamp<int64_t>(p.age_us[i], -1, INT32_MAX));
     }
     for (int k = 0; k < 3; ++k) {
-      m.p_w_root[k] = NAN;
-      m.root_sigma[k] = NAN;
+      m.p_w_root[k] = w.have_fix ? root[k] : NAN;
+      m.root_sigma[k] = root_sigma[k];
     }
-    m.root_state = body_posture_t::ROOT_NONE;
+    m.root_state = root_state;
     m.flags = 0;
     m.publish_utime = WallUtime();
     lcm_.publish(channels::Posture(name, cfg_.channel_prefix), &m);
@@ -355,7 +398,10 @@ void FusionNode::PublishHealth(int64_t now) {
     h.latency_p50_ms = static_cast<float>(pct(0.5));
     h.latency_p99_ms = static_cast<float>(pct(0.99));
     h.posture_rate_hz = static_cast<float>(w.postures_in_period / cfg_.health_period);
-    h.root_state = body_posture_t::ROOT_NONE;
+    double sg[3];
+    int8_t rs = 0;
+    RootOf(w, now, sg, &rs);
+    h.root_state = rs;
     lcm_.publish(channels::WearerHealth(name, cfg_.channel_prefix), &h);
     w.postures_in_period = 0;
     w.latency_ms.clear();
@@ -406,6 +452,8 @@ FusionNode::Totals FusionNode::totals() const {
     t.duplicate += c.duplicate;
     t.out_of_order += c.out_of_order;
     t.malformed += c.malformed;
+    t.fixes += w.fixes;
+    t.fixes_rejected += w.fixes_rejected;
   }
   t.malformed += malformed_unknown_;
   t.postures = postures_;

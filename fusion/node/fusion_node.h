@@ -12,6 +12,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "mocap/fusion/wearer_tracker.h"
+#include "mocap/positioning/root_filter.h"
 
 namespace mocap::fusion {
 
@@ -51,7 +52,8 @@ class FusionNode {
   void Spin(double seconds);
   /// Totals over all wearers (for the final log line and tests).
   struct Totals {
-    int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, postures = 0;
+    int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, postures = 0, fixes = 0,
+            fixes_rejected = 0;
     double latency_p50_ms = NAN, latency_p99_ms = NAN;  // newest sample's acquisition -> publish, whole run
   };
   Totals totals() const;
@@ -70,9 +72,14 @@ class FusionNode {
     std::array<int64_t, kSegments> samples_at_last_posture{};
     int64_t last_publish_mono = 0;
     int64_t last_arrival_mono = 0;  // last posture published on arrival
+    positioning::RootFilter root;
+    bool have_fix = false;
+    int64_t fixes = 0, fixes_rejected = 0;
   };
   void OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel);
   void OnCommand(const lcm::ReceiveBuffer* rb, const std::string& channel);
+  void OnFix(const lcm::ReceiveBuffer* rb, const std::string& channel);
+  Vec3 RootOf(Wearer& w, int64_t now, double sigma[3], int8_t* state);
   Wearer* Find(const std::string& name, bool create);
   void PublishPostures(int64_t now_utime);
   void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);

@@ -14,6 +14,7 @@
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/marg_sample_t.hpp"
+#include "mocap/root_fix_t.hpp"
 #include "mocap/wearer_health_t.hpp"
 
 namespace mocap::fusion {
@@ -72,6 +73,7 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
                                  {"alice", Segment::kRightHand, mount()},     {"bob", Segment::kPelvis, mount()},
                                  {"bob", Segment::kLeftThigh, mount()}};
   std::vector<std::pair<int, int8_t>> thigh_states;  // step, l_thigh state in bob's newest posture
+  body_posture_t bob_at_150;
   for (int step = 0; step < 300; ++step) {
     const int64_t now = WallUtime();
     for (auto& s : sensors) {
@@ -87,6 +89,32 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
         }
       }
     }
+    if (step % 20 == 0 && step < 200) {  // bob's head antenna: 5 Hz fixes for 2 s, walking north
+      root_fix_t f;
+      f.utime = now;
+      f.receive_utime = now;
+      f.wearer = "bob";
+      f.source = "test";
+      f.fix_type = root_fix_t::FIX_RTK_FIXED;
+      f.latitude_deg = f.longitude_deg = f.height_m = NAN;
+      const double t = step * 0.01;
+      // Antenna = root + head's inboard end (pelvis + chest up) + lever 0.1 m up; upright reference.
+      const double up = 1.75 * (0.072 + 0.216) + 0.1;
+      const double antenna[3] = {100 + 1.0 * t, 50, -1.0 - up};
+      for (int k = 0; k < 3; ++k) {
+        f.p_local[k] = antenna[k];
+        f.sigma_local[k] = 0.02;
+        f.v_local[k] = NAN;
+        f.lever_arm[k] = k == 2 ? -0.1 : 0.0;
+      }
+      f.age_s = 0;
+      f.dgps_age_s = 1;
+      f.dgps_station = 1;
+      f.num_satellites = 12;
+      f.hdop = 0.8f;
+      f.antenna_segment = static_cast<int8_t>(Segment::kHead);
+      lcm.publish(channels::Fix("bob"), &f);
+    }
     if (step == 70) {
       const uint8_t junk[5] = {1, 2, 3, 4, 5};
       lcm.publish(channels::Marg("alice", Segment::kRightHand), junk, sizeof junk);  // undecodable
@@ -101,6 +129,7 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
       lcm.publish(channels::Command(), &c);
     }
     node.Spin(0.01);
+    if (step == 150) bob_at_150 = sink.postures["bob"].back();
     if (!sink.postures["bob"].empty())
       thigh_states.emplace_back(step, sink.postures["bob"].back().segment_state[static_cast<int>(Segment::kLeftThigh)]);
   }
@@ -150,6 +179,16 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   EXPECT_EQ(last.segment_state[static_cast<int>(Segment::kLeftFoot)], body_posture_t::SEGMENT_UNTRACKED);
   EXPECT_EQ(sink.postures["alice"].back().segment_state[static_cast<int>(Segment::kRightHand)],
             body_posture_t::SEGMENT_STALE);
+  // Root: alice has no position source; bob's root is his antenna minus the head offset and the
+  // lever arm, smoothed, walking north at 1 m/s; after the fixes stop it is extrapolated.
+  EXPECT_EQ(last.root_state, body_posture_t::ROOT_NONE);
+  EXPECT_TRUE(std::isnan(last.p_w_root[0]));
+  EXPECT_EQ(bob_at_150.root_state, body_posture_t::ROOT_FIX);
+  EXPECT_NEAR(bob_at_150.p_w_root[0], 100 + 1.5, 0.1);
+  EXPECT_NEAR(bob_at_150.p_w_root[1], 50, 0.05);
+  EXPECT_NEAR(bob_at_150.p_w_root[2], -1.0, 0.05);
+  EXPECT_NEAR(bob_at_150.p_w_inboard[0][0], bob_at_150.p_w_root[0], 1e-9);  // the body is placed there
+  EXPECT_EQ(sink.postures["bob"].back().root_state, body_posture_t::ROOT_EXTRAPOLATED);
 }
 
 }  // namespace

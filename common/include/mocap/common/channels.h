@@ -36,6 +36,8 @@ std::string NodeStatus(std::string_view node, std::string_view prefix = "");
 /// Regex (LCM subscribe syntax, anchored by LCM) matching every MARG channel of one wearer, or of
 /// all wearers when wearer is empty.
 std::string MargRegex(std::string_view wearer = "", std::string_view prefix = "");
+/// A literal text escaped for use inside an LCM subscription regex.
+std::string EscapeForRegex(std::string_view text);
 /// Regex matching the POSTURE channel of every wearer.
 std::string PostureRegex(std::string_view prefix = "");
 
