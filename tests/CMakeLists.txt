@@ -62,5 +62,5 @@ mocap_test(mocap_export_tests SOURCES tools/mocap_export_cli_test.cc DEPS mocap:
 target_compile_definitions(mocap_export_tests PRIVATE MOCAP_EXPORT_BIN="$<TARGET_FILE:mocap-export>")
 add_dependencies(mocap_export_tests mocap-export)
 
-mocap_test(mocap_positioning_tests SOURCES positioning/nmea_test.cc positioning/root_filter_test.cc
+mocap_test(mocap_positioning_tests SOURCES positioning/nmea_test.cc positioning/root_filter_test.cc positioning/uwb_sim_test.cc
   DEPS mocap::positioning mocap::io)
