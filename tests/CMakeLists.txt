@@ -64,3 +64,8 @@ add_dependencies(mocap_export_tests mocap-export)
 
 mocap_test(mocap_positioning_tests SOURCES positioning/nmea_test.cc positioning/root_filter_test.cc positioning/uwb_sim_test.cc
   DEPS mocap::positioning mocap::io)
+
+mocap_test(mocap_positiond_tests SOURCES positioning/positiond_test.cc DEPS mocap::positioning mocap::io mocap::lcmtypes)
+target_compile_definitions(mocap_positiond_tests PRIVATE MOCAP_POSITIOND_BIN="$<TARGET_FILE:mocap-positiond>"
+  MOCAP_NMEA_REPLAY_BIN="$<TARGET_FILE:mocap-nmea-replay>")
+add_dependencies(mocap_positiond_tests mocap-positiond mocap-nmea-replay)

@@ -731,6 +731,16 @@ int8_t GpsdFixType(const gps_fix_t& fix) {
   }
 }
 
+// Range error (UERE) by fix type, m: the same table as the NMEA parser's HDOP-derived sigmas.
+double UereForType(int8_t t) {
+  switch (t) {
+    case root_fix_t::FIX_DGPS: return 0.7;
+    case root_fix_t::FIX_RTK_FLOAT: return 0.25;
+    case root_fix_t::FIX_RTK_FIXED: return 0.015;
+    default: return 5.0;
+  }
+}
+
 void RunGpsd(const Config& c, Publisher* pub, Counters* counters, Log* log, int64_t start) {
   const std::string port = std::to_string(c.gpsd_port);
   double backoff = 0.1;
@@ -778,14 +788,22 @@ void RunGpsd(const Config& c, Publisher* pub, Counters* counters, Log* log, int6
         f.have_geodetic = true;
         f.g = {x.latitude, x.longitude, std::isfinite(x.altHAE) ? x.altHAE : 0.0};
         // gpsd's epx/epy/epv are 95 % figures: 1-sigma = /1.96 (per axis).
-        f.sigma = {x.epy / 1.96, x.epx / 1.96, x.epv / 1.96};
+        // 1-sigma per horizontal axis: gpsd's epy/epx, else its eph (2D, ~95 %: / 2.45), else HDOP
+        // times the fix type's range error, else that range error alone (the first TPV after a
+        // connect can come before gpsd has seen GST or the DOPs).
+        const double uere = UereForType(f.type);
+        const double from_dop = std::isfinite(d.dop.hdop) && d.dop.hdop > 0 ? d.dop.hdop * uere / std::sqrt(2.0) : uere;
+        const double fallback = std::isfinite(x.eph) && x.eph > 0 ? x.eph / 2.45 : from_dop;
+        f.sigma = {std::isfinite(x.epy) && x.epy > 0 ? x.epy / 1.96 : fallback,
+                   std::isfinite(x.epx) && x.epx > 0 ? x.epx / 1.96 : fallback,
+                   std::isfinite(x.epv) && x.epv > 0 ? x.epv / 1.96 : 1.5 * fallback};
         if (std::isfinite(x.speed) && std::isfinite(x.track)) {
           const double a = x.track * M_PI / 180;
           f.v_W = {x.speed * std::cos(a), x.speed * std::sin(a), std::isfinite(x.climb) ? -x.climb : kNaN};
         }
         f.dgps_age = std::isfinite(x.dgps_age) && x.dgps_age >= 0 ? x.dgps_age : kNaN;
         f.dgps_station = x.dgps_station;
-        f.satellites = d.satellites_used;
+        f.satellites = d.satellites_used > 0 ? d.satellites_used : -1;  // 0 until gpsd's first SKY
         f.hdop = std::isfinite(d.dop.hdop) ? d.dop.hdop : kNaN;
       } else {
         f.type = root_fix_t::FIX_NONE;
