@@ -43,11 +43,12 @@ add_dependencies(mocap_sensord_tests mocap-sensord)
 # runs the test binary through unshare (root, which the README's setup has). Skipped tests are
 # reported as such by GoogleTest inside that one ctest entry.
 add_executable(mocap_sensord_multicast_tests sensor/sensord_multicast_test.cc)
-target_link_libraries(mocap_sensord_multicast_tests PRIVATE mocap::lcmtypes mocap::io mocap::common GTest::gtest GTest::gtest_main)
+target_link_libraries(mocap_sensord_multicast_tests PRIVATE mocap::lcmtypes mocap::io mocap::common mocap::positioning GTest::gtest GTest::gtest_main)
 target_compile_definitions(mocap_sensord_multicast_tests PRIVATE MOCAP_SENSORD_BIN="$<TARGET_FILE:mocap-sensord>"
-  MOCAP_FUSIOND_BIN="$<TARGET_FILE:mocap-fusiond>" MOCAP_CMD_BIN="$<TARGET_FILE:mocap-cmd>")
+  MOCAP_FUSIOND_BIN="$<TARGET_FILE:mocap-fusiond>" MOCAP_CMD_BIN="$<TARGET_FILE:mocap-cmd>"
+  MOCAP_POSITIOND_BIN="$<TARGET_FILE:mocap-positiond>")
 mocap_warnings(mocap_sensord_multicast_tests)
-add_dependencies(mocap_sensord_multicast_tests mocap-sensord mocap-fusiond mocap-cmd)
+add_dependencies(mocap_sensord_multicast_tests mocap-sensord mocap-fusiond mocap-cmd mocap-positiond)
 add_test(NAME SensordMulticast.InPrivateNetworkNamespace
   COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_sensord_multicast_tests>")
 set_tests_properties(SensordMulticast.InPrivateNetworkNamespace PROPERTIES TIMEOUT 120)

@@ -19,6 +19,8 @@
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/quat.h"
 #include "mocap/marg_sample_t.hpp"
+#include "mocap/positioning/fix_simulator.h"
+#include "mocap/root_fix_t.hpp"
 #include "mocap/sensor_health_t.hpp"
 
 namespace {
@@ -166,6 +168,54 @@ TEST(FusiondMulticast, SensorsFusionAndTheCaptureCommandAsProcesses) {
   }
   for (pid_t p : sensors) EXPECT_EQ(WaitExit(p, 5), 0);
   EXPECT_EQ(WaitExit(fusion, 5), 0);
+}
+
+struct FixRx {
+  std::vector<mocap::root_fix_t> f;
+  void Handle(const lcm::ReceiveBuffer*, const std::string&, const mocap::root_fix_t* m) { f.push_back(*m); }
+};
+
+TEST(PositiondMulticast, SimulatedRtkRootFollowsTheWalkInThePosture) {
+  // mocap-positiond (simulated RTK receiver, antenna on the pelvis), one sensor daemon on the pelvis
+  // and mocap-fusiond over real multicast: the posture's root follows the simulated walk.
+  if (!mocap::io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace";
+  const std::string url = "udpm://239.255.76.67:7705?ttl=0&recv_buf_size=4194304";
+  lcm::LCM lcm(url);
+  ASSERT_TRUE(lcm.good());
+  PostureRx rx;
+  FixRx fx;
+  lcm.subscribe("PO/MOCAP/walker/POSTURE", &PostureRx::Handle, &rx);
+  lcm.subscribe("PO/MOCAP/walker/FIX", &FixRx::Handle, &fx);
+  const pid_t sensor = Start({MOCAP_SENSORD_BIN, "--lcm-url", url, "--wearer", "walker", "--segment", "pelvis", "--prefix", "PO/",
+                              "--set", "sim.motion=static", "--duration", "7", "--log-level", "warn"});
+  const pid_t fusion = Start({MOCAP_FUSIOND_BIN, "--lcm-url", url, "--prefix", "PO/", "--duration", "7"});
+  const pid_t pos = Start({MOCAP_POSITIOND_BIN, "--lcm-url", url, "--wearer", "walker", "--prefix", "PO/", "--source", "sim",
+                           "--set", "sim.profile=rtk", "--set", "sim.speed=3", "--set", "antenna.segment=pelvis",
+                           "--origin", "52.0 4.37 0", "--duration", "6"});
+  const auto end = std::chrono::steady_clock::now() + 7s;
+  while (std::chrono::steady_clock::now() < end) lcm.handleTimeout(20);
+  EXPECT_EQ(WaitExit(pos, 5), 0);
+  EXPECT_EQ(WaitExit(sensor, 5), 0);
+  EXPECT_EQ(WaitExit(fusion, 5), 0);
+  ASSERT_GT(fx.f.size(), 30u);
+  mocap::positioning::FixSimulatorConfig c = mocap::positioning::FixSimulatorConfig::Preset("rtk");
+  c.speed = 3;
+  mocap::positioning::FixSimulator sim(c);
+  const int64_t t0 = fx.f.front().utime;  // the first fix is valid at the simulator's t = 0
+  int checked = 0;
+  double worst = 0, travelled = 0;
+  for (const auto& p : rx.p) {
+    const double t = 1e-6 * static_cast<double>(p.utime - t0);
+    if (t < 1.0 || t > 5.5 || p.root_state != mocap::body_posture_t::ROOT_FIX) continue;
+    const mocap::Vec3 truth = sim.Truth(t);
+    worst = std::max(worst, std::hypot(p.p_w_root[0] - truth.x, p.p_w_root[1] - truth.y));
+    travelled = std::max(travelled, std::hypot(p.p_w_root[0] - sim.Truth(0).x, p.p_w_root[1] - sim.Truth(0).y));
+    ++checked;
+  }
+  EXPECT_GT(checked, 200);
+  EXPECT_LT(worst, 0.15) << "root vs simulated truth, m";
+  EXPECT_GT(travelled, 5.0);  // it really moved
+  std::printf("root vs truth: %d postures, worst horizontal error %.3f m, %.1f m travelled\n", checked, worst, travelled);
 }
 
 }  // namespace
