@@ -858,9 +858,10 @@ int main(int argc, char** argv) {
     if (!config_file.empty()) {
       for (const auto& kv : ParseKeyValues(io::ReadFile(config_file), config_file)) cfg.Set(kv.key, kv.value, kv.where);
     }
+    std::optional<std::string> device;  // applied last: its key depends on the source
     for (const auto& [k, v] : sets) {
       if (k == "device") {
-        cfg.Set(cfg.source == "uwb" ? "uwb.device" : "nmea.device", v, "--device");
+        device = v;
       } else if (k == "gpsd") {
         const size_t colon = v.rfind(':');
         if (colon == std::string::npos) throw std::invalid_argument("--gpsd: want HOST:PORT, got '" + v + "'");
@@ -870,6 +871,7 @@ int main(int argc, char** argv) {
         cfg.Set(k, v, "");
       }
     }
+    if (device) cfg.Set(cfg.source == "uwb" ? "uwb.device" : "nmea.device", *device, "--device");
     cfg.Validate();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mocap-positiond: %s\n", e.what());
