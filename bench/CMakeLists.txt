@@ -3,4 +3,4 @@ mocap_executable(mocap-bench-filter SOURCES filter_bench.cc DEPS mocap::fusion m
 mocap_executable(mocap-bench-calibration SOURCES calibration_bench.cc DEPS mocap::sensor)
 mocap_executable(mocap-bench-sensord SOURCES sensord_bench.cc DEPS mocap::lcmtypes mocap::io)
 mocap_executable(mocap-posture-bench SOURCES posture_bench.cc DEPS mocap::fusion mocap::sensor mocap::io)
-mocap_executable(mocap-bench-root SOURCES root_bench.cc DEPS mocap::positioning)
+mocap_executable(mocap-bench-root SOURCES root_bench.cc DEPS mocap::positioning mocap::render)
