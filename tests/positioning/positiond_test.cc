@@ -376,6 +376,28 @@ TEST(Positiond, SimulatedRtkReceiverWithAnOutage) {
   EXPECT_GE(l.Counter("lost_events"), 1);
 }
 
+// Wide area: a wearer 7 km north and 7 km east of the site origin; the published geodetic position
+// and the local one agree with GeographicLib's geodesic (double precision end to end).
+TEST(Positiond, WearerTenKilometresFromTheOrigin) {
+  const std::string log = TempDir() + "/far.log";
+  const Proc p = Spawn(MOCAP_POSITIOND_BIN, Args(log, "far", {"--source", "sim", "--set", "sim.profile=rtk", "--set", "sim.centre=7000 7000 0",
+                                                  "--duration", "0.6", "--origin", "-33.8568 151.2153 0"}), "far");
+  ASSERT_EQ(Wait(p, 10), 0) << Slurp(p.err_path);
+  const auto good = ReadLog(log, "far").Good();
+  ASSERT_GE(good.size(), 3u);
+  positioning::SiteFrame site({-33.8568, 151.2153, 0});
+  for (const auto& f : good) {
+    const double local = std::hypot(f.p_local[0], f.p_local[1]);
+    EXPECT_GT(local, 9800);
+    const double geodesic = positioning::GeodesicDistance(site.origin(), {f.latitude_deg, f.longitude_deg, 0});
+    EXPECT_NEAR(geodesic, local, 0.02) << "the local frame is a plane tangent at the origin; a tangent-plane point 9.9 km out is R*atan(s/R): ~8 mm shorter on the ellipsoid";
+    const Vec3 back = site.Forward({f.latitude_deg, f.longitude_deg, f.height_m});
+    EXPECT_NEAR(back.x, f.p_local[0], 1e-6);
+    EXPECT_NEAR(back.y, f.p_local[1], 1e-6);
+    EXPECT_NEAR(back.z, f.p_local[2], 1e-6);
+  }
+}
+
 // A real gpsd on a private port, fed the skytraq log by mocap-nmea-replay, killed and restarted.
 TEST(Positiond, RealGpsdThroughARestart) {
   const int gpsd_port = FreePort();
