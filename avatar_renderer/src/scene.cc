@@ -1,0 +1,287 @@
+#include "mocap/render/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mocap::render {
+
+namespace {
+
+bool Finite(Vec3 a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
+cv::Point P(const Pixel& p) { return {static_cast<int>(std::lround(p.u)), static_cast<int>(std::lround(p.v))}; }
+bool Reasonable(const Pixel& p) { return std::fabs(p.u) < 1e5 && std::fabs(p.v) < 1e5; }
+
+cv::Scalar Mix(cv::Scalar a, cv::Scalar b, double t) {
+  return {a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t};
+}
+const cv::Scalar kGrey{150, 150, 150}, kWhite{255, 255, 255}, kBlack{0, 0, 0}, kGround{236, 240, 232};
+
+// Capsule radius by segment, m.
+double Radius(int s) {
+  static const double r[kSegments] = {0.13, 0.14, 0.10, 0.055, 0.045, 0.04, 0.055, 0.045, 0.04,
+                                      0.075, 0.055, 0.045, 0.075, 0.055, 0.045};
+  return r[s];
+}
+
+cv::Scalar SegmentColor(const Avatar& a, int s) {
+  if (a.stale || a.look[s] == SegmentLook::kStale) return kGrey;
+  if (a.look[s] == SegmentLook::kUntracked) return Mix(a.color, kWhite, 0.55);
+  return a.color;
+}
+
+void Text(cv::Mat* img, const std::string& s, cv::Point at, double scale, cv::Scalar color, int thick = 1) {
+  cv::putText(*img, s, at + cv::Point(1, 1), cv::FONT_HERSHEY_SIMPLEX, scale, kWhite, thick + 2, cv::LINE_AA);
+  cv::putText(*img, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, color, thick, cv::LINE_AA);
+}
+
+// A shaded capsule between two pixels: dark rim, body, highlight offset towards the top-left light.
+void Capsule(cv::Mat* img, cv::Point a, cv::Point b, double r_px, cv::Scalar c) {
+  const int r = std::max(1, static_cast<int>(std::lround(r_px)));
+  cv::line(*img, a, b, Mix(c, kBlack, 0.45), 2 * r + 2, cv::LINE_AA);
+  cv::line(*img, a, b, c, 2 * r, cv::LINE_AA);
+  if (r >= 3) {
+    const cv::Point off(-r / 3, -r / 3);
+    cv::line(*img, a + off, b + off, Mix(c, kWhite, 0.45), std::max(1, r * 2 / 3), cv::LINE_AA);
+  }
+}
+
+void Sphere(cv::Mat* img, cv::Point c, double r_px, cv::Scalar col) {
+  const int r = std::max(1, static_cast<int>(std::lround(r_px)));
+  cv::circle(*img, c, r + 1, Mix(col, kBlack, 0.45), cv::FILLED, cv::LINE_AA);
+  cv::circle(*img, c, r, col, cv::FILLED, cv::LINE_AA);
+  if (r >= 3) cv::circle(*img, c + cv::Point(-r / 3, -r / 3), r / 3, Mix(col, kWhite, 0.6), cv::FILLED, cv::LINE_AA);
+}
+
+struct Primitive {
+  double depth;
+  int avatar, segment;
+  bool head;
+  cv::Point a, b;
+  double r_px;
+};
+
+// A round step (1, 2, 5 x 10^k) close to `raw`.
+double RoundStep(double raw) {
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * p >= raw) return m * p;
+  return 10 * p;
+}
+
+std::string Metres(double m) {
+  char b[32];
+  if (m >= 1000) std::snprintf(b, sizeof b, "%g km", m / 1000);
+  else if (m >= 1) std::snprintf(b, sizeof b, "%g m", m);
+  else std::snprintf(b, sizeof b, "%g cm", m * 100);
+  return b;
+}
+
+void ScaleBar(cv::Mat* img, double px_per_m) {
+  if (!(px_per_m > 0) || !std::isfinite(px_per_m)) return;
+  const double m = RoundStep(120 / px_per_m);
+  const int len = static_cast<int>(std::lround(m * px_per_m));
+  const cv::Point o(20, img->rows - 24);
+  cv::line(*img, o, o + cv::Point(len, 0), kBlack, 2);
+  cv::line(*img, o, o + cv::Point(0, -6), kBlack, 2);
+  cv::line(*img, o + cv::Point(len, 0), o + cv::Point(len, -6), kBlack, 2);
+  Text(img, Metres(m), o + cv::Point(len + 6, 4), 0.45, kBlack);
+}
+
+void NorthArrow(cv::Mat* img, cv::Point c, double angle_rad) {
+  // angle: image direction of north, radians from "up", clockwise.
+  const cv::Point2d d(std::sin(angle_rad), -std::cos(angle_rad));
+  const cv::Point tip = c + cv::Point(static_cast<int>(22 * d.x), static_cast<int>(22 * d.y));
+  const cv::Point tail = c - cv::Point(static_cast<int>(16 * d.x), static_cast<int>(16 * d.y));
+  cv::circle(*img, c, 27, kWhite, cv::FILLED, cv::LINE_AA);
+  cv::circle(*img, c, 27, kGrey, 1, cv::LINE_AA);
+  cv::arrowedLine(*img, tail, tip, {30, 30, 200}, 3, cv::LINE_AA, 0, 0.4);
+  Text(img, "N", tip + cv::Point(static_cast<int>(10 * d.x) - 5, static_cast<int>(10 * d.y) + 5), 0.45, {30, 30, 200});
+}
+
+void Header(cv::Mat* img, const SceneOptions& o) {
+  if (!o.clock.empty()) Text(img, o.clock, {12, 24}, 0.6, kBlack);
+  if (!o.title.empty()) {
+    int base = 0;
+    const cv::Size s = cv::getTextSize(o.title, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &base);
+    Text(img, o.title, {(img->cols - s.width) / 2, 24}, 0.6, kBlack);
+  }
+}
+
+}  // namespace
+
+cv::Scalar WearerColor(int i) {
+  static const cv::Scalar c[] = {{200, 110, 30}, {40, 60, 210}, {40, 160, 40}, {170, 60, 160}, {0, 150, 230},
+                                 {150, 150, 20}, {90, 60, 140}, {30, 120, 200}, {120, 120, 230}, {60, 170, 150}};
+  return c[static_cast<size_t>(i) % (sizeof c / sizeof c[0])];
+}
+
+int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vector<Avatar>& avatars, const SceneOptions& o) {
+  if (img->empty() || img->cols != cam.width() || img->rows != cam.height()) *img = cv::Mat(cam.height(), cam.width(), CV_8UC3);
+  img->setTo(kGround);
+  // Sky above the horizon: the projection of far ground points straight ahead.
+  {
+    const Vec3 e = cam.eye();
+    const Vec3 fwd = cam.ToCamera(e);  // origin of the camera frame
+    (void)fwd;
+  }
+  // Ground grid, clipped to the near plane.
+  const double step = o.grid_step > 0 ? o.grid_step : 1;
+  const double gn = std::round(o.grid_centre.x / step) * step, ge = std::round(o.grid_centre.y / step) * step;
+  const int n = static_cast<int>(std::min(400.0, std::ceil(o.grid_extent / step)));
+  for (int i = -n; i <= n; ++i) {
+    for (int axis = 0; axis < 2; ++axis) {
+      Vec3 a, b;
+      if (axis == 0) a = {gn + i * step, ge - n * step, o.ground_down}, b = {gn + i * step, ge + n * step, o.ground_down};
+      else a = {gn - n * step, ge + i * step, o.ground_down}, b = {gn + n * step, ge + i * step, o.ground_down};
+      Vec3 ac = cam.ToCamera(a), bc = cam.ToCamera(b);
+      if (!cam.ClipToNear(&ac, &bc)) continue;
+      const Pixel pa = cam.ProjectCamera(ac), pb = cam.ProjectCamera(bc);
+      if (!Reasonable(pa) || !Reasonable(pb)) continue;
+      cv::line(*img, P(pa), P(pb), i == 0 ? cv::Scalar(170, 180, 165) : cv::Scalar(205, 212, 200), 1, cv::LINE_AA);
+    }
+  }
+  // Trails and shadows on the ground.
+  for (const Avatar& a : avatars) {
+    for (size_t k = 1; k < a.trail.size(); ++k) {
+      Vec3 p = a.trail[k - 1], q = a.trail[k];
+      p.z = q.z = o.ground_down;
+      Vec3 pc = cam.ToCamera(p), qc = cam.ToCamera(q);
+      if (!Finite(p) || !Finite(q) || !cam.ClipToNear(&pc, &qc)) continue;
+      const Pixel pp = cam.ProjectCamera(pc), qp = cam.ProjectCamera(qc);
+      if (Reasonable(pp) && Reasonable(qp)) cv::line(*img, P(pp), P(qp), Mix(a.stale ? kGrey : a.color, kGround, 0.5), 2, cv::LINE_AA);
+    }
+    if (!o.shadows) continue;
+    for (int s = 0; s < kSegments; ++s) {
+      if (a.look[s] == SegmentLook::kMissing || !Finite(a.inboard[s]) || !Finite(a.outboard[s])) continue;
+      Vec3 p = a.inboard[s], q = a.outboard[s];
+      p.z = q.z = o.ground_down;
+      Vec3 pc = cam.ToCamera(p), qc = cam.ToCamera(q);
+      if (!cam.ClipToNear(&pc, &qc)) continue;
+      const Pixel pp = cam.ProjectCamera(pc), qp = cam.ProjectCamera(qc);
+      if (!Reasonable(pp) || !Reasonable(qp)) continue;
+      const double r = Radius(s) * cam.Scale((pc.z + qc.z) / 2);
+      cv::line(*img, P(pp), P(qp), {190, 196, 186}, std::max(1, static_cast<int>(std::min(2 * r, 200.0))), cv::LINE_AA);
+    }
+  }
+  // Figures: every capsule and the heads sorted far to near.
+  std::vector<Primitive> prims;
+  std::vector<bool> visible(avatars.size(), false);
+  for (size_t ai = 0; ai < avatars.size(); ++ai) {
+    const Avatar& a = avatars[ai];
+    for (int s = 0; s < kSegments; ++s) {
+      if (a.look[s] == SegmentLook::kMissing || !Finite(a.inboard[s]) || !Finite(a.outboard[s])) continue;
+      Vec3 pc = cam.ToCamera(a.inboard[s]), qc = cam.ToCamera(a.outboard[s]);
+      if (s == 2) {  // the head: a sphere around the middle of the neck-to-crown segment
+        const Vec3 mid{(pc.x + qc.x) / 2, (pc.y + qc.y) / 2, (pc.z + qc.z) / 2};
+        if (mid.z < cam.near()) continue;
+        const Pixel m = cam.ProjectCamera(mid);
+        if (!Reasonable(m)) continue;
+        prims.push_back({mid.z, static_cast<int>(ai), s, true, P(m), P(m), std::min(Radius(s) * cam.Scale(mid.z), 400.0)});
+        visible[ai] = true;
+        continue;
+      }
+      if (!cam.ClipToNear(&pc, &qc)) continue;
+      const Pixel pp = cam.ProjectCamera(pc), qp = cam.ProjectCamera(qc);
+      if (!Reasonable(pp) || !Reasonable(qp)) continue;
+      const double depth = (pc.z + qc.z) / 2;
+      prims.push_back({depth, static_cast<int>(ai), s, false, P(pp), P(qp), std::min(Radius(s) * cam.Scale(depth), 400.0)});
+      visible[ai] = true;
+    }
+  }
+  std::stable_sort(prims.begin(), prims.end(), [](const Primitive& x, const Primitive& y) { return x.depth > y.depth; });
+  for (const Primitive& p : prims) {
+    const cv::Scalar c = SegmentColor(avatars[static_cast<size_t>(p.avatar)], p.segment);
+    if (p.head) Sphere(img, p.a, p.r_px, c);
+    else Capsule(img, p.a, p.b, p.r_px, c);
+  }
+  // Labels and badges above each head (or root).
+  int count = 0;
+  for (size_t ai = 0; ai < avatars.size(); ++ai) {
+    const Avatar& a = avatars[ai];
+    count += visible[ai];
+    Vec3 top = Finite(a.outboard[2]) ? a.outboard[2] : a.root;
+    if (!Finite(top)) continue;
+    top.z -= 0.25;
+    const auto px = cam.Project(top);
+    if (!px || !Reasonable(*px)) continue;
+    const cv::Point at = P(*px);
+    int base = 0;
+    const cv::Size ts = cv::getTextSize(a.name, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &base);
+    Text(img, a.name, at - cv::Point(ts.width / 2, 4), 0.5, a.stale ? kGrey : Mix(a.color, kBlack, 0.3));
+    if (!a.badge.empty()) {
+      const cv::Size bs = cv::getTextSize(a.badge, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
+      const cv::Rect r(at.x - bs.width / 2 - 3, at.y - ts.height - bs.height - 14, bs.width + 6, bs.height + 6);
+      cv::rectangle(*img, r, a.stale ? kGrey : a.badge_color, cv::FILLED);
+      cv::putText(*img, a.badge, {r.x + 3, r.y + bs.height + 2}, cv::FONT_HERSHEY_SIMPLEX, 0.4, kWhite, 1, cv::LINE_AA);
+    }
+  }
+  // North arrow: the image direction of a step north on the ground in front of the camera.
+  {
+    const Vec3 e = cam.eye();
+    const Vec3 c = cam.ToCamera({e.x, e.y, o.ground_down});
+    (void)c;
+    const Vec3 f0 = cam.ToCamera({0, 0, 0}), f1 = cam.ToCamera({1, 0, 0});
+    const double dx = f1.x - f0.x, dz = f1.z - f0.z;  // north in the camera's horizontal plane
+    NorthArrow(img, {img->cols - 40, 60}, std::atan2(dx, dz));
+  }
+  // Scale bar at the distance of the grid centre.
+  const Vec3 gc = cam.ToCamera({gn, ge, o.ground_down});
+  if (gc.z > cam.near()) ScaleBar(img, cam.Scale(gc.z));
+  Header(img, o);
+  return count;
+}
+
+int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, const SceneOptions& o, double figure_min_px) {
+  if (img->empty() || img->cols != v.width() || img->rows != v.height()) *img = cv::Mat(v.height(), v.width(), CV_8UC3);
+  img->setTo(kGround);
+  const double mpp = v.metres_per_pixel();
+  const double step = RoundStep(80 * mpp);
+  // Grid lines at multiples of step covering the view.
+  const Pixel c0 = v.Project({0, 0, 0});
+  const double n_top = (c0.v - 0) * mpp, e_left = (0 - c0.u) * mpp;  // north of the top edge, east of the left edge
+  const double n_bottom = n_top - v.height() * mpp, e_right = e_left + v.width() * mpp;
+  for (double n = std::floor(n_bottom / step) * step; n <= n_top && (n_top - n_bottom) / step < 500; n += step) {
+    const Pixel a = v.Project({n, e_left, 0}), b = v.Project({n, e_right, 0});
+    cv::line(*img, P(a), P(b), {205, 212, 200}, 1);
+  }
+  for (double e = std::floor(e_left / step) * step; e <= e_right && (e_right - e_left) / step < 500; e += step) {
+    const Pixel a = v.Project({n_top, e, 0}), b = v.Project({n_bottom, e, 0});
+    cv::line(*img, P(a), P(b), {205, 212, 200}, 1);
+  }
+  int count = 0;
+  for (const Avatar& a : avatars) {
+    const cv::Scalar col = a.stale ? kGrey : a.color;
+    for (size_t k = 1; k < a.trail.size(); ++k) {
+      if (!Finite(a.trail[k - 1]) || !Finite(a.trail[k])) continue;
+      const Pixel p = v.Project(a.trail[k - 1]), q = v.Project(a.trail[k]);
+      if (Reasonable(p) && Reasonable(q)) cv::line(*img, P(p), P(q), Mix(col, kGround, 0.45), 2, cv::LINE_AA);
+    }
+    if (!a.has_root || !Finite(a.root)) continue;
+    const Pixel r = v.Project(a.root);
+    if (!Reasonable(r)) continue;
+    ++count;
+    const double body_px = 1.8 / mpp;
+    if (body_px >= figure_min_px) {  // large enough: the figure seen from above, to scale
+      for (int s = 0; s < kSegments; ++s) {
+        if (a.look[s] == SegmentLook::kMissing || !Finite(a.inboard[s]) || !Finite(a.outboard[s])) continue;
+        const Pixel p = v.Project(a.inboard[s]), q = v.Project(a.outboard[s]);
+        if (s == 2) Sphere(img, P(q), Radius(s) / mpp, SegmentColor(a, s));
+        else Capsule(img, P(p), P(q), Radius(s) / mpp, SegmentColor(a, s));
+      }
+    } else {
+      cv::circle(*img, P(r), 7, Mix(col, kBlack, 0.4), cv::FILLED, cv::LINE_AA);
+      cv::circle(*img, P(r), 5, col, cv::FILLED, cv::LINE_AA);
+    }
+    Text(img, a.name, P(r) + cv::Point(10, -8), 0.5, a.stale ? kGrey : Mix(col, kBlack, 0.3));
+    if (!a.badge.empty()) Text(img, a.badge, P(r) + cv::Point(10, 10), 0.4, a.stale ? kGrey : a.badge_color);
+  }
+  NorthArrow(img, {img->cols - 40, 60}, 0);
+  ScaleBar(img, 1 / mpp);
+  Header(img, o);
+  return count;
+}
+
+}  // namespace mocap::render
