@@ -121,12 +121,6 @@ cv::Scalar WearerColor(int i) {
 int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vector<Avatar>& avatars, const SceneOptions& o) {
   if (img->empty() || img->cols != cam.width() || img->rows != cam.height()) *img = cv::Mat(cam.height(), cam.width(), CV_8UC3);
   img->setTo(kGround);
-  // Sky above the horizon: the projection of far ground points straight ahead.
-  {
-    const Vec3 e = cam.eye();
-    const Vec3 fwd = cam.ToCamera(e);  // origin of the camera frame
-    (void)fwd;
-  }
   // Ground grid, clipped to the near plane.
   const double step = o.grid_step > 0 ? o.grid_step : 1;
   const double gn = std::round(o.grid_centre.x / step) * step, ge = std::round(o.grid_centre.y / step) * step;
@@ -220,9 +214,6 @@ int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vecto
   }
   // North arrow: the image direction of a step north on the ground in front of the camera.
   {
-    const Vec3 e = cam.eye();
-    const Vec3 c = cam.ToCamera({e.x, e.y, o.ground_down});
-    (void)c;
     const Vec3 f0 = cam.ToCamera({0, 0, 0}), f1 = cam.ToCamera({1, 0, 0});
     const double dx = f1.x - f0.x, dz = f1.z - f0.z;  // north in the camera's horizontal plane
     NorthArrow(img, {img->cols - 40, 60}, std::atan2(dx, dz));
@@ -275,8 +266,9 @@ int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, 
       cv::circle(*img, P(r), 7, Mix(col, kBlack, 0.4), cv::FILLED, cv::LINE_AA);
       cv::circle(*img, P(r), 5, col, cv::FILLED, cv::LINE_AA);
     }
-    Text(img, a.name, P(r) + cv::Point(10, -8), 0.5, a.stale ? kGrey : Mix(col, kBlack, 0.3));
-    if (!a.badge.empty()) Text(img, a.badge, P(r) + cv::Point(10, 10), 0.4, a.stale ? kGrey : a.badge_color);
+    const int off = 10 + (body_px >= figure_min_px ? static_cast<int>(0.9 / mpp) : 0);  // beside the figure
+    Text(img, a.name, P(r) + cv::Point(off, -8), 0.5, a.stale ? kGrey : Mix(col, kBlack, 0.3));
+    if (!a.badge.empty()) Text(img, a.badge, P(r) + cv::Point(off, 10), 0.4, a.stale ? kGrey : a.badge_color);
   }
   NorthArrow(img, {img->cols - 40, 60}, 0);
   ScaleBar(img, 1 / mpp);

@@ -1,0 +1,348 @@
+// mocap-render: composites the positioned avatars of every wearer, from a recorded LCM log (-i, as
+// fast as it can, with a progress bar) or live (-l), into PNG snapshots and/or an MP4 at 25 fps.
+// Thin shell: the drawing is mocap::render (camera.h, scene.h).
+#include <signal.h>
+
+#include <lcm/lcm-cpp.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <deque>
+#include <map>
+#include <string>
+#include <sys/stat.h>
+#include <vector>
+
+#include "mocap/body_posture_t.hpp"
+#include "mocap/common/flags.h"
+#include "mocap/render/camera.h"
+#include "mocap/render/scene.h"
+#include "mocap/root_fix_t.hpp"
+
+using namespace mocap;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+const char* FixName(int8_t t) {
+  switch (t) {
+    case root_fix_t::FIX_2D: return "2D";
+    case root_fix_t::FIX_3D: return "GPS";
+    case root_fix_t::FIX_DGPS: return "DGPS";
+    case root_fix_t::FIX_RTK_FLOAT: return "RTK float";
+    case root_fix_t::FIX_RTK_FIXED: return "RTK";
+    case root_fix_t::FIX_UWB: return "UWB";
+    case root_fix_t::FIX_ESTIMATED: return "DR";
+    case root_fix_t::FIX_SIMULATED: return "SIM";
+    default: return "no fix";
+  }
+}
+
+struct WearerState {
+  body_posture_t posture{};
+  bool have_posture = false;
+  int8_t fix_type = -1;
+  int64_t fix_utime = 0;
+  std::deque<Vec3> trail;
+  int64_t last_trail_utime = 0;
+  int index = 0;
+};
+
+class Renderer {
+ public:
+  struct Options {
+    std::string view = "perspective", follow, prefix;
+    int width = 1280, height = 720;
+    double trail_s = 30, stale_s = 1.0;
+  };
+  explicit Renderer(Options o) : o_(std::move(o)) {}
+
+  long bad_messages = 0;
+
+  void OnEvent(const std::string& channel, const void* data, int len, int64_t utime) {
+    const std::string pre = o_.prefix + "MOCAP/";
+    if (channel.compare(0, pre.size(), pre) != 0) return;
+    const std::string rest = channel.substr(pre.size());
+    const size_t slash = rest.find('/');
+    if (slash == std::string::npos) return;
+    const std::string wearer = rest.substr(0, slash), kind = rest.substr(slash + 1);
+    if (kind == "POSTURE") {
+      body_posture_t p{};
+      if (p.decode(data, 0, len) < 0) {
+        ++bad_messages;
+        return;
+      }
+      WearerState& w = Get(wearer);
+      w.posture = p;
+      w.have_posture = true;
+      const Vec3 r{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]};
+      if (std::isfinite(r.x) && p.utime - w.last_trail_utime > 200000) {
+        w.trail.push_back(r);
+        w.last_trail_utime = p.utime;
+        while (w.trail.size() > static_cast<size_t>(o_.trail_s * 5)) w.trail.pop_front();
+      }
+    } else if (kind == "FIX") {
+      root_fix_t f{};
+      if (f.decode(data, 0, len) < 0) {
+        ++bad_messages;
+        return;
+      }
+      WearerState& w = Get(wearer);
+      w.fix_type = f.fix_type;
+      w.fix_utime = utime;
+    }
+  }
+
+  cv::Mat Draw(int64_t now_utime) {
+    std::vector<render::Avatar> avatars;
+    std::vector<Vec3> roots;
+    const render::Avatar* followed = nullptr;
+    for (auto& [name, w] : wearers_) {
+      if (!w.have_posture) continue;
+      render::Avatar a;
+      a.name = name;
+      a.color = render::WearerColor(w.index);
+      const body_posture_t& p = w.posture;
+      a.stale = now_utime - p.utime > static_cast<int64_t>(o_.stale_s * 1e6);
+      int tracked = 0;
+      for (int s = 0; s < render::kSegments; ++s) {
+        a.inboard[s] = {p.p_w_inboard[s][0], p.p_w_inboard[s][1], p.p_w_inboard[s][2]};
+        a.outboard[s] = {p.p_w_outboard[s][0], p.p_w_outboard[s][1], p.p_w_outboard[s][2]};
+        switch (p.segment_state[s]) {
+          case body_posture_t::SEGMENT_TRACKED: a.look[s] = render::SegmentLook::kTracked; ++tracked; break;
+          case body_posture_t::SEGMENT_STALE: a.look[s] = render::SegmentLook::kStale; break;
+          default: a.look[s] = render::SegmentLook::kUntracked; break;
+        }
+      }
+      a.has_root = std::isfinite(p.p_w_root[0]) && std::isfinite(p.p_w_root[1]);
+      a.root = a.has_root ? Vec3{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]} : Vec3{};
+      a.has_root = a.has_root || true;  // without a position the body is at the origin (ROOT_NONE)
+      const bool fix_fresh = w.fix_type >= 0 && now_utime - w.fix_utime < 3000000;
+      char badge[64];
+      std::snprintf(badge, sizeof badge, "%s  %d/15", fix_fresh ? FixName(w.fix_type) : "no fix", tracked);
+      a.badge = badge;
+      a.badge_color = !fix_fresh || w.fix_type == 0 ? cv::Scalar(40, 40, 200)
+                      : p.root_state == body_posture_t::ROOT_FIX ? cv::Scalar(60, 150, 60) : cv::Scalar(0, 140, 230);
+      a.trail.assign(w.trail.begin(), w.trail.end());
+      roots.push_back(a.root);
+      avatars.push_back(a);
+    }
+    for (const auto& a : avatars)
+      if (a.name == o_.follow) followed = &a;
+    if (!followed && !avatars.empty()) followed = &avatars.front();
+    render::SceneOptions so;
+    char clock[64];
+    const time_t t = static_cast<time_t>(now_utime / 1000000);
+    tm g{};
+    gmtime_r(&t, &g);
+    std::snprintf(clock, sizeof clock, "%04d-%02d-%02d %02d:%02d:%02d.%01d UTC", g.tm_year + 1900, g.tm_mon + 1, g.tm_mday,
+                  g.tm_hour, g.tm_min, g.tm_sec, static_cast<int>(now_utime / 100000 % 10));
+    so.clock = clock;
+    char title[64];
+    std::snprintf(title, sizeof title, "%zu wearer%s", avatars.size(), avatars.size() == 1 ? "" : "s");
+    so.title = title;
+    cv::Mat img;
+    if (o_.view == "map") {
+      std::vector<Vec3> pts = roots;  // fit the wearers and their trails
+      for (const auto& a : avatars) pts.insert(pts.end(), a.trail.begin(), a.trail.end());
+      const render::MapView v = render::MapView::Fit(pts, o_.width, o_.height, 0.08, 6);
+      render::DrawMap(&img, v, avatars, so);
+      return img;
+    }
+    // Ground: the lowest foot among the wearers (else 0).
+    double ground = -1e300;
+    for (const auto& a : avatars)
+      for (int s : {11, 14})
+        if (std::isfinite(a.outboard[s].z)) ground = std::max(ground, a.outboard[s].z);
+    so.ground_down = ground > -1e299 ? ground : 0;
+    Vec3 target{0, 0, so.ground_down - 0.9};
+    if (o_.view == "follow" && followed) {
+      target = {followed->root.x, followed->root.y, so.ground_down - 0.9};
+      if (!have_fixed_) fixed_target_ = target;
+    } else {
+      if (!have_fixed_) {  // the fixed camera: framed on the first frame's wearers, then kept
+        Vec3 c;
+        for (const Vec3& r : roots) c += r;
+        if (!roots.empty()) c = c * (1.0 / static_cast<double>(roots.size()));
+        fixed_target_ = {c.x, c.y, so.ground_down - 0.9};
+        double spread = 0;
+        for (const Vec3& r : roots) spread = std::max(spread, std::hypot(r.x - c.x, r.y - c.y));
+        fixed_distance_ = std::max(6.0, 2.2 * spread + 4);
+        have_fixed_ = true;
+      }
+      target = fixed_target_;
+    }
+    const double d = o_.view == "follow" ? 6.0 : fixed_distance_;
+    const Vec3 eye{target.x - 0.8 * d, target.y - 0.55 * d, target.z - 0.35 * d};
+    so.grid_centre = target;
+    so.grid_extent = std::max(15.0, 2 * d);
+    const auto cam = render::PerspectiveCamera::LookAt(eye, target, o_.width, o_.height, 50);
+    render::DrawPerspective(&img, cam, avatars, so);
+    return img;
+  }
+
+ private:
+  WearerState& Get(const std::string& name) {
+    auto [it, added] = wearers_.try_emplace(name);
+    if (added) it->second.index = static_cast<int>(wearers_.size()) - 1;
+    return it->second;
+  }
+  Options o_;
+  std::map<std::string, WearerState> wearers_;
+  bool have_fixed_ = false;
+  Vec3 fixed_target_;
+  double fixed_distance_ = 8;
+};
+
+struct LiveHandler {
+  Renderer* r;
+  int64_t last_utime = 0;
+  void Handle(const lcm::ReceiveBuffer* rb, const std::string& channel) {
+    r->OnEvent(channel, rb->data, static_cast<int>(rb->data_size), rb->recv_utime);
+    last_utime = rb->recv_utime;
+  }
+};
+
+void Progress(double frac, long frames) {
+  const int w = 40, n = static_cast<int>(frac * w);
+  std::fprintf(stderr, "\r[%s%s] %3.0f%%  %ld frames", std::string(static_cast<size_t>(n), '#').c_str(),
+               std::string(static_cast<size_t>(w - n), ' ').c_str(), 100 * frac, frames);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  FlagParser flags("mocap-render",
+                   "Composites every wearer's avatar (postures, root positions, fix status) from an LCM log or live\n"
+                   "into PNG snapshots and/or an MP4 at 25 fps. Exit: 0 done, 1 I/O error or nothing to draw, 2 bad flags.");
+  std::string input, url, png, png_dir, mp4, view = "perspective", follow, prefix, size = "1280x720";
+  double duration = 10, png_at = -1, fps = 25;
+  bool help = false;
+  flags.AddString("input-file", 'i', &input, "LOG", "LCM log to render (as fast as possible); default: live");
+  flags.AddString("lcm-url", 'l', &url, "URL", "live: LCM URL (default $LCM_DEFAULT_URL)");
+  flags.AddDouble("duration", 0, &duration, "live: seconds to render (default 10)");
+  flags.AddString("png", 0, &png, "FILE", "write one snapshot: the last frame, or the frame at --png-at");
+  flags.AddDouble("png-at", 0, &png_at, "seconds after the first posture for --png (default: the last frame)");
+  flags.AddString("png-dir", 0, &png_dir, "DIR", "write every frame as DIR/frame_NNNNNN.png");
+  flags.AddString("mp4", 0, &mp4, "FILE", "write an MP4 video (mp4v)");
+  flags.AddDouble("fps", 0, &fps, "frame rate (default 25)");
+  flags.AddString("view", 0, &view, "perspective|follow|map", "camera (default perspective: fixed, framed on the first frame)");
+  flags.AddString("follow", 0, &follow, "WEARER", "the wearer the follow view tracks (default the first)");
+  flags.AddString("size", 0, &size, "WxH", "image size (default 1280x720)");
+  flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix before MOCAP/");
+  flags.AddBool("help", 'h', &help, "this help");
+  Renderer::Options ro;
+  try {
+    flags.Parse(argc, argv);
+    if (help) {
+      std::printf("%s", flags.Help().c_str());
+      return 0;
+    }
+    if (std::sscanf(size.c_str(), "%dx%d", &ro.width, &ro.height) != 2 || ro.width < 64 || ro.height < 64 || ro.width > 7680 || ro.height > 4320)
+      throw FlagError("--size: want WxH between 64x64 and 7680x4320, got '" + size + "'");
+    if (view != "perspective" && view != "follow" && view != "map") throw FlagError("--view: '" + view + "' is not perspective, follow or map");
+    if (!(fps >= 1 && fps <= 120)) throw FlagError("--fps: must be in 1..120");
+    if (png.empty() && png_dir.empty() && mp4.empty()) throw FlagError("nothing to write: give --png, --png-dir or --mp4");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mocap-render: %s\n", e.what());
+    return 2;
+  }
+  ro.view = view;
+  ro.follow = follow;
+  ro.prefix = prefix;
+  Renderer r(ro);
+  cv::VideoWriter video;
+  if (!mp4.empty() && !video.open(mp4, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(ro.width, ro.height))) {
+    std::fprintf(stderr, "mocap-render: cannot open %s for writing\n", mp4.c_str());
+    return 1;
+  }
+  if (!png_dir.empty()) mkdir(png_dir.c_str(), 0755);
+  const int64_t frame_us = static_cast<int64_t>(1e6 / fps);
+  long frames = 0;
+  int64_t first = 0, next_frame = 0;
+  cv::Mat last, at_frame;
+  auto emit = [&](int64_t t) {
+    last = r.Draw(t);
+    if (video.isOpened()) video.write(last);
+    if (!png_dir.empty()) {
+      char name[64];
+      std::snprintf(name, sizeof name, "/frame_%06ld.png", frames);
+      cv::imwrite(png_dir + name, last);
+    }
+    if (png_at >= 0 && at_frame.empty() && t - first >= static_cast<int64_t>(png_at * 1e6)) at_frame = last.clone();
+    ++frames;
+  };
+  signal(SIGINT, OnSignal);
+  signal(SIGTERM, OnSignal);
+  if (!input.empty()) {
+    lcm::LogFile log(input, "r");
+    if (!log.good()) {
+      std::fprintf(stderr, "mocap-render: cannot read %s\n", input.c_str());
+      return 1;
+    }
+    struct stat st{};
+    stat(input.c_str(), &st);
+    const double total = st.st_size > 0 ? static_cast<double>(st.st_size) : 1;
+    FILE* fp = log.getFilePtr();
+    auto last_progress = std::chrono::steady_clock::now();
+    while (!g_stop) {
+      const lcm::LogEvent* ev = log.readNextEvent();
+      if (!ev) break;
+      if (ev->channel.find("/POSTURE") != std::string::npos && first == 0) {
+        first = ev->timestamp;
+        next_frame = first;
+      }
+      while (first != 0 && ev->timestamp >= next_frame + frame_us) {
+        next_frame += frame_us;
+        emit(next_frame);
+      }
+      r.OnEvent(ev->channel, ev->data, ev->datalen, ev->timestamp);
+      if (std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(200)) {
+        Progress(static_cast<double>(ftell(fp)) / total, frames);
+        last_progress = std::chrono::steady_clock::now();
+      }
+    }
+    if (first != 0) emit(next_frame + frame_us);
+    Progress(1, frames);
+    std::fprintf(stderr, "\n");
+  } else {
+    lcm::LCM lcm(url);
+    if (!lcm.good()) {
+      std::fprintf(stderr, "mocap-render: cannot create LCM (lcm_url '%s')\n", url.c_str());
+      return 1;
+    }
+    LiveHandler h{&r};
+    lcm.subscribe(".*", &LiveHandler::Handle, &h);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto end = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(duration));
+    auto next = t0;
+    while (!g_stop && std::chrono::steady_clock::now() < end) {
+      lcm.handleTimeout(5);
+      if (std::chrono::steady_clock::now() >= next && h.last_utime != 0) {
+        if (first == 0) first = h.last_utime;
+        emit(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+        next += std::chrono::microseconds(frame_us);
+        std::fprintf(stderr, "\rlive: %ld frames", frames);
+      }
+    }
+    std::fprintf(stderr, "\n");
+  }
+  if (frames == 0) {
+    std::fprintf(stderr, "mocap-render: no postures to draw\n");
+    return 1;
+  }
+  if (!png.empty() && !cv::imwrite(png, at_frame.empty() ? last : at_frame)) {
+    std::fprintf(stderr, "mocap-render: cannot write %s\n", png.c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "mocap-render: %ld frames%s%s%s%s, %ld malformed messages skipped\n", frames, png.empty() ? "" : ", ",
+               png.c_str(), mp4.empty() ? "" : ", ", mp4.c_str(), r.bad_messages);
+  return 0;
+}
