@@ -70,3 +70,5 @@ mocap_test(mocap_positiond_tests SOURCES positioning/positiond_test.cc DEPS moca
 target_compile_definitions(mocap_positiond_tests PRIVATE MOCAP_POSITIOND_BIN="$<TARGET_FILE:mocap-positiond>"
   MOCAP_NMEA_REPLAY_BIN="$<TARGET_FILE:mocap-nmea-replay>")
 add_dependencies(mocap_positiond_tests mocap-positiond mocap-nmea-replay)
+
+mocap_test(mocap_render_tests SOURCES render/render_test.cc DEPS mocap::render mocap::fusion)

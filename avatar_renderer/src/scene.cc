@@ -102,11 +102,16 @@ void NorthArrow(cv::Mat* img, cv::Point c, double angle_rad) {
 }
 
 void Header(cv::Mat* img, const SceneOptions& o) {
-  if (!o.clock.empty()) Text(img, o.clock, {12, 24}, 0.6, kBlack);
+  int base = 0, clock_end = 0;
+  if (!o.clock.empty()) {
+    Text(img, o.clock, {12, 24}, 0.6, kBlack);
+    clock_end = 12 + cv::getTextSize(o.clock, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &base).width;
+  }
   if (!o.title.empty()) {
-    int base = 0;
     const cv::Size s = cv::getTextSize(o.title, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &base);
-    Text(img, o.title, {(img->cols - s.width) / 2, 24}, 0.6, kBlack);
+    const int x = (img->cols - s.width) / 2;
+    if (x > clock_end + 16) Text(img, o.title, {x, 24}, 0.6, kBlack);
+    else Text(img, o.title, {12, 48}, 0.6, kBlack);  // no room beside the clock: below it
   }
 }
 

@@ -1,0 +1,179 @@
+// The renderer's maths (projection against hand-computed points, near-plane clipping, the map fit),
+// degenerate inputs (NaN, missing segments, no root, empty scenes), depth order, and a golden image
+// with a tolerance (the actual image is saved next to the build on failure).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "mocap/fusion/body_model.h"
+#include "mocap/render/camera.h"
+#include "mocap/render/scene.h"
+
+namespace mocap::render {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+TEST(Camera, ProjectsHandComputedPoints) {
+  // At 1 m height looking north, 90 deg vertical field of view on 800x600: f = 300 px.
+  const auto c = PerspectiveCamera::LookAt({0, 0, -1}, {10, 0, -1}, 800, 600, 90);
+  auto p = c.Project({10, 0, -1});
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->u, 400, 1e-9);
+  EXPECT_NEAR(p->v, 300, 1e-9);
+  EXPECT_NEAR(p->depth, 10, 1e-12);
+  p = c.Project({10, 2, -1});  // 2 m east at 10 m: right by f * 0.2 = 60 px
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->u, 460, 1e-9);
+  EXPECT_NEAR(p->v, 300, 1e-9);
+  p = c.Project({5, 0, 0});  // 1 m below the eye at 5 m: down by 60 px
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->u, 400, 1e-9);
+  EXPECT_NEAR(p->v, 360, 1e-9);
+  EXPECT_FALSE(c.Project({-5, 0, -1}));          // behind
+  EXPECT_FALSE(c.Project({kNaN, 0, -1}));        // NaN
+  EXPECT_NEAR(c.Scale(10), 30, 1e-9);            // px per metre at 10 m
+  // Looking east from the origin: north is to the left.
+  const auto e = PerspectiveCamera::LookAt({0, 0, -1}, {0, 10, -1}, 800, 600, 90);
+  EXPECT_NEAR(e.Project({1, 10, -1})->u, 400 - 30, 1e-9);
+  EXPECT_THROW(PerspectiveCamera::LookAt({0, 0, -5}, {0, 0, 0}, 800, 600, 60), std::invalid_argument);  // straight down
+  EXPECT_THROW(PerspectiveCamera::LookAt({1, 1, 1}, {1, 1, 1}, 800, 600, 60), std::invalid_argument);
+}
+
+TEST(Camera, ClipsSegmentsAtTheNearPlane) {
+  const auto c = PerspectiveCamera::LookAt({0, 0, 0}, {1, 0, 0}, 640, 480, 60);
+  Vec3 a = c.ToCamera({-2, 0, 0}), b = c.ToCamera({2, 1, 0});  // from behind to in front
+  ASSERT_TRUE(c.ClipToNear(&a, &b));
+  EXPECT_NEAR(a.z, c.near(), 1e-12);
+  EXPECT_NEAR(a.x, (c.near() + 2) / 4 * 1, 1e-12);  // interpolated along the segment
+  Vec3 d = c.ToCamera({-2, 0, 0}), e = c.ToCamera({-1, 0, 0});
+  EXPECT_FALSE(c.ClipToNear(&d, &e));
+}
+
+TEST(MapView, FitsEveryPointAndKeepsNorthUp) {
+  const std::vector<Vec3> pts = {{0, 0, 0}, {5000, 200, 0}, {-300, 8000, 0}, {kNaN, 0, 0}};
+  const MapView v = MapView::Fit(pts, 1280, 720, 0.05, 10);
+  for (size_t i = 0; i < 3; ++i) {
+    const Pixel p = v.Project(pts[i]);
+    EXPECT_GE(p.u, 0.05 * 1280 - 1);
+    EXPECT_LE(p.u, 0.95 * 1280 + 1);
+    EXPECT_GE(p.v, 0.05 * 720 - 1);
+    EXPECT_LE(p.v, 0.95 * 720 + 1);
+  }
+  EXPECT_LT(v.Project({100, 0, 0}).v, v.Project({0, 0, 0}).v);  // north is up
+  EXPECT_GT(v.Project({0, 100, 0}).u, v.Project({0, 0, 0}).u);  // east is right
+  const MapView one = MapView::Fit({{3, 4, 0}}, 400, 400, 0.1, 10);  // one wearer: min extent
+  EXPECT_NEAR(one.metres_per_pixel(), 10.0 / 320, 1e-12);
+}
+
+Avatar Standing(const std::string& name, Vec3 root, int color) {
+  fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
+  fusion::SegmentArray q;
+  q.fill(Quat{});
+  const fusion::Joints j = m.Forward(q, root);
+  Avatar a;
+  a.name = name;
+  a.color = WearerColor(color);
+  for (int s = 0; s < kSegments; ++s) {
+    a.inboard[s] = j.inboard[static_cast<size_t>(s)];
+    a.outboard[s] = j.outboard[static_cast<size_t>(s)];
+  }
+  a.has_root = true;
+  a.root = root;
+  a.badge = "RTK  15/15";
+  for (int k = 0; k < 20; ++k) a.trail.push_back({root.x - 0.2 * k, root.y + 0.1 * k, root.z});
+  return a;
+}
+
+double Ground(const Avatar& a) { return std::max(a.outboard[11].z, a.outboard[14].z); }
+
+TEST(Scene, DegenerateInputsNeverCrash) {
+  const auto cam = PerspectiveCamera::LookAt({-6, -3, -2}, {0, 0, -0.9}, 320, 240, 50);
+  cv::Mat img;
+  EXPECT_EQ(DrawPerspective(&img, cam, {}, {}), 0);
+  EXPECT_EQ(img.cols, 320);
+  Avatar nan_all;
+  for (int s = 0; s < kSegments; ++s) nan_all.inboard[s] = nan_all.outboard[s] = {kNaN, kNaN, kNaN};
+  nan_all.root = {kNaN, kNaN, kNaN};
+  nan_all.trail = {{kNaN, 0, 0}, {1, 1, 0}};
+  Avatar missing = Standing("m", {0, 0, -0.95}, 1);
+  for (int s = 3; s < kSegments; ++s) missing.look[s] = SegmentLook::kMissing;
+  Avatar no_root = Standing("nr", {0, 2, -0.95}, 2);
+  no_root.has_root = false;
+  Avatar behind = Standing("behind", {-20, -10, -0.95}, 3);  // behind the camera
+  Avatar huge = Standing("far", {1e7, 1e7, -0.95}, 4);
+  Avatar straddling = Standing("straddle", {-6, -3, -0.95}, 5);  // the camera stands inside it
+  const std::vector<Avatar> all = {nan_all, missing, no_root, behind, huge, straddling};
+  SceneOptions o;
+  o.ground_down = Ground(missing);
+  const int visible = DrawPerspective(&img, cam, all, o);
+  EXPECT_GE(visible, 2);
+  EXPECT_LE(visible, 5);
+  const MapView v = MapView::Fit({{0, 0, 0}, {kNaN, 1, 0}}, 320, 240, 0.1, 5);
+  EXPECT_EQ(DrawMap(&img, v, all, o), 3);  // missing, behind, straddling: no root, NaN root and off-map skipped
+}
+
+TEST(Scene, NearerFigureIsDrawnOverTheFarther) {
+  const auto cam = PerspectiveCamera::LookAt({-8, 0, -1}, {0, 0, -1}, 640, 480, 50);
+  Avatar near = Standing("near", {-3, 0, -0.95}, 0), far = Standing("far", {3, 0, -0.95}, 1);
+  near.badge.clear();
+  far.badge.clear();
+  near.name.clear();
+  far.name.clear();
+  SceneOptions o;
+  o.ground_down = Ground(near);
+  o.shadows = false;
+  for (const auto& order : {std::vector<Avatar>{near, far}, std::vector<Avatar>{far, near}}) {
+    cv::Mat img;
+    DrawPerspective(&img, cam, order, o);
+    const auto chest = cam.Project({-3, 0, -1.3});  // the near wearer's chest, in front of the far one's
+    ASSERT_TRUE(chest);
+    const cv::Vec3b px = img.at<cv::Vec3b>(static_cast<int>(chest->v), static_cast<int>(chest->u));
+    const cv::Scalar want = WearerColor(0), other = WearerColor(1);
+    const double d_want = std::abs(px[0] - want[0]) + std::abs(px[1] - want[1]) + std::abs(px[2] - want[2]);
+    const double d_other = std::abs(px[0] - other[0]) + std::abs(px[1] - other[1]) + std::abs(px[2] - other[2]);
+    EXPECT_LT(d_want, d_other);
+  }
+}
+
+// Golden image: two wearers, one with untracked legs and one stale, the full scene furniture.
+cv::Mat GoldenScene() {
+  Avatar a = Standing("ann", {0, 0, -0.95}, 0), b = Standing("bob", {1.5, 1.2, -0.95}, 1);
+  for (int s = 9; s < kSegments; ++s) b.look[s] = SegmentLook::kUntracked;
+  Avatar c = Standing("cyd", {-1.0, 2.0, -0.95}, 2);
+  c.stale = true;
+  const auto cam = PerspectiveCamera::LookAt({-6, -4, -2.5}, {0, 0.8, -0.9}, 640, 360, 50);
+  SceneOptions o;
+  o.ground_down = Ground(a);
+  o.clock = "2026-12-13 12:00:00.0 UTC";
+  o.title = "3 wearers";
+  cv::Mat img;
+  DrawPerspective(&img, cam, {a, b, c}, o);
+  return img;
+}
+
+TEST(Scene, GoldenImage) {
+  const cv::Mat img = GoldenScene();
+  const std::string golden = std::string(MOCAP_TEST_DATA_DIR) + "/render/golden_scene.png";
+  if (std::getenv("MOCAP_WRITE_GOLDEN")) cv::imwrite(golden, img);
+  const cv::Mat want = cv::imread(golden, cv::IMREAD_COLOR);
+  ASSERT_FALSE(want.empty()) << golden;
+  ASSERT_EQ(want.size(), img.size());
+  cv::Mat diff;
+  cv::absdiff(img, want, diff);
+  long ok = 0;
+  for (int r = 0; r < diff.rows; ++r)
+    for (int c = 0; c < diff.cols; ++c) {
+      const cv::Vec3b d = diff.at<cv::Vec3b>(r, c);
+      ok += d[0] <= 40 && d[1] <= 40 && d[2] <= 40;
+    }
+  const double conform = static_cast<double>(ok) / static_cast<double>(diff.total());
+  if (conform < 0.995) cv::imwrite("golden_scene_actual.png", img);
+  EXPECT_GE(conform, 0.995) << "actual image saved as golden_scene_actual.png in the test's directory";
+}
+
+}  // namespace
+}  // namespace mocap::render
