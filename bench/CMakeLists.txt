@@ -4,3 +4,4 @@ mocap_executable(mocap-bench-calibration SOURCES calibration_bench.cc DEPS mocap
 mocap_executable(mocap-bench-sensord SOURCES sensord_bench.cc DEPS mocap::lcmtypes mocap::io)
 mocap_executable(mocap-posture-bench SOURCES posture_bench.cc DEPS mocap::fusion mocap::sensor mocap::io)
 mocap_executable(mocap-bench-root SOURCES root_bench.cc DEPS mocap::positioning mocap::render)
+mocap_executable(mocap-bench-render SOURCES render_bench.cc DEPS mocap::render mocap::fusion benchmark::benchmark)

@@ -144,14 +144,28 @@ int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vecto
   }
   // Trails and shadows on the ground.
   for (const Avatar& a : avatars) {
+    // The trail as polylines (one call per unbroken run: far cheaper than a line per step).
+    std::vector<std::vector<cv::Point>> runs(1);
     for (size_t k = 1; k < a.trail.size(); ++k) {
       Vec3 p = a.trail[k - 1], q = a.trail[k];
       p.z = q.z = o.ground_down;
       Vec3 pc = cam.ToCamera(p), qc = cam.ToCamera(q);
-      if (!Finite(p) || !Finite(q) || !cam.ClipToNear(&pc, &qc)) continue;
+      const bool front = pc.z >= cam.near() && qc.z >= cam.near();
+      if (!Finite(p) || !Finite(q) || !cam.ClipToNear(&pc, &qc)) {
+        if (!runs.back().empty()) runs.emplace_back();
+        continue;
+      }
       const Pixel pp = cam.ProjectCamera(pc), qp = cam.ProjectCamera(qc);
-      if (Reasonable(pp) && Reasonable(qp)) cv::line(*img, P(pp), P(qp), Mix(a.stale ? kGrey : a.color, kGround, 0.5), 2, cv::LINE_AA);
+      if (!Reasonable(pp) || !Reasonable(qp)) continue;
+      if (runs.back().empty() || !front) {
+        if (!runs.back().empty()) runs.emplace_back();
+        runs.back().push_back(P(pp));
+      }
+      runs.back().push_back(P(qp));
+      if (!front) runs.emplace_back();
     }
+    for (const auto& r : runs)
+      if (r.size() >= 2) cv::polylines(*img, r, false, Mix(a.stale ? kGrey : a.color, kGround, 0.5), 2, cv::LINE_AA);
     if (!o.shadows) continue;
     for (int s = 0; s < kSegments; ++s) {
       if (a.look[s] == SegmentLook::kMissing || !Finite(a.inboard[s]) || !Finite(a.outboard[s])) continue;
@@ -162,7 +176,7 @@ int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vecto
       const Pixel pp = cam.ProjectCamera(pc), qp = cam.ProjectCamera(qc);
       if (!Reasonable(pp) || !Reasonable(qp)) continue;
       const double r = Radius(s) * cam.Scale((pc.z + qc.z) / 2);
-      cv::line(*img, P(pp), P(qp), {190, 196, 186}, std::max(1, static_cast<int>(std::min(2 * r, 200.0))), cv::LINE_AA);
+      cv::line(*img, P(pp), P(qp), {190, 196, 186}, std::max(1, static_cast<int>(std::min(2 * r, 200.0))), cv::LINE_8);
     }
   }
   // Figures: every capsule and the heads sorted far to near.
@@ -250,11 +264,17 @@ int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, 
   int count = 0;
   for (const Avatar& a : avatars) {
     const cv::Scalar col = a.stale ? kGrey : a.color;
-    for (size_t k = 1; k < a.trail.size(); ++k) {
-      if (!Finite(a.trail[k - 1]) || !Finite(a.trail[k])) continue;
-      const Pixel p = v.Project(a.trail[k - 1]), q = v.Project(a.trail[k]);
-      if (Reasonable(p) && Reasonable(q)) cv::line(*img, P(p), P(q), Mix(col, kGround, 0.45), 2, cv::LINE_AA);
+    std::vector<std::vector<cv::Point>> runs(1);
+    for (const Vec3& t : a.trail) {
+      const Pixel p = v.Project(t);
+      if (!Finite(t) || !Reasonable(p)) {
+        if (!runs.back().empty()) runs.emplace_back();
+        continue;
+      }
+      runs.back().push_back(P(p));
     }
+    for (const auto& r : runs)
+      if (r.size() >= 2) cv::polylines(*img, r, false, Mix(col, kGround, 0.45), 2, cv::LINE_AA);
     if (!a.has_root || !Finite(a.root)) continue;
     const Pixel r = v.Project(a.root);
     if (!Reasonable(r)) continue;
