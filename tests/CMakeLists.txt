@@ -72,3 +72,6 @@ target_compile_definitions(mocap_positiond_tests PRIVATE MOCAP_POSITIOND_BIN="$<
 add_dependencies(mocap_positiond_tests mocap-positiond mocap-nmea-replay)
 
 mocap_test(mocap_render_tests SOURCES render/render_test.cc DEPS mocap::render mocap::fusion)
+mocap_test(mocap_render_cli_tests SOURCES render/render_cli_test.cc DEPS mocap::fusion mocap::lcmtypes mocap_opencv)
+target_compile_definitions(mocap_render_cli_tests PRIVATE MOCAP_RENDER_BIN="$<TARGET_FILE:mocap-render>")
+add_dependencies(mocap_render_cli_tests mocap-render)

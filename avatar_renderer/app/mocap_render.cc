@@ -123,7 +123,10 @@ class Renderer {
       }
       a.has_root = std::isfinite(p.p_w_root[0]) && std::isfinite(p.p_w_root[1]);
       a.root = a.has_root ? Vec3{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]} : Vec3{};
-      a.has_root = a.has_root || true;  // without a position the body is at the origin (ROOT_NONE)
+      if (!a.has_root && std::isfinite(a.inboard[0].x) && std::isfinite(a.inboard[0].y)) {
+        a.root = a.inboard[0];  // no position source: the body where fusion placed it (ROOT_NONE)
+        a.has_root = true;
+      }
       const bool fix_fresh = w.fix_type >= 0 && now_utime - w.fix_utime < 3000000;
       char badge[64];
       std::snprintf(badge, sizeof badge, "%s  %d/15", fix_fresh ? FixName(w.fix_type) : "no fix", tracked);
@@ -131,7 +134,7 @@ class Renderer {
       a.badge_color = !fix_fresh || w.fix_type == 0 ? cv::Scalar(40, 40, 200)
                       : p.root_state == body_posture_t::ROOT_FIX ? cv::Scalar(60, 150, 60) : cv::Scalar(0, 140, 230);
       a.trail.assign(w.trail.begin(), w.trail.end());
-      roots.push_back(a.root);
+      if (a.has_root) roots.push_back(a.root);
       avatars.push_back(a);
     }
     for (const auto& a : avatars)

@@ -1,0 +1,138 @@
+// mocap-render as a process on an LCM log written here: two wearers (one without a position, one
+// with NaN segments), a malformed message; PNG and MP4 out, frame count, bad flags, an empty log.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "mocap/body_posture_t.hpp"
+#include "mocap/fusion/body_model.h"
+#include "mocap/root_fix_t.hpp"
+
+namespace {
+
+using namespace mocap;
+
+std::string TempDir() {
+  static std::string dir = [] {
+    char tmpl[] = "/tmp/mocap_render_cli_XXXXXX";
+    return std::string(mkdtemp(tmpl));
+  }();
+  return dir;
+}
+
+int RunRender(const std::string& args) {
+  const std::string cmd = std::string(MOCAP_RENDER_BIN) + " " + args + " 2>" + TempDir() + "/stderr.txt";
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+void Write(lcm::LogFile* log, const std::string& channel, const void* data, int len, int64_t t) {
+  lcm::LogEvent ev{};
+  ev.timestamp = t;
+  ev.channel = channel;
+  ev.datalen = len;
+  ev.data = const_cast<void*>(data);
+  ASSERT_EQ(log->writeEvent(&ev), 0);
+}
+
+std::string MakeLog(double seconds) {
+  const std::string path = TempDir() + "/two.log";
+  lcm::LogFile log(path, "w");
+  fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
+  fusion::SegmentArray q;
+  q.fill(Quat{});
+  const int64_t t0 = 1797000000000000;
+  for (int k = 0; k < static_cast<int>(seconds * 100); ++k) {
+    const int64_t t = t0 + k * 10000;
+    for (int w = 0; w < 2; ++w) {
+      const Vec3 root{0.5 * k * 0.01, 2.0 * w, -0.95};
+      const fusion::Joints j = m.Forward(q, root);
+      body_posture_t p{};
+      p.utime = p.publish_utime = t;
+      p.seq = k;
+      p.wearer = w ? "bob" : "ann";
+      for (int s = 0; s < 15; ++s) {
+        for (int i = 0; i < 3; ++i) {
+          p.p_w_inboard[s][i] = j.inboard[static_cast<size_t>(s)][i];
+          p.p_w_outboard[s][i] = j.outboard[static_cast<size_t>(s)][i];
+        }
+        p.q_ws[s][0] = 1;
+        p.segment_state[s] = body_posture_t::SEGMENT_TRACKED;
+      }
+      if (w == 1) {  // bob: no position, NaN arm
+        for (int i = 0; i < 3; ++i) p.p_w_root[i] = std::numeric_limits<double>::quiet_NaN();
+        for (int i = 0; i < 3; ++i) p.p_w_outboard[5][i] = std::numeric_limits<double>::quiet_NaN();
+        p.root_state = body_posture_t::ROOT_NONE;
+      } else {
+        for (int i = 0; i < 3; ++i) p.p_w_root[i] = root[i];
+        p.root_state = body_posture_t::ROOT_FIX;
+      }
+      std::vector<uint8_t> buf(static_cast<size_t>(p.getEncodedSize()));
+      p.encode(buf.data(), 0, static_cast<int>(buf.size()));
+      Write(&log, "MOCAP/" + p.wearer + "/POSTURE", buf.data(), static_cast<int>(buf.size()), t);
+    }
+    if (k % 20 == 0) {
+      root_fix_t f{};
+      f.wearer = "ann";
+      f.source = "sim";
+      f.fix_type = root_fix_t::FIX_RTK_FIXED;
+      std::vector<uint8_t> buf(static_cast<size_t>(f.getEncodedSize()));
+      f.encode(buf.data(), 0, static_cast<int>(buf.size()));
+      Write(&log, "MOCAP/ann/FIX", buf.data(), static_cast<int>(buf.size()), t);
+    }
+    if (k == 50) {
+      const char junk[] = "not a posture";
+      Write(&log, "MOCAP/ann/POSTURE", junk, sizeof junk, t + 1);
+    }
+  }
+  return path;
+}
+
+TEST(MocapRender, LogToPngAndMp4) {
+  const std::string log = MakeLog(2.0), png = TempDir() + "/snap.png", mp4 = TempDir() + "/video.mp4";
+  ASSERT_EQ(RunRender("-i " + log + " --png " + png + " --png-at 1 --mp4 " + mp4 + " --size 640x360"), 0);
+  const cv::Mat img = cv::imread(png);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, 640);
+  EXPECT_EQ(img.rows, 360);
+  // Both wearers' colours are in the picture (ann blue-ish, bob red-ish).
+  long blue = 0, red = 0;
+  for (int r = 0; r < img.rows; ++r)
+    for (int c = 0; c < img.cols; ++c) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(r, c);
+      blue += p[0] > 150 && p[2] < 80;
+      red += p[2] > 150 && p[0] < 80;
+    }
+  EXPECT_GT(blue, 200);
+  EXPECT_GT(red, 200);
+  cv::VideoCapture v(mp4);
+  ASSERT_TRUE(v.isOpened());
+  const double frames = v.get(cv::CAP_PROP_FRAME_COUNT);
+  EXPECT_NEAR(frames, 50, 2);  // 2 s at 25 fps
+  EXPECT_NEAR(v.get(cv::CAP_PROP_FPS), 25, 0.01);
+  ASSERT_EQ(RunRender("-i " + log + " --png " + png + " --view map"), 0);
+  ASSERT_EQ(RunRender("-i " + log + " --png " + png + " --view follow --follow bob"), 0);
+}
+
+TEST(MocapRender, BadFlagsAndEmptyLog) {
+  EXPECT_EQ(RunRender("--view sideways --png x.png"), 2);
+  EXPECT_EQ(RunRender("--size 10x10 --png x.png"), 2);
+  EXPECT_EQ(RunRender("-i /nonexistent.log"), 2);  // nothing to write
+  const std::string empty = TempDir() + "/empty.log";
+  { lcm::LogFile l(empty, "w"); }
+  EXPECT_EQ(RunRender("-i " + empty + " --png " + TempDir() + "/e.png"), 1);
+  EXPECT_EQ(RunRender("-i /nonexistent.log --png " + TempDir() + "/e.png"), 1);
+}
+
+}  // namespace
