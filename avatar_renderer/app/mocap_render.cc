@@ -155,7 +155,13 @@ class Renderer {
     if (o_.view == "map") {
       std::vector<Vec3> pts = roots;  // fit the wearers and their trails
       for (const auto& a : avatars) pts.insert(pts.end(), a.trail.begin(), a.trail.end());
-      const render::MapView v = render::MapView::Fit(pts, o_.width, o_.height, 0.08, 6);
+      render::MapView v = render::MapView::Fit(pts, o_.width, o_.height, 0.08, 6);
+      if (1.8 / v.metres_per_pixel() < 25) {  // markers with zoomed insets along the bottom: fit above them
+        const int top = o_.height * 62 / 100;
+        const render::MapView f = render::MapView::Fit(pts, o_.width, top, 0.08, 6);
+        v = render::MapView(f.centre_n() - (o_.height / 2.0 - top / 2.0) * f.metres_per_pixel(), f.centre_e(),
+                            f.metres_per_pixel(), o_.width, o_.height);
+      }
       render::DrawMap(&img, v, avatars, so);
       return img;
     }

@@ -235,16 +235,17 @@ int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vecto
   {
     const Vec3 f0 = cam.ToCamera({0, 0, 0}), f1 = cam.ToCamera({1, 0, 0});
     const double dx = f1.x - f0.x, dz = f1.z - f0.z;  // north in the camera's horizontal plane
-    NorthArrow(img, {img->cols - 40, 60}, std::atan2(dx, dz));
+    if (o.furniture) NorthArrow(img, {img->cols - 40, 60}, std::atan2(dx, dz));
   }
   // Scale bar at the distance of the grid centre.
   const Vec3 gc = cam.ToCamera({gn, ge, o.ground_down});
-  if (gc.z > cam.near()) ScaleBar(img, cam.Scale(gc.z));
+  if (o.furniture && gc.z > cam.near()) ScaleBar(img, cam.Scale(gc.z));
   Header(img, o);
   return count;
 }
 
-int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, const SceneOptions& o, double figure_min_px) {
+int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, const SceneOptions& o, double figure_min_px,
+            int max_insets) {
   if (img->empty() || img->cols != v.width() || img->rows != v.height()) *img = cv::Mat(v.height(), v.width(), CV_8UC3);
   img->setTo(kGround);
   const double mpp = v.metres_per_pixel();
@@ -260,6 +261,43 @@ int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, 
   for (double e = std::floor(e_left / step) * step; e <= e_right && (e_right - e_left) / step < 500; e += step) {
     const Pixel a = v.Project({n_top, e, 0}), b = v.Project({n_bottom, e, 0});
     cv::line(*img, P(a), P(b), {205, 212, 200}, 1);
+  }
+  // Zoomed insets when the figures are only markers.
+  if (1.8 / mpp < figure_min_px && max_insets > 0) {
+    const int n = std::min<int>(max_insets, static_cast<int>(avatars.size()));
+    const int side = std::min(img->rows / 3, (img->cols - 20) / std::max(n, 1) - 10);
+    int drawn = 0;
+    for (size_t ai = 0; ai < avatars.size() && drawn < n && side >= 48; ++ai) {
+      const Avatar& a = avatars[ai];
+      if (!a.has_root || !Finite(a.root)) continue;
+      const Pixel r = v.Project(a.root);
+      if (!Reasonable(r)) continue;
+      const cv::Rect box(img->cols - 10 - (n - drawn) * (side + 10), img->rows - 50 - side, side, side);
+      if (box.x < 0 || box.y < 0) break;
+      double ground = -1e300;
+      for (int s : {11, 14})
+        if (Finite(a.outboard[s])) ground = std::max(ground, a.outboard[s].z);
+      if (ground < -1e299) ground = a.root.z + 0.95;
+      const Vec3 target{a.root.x, a.root.y, ground - 0.9};
+      const auto cam = PerspectiveCamera::LookAt({target.x - 3.2, target.y - 2.2, target.z - 1.4}, target, side, side, 50);
+      cv::Mat inset;
+      SceneOptions io;
+      io.ground_down = ground;
+      io.grid_centre = target;
+      io.grid_extent = 4;
+      io.furniture = false;
+      Avatar one = a;
+      one.trail.clear();
+      one.badge.clear();
+      one.name.clear();
+      DrawPerspective(&inset, cam, {one}, io);
+      // The inset without its own furniture: keep the figure and the grid, label it with the name.
+      inset.copyTo((*img)(box));
+      cv::rectangle(*img, box, a.stale ? kGrey : a.color, 2);
+      cv::line(*img, P(r), {box.x + box.width / 2, box.y}, Mix(a.stale ? kGrey : a.color, kGround, 0.3), 1, cv::LINE_AA);
+      Text(img, a.name, {box.x + 4, box.y + 16}, 0.45, a.stale ? kGrey : Mix(a.color, kBlack, 0.3));
+      ++drawn;
+    }
   }
   int count = 0;
   for (const Avatar& a : avatars) {

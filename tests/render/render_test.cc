@@ -139,6 +139,35 @@ TEST(Scene, NearerFigureIsDrawnOverTheFarther) {
   }
 }
 
+// A wide site: wearers kilometres apart become markers, and each gets a zoomed inset with its figure.
+TEST(Scene, WideSiteMapHasMarkersAndZoomedInsets) {
+  const std::vector<Avatar> w = {Standing("ann", {0, 0, -0.95}, 0), Standing("bob", {2500, 800, -0.95}, 1),
+                                 Standing("cyd", {-900, 3100, -0.95}, 2)};
+  std::vector<Vec3> roots;
+  for (const auto& a : w) roots.push_back(a.root);
+  const MapView v = MapView::Fit(roots, 1280, 720, 0.08, 10);
+  ASSERT_GT(v.metres_per_pixel(), 1.0);  // figures would be far below a pixel
+  cv::Mat img;
+  SceneOptions o;
+  o.title = "3 wearers";
+  EXPECT_EQ(DrawMap(&img, v, w, o), 3);
+  if (std::getenv("MOCAP_RENDER_TEST_OUT")) cv::imwrite(std::string(std::getenv("MOCAP_RENDER_TEST_OUT")) + "/wide_map.png", img);
+  // Each inset (bottom row, right-aligned) holds many pixels of its wearer's colour.
+  const int side = std::min(720 / 3, (1280 - 20) / 3 - 10);
+  for (int i = 0; i < 3; ++i) {
+    const cv::Rect box(1280 - 10 - (3 - i) * (side + 10), 720 - 50 - side, side, side);
+    const cv::Mat in = img(box);
+    const cv::Scalar c = WearerColor(i);
+    long n = 0;
+    for (int r = 4; r < in.rows - 4; ++r)
+      for (int col = 4; col < in.cols - 4; ++col) {
+        const cv::Vec3b p = in.at<cv::Vec3b>(r, col);
+        n += std::abs(p[0] - c[0]) + std::abs(p[1] - c[1]) + std::abs(p[2] - c[2]) < 30;
+      }
+    EXPECT_GT(n, 300) << w[static_cast<size_t>(i)].name;
+  }
+}
+
 // Golden image: two wearers, one with untracked legs and one stale, the full scene furniture.
 cv::Mat GoldenScene() {
   Avatar a = Standing("ann", {0, 0, -0.95}, 0), b = Standing("bob", {1.5, 1.2, -0.95}, 1);

@@ -52,6 +52,8 @@ class MapView {
     return {width_ / 2.0 + (p_W.y - ce_) / mpp_, height_ / 2.0 - (p_W.x - cn_) / mpp_, 0};
   }
   double metres_per_pixel() const { return mpp_; }
+  double centre_n() const { return cn_; }
+  double centre_e() const { return ce_; }
   int width() const { return width_; }
   int height() const { return height_; }
 

@@ -40,6 +40,7 @@ struct SceneOptions {
   std::string clock;          // drawn top-left when not empty
   std::string title;          // drawn top-centre when not empty
   bool shadows = true;
+  bool furniture = true;      // north arrow and scale bar
 };
 
 /// Perspective view: ground grid, shadows, figures in depth order (far first), labels, badges,
@@ -50,7 +51,10 @@ int DrawPerspective(cv::Mat* image, const PerspectiveCamera& camera, const std::
 /// Top-down map: grid with a round step, trails, each wearer as a coloured marker with its name,
 /// figures drawn to scale where a wearer is larger than `figure_min_px` pixels, north arrow and
 /// scale bar. Returns the number of avatars drawn.
+/// When the figures are markers (the site is too large), up to `max_insets` wearers also get a
+/// zoomed inset: a small perspective view of that wearer along the bottom edge, joined to its marker
+/// by a leader line, so that a person can still see the postures.
 int DrawMap(cv::Mat* image, const MapView& view, const std::vector<Avatar>& avatars, const SceneOptions& options,
-            double figure_min_px = 25);
+            double figure_min_px = 25, int max_insets = 6);
 
 }  // namespace mocap::render
