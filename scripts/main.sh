@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
-# The main job. Until the end-to-end demo exists: the attitude filter on the bundled BROAD trial
-# (magnet attached 5 cm from the IMU), its orientation written as CSV, and its accuracy against
-# the optical reference with BROAD's metric, as a table and a picture.
+# The main job: the end-to-end demo on simulated wearers (scripts/demo.sh: sensor daemons,
+# positioning, fusion over multicast in a private network namespace, recorded, rendered to MP4/PNG
+# and exported), then the attitude filter on the bundled real BROAD trial (magnet attached 5 cm
+# from the IMU) scored against the optical reference with BROAD's metric, as a table and a picture.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out}
 mkdir -p "$OUT"
+if ! scripts/demo.sh "$OUT" 15; then
+  echo "== the demo needs a private network namespace (unshare -n, ip route; root): skipped" >&2
+fi
 TRIAL=tests/data/broad/36_disturbed_attached_magnet_5cm
 echo "== mocap-filter on ${TRIAL}.csv.gz -> $OUT/trial36_orientation.csv"
 build/bin/mocap-filter -i "${TRIAL}.csv.gz" -o "$OUT/trial36_orientation.csv" --frame ENU
