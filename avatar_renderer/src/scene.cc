@@ -142,13 +142,18 @@ int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vecto
       cv::line(*img, P(pa), P(pb), i == 0 ? cv::Scalar(170, 180, 165) : cv::Scalar(205, 212, 200), 1, cv::LINE_AA);
     }
   }
-  // Trails and shadows on the ground.
+  // Trails and shadows on the ground under each wearer (its lowest foot: a wearer whose root is
+  // off in height, e.g. by a DGPS vertical error, still has its shadow under its feet).
   for (const Avatar& a : avatars) {
+    double own_ground = -1e300;
+    for (int s : {11, 14})
+      if (a.look[s] != SegmentLook::kMissing && Finite(a.outboard[s])) own_ground = std::max(own_ground, a.outboard[s].z);
+    const double ground = own_ground > -1e299 ? own_ground : o.ground_down;
     // The trail as polylines (one call per unbroken run: far cheaper than a line per step).
     std::vector<std::vector<cv::Point>> runs(1);
     for (size_t k = 1; k < a.trail.size(); ++k) {
       Vec3 p = a.trail[k - 1], q = a.trail[k];
-      p.z = q.z = o.ground_down;
+      p.z = q.z = ground;
       Vec3 pc = cam.ToCamera(p), qc = cam.ToCamera(q);
       const bool front = pc.z >= cam.near() && qc.z >= cam.near();
       if (!Finite(p) || !Finite(q) || !cam.ClipToNear(&pc, &qc)) {
@@ -170,7 +175,7 @@ int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vecto
     for (int s = 0; s < kSegments; ++s) {
       if (a.look[s] == SegmentLook::kMissing || !Finite(a.inboard[s]) || !Finite(a.outboard[s])) continue;
       Vec3 p = a.inboard[s], q = a.outboard[s];
-      p.z = q.z = o.ground_down;
+      p.z = q.z = ground;
       Vec3 pc = cam.ToCamera(p), qc = cam.ToCamera(q);
       if (!cam.ClipToNear(&pc, &qc)) continue;
       const Pixel pp = cam.ProjectCamera(pc), qp = cam.ProjectCamera(qc);
