@@ -23,6 +23,7 @@
 #include "mocap/render/camera.h"
 #include "mocap/render/scene.h"
 #include "mocap/root_fix_t.hpp"
+#include "mocap/sensor_health_t.hpp"
 
 using namespace mocap;
 
@@ -52,6 +53,7 @@ struct WearerState {
   int64_t fix_utime = 0;
   std::deque<Vec3> trail;
   int64_t last_trail_utime = 0;
+  std::map<std::string, std::pair<int8_t, int64_t>> sensor_state;  // segment -> (STATE_*, receive time)
   int index = 0;
 };
 
@@ -88,6 +90,13 @@ class Renderer {
         w.last_trail_utime = p.utime;
         while (w.trail.size() > static_cast<size_t>(o_.trail_s * 5)) w.trail.pop_front();
       }
+    } else if (kind.size() > 7 && kind.compare(kind.size() - 7, 7, "/HEALTH") == 0) {  // <segment>/HEALTH
+      sensor_health_t h{};
+      if (h.decode(data, 0, len) < 0) {
+        ++bad_messages;
+        return;
+      }
+      Get(wearer).sensor_state[kind.substr(0, kind.size() - 7)] = {h.state, utime};
     } else if (kind == "FIX") {
       root_fix_t f{};
       if (f.decode(data, 0, len) < 0) {
@@ -128,10 +137,18 @@ class Renderer {
         a.has_root = true;
       }
       const bool fix_fresh = w.fix_type >= 0 && now_utime - w.fix_utime < 3000000;
+      // Sensors whose health (within 3 s) is not OK: degraded, no data or reopening.
+      int unhealthy = 0;
+      for (const auto& [seg, st] : w.sensor_state)
+        unhealthy += now_utime - st.second < 3000000 && st.first != sensor_health_t::STATE_OK;
       char badge[64];
-      std::snprintf(badge, sizeof badge, "%s  %d/15", fix_fresh ? FixName(w.fix_type) : "no fix", tracked);
+      if (unhealthy > 0)
+        std::snprintf(badge, sizeof badge, "%s  %d/15  %d sensor%s!", fix_fresh ? FixName(w.fix_type) : "no fix", tracked,
+                      unhealthy, unhealthy == 1 ? "" : "s");
+      else
+        std::snprintf(badge, sizeof badge, "%s  %d/15", fix_fresh ? FixName(w.fix_type) : "no fix", tracked);
       a.badge = badge;
-      a.badge_color = !fix_fresh || w.fix_type == 0 ? cv::Scalar(40, 40, 200)
+      a.badge_color = !fix_fresh || w.fix_type == 0 || unhealthy > 0 ? cv::Scalar(40, 40, 200)
                       : p.root_state == body_posture_t::ROOT_FIX ? cv::Scalar(60, 150, 60) : cv::Scalar(0, 140, 230);
       a.trail.assign(w.trail.begin(), w.trail.end());
       if (a.has_root) roots.push_back(a.root);

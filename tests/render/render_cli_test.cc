@@ -18,6 +18,7 @@
 #include "mocap/body_posture_t.hpp"
 #include "mocap/fusion/body_model.h"
 #include "mocap/root_fix_t.hpp"
+#include "mocap/sensor_health_t.hpp"
 
 namespace {
 
@@ -46,8 +47,8 @@ void Write(lcm::LogFile* log, const std::string& channel, const void* data, int 
   ASSERT_EQ(log->writeEvent(&ev), 0);
 }
 
-std::string MakeLog(double seconds) {
-  const std::string path = TempDir() + "/two.log";
+std::string MakeLog(double seconds, bool ann_sensor_sick = false) {
+  const std::string path = TempDir() + (ann_sensor_sick ? "/sick.log" : "/two.log");
   lcm::LogFile log(path, "w");
   fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
   fusion::SegmentArray q;
@@ -91,6 +92,17 @@ std::string MakeLog(double seconds) {
       f.encode(buf.data(), 0, static_cast<int>(buf.size()));
       Write(&log, "MOCAP/ann/FIX", buf.data(), static_cast<int>(buf.size()), t);
     }
+    if (k % 50 == 0) {  // ann's l_shank sensor reports its health (reopening when sick)
+      sensor_health_t h{};
+      h.wearer = "ann";
+      h.sensor_id = "ann-l_shank";
+      h.source = "serial:/dev/ttyUSB3";
+      h.segment = 10;
+      h.state = ann_sensor_sick ? sensor_health_t::STATE_REOPENING : sensor_health_t::STATE_OK;
+      std::vector<uint8_t> buf(static_cast<size_t>(h.getEncodedSize()));
+      h.encode(buf.data(), 0, static_cast<int>(buf.size()));
+      Write(&log, "MOCAP/ann/l_shank/HEALTH", buf.data(), static_cast<int>(buf.size()), t);
+    }
     if (k == 50) {
       const char junk[] = "not a posture";
       Write(&log, "MOCAP/ann/POSTURE", junk, sizeof junk, t + 1);
@@ -123,6 +135,26 @@ TEST(MocapRender, LogToPngAndMp4) {
   EXPECT_NEAR(v.get(cv::CAP_PROP_FPS), 25, 0.01);
   ASSERT_EQ(RunRender("-i " + log + " --png " + png + " --view map"), 0);
   ASSERT_EQ(RunRender("-i " + log + " --png " + png + " --view follow --follow bob"), 0);
+}
+
+long BadgeRedPixels(const std::string& png) {
+  const cv::Mat img = cv::imread(png);
+  long n = 0;
+  for (int r = 0; r < img.rows; ++r)
+    for (int c = 0; c < img.cols; ++c) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(r, c);
+      n += p[0] == 40 && p[1] == 40 && p[2] == 200;
+    }
+  return n;
+}
+
+TEST(MocapRender, AnUnhealthySensorTurnsTheBadgeRed) {
+  const std::string ok = TempDir() + "/ok.png", sick = TempDir() + "/sick.png";
+  ASSERT_EQ(RunRender("-i " + MakeLog(1.5, false) + " --png " + ok), 0);
+  ASSERT_EQ(RunRender("-i " + MakeLog(1.5, true) + " --png " + sick), 0);
+  const long red_ok = BadgeRedPixels(ok), red_sick = BadgeRedPixels(sick);
+  EXPECT_GT(red_ok, 100);               // bob's "no fix" badge
+  EXPECT_GT(red_sick, red_ok + 100);    // and now ann's, wider: "... 1 sensor!"
 }
 
 TEST(MocapRender, BadFlagsAndEmptyLog) {
