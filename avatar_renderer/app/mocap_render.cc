@@ -206,7 +206,23 @@ class Renderer {
       target = fixed_target_;
     }
     const double d = o_.view == "follow" ? 6.0 : fixed_distance_;
-    const Vec3 eye{target.x - 0.8 * d, target.y - 0.55 * d, target.z - 0.35 * d};
+    Vec3 eye{target.x - 0.8 * d, target.y - 0.55 * d, target.z - 0.35 * d};
+    if (o_.view == "follow" && followed) {
+      // Behind the wearer, over the right shoulder: the heading of its walk over the trail (when it
+      // moved), else where its feet point; smoothed so that the camera does not shake.
+      double h = follow_heading_;
+      const auto& tr = followed->trail;
+      if (tr.size() >= 10 && std::hypot(tr.back().x - tr[tr.size() - 10].x, tr.back().y - tr[tr.size() - 10].y) > 0.5) {
+        h = std::atan2(tr.back().y - tr[tr.size() - 10].y, tr.back().x - tr[tr.size() - 10].x);
+      } else {
+        const Vec3 f = followed->outboard[11] - followed->inboard[11];
+        if (std::isfinite(f.x) && std::isfinite(f.y) && std::hypot(f.x, f.y) > 0.05) h = std::atan2(f.y, f.x);
+      }
+      if (!have_heading_) follow_heading_ = h, have_heading_ = true;
+      follow_heading_ += 0.1 * std::remainder(h - follow_heading_, 2 * M_PI);
+      const double back = follow_heading_ + M_PI - 0.5;  // behind, 30 deg to the right
+      eye = {target.x + 0.92 * d * std::cos(back), target.y + 0.92 * d * std::sin(back), target.z - 0.38 * d};
+    }
     so.grid_centre = target;
     so.grid_extent = std::max(15.0, 2 * d);
     const auto cam = render::PerspectiveCamera::LookAt(eye, target, o_.width, o_.height, 50);
@@ -225,6 +241,8 @@ class Renderer {
   bool have_fixed_ = false;
   Vec3 fixed_target_;
   double fixed_distance_ = 8;
+  double follow_heading_ = 0;
+  bool have_heading_ = false;
 };
 
 struct LiveHandler {
