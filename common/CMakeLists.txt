@@ -9,4 +9,4 @@ mocap_library(common SOURCES
 
 # mocap::io: file helpers for the executables (gzip-transparent line reader). Libraries of the
 # product do not link it.
-mocap_library(io SOURCES src/io/line_reader.cc src/io/netns.cc DEPS mocap::common PRIVATE_DEPS ZLIB::ZLIB)
+mocap_library(io SOURCES src/io/line_reader.cc src/io/netns.cc src/io/daemon_support.cc DEPS mocap::common PRIVATE_DEPS ZLIB::ZLIB)

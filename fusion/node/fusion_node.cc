@@ -19,16 +19,6 @@
 
 namespace mocap::fusion {
 
-int64_t WallUtime() {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
-int64_t MonoUtime() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Configuration

@@ -1,6 +1,7 @@
 #pragma once
 // mocap-fusiond's node: LCM in -> WearerTracker per wearer -> LCM out. Reads the clock and does
 // LCM, so it lives outside the pure library; tests run it in-process over memq://.
+#include "mocap/io/clock.h"
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -96,7 +97,7 @@ class FusionNode {
   int64_t postures_ = 0;
 };
 
-int64_t WallUtime();
-int64_t MonoUtime();
+inline int64_t WallUtime() { return io::NowUtime(); }
+inline int64_t MonoUtime() { return io::MonotonicUs(); }
 
 }  // namespace mocap::fusion

@@ -7,7 +7,6 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
-#include <termios.h>
 #include <unistd.h>
 
 #include <lcm/lcm-cpp.hpp>
@@ -32,7 +31,10 @@
 #include "mocap/common/flags.h"
 #include "mocap/common/key_value.h"
 #include "mocap/common/segments.h"
+#include "mocap/io/clock.h"
 #include "mocap/io/line_reader.h"
+#include "mocap/io/serial.h"
+#include "mocap/io/throttled_log.h"
 #include "mocap/node_status_t.hpp"
 #include "mocap/positioning/fix_simulator.h"
 #include "mocap/positioning/nmea.h"
@@ -49,42 +51,14 @@ namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
-int64_t NowUtime() {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
-int64_t MonotonicUs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
+using io::MonotonicUs;
+using io::NowUtime;
+
 void SleepUs(int64_t us) {
   if (us > 0) std::this_thread::sleep_for(std::chrono::microseconds(us));
 }
 
-class Log {
- public:
-  void Warn(const std::string& key, const std::string& msg) {
-    const int64_t now = MonotonicUs();
-    auto& e = last_[key];
-    ++e.suppressed;
-    if (now - e.t < 1000000) return;
-    std::fprintf(stderr, "mocap-positiond: %s", msg.c_str());
-    if (e.suppressed > 1) std::fprintf(stderr, " (%ld times)", e.suppressed);
-    std::fprintf(stderr, "\n");
-    e.t = now;
-    e.suppressed = 0;
-  }
-  void Info(const std::string& msg) { std::fprintf(stderr, "mocap-positiond: %s\n", msg.c_str()); }
-
- private:
-  struct Entry {
-    int64_t t = -10000000;
-    long suppressed = 0;
-  };
-  std::map<std::string, Entry> last_;
-};
+using Log = io::ThrottledLog;
 
 // ---------------------------------------------------------------------------------------------
 // Configuration
@@ -259,11 +233,8 @@ struct Config {
     if (!(max_clock_offset > 0)) bad("max_clock_offset", "must be > 0");
     if (!origin_first) SiteFrame check(origin);  // throws naming site.latitude / site.longitude
     if (!SegmentFromName(antenna_segment)) bad("antenna.segment", "unknown segment '" + antenna_segment + "'");
-    const int bauds[] = {4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600};
-    bool ok_n = false, ok_u = false;
-    for (int b : bauds) ok_n |= b == nmea_baud, ok_u |= b == uwb_baud;
-    if (!ok_n) bad("nmea.baud", std::to_string(nmea_baud) + " is not a supported rate");
-    if (!ok_u) bad("uwb.baud", std::to_string(uwb_baud) + " is not a supported rate");
+    if (!io::IsSupportedBaud(nmea_baud)) bad("nmea.baud", std::to_string(nmea_baud) + " is not a supported rate");
+    if (!io::IsSupportedBaud(uwb_baud)) bad("uwb.baud", std::to_string(uwb_baud) + " is not a supported rate");
     if (nmea_pace != "realtime" && nmea_pace != "fast") bad("nmea.pace", "'" + nmea_pace + "' is not realtime or fast");
     if (!(reopen_max > 0)) bad("serial.reopen_max", "must be > 0");
     if (gpsd_port < 1 || gpsd_port > 65535) bad("gpsd.port", "must be in 1..65535");
@@ -310,20 +281,6 @@ struct Counters {
 // ---------------------------------------------------------------------------------------------
 // A line source: a serial device / pty (raw, reopened with backoff when it goes away) or a regular
 // file (read to the end; optionally looped).
-
-speed_t BaudConstant(int baud) {
-  switch (baud) {
-    case 4800: return B4800;
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    case 460800: return B460800;
-    default: return B921600;
-  }
-}
 
 class LineSource {
  public:
@@ -406,21 +363,12 @@ class LineSource {
 
  private:
   bool Open() {
-    const int fd = open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+    std::string error;
+    const int fd = io::OpenRawSerial(path_, baud_, &error);
     if (fd < 0) {
-      counters_->last_error = "open " + path_ + ": " + std::strerror(errno);
-      log_->Warn("open", counters_->last_error + "; retrying");
+      counters_->last_error = error;
+      log_->Warn("open", error + "; retrying");
       return false;
-    }
-    termios t{};
-    if (tcgetattr(fd, &t) == 0) {
-      cfmakeraw(&t);
-      t.c_cflag |= CLOCAL | CREAD;
-      t.c_cc[VMIN] = 0;
-      t.c_cc[VTIME] = 0;
-      cfsetispeed(&t, BaudConstant(baud_));
-      cfsetospeed(&t, BaudConstant(baud_));
-      tcsetattr(fd, TCSANOW, &t);
     }
     fd_ = fd;
     buf_.clear();
@@ -890,7 +838,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "mocap-positiond: cannot create LCM (lcm_url '%s'): is there a multicast route?\n", cfg.lcm_url.c_str());
       return 1;
     }
-    Log log;
+    Log log("mocap-positiond");
     Counters counters;
     Publisher pub(cfg, &lcm, &counters, &log);
     const int64_t start = MonotonicUs();

@@ -20,6 +20,7 @@
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
 #include "mocap/io/line_reader.h"
+#include "mocap/io/throttled_log.h"
 #include "mocap/marg_raw_sample_t.hpp"
 #include "mocap/marg_sample_t.hpp"
 #include "mocap/sensor/line_protocol.h"
@@ -33,29 +34,6 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
-
-// Throttled log to stderr: at most one line per key per second, with the count of the rest.
-class Log {
- public:
-  void Warn(const std::string& key, const std::string& msg) {
-    const int64_t now = MonotonicUs();
-    auto& e = last_[key];
-    ++e.suppressed;
-    if (now - e.t < 1000000) return;
-    std::fprintf(stderr, "mocap-sensord: %s", msg.c_str());
-    if (e.suppressed > 1) std::fprintf(stderr, " (%ld times)", e.suppressed);
-    std::fprintf(stderr, "\n");
-    e.t = now;
-    e.suppressed = 0;
-  }
-
- private:
-  struct Entry {
-    int64_t t = -10000000;
-    long suppressed = 0;
-  };
-  std::map<std::string, Entry> last_;
-};
 
 struct Queue {
   std::mutex mu;
@@ -236,7 +214,7 @@ int main(int argc, char** argv) {
 
   // Publishing, health and commands.
   Calibrator calib(cal, calibrated, &counters);
-  Log log;
+  io::ThrottledLog log("mocap-sensord");
   int64_t seq = 0, last_utime = -1;
   int64_t next_health = MonotonicUs() + static_cast<int64_t>(cfg.health_period * 1e6);
   int64_t period_published = 0;

@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <poll.h>
-#include <termios.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -16,21 +15,12 @@
 #include "mocap/common/channels.h"
 #include "mocap/common/key_value.h"
 #include "mocap/io/line_reader.h"
+#include "mocap/io/serial.h"
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/line_protocol.h"
 
 namespace mocap::sensord {
 
-int64_t NowUtime() {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
-int64_t MonotonicUs() {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Config
@@ -139,10 +129,7 @@ void Config::Validate() const {
     bad("sim.motion", "'" + sim_motion + "' is not static, tilt_table, calibration or bvh");
   if (sim_errors != "lowcost" && sim_errors != "ideal") bad("sim.errors", "'" + sim_errors + "' is not lowcost or ideal");
   if (!(serial_reopen_max > 0)) bad("serial.reopen_max", "must be > 0");
-  const int bauds[] = {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600};
-  bool ok = false;
-  for (int b : bauds) ok |= b == serial_baud;
-  if (!ok) bad("serial.baud", std::to_string(serial_baud) + " is not a supported rate");
+  if (!io::IsSupportedBaud(serial_baud) || serial_baud < 9600) bad("serial.baud", std::to_string(serial_baud) + " is not a supported rate");
 }
 
 std::string Config::Dump() const {
@@ -237,19 +224,6 @@ class SimSource final : public Source {
 
 // ---------------------------------------------------------------------------------------------
 // Serial source: termios raw mode, line protocol, reopen with backoff.
-
-speed_t BaudConstant(int baud) {
-  switch (baud) {
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    case 460800: return B460800;
-    default: return B921600;
-  }
-}
 
 class SerialSource final : public Source {
  public:
@@ -354,20 +328,11 @@ class SerialSource final : public Source {
 
  private:
   bool Open() {
-    const int fd = open(path_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+    std::string error;
+    const int fd = io::OpenRawSerial(path_, baud_, &error);
     if (fd < 0) {
-      counters_->Error("open " + path_ + ": " + std::strerror(errno));
+      counters_->Error(error);
       return false;
-    }
-    termios t{};
-    if (tcgetattr(fd, &t) == 0) {
-      cfmakeraw(&t);
-      t.c_cflag |= CLOCAL | CREAD;
-      t.c_cc[VMIN] = 0;
-      t.c_cc[VTIME] = 0;
-      cfsetispeed(&t, BaudConstant(baud_));
-      cfsetospeed(&t, BaudConstant(baud_));
-      tcsetattr(fd, TCSANOW, &t);
     }
     fd_ = fd;
     buf_.clear();

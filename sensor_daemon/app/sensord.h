@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "mocap/common/segments.h"
+#include "mocap/io/clock.h"
 #include "mocap/sensor/calibration.h"
 #include "mocap/sensor/mag_flip_detector.h"
 #include "mocap/sensor/motion.h"
@@ -132,7 +133,7 @@ class Calibrator {
   bool flipped_ = false;
 };
 
-int64_t NowUtime();     // CLOCK_REALTIME, us
-int64_t MonotonicUs();  // CLOCK_MONOTONIC, us
+using io::MonotonicUs;  // CLOCK_MONOTONIC, us
+using io::NowUtime;     // CLOCK_REALTIME, us
 
 }  // namespace mocap::sensord
