@@ -31,6 +31,7 @@
 #include "mocap/positioning/site_frame.h"
 #include "mocap/positioning/uwb.h"
 #include "mocap/root_fix_t.hpp"
+#include "support/process.h"
 
 namespace {
 
@@ -46,51 +47,17 @@ std::string TempDir() {
 }
 std::string Data(const std::string& f) { return std::string(MOCAP_TEST_DATA_DIR) + "/" + f; }
 
-struct Proc {
-  pid_t pid = -1;
-  std::string err_path;
-};
+using test::Proc;
+using test::Slurp;
+using test::Wait;
 
 Proc Spawn(const std::string& bin, const std::vector<std::string>& args, const std::string& name) {
-  Proc p;
-  p.err_path = TempDir() + "/" + name + ".stderr";
-  p.pid = fork();
-  if (p.pid == 0) {
-    const int fd = open(p.err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 2);
-    dup2(fd, 1);
-    for (int f = 3; f < 1024; ++f) close(f);
-    std::vector<char*> av;
-    av.push_back(const_cast<char*>(bin.c_str()));
-    for (const auto& a : args) av.push_back(const_cast<char*>(a.c_str()));
-    av.push_back(nullptr);
-    execvp(bin.c_str(), av.data());
-    _exit(127);
-  }
-  return p;
+  return test::Spawn(bin, args, TempDir() + "/" + name + ".stderr");
 }
 
-int Wait(const Proc& p, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  int st = 0;
-  while (std::chrono::steady_clock::now() < end) {
-    if (waitpid(p.pid, &st, WNOHANG) == p.pid) return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    std::this_thread::sleep_for(20ms);
-  }
-  kill(p.pid, SIGKILL);
-  waitpid(p.pid, &st, 0);
-  return -2;
-}
 void Stop(const Proc& p) {
   kill(p.pid, SIGTERM);
   Wait(p, 5);
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
 }
 
 struct Log {

@@ -26,6 +26,7 @@
 #include "mocap/sensor/motion.h"
 #include "mocap/sensor/simulator.h"
 #include "mocap/sensor_health_t.hpp"
+#include "support/process.h"
 
 namespace {
 
@@ -40,47 +41,12 @@ std::string TempDir() {
   return dir;
 }
 
-struct Proc {
-  pid_t pid = -1;
-  std::string err_path;
-};
+using test::Proc;
+using test::Slurp;
+using test::Wait;
 
 Proc Spawn(const std::vector<std::string>& args, const std::string& name) {
-  Proc p;
-  p.err_path = TempDir() + "/" + name + ".stderr";
-  p.pid = fork();
-  if (p.pid == 0) {
-    const int fd = open(p.err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 2);
-    dup2(fd, 1);
-    for (int f = 3; f < 1024; ++f) close(f);
-    std::vector<char*> av;
-    av.push_back(const_cast<char*>(MOCAP_SENSORD_BIN));
-    for (const auto& a : args) av.push_back(const_cast<char*>(a.c_str()));
-    av.push_back(nullptr);
-    execv(MOCAP_SENSORD_BIN, av.data());
-    _exit(127);
-  }
-  return p;
-}
-
-int Wait(const Proc& p, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  int st = 0;
-  while (std::chrono::steady_clock::now() < end) {
-    if (waitpid(p.pid, &st, WNOHANG) == p.pid) return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    std::this_thread::sleep_for(20ms);
-  }
-  kill(p.pid, SIGKILL);
-  waitpid(p.pid, &st, 0);
-  return -2;
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
+  return test::Spawn(MOCAP_SENSORD_BIN, args, TempDir() + "/" + name + ".stderr");
 }
 
 struct Log {

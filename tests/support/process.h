@@ -1,0 +1,63 @@
+#pragma once
+// Test helpers: run an executable as a child process with its stdout and stderr in a file, wait for
+// it with a timeout, read a file whole. Shared by the tests that exercise daemons as processes.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace mocap::test {
+
+struct Proc {
+  pid_t pid = -1;
+  std::string err_path;  // the child's stdout + stderr
+};
+
+/// Starts `bin` (searched in PATH when it has no '/') with `args`; output goes to `err_path`.
+inline Proc Spawn(const std::string& bin, const std::vector<std::string>& args, const std::string& err_path) {
+  Proc p;
+  p.err_path = err_path;
+  p.pid = fork();
+  if (p.pid == 0) {
+    const int fd = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 2);
+    dup2(fd, 1);
+    for (int f = 3; f < 1024; ++f) close(f);
+    std::vector<char*> av;
+    av.push_back(const_cast<char*>(bin.c_str()));
+    for (const auto& a : args) av.push_back(const_cast<char*>(a.c_str()));
+    av.push_back(nullptr);
+    execvp(bin.c_str(), av.data());
+    _exit(127);
+  }
+  return p;
+}
+
+/// The exit status; -1 when killed by a signal; -2 after SIGKILL at the timeout.
+inline int Wait(const Proc& p, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int st = 0;
+  while (std::chrono::steady_clock::now() < end) {
+    if (waitpid(p.pid, &st, WNOHANG) == p.pid) return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(p.pid, SIGKILL);
+  waitpid(p.pid, &st, 0);
+  return -2;
+}
+
+inline std::string Slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+}  // namespace mocap::test
