@@ -13,13 +13,12 @@ mocap_library(sensor SOURCES
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 
+add_subdirectory(wearer)
+
 # The daemon's parts (I/O: files, serial ports, clocks) as a library for the daemon and its tests.
 add_library(mocap_sensord_lib STATIC app/sensord.cc)
-target_link_libraries(mocap_sensord_lib PUBLIC mocap::sensor mocap::io mocap::common)
+target_link_libraries(mocap_sensord_lib PUBLIC mocap::sensor mocap::wearer_sim mocap::io mocap::common)
 target_include_directories(mocap_sensord_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/app)
-target_compile_definitions(mocap_sensord_lib PRIVATE
-  MOCAP_SOURCE_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-  MOCAP_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mocap")
 mocap_warnings(mocap_sensord_lib)
 
 mocap_executable(mocap-sensord SOURCES app/mocap_sensord.cc

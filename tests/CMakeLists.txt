@@ -33,7 +33,8 @@ target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_
 add_dependencies(mocap_tools_tests mocap-filter)
 
 mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc
-  DEPS mocap::sensor mocap::io)
+  sensor/simulated_wearer_test.cc
+  DEPS mocap::sensor mocap::wearer_sim mocap::io)
 target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
 
 mocap_test(mocap_sensord_tests SOURCES sensor/sensord_test.cc DEPS mocap::sensor mocap::lcmtypes util)

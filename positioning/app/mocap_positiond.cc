@@ -32,6 +32,7 @@
 #include "mocap/common/key_value.h"
 #include "mocap/common/segments.h"
 #include "mocap/io/clock.h"
+#include "mocap/io/data_dir.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/io/serial.h"
 #include "mocap/io/throttled_log.h"
@@ -40,6 +41,8 @@
 #include "mocap/positioning/nmea.h"
 #include "mocap/positioning/site_frame.h"
 #include "mocap/positioning/uwb.h"
+#include "mocap/sensor/bvh.h"
+#include "mocap/sensor/simulated_wearer.h"
 #include "mocap/root_fix_t.hpp"
 #include "mocap/sensor_health_t.hpp"
 
@@ -106,6 +109,7 @@ const KeyDoc kKeys[] = {
     {"sim.centre", "'N E D': the circle's centre in the site frame, m (default 0 30 0)"},
     {"sim.outage", "'T0 T1': no fixes in [T0, T1) s after start; repeatable"},
     {"sim.seed", "noise seed (default 1)"},
+    {"sim.path", "circle (sim.speed, sim.radius, sim.centre) | wearer (the hips of a simulated wearer: the sim.gait ... sim.epoch keys below, the same values as the wearer's mocap-sensord daemons) (default circle)"},
 };
 
 std::string KeysHelp() {
@@ -115,7 +119,7 @@ std::string KeysHelp() {
     if (line.size() < 22) line += std::string(22 - line.size(), ' ');
     s += line + k.doc + "\n";
   }
-  return s;
+  return s + sensor::WearerSimSpec::KeysHelp();
 }
 
 Vec3 ParseVec3(const std::string& v, const std::string& w) {
@@ -158,6 +162,8 @@ struct Config {
   AnchorTransform uwb_transform;
   double uwb_sigma = 0.1, uwb_rate = 10;
   FixSimulatorConfig sim = FixSimulatorConfig::Preset("dgps");
+  std::string sim_path = "circle";
+  sensor::WearerSimSpec sim_wearer;
 
   void Set(const std::string& key, const std::string& v, const std::string& where) {
     const std::string w = where.empty() ? key : where + ": " + key;
@@ -219,7 +225,9 @@ struct Config {
       if (!(in >> o.t0 >> o.t1) || !(o.t1 > o.t0)) throw std::invalid_argument(w + ": want 'T0 T1' with T0 < T1, got '" + v + "'");
       sim.outages.push_back(o);
     } else if (key == "sim.seed") sim.seed = static_cast<uint64_t>(ParseLong(v, w));
-    else throw std::invalid_argument(w + ": unknown key (see --help)");
+    else if (key == "sim.path") sim_path = v;
+    else if (key.rfind("sim.", 0) == 0 && sim_wearer.Set(key.substr(4), v, w)) {
+    } else throw std::invalid_argument(w + ": unknown key (see --help)");
   }
 
   void Validate() const {
@@ -242,6 +250,8 @@ struct Config {
     if (uwb_min_quality < 0 || uwb_min_quality > 100) bad("uwb.min_quality", "must be in 0..100");
     if (!(uwb_rate > 0 && uwb_rate <= 1000)) bad("uwb.rate_hz", "must be in (0, 1000]");
     sim.Validate();
+    if (sim_path != "circle" && sim_path != "wearer") bad("sim.path", "'" + sim_path + "' is not circle or wearer");
+    sim_wearer.Validate();
   }
 
   std::string Dump() const {
@@ -263,7 +273,8 @@ struct Config {
       << "\nsim.rate_hz = " << sim.rate_hz << "\nsim.latency = " << sim.latency_s << "\nsim.sigma_h = " << sim.sigma_h
       << "\nsim.sigma_v = " << sim.sigma_v << "\nsim.correlated_h = " << sim.correlated_h << "\nsim.tau = " << sim.tau_s
       << "\nsim.speed = " << sim.speed << "\nsim.radius = " << sim.radius << "\nsim.centre = " << sim.centre_W.x << " "
-      << sim.centre_W.y << " " << sim.centre_W.z << "\nsim.seed = " << sim.seed << "\n";
+      << sim.centre_W.y << " " << sim.centre_W.z << "\nsim.seed = " << sim.seed << "\nsim.path = " << sim_path << "\n"
+      << sim_wearer.Dump();
     for (const auto& x : sim.outages) o << "sim.outage = " << x.t0 << " " << x.t1 << "\n";
     return o.str();
   }
@@ -640,8 +651,24 @@ void RunUwb(const Config& c, Publisher* pub, Counters* counters, Log* log, int64
 }
 
 void RunSim(const Config& c, Publisher* pub, int64_t start) {
-  FixSimulator sim(c.sim);
-  const int64_t t0_utime = NowUtime(), t0_mono = MonotonicUs();
+  FixSimulatorConfig sc = c.sim;
+  int64_t t0_utime = NowUtime(), t0_mono = MonotonicUs();
+  std::shared_ptr<sensor::SimulatedWearer> wearer;
+  if (c.sim_path == "wearer") {
+    const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(c.sim_wearer.ClipFile(io::DataDir())));
+    wearer = std::make_shared<sensor::SimulatedWearer>(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(),
+                                                        c.sim_wearer.CycleMax());
+    sc.trajectory = [wearer](double t) { return wearer->Root(t); };
+    sc.trajectory_velocity = [wearer](double t) { return wearer->RootVelocity(t); };
+  }
+  if (c.sim_wearer.epoch_utime > 0) {
+    // On the wearer's clock: fixes are valid at epoch + k / rate, the first one from now on.
+    const int64_t now_utime = NowUtime();
+    t0_mono = MonotonicUs() - (now_utime - c.sim_wearer.epoch_utime);
+    t0_utime = c.sim_wearer.epoch_utime;
+    sc.t_first = std::max(0.0, (now_utime - t0_utime) * 1e-6);
+  }
+  FixSimulator sim(sc);
   SimulatedFix next = sim.Next();
   while (!Deadline(c, start)) {
     const int64_t due = t0_mono + static_cast<int64_t>(next.t_available * 1e6);

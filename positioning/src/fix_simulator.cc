@@ -32,7 +32,10 @@ void FixSimulatorConfig::Validate() const {
     if (!(o.t1 > o.t0)) bad("sim.outage", "wants t0 < t1");
 }
 
-FixSimulator::FixSimulator(const FixSimulatorConfig& c) : c_(c), rng_(c.seed) { c_.Validate(); }
+FixSimulator::FixSimulator(const FixSimulatorConfig& c) : c_(c), rng_(c.seed) {
+  c_.Validate();
+  k_ = static_cast<long>(std::ceil(c_.t_first * c_.rate_hz - 1e-9));
+}
 
 namespace {
 // Arc length walked by time t: speed modulated (stop-and-go) with a 20 s period.
@@ -41,19 +44,21 @@ double ArcRate(double v, double t) { return v - v * 3.0 / 20.0 * std::cos(2 * M_
 }  // namespace
 
 Vec3 FixSimulator::Truth(double t) const {
+  if (c_.trajectory) return c_.trajectory(t);
   const double a = Arc(c_.speed, t) / c_.radius;
   // Starts at centre - (0, radius) heading north, counter-clockwise seen from above.
   return {c_.centre_W.x + c_.radius * std::sin(a), c_.centre_W.y - c_.radius * std::cos(a), c_.centre_W.z};
 }
 
 Vec3 FixSimulator::TruthVelocity(double t) const {
+  if (c_.trajectory_velocity) return c_.trajectory_velocity(t);
   const double a = Arc(c_.speed, t) / c_.radius, v = ArcRate(c_.speed, t);
   return {v * std::cos(a), v * std::sin(a), 0};
 }
 
 SimulatedFix FixSimulator::Next() {
   while (true) {
-    const double t = static_cast<double>(k_++) / c_.rate_hz;
+    const double t = static_cast<double>(k_++) / c_.rate_hz;  // k_ may start > 0 (t_first)
     const double a = std::exp(-1.0 / (c_.rate_hz * c_.tau_s)), b = std::sqrt(1 - a * a);
     for (int i = 0; i < 3; ++i) bias_[i] = a * bias_[i] + b * c_.correlated_h * (i == 2 ? 1.5 : 1.0) * n_(rng_);
     SimulatedFix f;

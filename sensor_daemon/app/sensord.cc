@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -52,7 +53,8 @@ const KeyDoc kKeys[] = {
     {"replay.fast", "replay as fast as possible instead of paced by the recorded time (default false)"},
     {"replay.loop", "start again at the end (default false)"},
     {"sim.seed", "simulator seed: noise and the board's drawn errors (default 1)"},
-    {"sim.motion", "static | tilt_table | calibration | bvh (default bvh)"},
+    {"sim.motion", "static | tilt_table | calibration | bvh | wearer (a whole simulated wearer, sim.gait etc. below) (default bvh)"},
+    {"sim.mount", "wearer: the sensor's orientation on its segment: random (drawn from sim.seed) | identity | 'w x y z' (default random)"},
     {"sim.bvh_file", "BVH clip (default the bundled CMU 09_01 run)"},
     {"sim.bvh_joint", "BVH joint to follow (default the CMU joint of the segment)"},
     {"sim.errors", "lowcost (a low-cost MEMS board, errors drawn from the seed) | ideal (default lowcost)"},
@@ -70,7 +72,7 @@ std::string Config::KeysHelp() {
     if (line.size() < 24) line += std::string(24 - line.size(), ' ');
     s += line + k.doc + "\n";
   }
-  return s;
+  return s + sensor::WearerSimSpec::KeysHelp();
 }
 
 void Config::Set(const std::string& key, const std::string& v, const std::string& where) {
@@ -97,6 +99,9 @@ void Config::Set(const std::string& key, const std::string& v, const std::string
   else if (key == "replay.loop") replay_loop = ParseBool(v, w);
   else if (key == "sim.seed") sim_seed = static_cast<uint64_t>(ParseLong(v, w));
   else if (key == "sim.motion") sim_motion = v;
+  else if (key == "sim.mount") sim_mount = v;
+  else if (key.rfind("sim.", 0) == 0 && sim_wearer.Set(key.substr(4), v, w)) {
+  }
   else if (key == "sim.bvh_file") sim_bvh_file = v;
   else if (key == "sim.bvh_joint") sim_bvh_joint = v;
   else if (key == "sim.errors") sim_errors = v;
@@ -125,8 +130,17 @@ void Config::Validate() const {
   if (!(health_period > 0)) bad("health_period", "must be > 0");
   if (source == "replay" && replay_file.empty()) bad("replay.file", "required for source = replay");
   if (source != "sim" && calibration == "sim-truth") bad("calibration", "sim-truth needs source = sim");
-  if (sim_motion != "static" && sim_motion != "tilt_table" && sim_motion != "calibration" && sim_motion != "bvh")
-    bad("sim.motion", "'" + sim_motion + "' is not static, tilt_table, calibration or bvh");
+  if (sim_motion != "static" && sim_motion != "tilt_table" && sim_motion != "calibration" && sim_motion != "bvh" &&
+      sim_motion != "wearer")
+    bad("sim.motion", "'" + sim_motion + "' is not static, tilt_table, calibration, bvh or wearer");
+  sim_wearer.Validate();
+  if (sim_mount != "random" && sim_mount != "identity") {
+    std::istringstream in(sim_mount);
+    Quat q;
+    std::string extra;
+    if (!(in >> q.w >> q.x >> q.y >> q.z) || (in >> extra) || !(Norm(q) > 0.1))
+      bad("sim.mount", "'" + sim_mount + "' is not random, identity or 'w x y z'");
+  }
   if (sim_errors != "lowcost" && sim_errors != "ideal") bad("sim.errors", "'" + sim_errors + "' is not lowcost or ideal");
   if (!(serial_reopen_max > 0)) bad("serial.reopen_max", "must be > 0");
   if (!io::IsSupportedBaud(serial_baud) || serial_baud < 9600) bad("serial.baud", std::to_string(serial_baud) + " is not a supported rate");
@@ -145,7 +159,8 @@ std::string Config::Dump() const {
     << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nsim.seed = " << sim_seed
     << "\nsim.motion = " << sim_motion << "\nsim.bvh_file = " << sim_bvh_file << "\nsim.bvh_joint = " << sim_bvh_joint
     << "\nsim.errors = " << sim_errors << "\nsim.field_strength = " << sim_field_strength
-    << "\nsim.field_dip = " << sim_field_dip << "\nsim.field_declination = " << sim_field_declination << "\n";
+    << "\nsim.field_dip = " << sim_field_dip << "\nsim.field_declination = " << sim_field_declination
+    << "\nsim.mount = " << sim_mount << "\n" << sim_wearer.Dump();
   for (const auto& d : sim_disturbances)
     o << "sim.disturbance = " << d.t0 << " " << d.t1 << " " << d.field_W.x << " " << d.field_W.y << " "
       << d.field_W.z << "\n";
@@ -154,13 +169,6 @@ std::string Config::Dump() const {
 
 void LoadConfigText(Config* cfg, const std::string& text, const std::string& source) {
   for (const auto& kv : ParseKeyValues(text, source)) cfg->Set(kv.key, kv.value, kv.where);
-}
-
-std::string DataDir() {
-  for (const char* d : {MOCAP_SOURCE_DATA_DIR, MOCAP_INSTALL_DATA_DIR}) {
-    if (access((std::string(d) + "/bvh/09_01.bvh").c_str(), R_OK) == 0) return d;
-  }
-  return MOCAP_SOURCE_DATA_DIR;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -181,6 +189,21 @@ class SimSource final : public Source {
       motion_ = std::make_unique<sensor::ScriptedMotion>(sensor::ScriptedMotion::TiltTable(Quat::Identity()));
     } else if (c.sim_motion == "calibration") {
       motion_ = std::make_unique<sensor::SegmentedMotion>(sensor::SegmentedMotion::CalibrationSession());
+    } else if (c.sim_motion == "wearer") {
+      const std::string file = c.sim_wearer.ClipFile(DataDir());
+      const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(file));
+      const sensor::SimulatedWearer wearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
+      Quat mount = Quat::Identity();
+      if (c.sim_mount == "random") {
+        std::mt19937_64 rng(c.sim_seed * 31 + 7);
+        std::normal_distribution<double> n01(0, 1);
+        mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
+      } else if (c.sim_mount != "identity") {
+        std::istringstream in(c.sim_mount);
+        in >> mount.w >> mount.x >> mount.y >> mount.z;
+        mount = Normalized(mount);
+      }
+      motion_ = wearer.SensorMotion(*SegmentFromName(c.segment), mount);
     } else {
       const std::string file = c.sim_bvh_file.empty() ? DataDir() + "/bvh/09_01.bvh" : c.sim_bvh_file;
       clip_ = sensor::ParseBvh(io::ReadFile(file));
@@ -197,9 +220,27 @@ class SimSource final : public Source {
     sc.disturbances = c.sim_disturbances;
     sim_ = std::make_unique<sensor::MargSimulator>(*motion_, sc);
     start_mono_ = MonotonicUs();
+    epoch_ = c.sim_wearer.epoch_utime;
+    if (epoch_ > 0) {
+      // On the shared clock: sample n is the instant epoch + n / rate (none before the epoch), so the
+      // sensors of a wearer sample the same motion at the same instants.
+      const double since = (NowUtime() - epoch_) * 1e-6;
+      n_ = std::max(0L, static_cast<long>(std::floor(since * rate_)) + 1);
+    }
   }
   bool Read(Acquired* out, bool* eof) override {
     *eof = false;
+    if (epoch_ > 0) {
+      const int64_t due = epoch_ + static_cast<int64_t>(std::llround(n_ * 1e6 / rate_));
+      timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
+      while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+      out->utime = due;  // the instant the sample is of
+      out->raw = sim_->Sample(n_ / rate_, rate_);
+      out->gap_before = false;
+      ++n_;
+      return true;
+    }
     const int64_t due = start_mono_ + static_cast<int64_t>(std::llround(n_ * 1e6 / rate_));
     timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
@@ -219,6 +260,7 @@ class SimSource final : public Source {
   std::unique_ptr<sensor::Motion> motion_;
   std::unique_ptr<sensor::MargSimulator> sim_;
   int64_t start_mono_;
+  int64_t epoch_ = 0;
   long n_ = 0;
 };
 

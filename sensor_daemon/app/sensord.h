@@ -12,10 +12,12 @@
 
 #include "mocap/common/segments.h"
 #include "mocap/io/clock.h"
+#include "mocap/io/data_dir.h"
 #include "mocap/sensor/calibration.h"
 #include "mocap/sensor/mag_flip_detector.h"
 #include "mocap/sensor/motion.h"
 #include "mocap/sensor/raw_sample.h"
+#include "mocap/sensor/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
 
 namespace mocap::sensord {
@@ -46,12 +48,14 @@ struct Config {
   bool replay_loop = false;
   // sim
   uint64_t sim_seed = 1;
-  std::string sim_motion = "bvh";   // static | tilt_table | calibration | bvh
+  std::string sim_motion = "bvh";   // static | tilt_table | calibration | bvh | wearer
   std::string sim_bvh_file;         // default: the bundled CMU clip 09_01 (run)
   std::string sim_bvh_joint;        // default: the CMU joint of `segment`
   std::string sim_errors = "lowcost";  // lowcost | ideal
   double sim_field_strength = 50, sim_field_dip = 65, sim_field_declination = 3;
   std::vector<sensor::MagneticDisturbance> sim_disturbances;  // sim.disturbance = t0 t1 bx by bz (uT, world)
+  sensor::WearerSimSpec sim_wearer;  // sim.motion = wearer: sim.gait, sim.start, ..., sim.epoch
+  std::string sim_mount = "random";  // sim.motion = wearer: random (from sim.seed) | identity | 'w x y z'
 
   /// Sets one key; throws std::invalid_argument naming `where` and the key on a bad value.
   void Set(const std::string& key, const std::string& value, const std::string& where);
@@ -66,8 +70,7 @@ struct Config {
 /// Loads "key = value" text into cfg (throws with file:line and key).
 void LoadConfigText(Config* cfg, const std::string& text, const std::string& source);
 
-/// The bundled data folder (the BVH clip): the source tree's, or the installed share/mocap.
-std::string DataDir();
+using io::DataDir;  // the bundled data folder (the BVH clips)
 
 /// One acquired sample and when it was acquired.
 struct Acquired {

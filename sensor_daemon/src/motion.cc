@@ -56,6 +56,18 @@ BvhMotion::BvhMotion(const BvhClip& clip, int joint, Vec3 offset_J, bool skip_fi
     q_.push_back(q);
     p_.push_back(pose[joint].p_W + Rotate(q, offset_J));
   }
+  Init(smoothing_s);
+}
+
+BvhMotion::BvhMotion(std::vector<Quat> q_W, std::vector<Vec3> p_W, double dt, double smoothing_s)
+    : q_(std::move(q_W)), p_(std::move(p_W)), dt_(dt) {
+  if (q_.size() != p_.size() || !(dt > 0)) throw std::invalid_argument("BvhMotion: orientations and positions differ in number");
+  for (size_t i = 1; i < q_.size(); ++i)
+    if (Dot(q_[i], q_[i - 1]) < 0) q_[i] = -1.0 * q_[i];
+  Init(smoothing_s);
+}
+
+void BvhMotion::Init(double smoothing_s) {
   if (q_.size() < 2) throw std::invalid_argument("BvhMotion: the clip needs at least two frames");
   if (smoothing_s > 0) {
     // Gaussian low-pass of the positions (a normalised kernel of +-3 sigma). The ends are padded by

@@ -6,6 +6,7 @@
 // `tau_s`) like the slowly wandering error of a real DGPS receiver. Fixes are valid at k / rate and
 // become available `latency_s` later; none are produced inside an outage.
 #include <cstdint>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
@@ -27,6 +28,10 @@ struct FixSimulatorConfig {
   };
   std::vector<Outage> outages;
   uint64_t seed = 1;
+  /// Another truth than the circle (e.g. a SimulatedWearer's root), position and velocity at t, NED.
+  std::function<Vec3(double)> trajectory, trajectory_velocity;
+  /// Time of the first fix epoch, s (fixes are valid at k / rate_hz from here on).
+  double t_first = 0;
 
   /// Presets: "dgps" (0.5 m white + 0.3 m correlated, 5 Hz, 0.1 s latency) or "rtk" (2 cm, 10 Hz,
   /// 50 ms latency). Throws std::invalid_argument on another name.

@@ -75,12 +75,15 @@ class BvhMotion final : public Motion {
  public:
   BvhMotion(const BvhClip& clip, int joint, Vec3 offset_J, bool skip_first_frame = true,
             double unit_m = 0.0564444, double smoothing_s = 0.02);
+  /// From poses already sampled every `dt` s (orientation of the frame, position of the point).
+  BvhMotion(std::vector<Quat> q_W, std::vector<Vec3> p_W, double dt, double smoothing_s = 0.02);
   MotionState At(double t) const override;
   double duration() const override { return (q_.size() - 1) * dt_; }
   /// Velocity of the point at the start, m/s (a clip may begin in motion).
   Vec3 InitialVelocity() const;
 
  private:
+  void Init(double smoothing_s);
   double Fold(double t) const;
   Vec3 PaddedPoint(long k) const;
   std::vector<Quat> q_;

@@ -1,0 +1,129 @@
+#pragma once
+// A whole simulated wearer (pure): a person who stands in the reference pose, then walks or runs
+// through a site on a straight line or a circle, for as long as asked, with the motion of a real
+// CMU capture. It is the one source of truth that the simulated sensors (mocap-sensord), the
+// simulated positioning receiver (mocap-positiond) and the demo's scoring share: each process
+// builds it from the same script and clip and gets the same motion.
+//
+// Timeline (t in s from the script's epoch):
+//   [0, stand)                      standing in the reference pose, facing `heading`
+//   [stand, stand + transition)     moving into the gait: limbs swing from the reference pose to the
+//                                   gait's first frame, the speed rises from 0 (raised cosine)
+//   [stand + transition, ...)       the gait: one cycle cut from the clip (FindGaitCycle), repeated,
+//                                   steered along the path; exactly periodic (the small mismatch
+//                                   between the cycle's ends is spread linearly over the cycle)
+// After `gait_s` of gait the motion plays backwards (BvhMotion), so make gait_s long enough.
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mocap/common/quat.h"
+#include "mocap/common/segments.h"
+#include "mocap/fusion/body_model.h"
+#include "mocap/sensor/bvh.h"
+#include "mocap/sensor/motion.h"
+
+namespace mocap::sensor {
+
+/// Our body model fitted to a CMU skeleton (at one frame of a clip).
+struct CmuFit {
+  fusion::BodyDimensions dims;               // lengths measured from the skeleton
+  std::array<int, kNumSegments> joint{};     // the BVH joint of each segment
+  std::array<int, kNumSegments> outboard{};  // the joint at its outboard end
+  /// Segment frame -> joint frame: q_segment = q_WJ * A; the reference pose is q_WJ = A^-1.
+  std::array<Quat, kNumSegments> A{};
+  std::array<Vec3, kNumSegments> mid_J{};    // the segment's midpoint in its joint frame, m
+};
+/// Throws std::runtime_error when the clip lacks a CMU joint.
+CmuFit FitCmuSkeleton(const BvhClip& clip, int frame = 1);
+
+/// A gait cycle: frames [first, first + frames) of a clip, chosen where the pose and the joint
+/// rates at both ends match best (mean over the rotation channels).
+struct GaitCycle {
+  int first = 0, frames = 0;
+  double mismatch_deg = 0;  // mean angular mismatch of the joints between the ends, deg
+};
+/// Throws std::invalid_argument when the clip is shorter than min_s + 2 frames.
+GaitCycle FindGaitCycle(const BvhClip& clip, double min_s, double max_s);
+
+struct WearerScript {
+  Vec3 start_W;               // where the wearer stands: the ground below the hips, NED site frame, m
+  double heading = 0;         // facing direction at the start (and of the path), rad from north
+  double turn_radius = 0;     // path curvature: > 0 turns right (clockwise seen from above), < 0 left, 0 straight, m
+  double stand_s = 5;         // s in the reference pose
+  double transition_s = 2;    // s moving into the gait
+  double gait_s = 120;        // s of gait synthesised
+  /// Throws std::invalid_argument naming the field.
+  void Validate() const;
+};
+
+class SimulatedWearer {
+ public:
+  /// `clip`: a CMU-skeleton clip of walking or running; the cycle is searched with a length in
+  /// [cycle_min_s, cycle_max_s] (two steps: walking ~1.0-1.4 s, running ~0.6-0.9 s).
+  SimulatedWearer(const BvhClip& clip, const WearerScript& script, double cycle_min_s, double cycle_max_s);
+
+  const WearerScript& script() const { return script_; }
+  const CmuFit& fit() const { return fit_; }
+  const GaitCycle& cycle() const { return cycle_; }
+  const BvhClip& gait() const { return gait_; }  // the synthesised, steered gait (frame 0 = its start)
+  double gait_start() const { return script_.stand_s + script_.transition_s; }
+  double speed() const { return speed_; }  // mean speed of the gait, m/s
+
+  /// Motion of a joint's frame and of a point on it (joint frame, m) over the whole timeline.
+  std::unique_ptr<Motion> JointMotion(int joint, Vec3 point_J) const;
+  /// Motion of a sensor at the middle of segment s, mounted with `mount` (sensor frame in the
+  /// segment frame) -- what a simulator turns into readings.
+  std::unique_ptr<Motion> SensorMotion(Segment s, const Quat& mount) const;
+  /// The true orientation of segment s at t (the reference pose facing north is identity), NED.
+  Quat SegmentTruth(Segment s, double t) const;
+  /// All segments at t; faster than 15 calls (one forward-kinematics pass).
+  fusion::SegmentArray Truth(double t) const;
+  /// The root (the hips) at t, NED site frame, m, and its velocity.
+  Vec3 Root(double t) const;
+  Vec3 RootVelocity(double t) const;
+
+ private:
+  Quat ReferenceJoint(int segment) const;
+  Vec3 PathPoint(double s, double lateral) const;
+  double PathHeading(double s) const;
+  double TransitionDistance(double t) const;  // distance along the path at t in the transition
+
+  WearerScript script_;
+  CmuFit fit_;
+  GaitCycle cycle_;
+  BvhClip gait_;
+  double speed_ = 0;
+  Vec3 root0_;  // the hips at the gait's first frame, m
+};
+
+}  // namespace mocap::sensor
+
+namespace mocap::sensor {
+
+/// The `sim.*` keys that describe a simulated wearer, shared by mocap-sensord (sim.motion =
+/// wearer) and mocap-positiond (sim.path = wearer): every process of one wearer is given the same
+/// values and so simulates the same person.
+struct WearerSimSpec {
+  std::string gait = "walk";  // walk | run (the bundled CMU clips) | a CMU-skeleton BVH file of a walk or run
+  WearerScript script;
+  int64_t epoch_utime = 0;    // t = 0 of the script, us since the Unix epoch; 0 = the process's start
+
+  /// Sets one key given without the "sim." prefix; returns false when it is not one of these.
+  /// Throws std::invalid_argument naming `what` on a bad value.
+  bool Set(const std::string& key, const std::string& value, const std::string& what);
+  /// Throws std::invalid_argument naming the sim.* key.
+  void Validate() const;
+  /// "sim.<key> = value" lines.
+  std::string Dump() const;
+  /// "  sim.<key>  description" lines for --help.
+  static std::string KeysHelp();
+  /// The clip file (the bundled clips live in `data_dir`/bvh).
+  std::string ClipFile(const std::string& data_dir) const;
+  /// Cycle length range searched for this gait, s.
+  double CycleMin() const { return gait == "run" ? 0.55 : gait == "walk" ? 0.9 : 0.5; }
+  double CycleMax() const { return gait == "run" ? 0.9 : gait == "walk" ? 1.4 : 1.6; }
+};
+
+}  // namespace mocap::sensor

@@ -1,0 +1,405 @@
+#include "mocap/sensor/simulated_wearer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace mocap::sensor {
+
+namespace {
+
+constexpr double kUnit = 0.0564444;  // CMU: metres per clip unit
+
+double WrapDeg(double d) {
+  d = std::fmod(d + 180.0, 360.0);
+  if (d < 0) d += 360.0;
+  return d - 180.0;
+}
+
+// Local rotation of a joint at a frame: the product of its rotation channels in listed order.
+Quat LocalRotation(const BvhClip& clip, int joint, int frame) {
+  const BvhJoint& j = clip.joints[joint];
+  const auto& f = clip.frames[frame];
+  Quat r = Quat::Identity();
+  for (size_t c = 0; c < j.channels.size(); ++c) {
+    const int code = j.channels[c];
+    if (code < 3) continue;
+    const Vec3 axis = code == 3 ? Vec3{1, 0, 0} : code == 4 ? Vec3{0, 1, 0} : Vec3{0, 0, 1};
+    r = r * FromAxisAngle(axis, f[j.first_channel + c] * M_PI / 180.0);
+  }
+  return r;
+}
+
+// The root's position at a frame, NED, m (the clip's position channels).
+Vec3 RootPosition(const BvhClip& clip, int frame) {
+  const BvhJoint& j = clip.joints[0];
+  Vec3 pos = j.offset;
+  for (size_t c = 0; c < j.channels.size(); ++c)
+    if (j.channels[c] < 3) pos[j.channels[c]] = clip.frames[frame][j.first_channel + c];
+  return kUnit * Rotate(ClipToNed(), pos);
+}
+
+// A joint frame through the timeline: the reference pose, the move into the gait, the gait.
+class WornJoint final : public Motion {
+ public:
+  WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity)
+      : gait_(std::move(gait)), ref_(q_ref), stand_(stand), transition_(transition), v0_(start_velocity) {
+    const Quat q1 = gait_.At(0).q_WS;
+    r_ = ToRotationVector(Conj(q_ref) * (Dot(q_ref, q1) < 0 ? -1.0 * q1 : q1));
+  }
+  MotionState At(double t) const override {
+    if (t < stand_) return {ref_, {}, {}, gait_.At(0).p_W};
+    if (t < stand_ + transition_) {
+      const double u = (t - stand_) / transition_;
+      // Raised-cosine speed profile from rest to the gait's speed: no acceleration at either end.
+      const double a = 0.5 * M_PI / transition_ * std::sin(M_PI * u);
+      return {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / transition_) * r_, a * v0_, gait_.At(0).p_W};
+    }
+    return gait_.At(t - stand_ - transition_);
+  }
+  double duration() const override { return stand_ + transition_ + gait_.duration(); }
+
+ private:
+  BvhMotion gait_;
+  Quat ref_;
+  double stand_, transition_;
+  Vec3 v0_, r_;
+};
+
+// A sensor mounted on a frame: q_WS = q_WF * mount.
+class Mounted final : public Motion {
+ public:
+  Mounted(std::unique_ptr<Motion> frame, const Quat& mount) : frame_(std::move(frame)), mount_(mount) {}
+  MotionState At(double t) const override {
+    const MotionState f = frame_->At(t);
+    return {Normalized(f.q_WS * mount_), RotateInverse(mount_, f.w_S), f.a_W, f.p_W};
+  }
+  double duration() const override { return frame_->duration(); }
+
+ private:
+  std::unique_ptr<Motion> frame_;
+  Quat mount_;
+};
+
+}  // namespace
+
+CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
+  if (frame < 0 || frame >= static_cast<int>(clip.frames.size())) throw std::runtime_error("FitCmuSkeleton: no such frame");
+  const auto pose = ForwardKinematics(clip, frame);
+  CmuFit f;
+  f.dims = fusion::BodyDimensions::FromHeight(1.75);
+  for (int i = 0; i < kNumSegments; ++i) {
+    const Segment s = static_cast<Segment>(i);
+    f.joint[i] = clip.Find(CmuJointForSegment(s));
+    f.outboard[i] = clip.Find(CmuOutboardJoint(s));
+    if (f.joint[i] < 0 || f.outboard[i] < 0)
+      throw std::runtime_error("not a CMU skeleton (no joint " + CmuJointForSegment(s) + " or " + CmuOutboardJoint(s) + ")");
+    f.dims.length[i] = Norm(pose[f.outboard[i]].p_W - pose[f.joint[i]].p_W);
+  }
+  const auto J = [&](Segment s) { return pose[f.joint[static_cast<int>(s)]].p_W; };
+  f.dims.hip_half_width = 0.5 * Norm(J(Segment::kLeftThigh) - J(Segment::kRightThigh));
+  f.dims.shoulder_half_width = 0.5 * Norm(J(Segment::kLeftUpperArm) - J(Segment::kRightUpperArm));
+  f.dims.foot_drop = 0.3 * f.dims.length[static_cast<int>(Segment::kLeftFoot)];
+  const fusion::BodyModel body(f.dims);
+  for (int i = 0; i < kNumSegments; ++i) {
+    const Vec3 bone_W = pose[f.outboard[i]].p_W - pose[f.joint[i]].p_W;
+    const Vec3 bone_J = RotateInverse(pose[f.joint[i]].q_WJ, bone_W);
+    f.A[i] = FromTwoVectors(Normalized(body.Bone(static_cast<Segment>(i))), Normalized(bone_J));
+    f.mid_J[i] = 0.5 * bone_J;
+  }
+  return f;
+}
+
+GaitCycle FindGaitCycle(const BvhClip& clip, double min_s, double max_s) {
+  const int n = static_cast<int>(clip.frames.size());
+  const int pmin = std::max(2, static_cast<int>(std::ceil(min_s / clip.frame_time)));
+  const int pmax = static_cast<int>(std::floor(max_s / clip.frame_time));
+  if (!(min_s > 0) || pmax < pmin) throw std::invalid_argument("FindGaitCycle: want 0 < min_s <= max_s");
+  if (n < pmin + 3) throw std::invalid_argument("FindGaitCycle: the clip is shorter than one cycle");
+  std::vector<int> rotating;
+  for (int j = 0; j < static_cast<int>(clip.joints.size()); ++j)
+    for (int code : clip.joints[j].channels)
+      if (code >= 3) {
+        rotating.push_back(j);
+        break;
+      }
+  // Local rotations of every rotating joint at every frame (frame 0 of CMU clips is a T-pose: skipped).
+  std::vector<std::vector<Quat>> q(rotating.size(), std::vector<Quat>(n));
+  for (size_t r = 0; r < rotating.size(); ++r)
+    for (int f = 0; f < n; ++f) q[r][f] = LocalRotation(clip, rotating[r], f);
+  GaitCycle best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int p = pmin; p <= std::min(pmax, n - 3); ++p)
+    for (int f = 1; f + p + 1 < n; ++f) {
+      double pose = 0, rate = 0;
+      for (size_t r = 0; r < rotating.size(); ++r) {
+        pose += AngleBetween(q[r][f], q[r][f + p]);
+        const Quat a = Conj(q[r][f]) * q[r][f + 1], b = Conj(q[r][f + p]) * q[r][f + p + 1];
+        rate += AngleBetween(a, b) / clip.frame_time;
+      }
+      pose /= rotating.size();
+      rate /= rotating.size();
+      const double cost = pose + 0.1 * rate;  // 0.1 s: a rate error of 10 deg/s weighs like 1 deg of pose
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = {f, p, pose * 180 / M_PI};
+      }
+    }
+  if (best.frames == 0) throw std::invalid_argument("FindGaitCycle: the clip is shorter than one cycle");
+  return best;
+}
+
+void WearerScript::Validate() const {
+  auto bad = [](const char* k, const char* why) { throw std::invalid_argument(std::string(k) + ": " + why); };
+  if (!IsFinite(start_W)) bad("start", "not finite");
+  if (!std::isfinite(heading)) bad("heading", "not finite");
+  if (!std::isfinite(turn_radius) || (turn_radius != 0 && std::abs(turn_radius) < 1)) bad("turn_radius", "want 0 (straight) or |r| >= 1 m");
+  if (!(stand_s >= 0 && stand_s < 1e6)) bad("stand", "want >= 0 s");
+  if (!(transition_s >= 0.2 && transition_s < 1e3)) bad("transition", "want 0.2..1000 s");
+  if (!(gait_s >= 1 && gait_s <= 86400)) bad("gait", "want 1..86400 s");
+}
+
+SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script, double cycle_min_s, double cycle_max_s)
+    : script_(script), fit_(FitCmuSkeleton(clip)), cycle_(FindGaitCycle(clip, cycle_min_s, cycle_max_s)) {
+  script_.Validate();
+  const int first = cycle_.first, P = cycle_.frames;
+  const Vec3 p0 = RootPosition(clip, first), p1 = RootPosition(clip, first + P);
+  const Vec3 d{p1.x - p0.x, p1.y - p0.y, 0};
+  const double D = Norm(d);
+  if (!(D > 0.05)) throw std::invalid_argument("SimulatedWearer: the clip's cycle does not travel (not a walk or a run)");
+  const double psi_d = std::atan2(d.y, d.x);
+  speed_ = D / (P * clip.frame_time);
+
+  // The gait clip: the source's joints; the root gets a steering rotation about the vertical
+  // (a clip Y rotation) before its own rotation channels.
+  gait_.joints = clip.joints;
+  gait_.frame_time = clip.frame_time;
+  {
+    BvhJoint& root = gait_.joints[0];
+    std::vector<int> ch{0, 1, 2, 4};
+    for (int code : clip.joints[0].channels)
+      if (code >= 3) ch.push_back(code);
+    root.channels = ch;
+    int next = 0;
+    for (auto& j : gait_.joints) {
+      j.first_channel = next;
+      next += static_cast<int>(j.channels.size());
+    }
+    gait_.num_channels = next;
+  }
+  const long frames = static_cast<long>(std::ceil(script_.gait_s / clip.frame_time)) + 1;
+  gait_.frames.assign(static_cast<size_t>(frames), std::vector<double>(gait_.num_channels, 0.0));
+  const double s0 = 0.5 * speed_ * script_.transition_s;
+  const Quat q_NC = ClipToNed();
+  for (long n = 0; n < frames; ++n) {
+    const long m = n / P;
+    const int k = static_cast<int>(n % P);
+    const double u = static_cast<double>(k) / P;
+    const auto& a = clip.frames[first + k];
+    const auto& a0 = clip.frames[first];
+    const auto& aP = clip.frames[first + P];
+    auto& out = gait_.frames[static_cast<size_t>(n)];
+    for (size_t j = 0; j < clip.joints.size(); ++j) {
+      const BvhJoint& sj = clip.joints[j];
+      const BvhJoint& gj = gait_.joints[j];
+      int gc = gj.first_channel + (j == 0 ? 4 : 0);  // the root's own rotations follow the steering channel
+      for (size_t c = 0; c < sj.channels.size(); ++c) {
+        const int code = sj.channels[c];
+        if (j == 0 && code < 3) continue;  // the root's position: below
+        const int i = sj.first_channel + static_cast<int>(c);
+        const double drift = code >= 3 ? WrapDeg(aP[i] - a0[i]) : aP[i] - a0[i];
+        out[gc++] = a[i] - u * drift;  // exactly periodic: the ends' mismatch spread over the cycle
+      }
+    }
+    // The root along the path: along-track and cross-track offsets of the cycle, repeated.
+    const Vec3 pk = RootPosition(clip, first + k);
+    const Vec3 o = pk - p0 + static_cast<double>(m) * d;
+    const double along = std::cos(psi_d) * o.x + std::sin(psi_d) * o.y;
+    const double cross = -std::sin(psi_d) * o.x + std::cos(psi_d) * o.y;
+    const double z = pk.z - u * (p1.z - p0.z);
+    const double s = s0 + along;
+    const Vec3 h = PathPoint(s, cross);
+    const Vec3 p_NED{h.x, h.y, script_.start_W.z + z};
+    const Vec3 p_clip = (1.0 / kUnit) * RotateInverse(q_NC, p_NED);
+    out[0] = p_clip.x;
+    out[1] = p_clip.y;
+    out[2] = p_clip.z;
+    out[3] = -(PathHeading(s) - psi_d) * 180.0 / M_PI;  // a heading turn about down = a clip-Y turn the other way
+  }
+  root0_ = ForwardKinematics(gait_, 0)[0].p_W;
+}
+
+Vec3 SimulatedWearer::PathPoint(double s, double lateral) const {
+  const double h0 = script_.heading, R = script_.turn_radius;
+  const Vec3 st{script_.start_W.x, script_.start_W.y, 0};
+  auto right = [](double psi) { return Vec3{-std::sin(psi), std::cos(psi), 0}; };
+  if (R == 0) return st + s * Vec3{std::cos(h0), std::sin(h0), 0} + lateral * right(h0);
+  const Vec3 centre = st + R * right(h0);
+  return centre - (R - lateral) * right(PathHeading(s));
+}
+
+double SimulatedWearer::PathHeading(double s) const {
+  return script_.heading + (script_.turn_radius != 0 ? s / script_.turn_radius : 0.0);
+}
+
+double SimulatedWearer::TransitionDistance(double t) const {
+  const double u = std::clamp((t - script_.stand_s) / script_.transition_s, 0.0, 1.0);
+  return 0.5 * speed_ * script_.transition_s * (u - std::sin(M_PI * u) / M_PI);
+}
+
+Quat SimulatedWearer::ReferenceJoint(int segment) const {
+  return FromAxisAngle({0, 0, 1}, script_.heading) * Conj(fit_.A[segment]);
+}
+
+std::unique_ptr<Motion> SimulatedWearer::JointMotion(int joint, Vec3 point_J) const {
+  if (joint < 0 || joint >= static_cast<int>(gait_.joints.size())) throw std::invalid_argument("JointMotion: no such joint");
+  std::vector<Quat> q(gait_.frames.size());
+  std::vector<Vec3> p(gait_.frames.size());
+  for (size_t f = 0; f < gait_.frames.size(); ++f) {
+    const auto pose = ForwardKinematics(gait_, static_cast<int>(f));
+    q[f] = pose[joint].q_WJ;
+    p[f] = pose[joint].p_W + Rotate(q[f], point_J);
+  }
+  BvhMotion gait(std::move(q), std::move(p), gait_.frame_time);
+  // The reference pose of the joint: its segment's, or (a joint of no segment) the gait's first frame.
+  Quat ref = gait.At(0).q_WS;
+  for (int i = 0; i < kNumSegments; ++i)
+    if (fit_.joint[i] == joint) ref = ReferenceJoint(i);
+  const Vec3 v0 = gait.InitialVelocity();
+  return std::make_unique<WornJoint>(std::move(gait), ref, script_.stand_s, script_.transition_s, v0);
+}
+
+std::unique_ptr<Motion> SimulatedWearer::SensorMotion(Segment s, const Quat& mount) const {
+  const int i = static_cast<int>(s);
+  return std::make_unique<Mounted>(JointMotion(fit_.joint[i], fit_.mid_J[i]), Normalized(fit_.A[i] * mount));
+}
+
+fusion::SegmentArray SimulatedWearer::Truth(double t) const {
+  fusion::SegmentArray out;
+  if (t < gait_start()) {
+    const double u = std::clamp((t - script_.stand_s) / script_.transition_s, 0.0, 1.0);
+    const auto pose0 = u > 0 ? ForwardKinematics(gait_, 0) : std::vector<JointPose>{};
+    for (int i = 0; i < kNumSegments; ++i) {
+      const Quat ref = ReferenceJoint(i);
+      Quat q = ref;
+      if (u > 0) {
+        const Quat q1 = pose0[fit_.joint[i]].q_WJ;
+        q = Normalized(ref * FromRotationVector(u * ToRotationVector(Conj(ref) * (Dot(ref, q1) < 0 ? -1.0 * q1 : q1))));
+      }
+      out[i] = Normalized(q * fit_.A[i]);
+    }
+    return out;
+  }
+  // As BvhMotion plays it: forwards, then backwards after the end.
+  const double dur = gait_.duration();
+  double tau = std::fmod(t - gait_start(), 2 * dur);
+  if (tau > dur) tau = 2 * dur - tau;
+  const size_t n = gait_.frames.size();
+  const size_t f = std::min(static_cast<size_t>(tau / gait_.frame_time), n - 2);
+  const double w = std::clamp(tau / gait_.frame_time - static_cast<double>(f), 0.0, 1.0);
+  const auto a = ForwardKinematics(gait_, static_cast<int>(f)), b = ForwardKinematics(gait_, static_cast<int>(f + 1));
+  for (int i = 0; i < kNumSegments; ++i) {
+    const Quat qa = a[fit_.joint[i]].q_WJ;
+    Quat qb = b[fit_.joint[i]].q_WJ;
+    if (Dot(qa, qb) < 0) qb = -1.0 * qb;
+    out[i] = Normalized(Slerp(qa, qb, w) * fit_.A[i]);
+  }
+  return out;
+}
+
+Quat SimulatedWearer::SegmentTruth(Segment s, double t) const { return Truth(t)[static_cast<int>(s)]; }
+
+Vec3 SimulatedWearer::Root(double t) const {
+  if (t < gait_start()) {
+    const Vec3 h = PathPoint(TransitionDistance(t), 0);
+    return {h.x, h.y, root0_.z};
+  }
+  const double dur = gait_.duration();
+  double tau = std::fmod(t - gait_start(), 2 * dur);
+  if (tau > dur) tau = 2 * dur - tau;
+  const size_t n = gait_.frames.size();
+  const size_t f = std::min(static_cast<size_t>(tau / gait_.frame_time), n - 2);
+  const double w = std::clamp(tau / gait_.frame_time - static_cast<double>(f), 0.0, 1.0);
+  const Vec3 a = RootPosition(gait_, static_cast<int>(f)), b = RootPosition(gait_, static_cast<int>(f + 1));
+  return (1 - w) * a + w * b;
+}
+
+Vec3 SimulatedWearer::RootVelocity(double t) const {
+  const double h = 0.02;
+  return (1.0 / (2 * h)) * (Root(t + h) - Root(t - h));
+}
+
+}  // namespace mocap::sensor
+
+#include <sstream>
+
+#include "mocap/common/key_value.h"
+
+namespace mocap::sensor {
+
+namespace {
+Vec3 ParseTriple(const std::string& v, const std::string& what) {
+  std::istringstream in(v);
+  Vec3 p;
+  std::string extra;
+  if (!(in >> p.x >> p.y >> p.z) || (in >> extra) || !IsFinite(p))
+    throw std::invalid_argument(what + ": want 'N E D' in metres, got '" + v + "'");
+  return p;
+}
+}  // namespace
+
+bool WearerSimSpec::Set(const std::string& key, const std::string& v, const std::string& what) {
+  if (key == "gait") gait = v;
+  else if (key == "start") script.start_W = ParseTriple(v, what);
+  else if (key == "heading") script.heading = ParseDouble(v, what) * M_PI / 180.0;
+  else if (key == "turn_radius") script.turn_radius = ParseDouble(v, what);
+  else if (key == "stand") script.stand_s = ParseDouble(v, what);
+  else if (key == "transition") script.transition_s = ParseDouble(v, what);
+  else if (key == "gait_seconds") script.gait_s = ParseDouble(v, what);
+  else if (key == "epoch") epoch_utime = ParseLong(v, what);
+  else return false;
+  return true;
+}
+
+void WearerSimSpec::Validate() const {
+  if (gait.empty()) throw std::invalid_argument("sim.gait: want walk, run or a BVH file");
+  if (epoch_utime < 0) throw std::invalid_argument("sim.epoch: want microseconds since the Unix epoch, or 0");
+  try {
+    script.Validate();
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    const std::string k = m.substr(0, m.find(':'));
+    throw std::invalid_argument("sim." + (k == "gait" ? std::string("gait_seconds") : k) + m.substr(m.find(':')));
+  }
+}
+
+std::string WearerSimSpec::Dump() const {
+  std::ostringstream o;
+  o << "sim.gait = " << gait << "\nsim.start = " << script.start_W.x << " " << script.start_W.y << " " << script.start_W.z
+    << "\nsim.heading = " << script.heading * 180.0 / M_PI << "\nsim.turn_radius = " << script.turn_radius
+    << "\nsim.stand = " << script.stand_s << "\nsim.transition = " << script.transition_s
+    << "\nsim.gait_seconds = " << script.gait_s << "\nsim.epoch = " << epoch_utime << "\n";
+  return o.str();
+}
+
+std::string WearerSimSpec::KeysHelp() {
+  return "  sim.gait              walk | run (bundled CMU 02_01 / 09_01) | a CMU-skeleton BVH file of a walk or run (default walk)\n"
+         "  sim.start             'N E D': where the wearer stands, site frame, m (default 0 0 0)\n"
+         "  sim.heading           facing direction at the start and of the path, deg from north (default 0)\n"
+         "  sim.turn_radius       path: 0 = straight, > 0 circles turning right, < 0 left, m (|r| >= 1) (default 0)\n"
+         "  sim.stand             s standing in the reference pose before moving off (default 5)\n"
+         "  sim.transition        s moving into the gait, speeding up from rest (default 2)\n"
+         "  sim.gait_seconds      s of gait synthesised; after that it plays backwards (default 120)\n"
+         "  sim.epoch             t = 0 of the wearer's script, us since the Unix epoch; the same value for\n"
+         "                        every process of a wearer keeps them in step; 0 = this process's start (default 0)\n";
+}
+
+std::string WearerSimSpec::ClipFile(const std::string& data_dir) const {
+  if (gait == "walk") return data_dir + "/bvh/02_01.bvh";
+  if (gait == "run") return data_dir + "/bvh/09_01.bvh";
+  return gait;
+}
+
+}  // namespace mocap::sensor

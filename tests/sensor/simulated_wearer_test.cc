@@ -1,0 +1,136 @@
+// The simulated wearer: the gait cycle, the timeline, the path, and that the sensor motions, the
+// truth and the root agree with each other.
+#include "mocap/sensor/simulated_wearer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "mocap/io/line_reader.h"
+
+using namespace mocap;
+using namespace mocap::sensor;
+
+namespace {
+
+const BvhClip& Clip(const char* name) {
+  static BvhClip walk = ParseBvh(io::ReadFile(std::string(MOCAP_SENSOR_DATA_DIR) + "/bvh/02_01.bvh"));
+  static BvhClip run = ParseBvh(io::ReadFile(std::string(MOCAP_SENSOR_DATA_DIR) + "/bvh/09_01.bvh"));
+  return std::string(name) == "walk" ? walk : run;
+}
+
+double Deg(double r) { return r * 180 / M_PI; }
+
+WearerScript Script(double heading, double radius) {
+  WearerScript s;
+  s.start_W = {10, -4, 0};
+  s.heading = heading;
+  s.turn_radius = radius;
+  s.stand_s = 3;
+  s.transition_s = 2;
+  s.gait_s = 20;
+  return s;
+}
+
+}  // namespace
+
+TEST(GaitCycle, WalkAndRunHaveMatchingEnds) {
+  const GaitCycle w = FindGaitCycle(Clip("walk"), 0.9, 1.4);
+  const GaitCycle r = FindGaitCycle(Clip("run"), 0.55, 0.9);
+  EXPECT_GE(w.frames * Clip("walk").frame_time, 0.9);
+  EXPECT_LE(w.frames * Clip("walk").frame_time, 1.4);
+  EXPECT_LT(w.mismatch_deg, 3.0);
+  EXPECT_LT(r.mismatch_deg, 4.0);
+  EXPECT_THROW(FindGaitCycle(Clip("run"), 2.0, 3.0), std::invalid_argument);
+}
+
+TEST(SimulatedWearer, StandsInTheReferencePoseFacingItsHeading) {
+  const SimulatedWearer w(Clip("walk"), Script(0.7, 0), 0.9, 1.4);
+  const Quat facing = FromAxisAngle({0, 0, 1}, 0.7);
+  for (double t : {0.0, 1.0, 2.99}) {
+    const auto q = w.Truth(t);
+    for (int i = 0; i < kNumSegments; ++i) EXPECT_LT(Deg(AngleBetween(q[i], facing)), 1e-9) << i << " at " << t;
+    EXPECT_NEAR(w.Root(t).x, 10, 1e-12);
+    EXPECT_NEAR(w.Root(t).y, -4, 1e-12);
+    EXPECT_LT(w.Root(t).z, -0.8);  // the hips are above the ground
+  }
+}
+
+TEST(SimulatedWearer, MotionIsContinuousThroughTheTimeline) {
+  for (const char* gait : {"walk", "run"}) {
+    const SimulatedWearer w(Clip(gait), Script(0, 8), gait[0] == 'w' ? 0.9 : 0.55, gait[0] == 'w' ? 1.4 : 0.9);
+    double worst = 0, worst_root = 0;
+    auto prev = w.Truth(0);
+    Vec3 prev_root = w.Root(0);
+    for (double t = 0.005; t < 15; t += 0.005) {
+      const auto q = w.Truth(t);
+      for (int i = 0; i < kNumSegments; ++i) worst = std::max(worst, Deg(AngleBetween(q[i], prev[i])));
+      worst_root = std::max(worst_root, Norm(w.Root(t) - prev_root));
+      prev = q;
+      prev_root = w.Root(t);
+    }
+    // 5 ms steps: a foot swings at up to ~1000 deg/s in a run (5 deg), the body moves at 3.5 m/s
+    // (1.8 cm). A seam or a jump between the parts of the timeline would show as much more.
+    EXPECT_LT(worst, gait[0] == 'w' ? 4.0 : 7.0) << gait;
+    EXPECT_LT(worst_root, gait[0] == 'w' ? 0.012 : 0.03) << gait;
+  }
+}
+
+TEST(SimulatedWearer, FollowsTheStraightPathAtTheGaitsSpeed) {
+  const SimulatedWearer w(Clip("walk"), Script(M_PI / 2, 0), 0.9, 1.4);  // facing east
+  EXPECT_GT(w.speed(), 0.9);
+  EXPECT_LT(w.speed(), 1.6);
+  const double t = w.gait_start() + 10 * w.cycle().frames * w.gait().frame_time;  // ten cycles in
+  const Vec3 p = w.Root(t);
+  const double expected = 0.5 * w.speed() * 2 + 10 * w.speed() * w.cycle().frames * w.gait().frame_time;
+  EXPECT_NEAR(p.y - (-4), expected, 0.02);  // east along the path
+  EXPECT_NEAR(p.x, 10, 0.15);               // the hips sway sideways, a few cm
+  // The pelvis faces the way it walks (its forward axis, averaged over a cycle).
+  Vec3 fwd;
+  for (int k = 0; k < w.cycle().frames; ++k)
+    fwd += Rotate(w.SegmentTruth(Segment::kPelvis, t + k * w.gait().frame_time), {1, 0, 0});
+  EXPECT_LT(Deg(std::abs(std::atan2(fwd.y, fwd.x) - M_PI / 2)), 15);
+}
+
+TEST(SimulatedWearer, CirclesAroundTheCentre) {
+  const double R = -10;  // turning left
+  const SimulatedWearer w(Clip("run"), Script(0, R), 0.55, 0.9);
+  const Vec3 centre{10, -4 + R, 0};  // left of a wearer facing north
+  for (double t = w.gait_start(); t < 20; t += 0.37) {
+    const Vec3 p = w.Root(t);
+    EXPECT_NEAR(std::hypot(p.x - centre.x, p.y - centre.y), std::abs(R), 0.2) << t;
+  }
+  // It goes round: after a quarter circle the wearer runs west.
+  const double quarter = w.gait_start() + (0.5 * M_PI * std::abs(R) - 0.5 * w.speed() * 2) / w.speed();
+  const Vec3 v = w.RootVelocity(quarter);
+  EXPECT_LT(v.y, -0.8 * w.speed());
+}
+
+TEST(SimulatedWearer, SensorMotionAgreesWithTheTruth) {
+  const SimulatedWearer w(Clip("walk"), Script(0.3, 15), 0.9, 1.4);
+  const Quat mount = Normalized(Quat{0.3, -0.5, 0.7, 0.2});
+  for (Segment s : {Segment::kPelvis, Segment::kRightForearm, Segment::kLeftShank}) {
+    const auto m = w.SensorMotion(s, mount);
+    for (double t : {1.0, 3.5, 4.9, 5.0, 6.2, 11.33, 19.0}) {
+      const Quat q_expected = w.SegmentTruth(s, t) * mount;
+      EXPECT_LT(Deg(AngleBetween(m->At(t).q_WS, q_expected)), 1e-6) << SegmentName(s) << " " << t;
+    }
+    // The body rate is the derivative of the orientation (in the sensor frame).
+    for (double t : {4.0021, 7.013, 13.5037}) {  // inside frame intervals (the rate is constant across one)
+      const double h = 1e-4;
+      const Quat a = m->At(t - h).q_WS, b = m->At(t + h).q_WS;
+      const Vec3 w_fd = (1.0 / (2 * h)) * ToRotationVector(Conj(a) * b);
+      EXPECT_LT(Norm(w_fd - m->At(t).w_S), 0.05 + 0.02 * Norm(w_fd)) << SegmentName(s) << " " << t;
+    }
+  }
+}
+
+TEST(SimulatedWearer, SameScriptSameMotion) {
+  const SimulatedWearer a(Clip("run"), Script(1, 6), 0.55, 0.9), b(Clip("run"), Script(1, 6), 0.55, 0.9);
+  for (double t : {0.5, 5.5, 9.25}) {
+    EXPECT_EQ(a.Root(t).x, b.Root(t).x);
+    EXPECT_EQ(a.Truth(t)[7].w, b.Truth(t)[7].w);
+  }
+  WearerScript bad = Script(0, 0.5);
+  EXPECT_THROW(SimulatedWearer(Clip("run"), bad, 0.55, 0.9), std::invalid_argument);
+}
