@@ -33,6 +33,7 @@ add_subdirectory(positioning)
 add_subdirectory(fusion)
 add_subdirectory(sensor_daemon)
 add_subdirectory(avatar_renderer)
+add_subdirectory(ops)
 
 if(MOCAP_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -144,8 +144,9 @@ std::string FusionConfig::Dump() const {
 // ---------------------------------------------------------------------------------------------
 // Node
 
-FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external)
-    : cfg_(cfg), own_lcm_(external ? nullptr : new lcm::LCM(cfg.lcm_url)), lcm_(external ? *external : *own_lcm_) {
+FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeClock* clock)
+    : cfg_(cfg), own_lcm_(external ? nullptr : new lcm::LCM(cfg.lcm_url)), lcm_(external ? *external : *own_lcm_),
+      clock_(clock ? clock : &real_clock_) {
   if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
   for (const auto& w : cfg_.wearers) Find(w, true);
   const std::string regex = cfg_.wearers.size() == 1 ? channels::MargRegex(cfg_.wearers[0], cfg_.channel_prefix)
@@ -398,26 +399,31 @@ void FusionNode::PublishHealth(int64_t now) {
   }
 }
 
-void FusionNode::Spin(double seconds) {
+void FusionNode::Advance() {
   const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
   const int64_t health = static_cast<int64_t>(cfg_.health_period * 1e6);
-  const int64_t start = MonoUtime(), end = start + static_cast<int64_t>(seconds * 1e6);
+  const int64_t now = MonoUtime();
   if (next_tick_ == 0) {
-    next_tick_ = start + period;
-    next_health_ = start + health;
+    next_tick_ = now + period;
+    next_health_ = now + health;
   }
+  if (now >= next_tick_) {
+    PublishPostures(WallUtime());
+    next_tick_ += period;
+    if (now - next_tick_ > 10 * period) next_tick_ = now + period;  // fell far behind: resync
+  }
+  if (now >= next_health_) {
+    PublishHealth(WallUtime());
+    next_health_ += health;
+    if (now - next_health_ > 10 * health) next_health_ = now + health;
+  }
+}
+
+void FusionNode::Spin(double seconds) {
+  const int64_t end = MonoUtime() + static_cast<int64_t>(seconds * 1e6);
   while (true) {
-    const int64_t now = MonoUtime();
-    if (now >= next_tick_) {
-      PublishPostures(WallUtime());
-      next_tick_ += period;
-      if (now - next_tick_ > 10 * period) next_tick_ = now + period;  // fell far behind: resync
-    }
-    if (now >= next_health_) {
-      PublishHealth(WallUtime());
-      next_health_ += health;
-    }
-    if (now >= end) break;
+    Advance();
+    if (MonoUtime() >= end) break;
     const int64_t wait_us = std::max<int64_t>(0, std::min({next_tick_, next_health_, end}) - MonoUtime());
     lcm_.handleTimeout(static_cast<int>((wait_us + 999) / 1000));
   }

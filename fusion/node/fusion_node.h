@@ -43,10 +43,25 @@ struct FusionConfig {
   static std::string KeysHelp();
 };
 
+/// The node's clocks: real by default; mocap-replay drives a virtual one from the log's times so
+/// that the same log gives the same postures, bit for bit.
+class NodeClock {
+ public:
+  virtual ~NodeClock() = default;
+  virtual int64_t Wall() const { return io::NowUtime(); }       // us since the Unix epoch
+  virtual int64_t Mono() const { return io::MonotonicUs(); }    // us, monotonic
+};
+
 class FusionNode {
  public:
   /// external: an LCM instance to use instead of opening cfg.lcm_url (tests share a memq://).
-  explicit FusionNode(const FusionConfig& cfg, lcm::LCM* external = nullptr);
+  /// clock: nullptr = the real clocks.
+  explicit FusionNode(const FusionConfig& cfg, lcm::LCM* external = nullptr, const NodeClock* clock = nullptr);
+  /// Publishes the postures and health due by the clock's time, without waiting or handling
+  /// messages (offline drivers call it between the messages they deliver).
+  void Advance();
+  /// The final health report (Run does it on exit).
+  void Finish() { PublishHealth(WallUtime()); }
   /// Runs until `stop` is set or the configured duration has passed. Returns 0.
   int Run(const std::atomic<bool>& stop);
   /// Handles messages and publishes on schedule for `seconds` (wall clock).
@@ -95,9 +110,10 @@ class FusionNode {
   int64_t malformed_unknown_ = 0;  // undecodable messages on channels of no known wearer
   std::vector<int64_t> latency_hist_ = std::vector<int64_t>(5001, 0);  // 10 us bins to 50 ms, then overflow
   int64_t postures_ = 0;
+  NodeClock real_clock_;
+  const NodeClock* clock_;
+  int64_t WallUtime() const { return clock_->Wall(); }
+  int64_t MonoUtime() const { return clock_->Mono(); }
 };
-
-inline int64_t WallUtime() { return io::NowUtime(); }
-inline int64_t MonoUtime() { return io::MonotonicUs(); }
 
 }  // namespace mocap::fusion

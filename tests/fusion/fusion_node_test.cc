@@ -75,7 +75,7 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   std::vector<std::pair<int, int8_t>> thigh_states;  // step, l_thigh state in bob's newest posture
   body_posture_t bob_at_150;
   for (int step = 0; step < 300; ++step) {
-    const int64_t now = WallUtime();
+    const int64_t now = io::NowUtime();
     for (auto& s : sensors) {
       if (s.wearer == "bob" && s.seg == Segment::kLeftThigh && step >= 150 && step < 200) continue;  // stops
       if (s.wearer == "bob" && s.seg == Segment::kPelvis && step == 80) s.seq += 3;                  // 3 lost

@@ -1,0 +1,442 @@
+// mocap-demo: the end-to-end demo. N simulated wearers (walking and running on circles through a
+// site, each with 15 simulated sensors and a simulated DGPS receiver) run as real processes over
+// real LCM multicast (in a private network namespace unless --no-isolate), supervised as
+// mocap-launch does; lcm-logger records everything; afterwards the log is scored against the
+// simulated wearers' ground truth and rendered.
+#include <sched.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "mocap/body_posture_t.hpp"
+#include "mocap/command_t.hpp"
+#include "mocap/common/channels.h"
+#include "mocap/common/flags.h"
+#include "mocap/fusion/body_model.h"
+#include "mocap/io/clock.h"
+#include "mocap/io/data_dir.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/io/netns.h"
+#include "mocap/ops/site_config.h"
+#include "mocap/ops/supervisor.h"
+#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/sensor_health_t.hpp"
+#include "mocap/wearer_health_t.hpp"
+
+using namespace mocap;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+constexpr double kStand = 4, kTransition = 2, kCaptureAt = 3;  // s on each wearer's script
+
+struct DemoWearer {
+  std::string name, gait;
+  sensor::WearerScript script;
+  std::unique_ptr<sensor::SimulatedWearer> sim;
+};
+
+std::string WearerName(int i) {
+  static const char* names[] = {"ann", "bob", "cat", "dan", "eve", "fay", "gus", "hal", "ivy", "jon", "kim", "lou"};
+  return i < 12 ? names[i] : "w" + std::to_string(i + 1);
+}
+
+// The site: wearer i walks (even i) or runs (odd i) a circle; starts spread over the field.
+std::string SiteText(const std::vector<DemoWearer>& ws, double gait_seconds) {
+  std::ostringstream o;
+  o.precision(10);
+  o << "# Written by mocap-demo: the demo's site (run it again with mocap-launch -c this file).\n"
+    << "site.name = demo-field\nsite.origin = 52.0 4.37 0\nsite.declination = 2.0\n"
+    << "lcm_url = udpm://239.255.76.67:7667?ttl=0\nfusion.rate_hz = 100\nlogger.enable = true\nlogger.file = demo.lcmlog\n";
+  for (size_t i = 0; i < ws.size(); ++i) {
+    const auto& w = ws[i];
+    const std::string p = "wearer." + w.name + ".";
+    o << "\n" << p << "sensors = all\n"
+      << p << "sim.gait = " << w.gait << "\n"
+      << p << "sim.start = " << w.script.start_W.x << " " << w.script.start_W.y << " 0\n"
+      << p << "sim.heading = " << w.script.heading * 180 / M_PI << "\n"
+      << p << "sim.turn_radius = " << w.script.turn_radius << "\n"
+      << p << "sim.stand = " << w.script.stand_s << "\n"
+      << p << "sim.transition = " << w.script.transition_s << "\n"
+      << p << "sim.gait_seconds = " << gait_seconds << "\n"
+      << p << "positioning.source = sim\n"
+      << p << "positioning.sim.profile = dgps\n"
+      << p << "positioning.sim.seed = " << i + 1 << "\n";
+    // The body measured from the clip's skeleton, as a user would measure their wearer.
+    const auto& d = w.sim->fit().dims;
+    for (int s = 0; s < kNumSegments; ++s)
+      o << p << "length." << SegmentName(static_cast<Segment>(s)) << " = " << d.length[s] << "\n";
+    o << p << "hip_half_width = " << d.hip_half_width << "\n"
+      << p << "shoulder_half_width = " << d.shoulder_half_width << "\n"
+      << p << "foot_drop = " << d.foot_drop << "\n";
+  }
+  return o.str();
+}
+
+bool Isolate(std::string* why) {
+  if (io::OnlyLoopbackInterfaces()) return true;  // already inside one
+  if (unshare(CLONE_NEWNET) != 0) {
+    *why = std::string("unshare(CLONE_NEWNET): ") + std::strerror(errno);
+    return false;
+  }
+  std::string out;
+  if (ops::RunCapture({"ip", "link", "set", "lo", "up"}, &out) != 0 ||
+      ops::RunCapture({"ip", "route", "add", "224.0.0.0/4", "dev", "lo"}, &out) != 0) {
+    *why = "ip: " + out;
+    return false;
+  }
+  if (!io::OnlyLoopbackInterfaces()) {
+    *why = "the new namespace has other interfaces than lo";
+    return false;
+  }
+  return true;
+}
+
+// Runs a program with our stdout/stderr (its progress bar shows). Returns its exit code.
+int RunVisible(const std::vector<std::string>& argv) {
+  std::fflush(stdout);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> a;
+    for (auto& x : argv) a.push_back(const_cast<char*>(x.c_str()));
+    a.push_back(nullptr);
+    execvp(a[0], a.data());
+    std::fprintf(stderr, "cannot run %s: %s\n", a[0], std::strerror(errno));
+    _exit(127);
+  }
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+  return v[k];
+}
+
+struct WearerScore {
+  std::string name, gait;
+  long postures = 0, scored = 0;
+  std::array<double, kNumSegments> se{};
+  double joint_sum = 0, root_sum = 0;
+  long root_n = 0;
+  int64_t received = 0, lost = 0;
+  double SegmentRmse() const {
+    double m = 0;
+    for (double s : se) m += std::sqrt(s / std::max(1L, scored)) * 180 / M_PI;
+    return m / kNumSegments;
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int n_wearers = 3;
+  double duration = 20;
+  std::string out = "demo_out", bin_dir = ops::SelfDir();
+  bool no_isolate = false, no_render = false, help = false, version = false;
+  FlagParser flags("mocap-demo",
+                   "The end-to-end demo: N simulated wearers (walking and running on circles through an\n"
+                   "outdoor site; 15 simulated sensors each with drawn low-cost MEMS errors and a random\n"
+                   "mounting, a simulated DGPS receiver) run as real processes -- mocap-sensord, mocap-positiond,\n"
+                   "mocap-fusiond, lcm-logger -- over real LCM multicast inside a private network namespace.\n"
+                   "Each wearer stands in the reference pose (captured by a command after 3 s), then walks or\n"
+                   "runs. Afterwards the log is scored against the simulators' ground truth and rendered.\n"
+                   "Writes DIR/demo.mp4, DIR/demo.png, DIR/demo_map.png, DIR/summary.json, DIR/demo.lcmlog,\n"
+                   "DIR/site.conf (the site, for mocap-launch) and DIR/logs/. Needs root for the namespace.\n"
+                   "Exit: 0 done and every process ended cleanly, 1 a process failed or nothing was received,\n"
+                   "2 bad flags.");
+  flags.AddInt("wearers", 'n', &n_wearers, "number of wearers, 1..50 (default 3)");
+  flags.AddDouble("duration", 'd', &duration, "seconds of tracking, 8..3600 (default 20)");
+  flags.AddString("out", 'o', &out, "DIR", "output folder (default demo_out)");
+  flags.AddBool("no-isolate", 0, &no_isolate, "run on the host network (a real LAN) instead of a private namespace");
+  flags.AddBool("no-render", 0, &no_render, "skip the MP4/PNG rendering");
+  flags.AddString("bin-dir", 0, &bin_dir, "DIR", "where the mocap executables are (default: beside mocap-demo)");
+  flags.AddBool("help", 'h', &help, "show this help");
+  flags.AddBool("version", 'V', &version, "show the version");
+  try {
+    const auto pos = flags.Parse(argc, argv);
+    if (help) {
+      std::cout << flags.Help();
+      return 0;
+    }
+    if (version) {
+      std::cout << "mocap-demo " << MOCAP_VERSION << "\n";
+      return 0;
+    }
+    if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
+    if (n_wearers < 1 || n_wearers > 50) throw FlagError("--wearers: want 1..50");
+    if (!(duration >= 8 && duration <= 3600)) throw FlagError("--duration: want 8..3600 s");
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-demo: " << e.what() << "\n";
+    return 2;
+  }
+  if (!no_isolate) {
+    std::string why;
+    if (!Isolate(&why)) {
+      std::cerr << "mocap-demo: cannot make a private network namespace (" << why
+                << "); run as root (scripts/setup.sh's machine is), or pass --no-isolate to use the host network\n";
+      return 1;
+    }
+  }
+  mkdir(out.c_str(), 0755);
+  const std::string log_path = out + "/demo.lcmlog";
+  unlink(log_path.c_str());
+
+  // The wearers (the same simulated people the daemons will build from the site file).
+  std::vector<DemoWearer> ws(static_cast<size_t>(n_wearers));
+  const std::string data = io::DataDir();
+  std::map<std::string, sensor::BvhClip> clips;
+  for (int i = 0; i < n_wearers; ++i) {
+    DemoWearer& w = ws[i];
+    w.name = WearerName(i);
+    w.gait = i % 2 == 0 ? "walk" : "run";
+    const double ring = 6.0 * (i / 2);
+    w.script.start_W = {ring * std::cos(1.3 * i), ring * std::sin(1.3 * i) + 3.0 * (i % 2), 0};
+    w.script.heading = std::fmod(47.0 * i, 360.0) * M_PI / 180;
+    w.script.turn_radius = (i % 2 == 0 ? 5.0 + 0.5 * i : 11.0 + 0.5 * i) * (i % 4 < 2 ? 1 : -1);
+    w.script.stand_s = kStand;
+    w.script.transition_s = kTransition;
+    w.script.gait_s = duration + 5;
+    sensor::WearerSimSpec spec;
+    spec.gait = w.gait;
+    if (!clips.count(w.gait)) clips[w.gait] = sensor::ParseBvh(io::ReadFile(spec.ClipFile(data)));
+    w.sim = std::make_unique<sensor::SimulatedWearer>(clips[w.gait], w.script, spec.CycleMin(), spec.CycleMax());
+  }
+  const std::string site_file = out + "/site.conf";
+  {
+    std::ofstream f(site_file);
+    f << SiteText(ws, duration + 5);
+  }
+  const double startup = 2.5 + 0.05 * n_wearers;  // s for the processes to start before the wearers' t = 0
+  const int64_t epoch = io::NowUtime() + static_cast<int64_t>(startup * 1e6);
+  std::vector<ops::ProcessSpec> plan;
+  try {
+    const ops::SiteConfig site = ops::ParseSiteConfig(io::ReadFile(site_file), site_file);
+    ops::PlanOptions po;
+    po.bin_dir = bin_dir;
+    po.out_dir = out;
+    po.sim_epoch_utime = epoch;
+    plan = ops::Plan(site, po);
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-demo: " << e.what() << "\n";
+    return 1;
+  }
+  std::printf("== mocap-demo: %d wearers x 15 sensors + DGPS + fusion for %.0f s, %zu processes, %s\n", n_wearers,
+              duration, plan.size(), no_isolate ? "host network" : "private network namespace (loopback multicast)");
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  lcm::LCM lcm("udpm://239.255.76.67:7667?ttl=0");
+  if (!lcm.good()) {
+    std::cerr << "mocap-demo: cannot open LCM\n";
+    return 1;
+  }
+  bool captured = false;
+  ops::SupervisorOptions so;
+  so.echo = false;
+  so.log_dir = out + "/logs";
+  so.status_period_s = 0;
+  so.duration_s = startup + duration;
+  int last_shown = -1;
+  so.tick = [&](double t) {
+    const double since_epoch = (io::NowUtime() - epoch) * 1e-6;
+    if (!captured && since_epoch >= kCaptureAt) {
+      // Every wearer stands in the reference pose facing its start heading: capture (Eq. 26).
+      for (const auto& w : ws) {
+        command_t c;
+        c.utime = io::NowUtime();
+        c.command_id = 1;
+        c.wearer = w.name;
+        c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
+        c.argument = std::to_string(w.script.heading * 180 / M_PI);
+        lcm.publish(channels::Command(""), &c);
+      }
+      captured = true;
+    }
+    const int shown = static_cast<int>(t * 2);
+    if (shown != last_shown) {
+      last_shown = shown;
+      const double total = startup + duration;
+      const int bar = static_cast<int>(30 * std::min(1.0, t / total));
+      const char* phase = since_epoch < 0 ? "starting" : since_epoch < kCaptureAt ? "standing" : since_epoch < kStand ? "captured" : "moving";
+      std::printf("\r   [%s%s] %4.1f/%.0f s  %-8s", std::string(bar, '#').c_str(), std::string(30 - bar, '.').c_str(), t,
+                  total, phase);
+      std::fflush(stdout);
+    }
+  };
+  int rc_run;
+  std::vector<ops::ProcessStatus> status;
+  try {
+    ops::Supervisor sup(plan, so);
+    rc_run = sup.Run(g_stop);
+    status = sup.status();
+  } catch (const std::exception& e) {
+    std::cerr << "\nmocap-demo: " << e.what() << "\n";
+    return 1;
+  }
+  std::printf("\n");
+  int restarts = 0;
+  for (const auto& s : status) restarts += s.restarts;
+  if (rc_run != 0) {
+    std::printf("   not every process ended cleanly (see %s/logs/launch.log):\n%s", out.c_str(),
+                ops::Supervisor::FormatTable(status).c_str());
+  }
+
+  // Score the log.
+  std::map<std::string, int64_t> published;  // sensor channel -> samples published (last health)
+  std::map<std::string, WearerScore> score;
+  std::vector<double> latency_ms;
+  for (const auto& w : ws) score[w.name].name = w.name, score[w.name].gait = w.gait;
+  std::map<std::string, const DemoWearer*> by_name;
+  for (const auto& w : ws) by_name[w.name] = &w;
+  bool damaged = false;
+  try {
+    lcm::LogFile log(log_path, "r");
+    if (!log.good()) throw std::runtime_error("cannot read " + log_path);
+    while (const lcm::LogEvent* ev = log.readNextEvent()) {
+      const std::string& ch = ev->channel;
+      if (ch.size() > 7 && ch.compare(ch.size() - 7, 7, "/HEALTH") == 0) {
+        channels::SegmentChannel sc;
+        if (channels::ParseSegmentChannel(ch, &sc, "")) {
+          sensor_health_t h;
+          if (h.decode(ev->data, 0, ev->datalen) >= 0) published[ch] = h.samples_published;
+        } else {
+          wearer_health_t h;
+          if (h.decode(ev->data, 0, ev->datalen) >= 0 && score.count(h.wearer)) {
+            score[h.wearer].received = h.samples_received;
+            score[h.wearer].lost = h.samples_lost;
+          }
+        }
+      } else if (ch.size() > 8 && ch.compare(ch.size() - 8, 8, "/POSTURE") == 0) {
+        body_posture_t p;
+        if (p.decode(ev->data, 0, ev->datalen) < 0 || !by_name.count(p.wearer)) continue;
+        const DemoWearer& w = *by_name[p.wearer];
+        WearerScore& s = score[p.wearer];
+        ++s.postures;
+        const double t = (p.utime - epoch) * 1e-6;
+        if (t < kCaptureAt + 0.5) continue;  // before the reference pose was captured
+        latency_ms.push_back((p.publish_utime - p.utime) * 1e-3);
+        if (t < w.sim->gait_start()) continue;  // scored while moving
+        const fusion::SegmentArray truth = w.sim->Truth(t);
+        fusion::SegmentArray est;
+        for (int i = 0; i < kNumSegments; ++i) {
+          est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
+          const double e = AngleBetween(est[i], truth[i]);
+          s.se[i] += e * e;
+        }
+        const fusion::BodyModel body(w.sim->fit().dims);
+        const auto je = body.Forward(est, {0, 0, 0}), jt = body.Forward(truth, {0, 0, 0});
+        double js = 0;
+        for (int i = 0; i < kNumSegments; ++i) js += Norm(je.outboard[i] - jt.outboard[i]);
+        s.joint_sum += js / kNumSegments;
+        ++s.scored;
+        if (std::isfinite(p.p_w_root[0])) {
+          const Vec3 r = w.sim->Root(t);
+          s.root_sum += std::hypot(p.p_w_root[0] - r.x, p.p_w_root[1] - r.y);
+          ++s.root_n;
+        }
+      }
+    }
+    damaged = log.good() && false;
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-demo: " << e.what() << "\n";
+    return 1;
+  }
+  (void)damaged;
+  int64_t n_pub = 0, n_recv = 0, n_gaps = 0;
+  for (const auto& [ch, n] : published) n_pub += n;
+  double rmse = 0, joint = 0, root = 0;
+  long scored = 0, postures = 0;
+  int root_wearers = 0;
+  for (const auto& [name, s] : score) {
+    n_recv += s.received;
+    n_gaps += s.lost;
+    postures += s.postures;
+    scored += s.scored;
+    rmse += s.SegmentRmse() / score.size();
+    joint += 100 * s.joint_sum / std::max(1L, s.scored) / score.size();
+    if (s.root_n) {
+      root += s.root_sum / s.root_n;
+      ++root_wearers;
+    }
+  }
+  if (root_wearers) root /= root_wearers;
+  const double p50 = Percentile(latency_ms, 0.5), p99 = Percentile(latency_ms, 0.99);
+
+  // Pictures.
+  int rc_render = 0;
+  if (!no_render && postures > 0) {
+    std::printf("== rendering %s\n", log_path.c_str());
+    const std::string at = std::to_string(std::max(1.0, startup + duration - 3 - 1));
+    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--mp4", out + "/demo.mp4", "--png",
+                             out + "/demo.png", "--png-at", at});
+    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo_map.png", "--view", "map"});
+  }
+
+  std::ostringstream js;
+  js.precision(6);
+  js << "{\n  \"wearers\": " << n_wearers << ",\n  \"duration_s\": " << duration << ",\n  \"isolated\": "
+     << (no_isolate ? "false" : "true") << ",\n  \"samples_published\": " << n_pub << ",\n  \"samples_received\": "
+     << n_recv << ",\n  \"messages_lost\": " << std::max<int64_t>(0, n_pub - n_recv) << ",\n  \"sequence_gaps\": " << n_gaps
+     << ",\n  \"postures\": " << postures << ",\n  \"postures_scored\": " << scored << ",\n  \"latency_p50_ms\": " << p50
+     << ",\n  \"latency_p99_ms\": " << p99 << ",\n  \"segment_rmse_deg\": " << rmse << ",\n  \"joint_error_cm\": " << joint
+     << ",\n  \"root_error_m\": " << root << ",\n  \"processes\": " << status.size() << ",\n  \"restarts\": " << restarts
+     << ",\n  \"clean_exit\": " << (rc_run == 0 ? "true" : "false") << ",\n  \"per_wearer\": [";
+  bool first = true;
+  for (const auto& w : ws) {
+    const WearerScore& s = score[w.name];
+    js << (first ? "" : ",") << "\n    {\"name\": \"" << s.name << "\", \"gait\": \"" << s.gait << "\", \"speed_mps\": "
+       << w.sim->speed() << ", \"samples_received\": " << s.received << ", \"postures\": " << s.postures
+       << ", \"segment_rmse_deg\": " << s.SegmentRmse() << ", \"joint_error_cm\": "
+       << 100 * s.joint_sum / std::max(1L, s.scored) << ", \"root_error_m\": " << (s.root_n ? s.root_sum / s.root_n : NAN)
+       << "}";
+    first = false;
+  }
+  js << "\n  ]\n}\n";
+  std::string json = js.str();
+  for (size_t k; (k = json.find("nan")) != std::string::npos;) json.replace(k, 3, "null");
+  std::ofstream(out + "/summary.json") << json;
+
+  std::printf("== summary (%s/summary.json)\n", out.c_str());
+  std::printf("   samples published %lld, received %lld, lost %lld; %ld postures\n", static_cast<long long>(n_pub),
+              static_cast<long long>(n_recv), static_cast<long long>(std::max<int64_t>(0, n_pub - n_recv)), postures);
+  std::printf("   latency sample -> posture: p50 %.2f ms, p99 %.2f ms\n", p50, p99);
+  std::printf("   %-6s %-5s %7s %10s %10s %9s\n", "wearer", "gait", "m/s", "seg. deg", "joint cm", "root m");
+  for (const auto& w : ws) {
+    const WearerScore& s = score[w.name];
+    std::printf("   %-6s %-5s %7.2f %10.2f %10.2f %9.2f\n", s.name.c_str(), s.gait.c_str(), w.sim->speed(), s.SegmentRmse(),
+                100 * s.joint_sum / std::max(1L, s.scored), s.root_n ? s.root_sum / s.root_n : NAN);
+  }
+  std::printf("   mean: segment RMSE %.2f deg, joint error %.2f cm, root %.2f m (while moving)\n", rmse, joint, root);
+  if (!no_render) std::printf("== wrote %s/demo.mp4, %s/demo.png, %s/demo_map.png\n", out.c_str(), out.c_str(), out.c_str());
+  if (n_recv == 0) {
+    std::fprintf(stderr, "mocap-demo: fusion received nothing (see %s/logs)\n", out.c_str());
+    return 1;
+  }
+  return rc_run != 0 || rc_render != 0 ? 1 : 0;
+}

@@ -1,0 +1,127 @@
+// mocap-launch: starts the daemons of a site (or of some of its wearers) from the site
+// configuration and supervises them until SIGINT/SIGTERM.
+#include <signal.h>
+
+#include <atomic>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "mocap/common/flags.h"
+#include "mocap/io/clock.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/ops/site_config.h"
+#include "mocap/ops/supervisor.h"
+
+using namespace mocap;
+
+namespace {
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config, bin_dir = ops::SelfDir(), log_dir, lcm_url, out_dir;
+  std::vector<std::string> wearers;
+  bool dry_run = false, check = false, no_fusion = false, render = false, record = false, help = false, version = false,
+       quiet = false;
+  double duration = 0, status_period = 5, backoff_initial = 0.5, backoff_max = 30, stable = 10, stop_timeout = 5;
+  FlagParser flags("mocap-launch",
+                   "Starts the daemons of a site from its configuration: one mocap-sensord per sensor, a\n"
+                   "mocap-positiond per wearer with a positioning source, mocap-fusiond for the wearers, and\n"
+                   "optionally lcm-logger and mocap-renderer. Every daemon's configuration is checked first\n"
+                   "(errors name the site file's line and key). Supervises them: a daemon that dies is restarted\n"
+                   "with exponential backoff, output is gathered line by line with the process name, a status\n"
+                   "table is printed every --status-period s, and SIGINT/SIGTERM stop everything cleanly.\n"
+                   "Exit: 0 all stopped cleanly, 1 a daemon failed or died, 2 configuration error.");
+  flags.AddString("config", 'c', &config, "SITE.conf", "the site configuration (required)");
+  flags.AddCustom("wearer", 'w', "NAME", "start only this wearer's daemons (repeatable; fusion serves just them)",
+                  [&](const std::string& v) { wearers.push_back(v); });
+  flags.AddBool("no-fusion", 0, &no_fusion, "do not start mocap-fusiond (it runs elsewhere)");
+  flags.AddBool("render", 0, &render, "also start mocap-render (render.args)");
+  flags.AddBool("record", 0, &record, "also record with lcm-logger (logger.file)");
+  flags.AddString("lcm-url", 'l', &lcm_url, "URL", "override the file's lcm_url");
+  flags.AddString("log-dir", 0, &log_dir, "DIR", "write DIR/<process>.log and DIR/launch.log (default: none)");
+  flags.AddString("out-dir", 0, &out_dir, "DIR", "where relative output files go (logger.file, render outputs)");
+  flags.AddString("bin-dir", 0, &bin_dir, "DIR", "where the mocap executables are (default: beside mocap-launch)");
+  flags.AddDouble("duration", 0, &duration, "stop everything after this many seconds (default 0 = until a signal)");
+  flags.AddDouble("status-period", 0, &status_period, "seconds between status tables, 0 = none (default 5)");
+  flags.AddDouble("restart-initial", 0, &backoff_initial, "first restart delay, s; doubles per failed run (default 0.5)");
+  flags.AddDouble("restart-max", 0, &backoff_max, "longest restart delay, s (default 30)");
+  flags.AddDouble("stable", 0, &stable, "a run this long (s) resets the backoff (default 10)");
+  flags.AddDouble("stop-timeout", 0, &stop_timeout, "s to wait after SIGTERM before SIGKILL (default 5)");
+  flags.AddBool("dry-run", 'n', &dry_run, "print the commands and exit");
+  flags.AddBool("check", 0, &check, "check the configuration (with every daemon's own checks) and exit");
+  flags.AddBool("quiet", 'q', &quiet, "do not echo the daemons' output (it still goes to --log-dir)");
+  flags.AddBool("help", 'h', &help, "show this help");
+  flags.AddBool("version", 'V', &version, "show the version");
+  flags.SetEpilog("The site configuration's keys: see the README, section \"Site configuration\".\n");
+  std::vector<ops::ProcessSpec> plan;
+  try {
+    const auto pos = flags.Parse(argc, argv);
+    if (help) {
+      std::cout << flags.Help();
+      return 0;
+    }
+    if (version) {
+      std::cout << "mocap-launch " << MOCAP_VERSION << "\n";
+      return 0;
+    }
+    if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
+    if (config.empty()) throw FlagError("--config SITE.conf is required");
+    if (!(duration >= 0)) throw FlagError("--duration: must be >= 0");
+    if (!(backoff_initial > 0) || !(backoff_max >= backoff_initial)) throw FlagError("--restart-initial/--restart-max: want 0 < initial <= max");
+    const ops::SiteConfig site = ops::ParseSiteConfig(io::ReadFile(config), config);
+    ops::PlanOptions po;
+    po.bin_dir = bin_dir;
+    po.only_wearers = wearers;
+    po.fusion = !no_fusion;
+    po.render = render;
+    po.logger = record;
+    po.lcm_url = lcm_url;
+    po.out_dir = out_dir;
+    // Simulated wearers start moving together, 3 s from now (the daemons' start-up and checks).
+    po.sim_epoch_utime = io::NowUtime() + 3000000;
+    plan = ops::Plan(site, po);
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-launch: " << e.what() << "\n";
+    return 2;
+  }
+  if (dry_run) {
+    for (const auto& p : plan) std::cout << "# " << p.name << "\n" << ops::CommandLine(p.argv) << "\n";
+    return 0;
+  }
+  const std::string errors = ops::CheckPlan(plan);
+  if (!errors.empty()) {
+    std::cerr << "mocap-launch: " << config << ": the configuration is rejected:\n" << errors;
+    return 2;
+  }
+  if (check) {
+    std::cout << config << ": OK, " << plan.size() << " processes\n";
+    return 0;
+  }
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+  try {
+    ops::SupervisorOptions so;
+    so.backoff_initial_s = backoff_initial;
+    so.backoff_max_s = backoff_max;
+    so.stable_s = stable;
+    so.status_period_s = status_period;
+    so.log_dir = log_dir;
+    so.echo = !quiet;
+    so.duration_s = duration;
+    so.stop_timeout_s = stop_timeout;
+    ops::Supervisor sup(plan, so);
+    const int rc = sup.Run(g_stop);
+    std::cout << ops::Supervisor::FormatTable(sup.status());
+    return rc;
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-launch: " << e.what() << "\n";
+    return 1;
+  }
+}

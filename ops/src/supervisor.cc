@@ -1,0 +1,438 @@
+#include "mocap/ops/supervisor.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <algorithm>
+#include <cstring>
+#include <ctime>
+#include <sstream>
+
+namespace mocap::ops {
+
+struct Supervisor::Proc {
+  ProcessSpec spec;
+  pid_t pid = -1;
+  int fd = -1;
+  std::string buf;
+  std::string state = "backoff";
+  int starts = 0, restarts = 0, failures = 0;
+  double started = 0, next_start = 0;
+  std::string last_exit;
+  int last_code = -1;
+  bool clean = true;  // every end so far was clean
+  FILE* log = nullptr;
+};
+
+namespace {
+int64_t MonoUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+std::string Stamp() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  tm t{};
+  localtime_r(&ts.tv_sec, &t);
+  char b[32];
+  std::snprintf(b, sizeof b, "%02d:%02d:%02d.%03ld", t.tm_hour, t.tm_min, t.tm_sec, ts.tv_nsec / 1000000);
+  return b;
+}
+std::string FileName(const std::string& name) {
+  std::string s = name;
+  for (char& c : s)
+    if (c == '/') c = '_';
+  return s;
+}
+}  // namespace
+
+Supervisor::Supervisor(std::vector<ProcessSpec> specs, SupervisorOptions opt) : opt_(std::move(opt)) {
+  if (!opt_.log_dir.empty()) {
+    mkdir(opt_.log_dir.c_str(), 0755);
+    event_log_ = std::fopen((opt_.log_dir + "/launch.log").c_str(), "a");
+    if (!event_log_) throw std::runtime_error("cannot write " + opt_.log_dir + "/launch.log: " + std::strerror(errno));
+  }
+  for (auto& s : specs) {
+    auto* p = new Proc;
+    p->spec = std::move(s);
+    if (!opt_.log_dir.empty()) {
+      const std::string f = opt_.log_dir + "/" + FileName(p->spec.name) + ".log";
+      p->log = std::fopen(f.c_str(), "a");
+      if (!p->log) throw std::runtime_error("cannot write " + f + ": " + std::strerror(errno));
+    }
+    procs_.push_back(p);
+  }
+}
+
+Supervisor::~Supervisor() {
+  for (auto* p : procs_) {
+    if (p->pid > 0) {
+      kill(p->pid, SIGKILL);
+      waitpid(p->pid, nullptr, 0);
+    }
+    if (p->fd >= 0) close(p->fd);
+    if (p->log) std::fclose(p->log);
+    delete p;
+  }
+  if (event_log_) std::fclose(event_log_);
+}
+
+double Supervisor::Now() const { return (MonoUs() - t0_us_) * 1e-6; }
+
+void Supervisor::Event(const std::string& msg) {
+  const std::string line = "[launch] " + msg + "\n";
+  if (opt_.echo) {
+    std::fputs(line.c_str(), stdout);
+    std::fflush(stdout);
+  }
+  if (event_log_) {
+    std::fprintf(event_log_, "%s %s", Stamp().c_str(), line.c_str());
+    std::fflush(event_log_);
+  }
+}
+
+void Supervisor::Line(Proc& p, const std::string& line) {
+  if (opt_.echo) std::printf("[%s] %s\n", p.spec.name.c_str(), line.c_str());
+  if (p.log) {
+    std::fprintf(p.log, "%s %s\n", Stamp().c_str(), line.c_str());
+    std::fflush(p.log);
+  }
+}
+
+void Supervisor::Start(Proc& p, double now) {
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) {
+    Event(p.spec.name + ": pipe: " + std::strerror(errno));
+    p.next_start = now + 1;
+    return;
+  }
+  std::fflush(stdout);
+  const pid_t pid = fork();
+  if (pid < 0) {
+    close(fds[0]);
+    close(fds[1]);
+    Event(p.spec.name + ": fork: " + std::strerror(errno));
+    p.next_start = now + 1;
+    return;
+  }
+  if (pid == 0) {
+    // The child: output into the pipe, default signals, dies with the supervisor.
+    dup2(fds[1], 1);
+    dup2(fds[1], 2);
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
+    signal(SIGPIPE, SIG_DFL);
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    std::vector<char*> argv;
+    for (auto& a : p.spec.argv) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execvp(argv[0], argv.data());
+    std::fprintf(stderr, "cannot run %s: %s\n", argv[0], std::strerror(errno));
+    _exit(127);
+  }
+  close(fds[1]);
+  fcntl(fds[0], F_SETFL, O_NONBLOCK);
+  p.fd = fds[0];
+  p.pid = pid;
+  p.state = "running";
+  p.started = now;
+  if (p.starts++ > 0) ++p.restarts;
+  Event("started " + p.spec.name + " (pid " + std::to_string(pid) + ")" +
+        (p.restarts ? ", restart " + std::to_string(p.restarts) : std::string()));
+  if (p.log) {
+    std::fprintf(p.log, "%s [launch] started pid %d: %s\n", Stamp().c_str(), pid, CommandLine(p.spec.argv).c_str());
+    std::fflush(p.log);
+  }
+}
+
+void Supervisor::Pump(int timeout_ms) {
+  std::vector<pollfd> fds;
+  std::vector<Proc*> who;
+  for (auto* p : procs_)
+    if (p->fd >= 0) {
+      fds.push_back({p->fd, POLLIN, 0});
+      who.push_back(p);
+    }
+  if (fds.empty()) {
+    if (timeout_ms > 0) usleep(timeout_ms * 1000);
+    return;
+  }
+  if (poll(fds.data(), fds.size(), timeout_ms) <= 0) return;
+  for (size_t i = 0; i < fds.size(); ++i) {
+    if (!(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+    Proc& p = *who[i];
+    char b[4096];
+    while (true) {
+      const ssize_t n = read(p.fd, b, sizeof b);
+      if (n > 0) {
+        p.buf.append(b, static_cast<size_t>(n));
+        size_t nl;
+        while ((nl = p.buf.find('\n')) != std::string::npos) {
+          Line(p, p.buf.substr(0, nl));
+          p.buf.erase(0, nl + 1);
+        }
+        if (p.buf.size() > 65536) {  // a process that never ends its line
+          Line(p, p.buf);
+          p.buf.clear();
+        }
+        continue;
+      }
+      if (n == 0) {  // all writers gone
+        if (!p.buf.empty()) Line(p, p.buf);
+        p.buf.clear();
+        close(p.fd);
+        p.fd = -1;
+      }
+      break;
+    }
+  }
+}
+
+void Supervisor::Reap(double now) {
+  while (true) {
+    int st = 0;
+    const pid_t pid = waitpid(-1, &st, WNOHANG);
+    if (pid <= 0) return;
+    Proc* p = nullptr;
+    for (auto* q : procs_)
+      if (q->pid == pid) p = q;
+    if (!p) continue;
+    // The rest of its output first.
+    if (p->fd >= 0) {
+      fcntl(p->fd, F_SETFL, 0);
+      char b[4096];
+      ssize_t n;
+      while ((n = read(p->fd, b, sizeof b)) > 0) p->buf.append(b, static_cast<size_t>(n));
+      size_t nl;
+      while ((nl = p->buf.find('\n')) != std::string::npos) {
+        Line(*p, p->buf.substr(0, nl));
+        p->buf.erase(0, nl + 1);
+      }
+      if (!p->buf.empty()) Line(*p, p->buf);
+      p->buf.clear();
+      close(p->fd);
+      p->fd = -1;
+    }
+    p->pid = -1;
+    const double ran = now - p->started;
+    bool clean;
+    if (WIFEXITED(st)) {
+      p->last_code = WEXITSTATUS(st);
+      p->last_exit = "exit " + std::to_string(p->last_code);
+      clean = p->last_code == 0;
+    } else {
+      p->last_code = -1;
+      p->last_exit = std::string("signal ") + std::to_string(WTERMSIG(st)) + " (" + strsignal(WTERMSIG(st)) + ")";
+      clean = stopping_ && WTERMSIG(st) == SIGTERM;
+    }
+    if (stopping_) {
+      p->state = "stopped";
+      p->clean = p->clean && clean;
+      Event(p->spec.name + " stopped: " + p->last_exit);
+      continue;
+    }
+    if (p->last_code == 0) {
+      p->state = "done";
+      Event(p->spec.name + " finished (" + p->last_exit + ")");
+    } else if (p->last_code == 2) {
+      p->state = "failed";
+      p->clean = false;
+      Event(p->spec.name + " failed: " + p->last_exit + " (a configuration error: not restarted; see its log)");
+    } else {
+      p->clean = false;
+      p->failures = ran >= opt_.stable_s ? 1 : p->failures + 1;
+      const double d = RestartDelay(p->failures, opt_.backoff_initial_s, opt_.backoff_max_s);
+      p->state = "backoff";
+      p->next_start = now + d;
+      char b[64];
+      std::snprintf(b, sizeof b, "%.1f", d);
+      Event(p->spec.name + " died: " + p->last_exit + " after " + std::to_string(static_cast<int>(ran)) +
+            " s; restart in " + b + " s");
+    }
+  }
+}
+
+std::vector<ProcessStatus> Supervisor::status() const {
+  std::vector<ProcessStatus> out;
+  const double now = Now();
+  for (const auto* p : procs_) {
+    ProcessStatus s;
+    s.name = p->spec.name;
+    s.pid = p->pid;
+    s.state = p->state;
+    s.starts = p->starts;
+    s.restarts = p->restarts;
+    s.uptime_s = p->pid > 0 ? now - p->started : 0;
+    s.last_exit = p->last_exit;
+    s.last_code = p->last_code;
+    out.push_back(s);
+  }
+  return out;
+}
+
+std::string Supervisor::FormatTable(const std::vector<ProcessStatus>& st) {
+  std::ostringstream o;
+  char b[256];
+  std::snprintf(b, sizeof b, "%-24s %8s %-8s %8s %9s  %s\n", "PROCESS", "PID", "STATE", "RESTARTS", "UPTIME_S", "LAST EXIT");
+  o << b;
+  for (const auto& s : st) {
+    std::snprintf(b, sizeof b, "%-24s %8s %-8s %8d %9.0f  %s\n", s.name.c_str(),
+                  s.pid > 0 ? std::to_string(s.pid).c_str() : "-", s.state.c_str(), s.restarts, s.uptime_s,
+                  s.last_exit.empty() ? "-" : s.last_exit.c_str());
+    o << b;
+  }
+  return o.str();
+}
+
+void Supervisor::StopAll() {
+  stopping_ = true;
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool last = pass == 1;
+    bool any = false;
+    for (auto* p : procs_)
+      if (p->pid > 0 && p->spec.stop_last == last) {
+        kill(p->pid, SIGTERM);
+        any = true;
+      } else if (p->pid <= 0 && p->spec.stop_last == last && p->state == "backoff") {
+        p->state = "stopped";
+      }
+    if (!any) continue;
+    const double until = Now() + opt_.stop_timeout_s;
+    auto running = [&] {
+      for (auto* p : procs_)
+        if (p->pid > 0 && p->spec.stop_last == last) return true;
+      return false;
+    };
+    while (running() && Now() < until) {
+      Pump(50);
+      Reap(Now());
+    }
+    for (auto* p : procs_)
+      if (p->pid > 0 && p->spec.stop_last == last) {
+        Event(p->spec.name + " did not stop within " + std::to_string(static_cast<int>(opt_.stop_timeout_s)) +
+              " s: SIGKILL");
+        kill(p->pid, SIGKILL);
+      }
+    while (running()) {
+      Pump(50);
+      Reap(Now());
+    }
+  }
+}
+
+int Supervisor::Run(const std::atomic<bool>& stop) {
+  t0_us_ = MonoUs();
+  for (auto* p : procs_) Start(*p, 0);
+  double next_status = opt_.status_period_s;
+  double next_tick = 0;
+  while (!stop) {
+    const double now = Now();
+    if (opt_.duration_s > 0 && now >= opt_.duration_s) break;
+    Pump(20);
+    Reap(Now());
+    bool all_over = true;
+    for (auto* p : procs_) {
+      if (p->state == "backoff" && Now() >= p->next_start) Start(*p, Now());
+      if (p->state == "running" || p->state == "backoff") all_over = false;
+    }
+    if (all_over) break;
+    if (opt_.status_period_s > 0 && Now() >= next_status) {
+      const std::string t = FormatTable(status());
+      if (opt_.echo) {
+        std::fputs(t.c_str(), stdout);
+        std::fflush(stdout);
+      }
+      if (event_log_) {
+        std::fputs(t.c_str(), event_log_);
+        std::fflush(event_log_);
+      }
+      next_status += opt_.status_period_s;
+    }
+    if (opt_.tick && Now() >= next_tick) {
+      opt_.tick(Now());
+      next_tick = Now() + 0.1;
+    }
+  }
+  StopAll();
+  bool clean = true;
+  for (auto* p : procs_) clean = clean && p->clean && p->state != "failed";
+  Event(std::string("all stopped") + (clean ? ", cleanly" : "; not all cleanly (see above)"));
+  return clean ? 0 : 1;
+}
+
+int RunCapture(const std::vector<std::string>& argv, std::string* out, double timeout_s) {
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) return 127;
+  std::fflush(stdout);
+  const pid_t pid = fork();
+  if (pid < 0) return 127;
+  if (pid == 0) {
+    dup2(fds[1], 1);
+    dup2(fds[1], 2);
+    std::vector<char*> a;
+    for (auto& x : argv) a.push_back(const_cast<char*>(x.c_str()));
+    a.push_back(nullptr);
+    execvp(a[0], a.data());
+    std::fprintf(stderr, "cannot run %s: %s\n", a[0], std::strerror(errno));
+    _exit(127);
+  }
+  close(fds[1]);
+  const int64_t end = MonoUs() + static_cast<int64_t>(timeout_s * 1e6);
+  char b[4096];
+  while (true) {
+    pollfd p{fds[0], POLLIN, 0};
+    const int left = static_cast<int>(std::max<int64_t>(0, (end - MonoUs()) / 1000));
+    if (left == 0) {
+      kill(pid, SIGKILL);
+      break;
+    }
+    if (poll(&p, 1, left) <= 0) continue;
+    const ssize_t n = read(fds[0], b, sizeof b);
+    if (n <= 0) break;
+    out->append(b, static_cast<size_t>(n));
+  }
+  close(fds[0]);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+std::string CheckPlan(const std::vector<ProcessSpec>& plan) {
+  std::string errors;
+  for (const auto& p : plan) {
+    const std::string prog = p.argv[0].substr(p.argv[0].rfind('/') + 1);
+    if (prog != "mocap-sensord" && prog != "mocap-positiond" && prog != "mocap-fusiond") continue;
+    std::vector<std::string> argv = p.argv;
+    argv.push_back("--dump-config");
+    std::string out;
+    const int rc = RunCapture(argv, &out, 30);
+    if (rc == 0) continue;
+    while (!out.empty() && out.back() == '\n') out.pop_back();
+    std::string from;
+    for (const auto& [key, where] : p.origin)
+      if (out.find(key + ":") != std::string::npos) from += "\n    set by " + where;
+    errors += p.name + ": " + (rc == 127 ? out : out + from) + "\n";
+  }
+  return errors;
+}
+
+std::string SelfDir() {
+  char b[4096];
+  const ssize_t n = readlink("/proc/self/exe", b, sizeof b - 1);
+  if (n <= 0) return "";
+  std::string s(b, static_cast<size_t>(n));
+  return s.substr(0, s.rfind('/'));
+}
+
+}  // namespace mocap::ops
