@@ -77,3 +77,18 @@ mocap_test(mocap_render_tests SOURCES render/render_test.cc DEPS mocap::render m
 mocap_test(mocap_render_cli_tests SOURCES render/render_cli_test.cc DEPS mocap::fusion mocap::lcmtypes mocap_opencv)
 target_compile_definitions(mocap_render_cli_tests PRIVATE MOCAP_RENDER_BIN="$<TARGET_FILE:mocap-render>")
 add_dependencies(mocap_render_cli_tests mocap-render)
+
+mocap_test(mocap_ops_tests SOURCES ops/ops_test.cc DEPS mocap_supervisor mocap::io)
+target_compile_definitions(mocap_ops_tests PRIVATE MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(mocap_ops_tests mocap-launch mocap-sensord mocap-positiond mocap-fusiond)
+
+# The end-to-end demo as CI runs it: real processes over multicast in the private namespace that
+# mocap-demo makes for itself (root); the test checks its summary.
+add_executable(mocap_demo_e2e_tests ops/demo_e2e_test.cc)
+target_link_libraries(mocap_demo_e2e_tests PRIVATE mocap_supervisor mocap::io GTest::gtest GTest::gtest_main)
+target_compile_definitions(mocap_demo_e2e_tests PRIVATE MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+mocap_warnings(mocap_demo_e2e_tests)
+add_dependencies(mocap_demo_e2e_tests mocap-demo mocap-sensord mocap-positiond mocap-fusiond mocap-render)
+add_test(NAME MocapDemo.EndToEndInPrivateNamespace COMMAND mocap_demo_e2e_tests)
+set_tests_properties(MocapDemo.EndToEndInPrivateNamespace PROPERTIES TIMEOUT 240)

@@ -21,6 +21,8 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <mutex>
 #include <vector>
 
 #include <lcm/lcm-cpp.hpp>
@@ -66,7 +68,7 @@ std::string SiteText(const std::vector<DemoWearer>& ws, double gait_seconds) {
   o.precision(10);
   o << "# Written by mocap-demo: the demo's site (run it again with mocap-launch -c this file).\n"
     << "site.name = demo-field\nsite.origin = 52.0 4.37 0\nsite.declination = 2.0\n"
-    << "lcm_url = udpm://239.255.76.67:7667?ttl=0\nfusion.rate_hz = 100\nlogger.enable = true\nlogger.file = demo.lcmlog\n";
+    << "lcm_url = udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304\nfusion.rate_hz = 100\nlogger.enable = true\nlogger.file = demo.lcmlog\n";
   for (size_t i = 0; i < ws.size(); ++i) {
     const auto& w = ws[i];
     const std::string p = "wearer." + w.name + ".";
@@ -251,11 +253,37 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
-  lcm::LCM lcm("udpm://239.255.76.67:7667?ttl=0");
+  lcm::LCM lcm("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304");
   if (!lcm.good()) {
     std::cerr << "mocap-demo: cannot open LCM\n";
     return 1;
   }
+  // The counters come to us directly (a queue long enough for every sensor's final report, which
+  // all arrive together when the daemons stop), not from the log.
+  std::mutex mu;
+  std::map<std::string, int64_t> published;                      // sensor channel -> samples published
+  std::map<std::string, std::pair<int64_t, int64_t>> fusion_rx;  // wearer -> received, sequence gaps
+  struct Rx {
+    std::mutex* mu;
+    std::map<std::string, int64_t>* published;
+    std::map<std::string, std::pair<int64_t, int64_t>>* fusion_rx;
+    void Handle(const lcm::ReceiveBuffer* rb, const std::string& ch) {
+      std::lock_guard<std::mutex> l(*mu);
+      channels::SegmentChannel sc;
+      if (channels::ParseSegmentChannel(ch, &sc, "")) {
+        sensor_health_t h;
+        if (h.decode(rb->data, 0, static_cast<int>(rb->data_size)) >= 0) (*published)[ch] = h.samples_published;
+      } else {
+        wearer_health_t h;
+        if (h.decode(rb->data, 0, static_cast<int>(rb->data_size)) >= 0) (*fusion_rx)[h.wearer] = {h.samples_received, h.samples_lost};
+      }
+    }
+  } rx{&mu, &published, &fusion_rx};
+  lcm.subscribe("MOCAP/.*/HEALTH", &Rx::Handle, &rx)->setQueueCapacity(100000);
+  std::atomic<bool> rx_done{false};
+  std::thread rx_thread([&] {
+    while (!rx_done) lcm.handleTimeout(50);
+  });
   bool captured = false;
   ops::SupervisorOptions so;
   so.echo = false;
@@ -297,8 +325,13 @@ int main(int argc, char** argv) {
     status = sup.status();
   } catch (const std::exception& e) {
     std::cerr << "\nmocap-demo: " << e.what() << "\n";
+    rx_done = true;
+    rx_thread.join();
     return 1;
   }
+  usleep(300000);  // the last reports in flight
+  rx_done = true;
+  rx_thread.join();
   std::printf("\n");
   int restarts = 0;
   for (const auto& s : status) restarts += s.restarts;
@@ -308,7 +341,6 @@ int main(int argc, char** argv) {
   }
 
   // Score the log.
-  std::map<std::string, int64_t> published;  // sensor channel -> samples published (last health)
   std::map<std::string, WearerScore> score;
   std::vector<double> latency_ms;
   for (const auto& w : ws) score[w.name].name = w.name, score[w.name].gait = w.gait;
@@ -320,19 +352,7 @@ int main(int argc, char** argv) {
     if (!log.good()) throw std::runtime_error("cannot read " + log_path);
     while (const lcm::LogEvent* ev = log.readNextEvent()) {
       const std::string& ch = ev->channel;
-      if (ch.size() > 7 && ch.compare(ch.size() - 7, 7, "/HEALTH") == 0) {
-        channels::SegmentChannel sc;
-        if (channels::ParseSegmentChannel(ch, &sc, "")) {
-          sensor_health_t h;
-          if (h.decode(ev->data, 0, ev->datalen) >= 0) published[ch] = h.samples_published;
-        } else {
-          wearer_health_t h;
-          if (h.decode(ev->data, 0, ev->datalen) >= 0 && score.count(h.wearer)) {
-            score[h.wearer].received = h.samples_received;
-            score[h.wearer].lost = h.samples_lost;
-          }
-        }
-      } else if (ch.size() > 8 && ch.compare(ch.size() - 8, 8, "/POSTURE") == 0) {
+      if (ch.size() > 8 && ch.compare(ch.size() - 8, 8, "/POSTURE") == 0) {
         body_posture_t p;
         if (p.decode(ev->data, 0, ev->datalen) < 0 || !by_name.count(p.wearer)) continue;
         const DemoWearer& w = *by_name[p.wearer];
@@ -342,9 +362,12 @@ int main(int argc, char** argv) {
         if (t < kCaptureAt + 0.5) continue;  // before the reference pose was captured
         latency_ms.push_back((p.publish_utime - p.utime) * 1e-3);
         if (t < w.sim->gait_start()) continue;  // scored while moving
-        const fusion::SegmentArray truth = w.sim->Truth(t);
-        fusion::SegmentArray est;
+        // Each segment against the truth at the instant of its own newest sample (the sensors are
+        // not synchronised; fusion does not extrapolate them to a common instant).
+        fusion::SegmentArray truth, est;
         for (int i = 0; i < kNumSegments; ++i) {
+          const double ti = (p.publish_utime - p.segment_age_us[i] - epoch) * 1e-6;
+          truth[i] = w.sim->Truth(ti)[i];
           est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
           const double e = AngleBetween(est[i], truth[i]);
           s.se[i] += e * e;
@@ -368,6 +391,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   (void)damaged;
+  for (const auto& [name, r] : fusion_rx)
+    if (score.count(name)) score[name].received = r.first, score[name].lost = r.second;
   int64_t n_pub = 0, n_recv = 0, n_gaps = 0;
   for (const auto& [ch, n] : published) n_pub += n;
   double rmse = 0, joint = 0, root = 0;

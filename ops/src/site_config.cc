@@ -147,7 +147,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     ProcessSpec p;
     p.name = "logger";
     p.argv = {"lcm-logger", "--lcm-url=" + url, "--force", "--quiet", Join(opt.out_dir, site.logger_file)};
-    p.stop_last = true;
+    p.stop_stage = 2;
     out.push_back(p);
   }
   auto has_sim_key = [](const WearerConfig& w, const std::string& key) {
@@ -196,6 +196,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
   if (site.fusion && opt.fusion) {
     ProcessSpec p;
     p.name = "fusiond";
+    p.stop_stage = 1;
     p.argv = {bin("mocap-fusiond"), "--lcm-url", url};
     std::string names;
     for (const auto& w : site.wearers)
@@ -212,6 +213,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
   if (site.render || opt.render) {
     ProcessSpec p;
     p.name = "render";
+    p.stop_stage = 1;
     p.argv = {bin("mocap-render"), "--lcm-url", url};
     if (!site.channel_prefix.empty()) p.argv.insert(p.argv.end(), {"--prefix", site.channel_prefix});
     std::istringstream in(site.render_args);

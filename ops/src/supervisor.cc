@@ -297,21 +297,20 @@ std::string Supervisor::FormatTable(const std::vector<ProcessStatus>& st) {
 
 void Supervisor::StopAll() {
   stopping_ = true;
-  for (int pass = 0; pass < 2; ++pass) {
-    const bool last = pass == 1;
+  for (int stage = 0; stage <= 2; ++stage) {
     bool any = false;
     for (auto* p : procs_)
-      if (p->pid > 0 && p->spec.stop_last == last) {
+      if (p->pid > 0 && p->spec.stop_stage == stage) {
         kill(p->pid, SIGTERM);
         any = true;
-      } else if (p->pid <= 0 && p->spec.stop_last == last && p->state == "backoff") {
+      } else if (p->pid <= 0 && p->spec.stop_stage == stage && p->state == "backoff") {
         p->state = "stopped";
       }
     if (!any) continue;
     const double until = Now() + opt_.stop_timeout_s;
     auto running = [&] {
       for (auto* p : procs_)
-        if (p->pid > 0 && p->spec.stop_last == last) return true;
+        if (p->pid > 0 && p->spec.stop_stage == stage) return true;
       return false;
     };
     while (running() && Now() < until) {
@@ -319,7 +318,7 @@ void Supervisor::StopAll() {
       Reap(Now());
     }
     for (auto* p : procs_)
-      if (p->pid > 0 && p->spec.stop_last == last) {
+      if (p->pid > 0 && p->spec.stop_stage == stage) {
         Event(p->spec.name + " did not stop within " + std::to_string(static_cast<int>(opt_.stop_timeout_s)) +
               " s: SIGKILL");
         kill(p->pid, SIGKILL);

@@ -224,19 +224,23 @@ class SimSource final : public Source {
     if (epoch_ > 0) {
       // On the shared clock: sample n is the instant epoch + n / rate (none before the epoch), so the
       // sensors of a wearer sample the same motion at the same instants.
+      // Sample n is at epoch + (n + phase) / rate with a phase in [0, 1) drawn from the seed: real
+      // boards are not synchronised, and aligned instants would make every sensor of a site send
+      // in one burst (receivers with short queues, like lcm-logger's, drop from such bursts).
+      phase_ = static_cast<double>((c.sim_seed * 2654435761ULL) % 1000ULL) / 1000.0;
       const double since = (NowUtime() - epoch_) * 1e-6;
-      n_ = std::max(0L, static_cast<long>(std::floor(since * rate_)) + 1);
+      n_ = std::max(0L, static_cast<long>(std::floor(since * rate_ - phase_)) + 1);
     }
   }
   bool Read(Acquired* out, bool* eof) override {
     *eof = false;
     if (epoch_ > 0) {
-      const int64_t due = epoch_ + static_cast<int64_t>(std::llround(n_ * 1e6 / rate_));
+      const int64_t due = epoch_ + static_cast<int64_t>(std::llround((n_ + phase_) * 1e6 / rate_));
       timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
       while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
       }
       out->utime = due;  // the instant the sample is of
-      out->raw = sim_->Sample(n_ / rate_, rate_);
+      out->raw = sim_->Sample((due - epoch_) * 1e-6, rate_);
       out->gap_before = false;
       ++n_;
       return true;
@@ -261,6 +265,7 @@ class SimSource final : public Source {
   std::unique_ptr<sensor::MargSimulator> sim_;
   int64_t start_mono_;
   int64_t epoch_ = 0;
+  double phase_ = 0;
   long n_ = 0;
 };
 

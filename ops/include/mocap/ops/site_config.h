@@ -72,7 +72,9 @@ struct ProcessSpec {
   std::string name;                     // "ann/pelvis", "ann/positiond", "fusiond", "render", "logger"
   std::vector<std::string> argv;        // argv[0] is the program (a path, or a name on PATH)
   std::map<std::string, std::string> origin;  // daemon key -> where in the site file it came from
-  bool stop_last = false;               // stopped after the others (the logger)
+  /// Stop order: stage 0 first (sensors, positioning), then 1 (fusion, renderer: they see the
+  /// sources' last messages), then 2 (the logger: it records everything, final reports included).
+  int stop_stage = 0;
 };
 
 struct PlanOptions {
@@ -88,7 +90,7 @@ struct PlanOptions {
 };
 
 /// The processes of the site (or of the listed wearers), in start order: logger, sensors,
-/// positioning, fusion, renderer. Throws std::invalid_argument for an unknown wearer.
+/// positioning, fusion, renderer (stopped in the reverse stages). Throws std::invalid_argument for an unknown wearer.
 std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt);
 
 /// A shell-quoted command line.

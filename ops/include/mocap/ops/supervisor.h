@@ -3,8 +3,8 @@
 // mocap-demo). Every process's stdout and stderr are gathered line by line, prefixed with its
 // name, echoed and/or written to LOG_DIR/<name>.log. A process that dies is restarted after a
 // backoff (RestartDelay; the count resets after `stable_s` of running); one that exits 0 (its own
-// duration) or 2 (a configuration error: it would fail again) is not. Stop: SIGTERM to all (the
-// stop_last ones after the others have gone), SIGKILL after `stop_timeout_s`.
+// duration) or 2 (a configuration error: it would fail again) is not. Stop: SIGTERM stage by stage
+// (ProcessSpec::stop_stage), SIGKILL after `stop_timeout_s`.
 #include <sys/types.h>
 
 #include <atomic>

@@ -1,0 +1,213 @@
+// Operations: the site configuration, the process plan, the daemons' own checks through the plan,
+// supervision (a killed process is restarted, output is gathered, a clean stop), mocap-launch.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "mocap/io/line_reader.h"
+#include "mocap/ops/site_config.h"
+#include "mocap/ops/supervisor.h"
+
+using namespace mocap;
+
+namespace {
+
+std::string Example(const char* name) { return io::ReadFile(std::string(MOCAP_SOURCE_DIR) + "/ops/examples/" + name); }
+
+std::string Arg(const ops::ProcessSpec& p) { return ops::CommandLine(p.argv); }
+
+std::string TempDir() {
+  char t[] = "/tmp/mocap_ops_XXXXXX";
+  return mkdtemp(t);
+}
+
+}  // namespace
+
+TEST(SiteConfig, ParsesTheExamples) {
+  const ops::SiteConfig s = ops::ParseSiteConfig(Example("sim_site.conf"), "sim_site.conf");
+  ASSERT_EQ(s.wearers.size(), 2u);
+  EXPECT_EQ(s.wearers[0].name, "ann");
+  EXPECT_EQ(s.wearers[0].sensors.size(), 15u);
+  EXPECT_EQ(s.wearers[1].sensors.size(), 6u);
+  EXPECT_EQ(s.wearers[1].positioning_source, "sim");
+  EXPECT_DOUBLE_EQ(s.declination_deg, 2.0);
+  const ops::SiteConfig f = ops::ParseSiteConfig(Example("field_site.conf"), "field_site.conf");
+  EXPECT_EQ(f.wearers[0].sensors.size(), 2u);
+  EXPECT_TRUE(f.logger);
+}
+
+TEST(SiteConfig, ErrorsNameTheFileLineAndKey) {
+  auto err = [](const std::string& text) {
+    try {
+      ops::ParseSiteConfig(text, "x.conf");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(err("wearer.ann.sensors = all\nwearer.ann.colour = red\n").rfind("x.conf:2: wearer.ann.colour: unknown key", 0), 0u)
+      << err("wearer.ann.sensors = all\nwearer.ann.colour = red\n");
+  EXPECT_NE(err("wearer.ann.sensor.tail.source = sim\n").find("x.conf:1: wearer.ann.sensor.tail.source: unknown segment 'tail'"),
+            std::string::npos);
+  EXPECT_NE(err("wearer.ann.positioning.source = radar\nwearer.ann.sensors = all\n").find("x.conf:1:"), std::string::npos);
+  EXPECT_NE(err("wearer.ann.height = 1.7\n").find("wearer ann has no sensors"), std::string::npos);
+  EXPECT_NE(err("wearer.ann.sensors = all\nwearer.ann.height = tall\n").find("x.conf:2: wearer.ann.height"), std::string::npos);
+  EXPECT_NE(err("site.declination = 120\nwearer.a.sensors = all\n").find("x.conf:1: site.declination"), std::string::npos);
+  EXPECT_NE(err("bogus = 1\n").find("x.conf:1: bogus: unknown key"), std::string::npos);
+  EXPECT_NE(err("# nothing\n").find("no wearers"), std::string::npos);
+}
+
+TEST(SiteConfig, PlanStartsOneDaemonPerSensorAndPassesTheKeys) {
+  const ops::SiteConfig s = ops::ParseSiteConfig(Example("sim_site.conf"), "sim_site.conf");
+  ops::PlanOptions po;
+  po.bin_dir = "/opt/mocap/bin";
+  po.sim_epoch_utime = 1800000000000000;
+  const auto plan = ops::Plan(s, po);
+  ASSERT_EQ(plan.size(), 15u + 6u + 2u + 1u);
+  EXPECT_EQ(plan[0].name, "ann/pelvis");
+  EXPECT_EQ(plan[0].argv[0], "/opt/mocap/bin/mocap-sensord");
+  const std::string foot = Arg(plan[11]);
+  EXPECT_EQ(plan[11].name, "ann/l_foot");
+  EXPECT_NE(foot.find("--set sim.motion=wearer"), std::string::npos);
+  EXPECT_NE(foot.find("--set sim.epoch=1800000000000000"), std::string::npos);
+  EXPECT_NE(foot.find("--set sim.gait=walk"), std::string::npos);
+  EXPECT_NE(foot.find("--set 'sim.disturbance=20 23 0 15 10'"), std::string::npos);  // its own key
+  EXPECT_EQ(Arg(plan[12]).find("sim.disturbance"), std::string::npos);                 // not its neighbour's
+  EXPECT_NE(Arg(plan[0]).find("sim.seed=1000"), std::string::npos);  // a board of its own
+  EXPECT_NE(Arg(plan[1]).find("sim.seed=1001"), std::string::npos);
+  const std::string pos_bob = Arg(plan[22]);
+  EXPECT_EQ(plan[22].name, "bob/positiond");
+  EXPECT_NE(pos_bob.find("--source sim"), std::string::npos);
+  EXPECT_NE(pos_bob.find("--set sim.path=wearer"), std::string::npos);
+  EXPECT_NE(pos_bob.find("--set sim.profile=rtk"), std::string::npos);
+  EXPECT_NE(pos_bob.find("'site.origin=52.0 4.37 0'"), std::string::npos);
+  const std::string fus = Arg(plan.back());
+  EXPECT_NE(fus.find("'wearers=ann bob'"), std::string::npos);
+  EXPECT_NE(fus.find("wearer.ann.height=1.68"), std::string::npos);
+  EXPECT_NE(fus.find("capture_after=3"), std::string::npos);
+  // One wearer only; no fusion; with the logger.
+  po.only_wearers = {"bob"};
+  po.fusion = false;
+  po.logger = true;
+  po.out_dir = "/data";
+  const auto one = ops::Plan(s, po);
+  ASSERT_EQ(one.size(), 1u + 6u + 1u);
+  EXPECT_EQ(one[0].name, "logger");
+  EXPECT_EQ(one[0].stop_stage, 2);
+  EXPECT_EQ(one[0].argv.back(), "/data/site.lcmlog");
+  po.only_wearers = {"zed"};
+  EXPECT_THROW(ops::Plan(s, po), std::invalid_argument);
+}
+
+TEST(SiteConfig, RestartBackoffDoublesUpToTheCap) {
+  EXPECT_DOUBLE_EQ(ops::RestartDelay(1, 0.5, 30), 0.5);
+  EXPECT_DOUBLE_EQ(ops::RestartDelay(2, 0.5, 30), 1.0);
+  EXPECT_DOUBLE_EQ(ops::RestartDelay(4, 0.5, 30), 4.0);
+  EXPECT_DOUBLE_EQ(ops::RestartDelay(9, 0.5, 30), 30.0);
+  EXPECT_DOUBLE_EQ(ops::RestartDelay(1000, 0.5, 30), 30.0);
+}
+
+TEST(SiteConfig, TheDaemonsCheckTheirKeysAndTheErrorNamesTheSiteLine) {
+  const ops::SiteConfig s = ops::ParseSiteConfig(
+      "wearer.ann.sensors = pelvis chest\nwearer.ann.sensor.chest.rate_hz = 5000\nwearer.ann.positioning.source = sim\n"
+      "wearer.ann.positioning.sim.rate_hz = 3\n",
+      "bad.conf");
+  ops::PlanOptions po;
+  po.bin_dir = MOCAP_BIN_DIR;
+  const std::string errors = ops::CheckPlan(ops::Plan(s, po));
+  EXPECT_NE(errors.find("ann/chest: mocap-sensord: rate_hz: must be in 1..1000"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("set by bad.conf:2: wearer.ann.sensor.chest.rate_hz"), std::string::npos) << errors;
+  EXPECT_EQ(errors.find("ann/pelvis"), std::string::npos) << errors;
+  const ops::SiteConfig good = ops::ParseSiteConfig(Example("sim_site.conf"), "sim_site.conf");
+  EXPECT_EQ(ops::CheckPlan(ops::Plan(good, po)), "");
+}
+
+TEST(Supervisor, RestartsAKilledProcessGathersOutputAndStopsCleanly) {
+  const std::string dir = TempDir();
+  std::vector<ops::ProcessSpec> specs(3);
+  specs[0].name = "worker/a";
+  specs[0].argv = {"sh", "-c", "echo started $$; exec sleep 60"};
+  specs[1].name = "oneshot";
+  specs[1].argv = {"sh", "-c", "echo done; exit 0"};
+  specs[2].name = "misconfigured";
+  specs[2].argv = {"sh", "-c", "echo 'rate_hz: must be in 1..1000' >&2; exit 2"};
+  ops::SupervisorOptions so;
+  so.echo = false;
+  so.log_dir = dir;
+  so.status_period_s = 0;
+  so.duration_s = 3;
+  so.backoff_initial_s = 0.2;
+  ops::Supervisor* self = nullptr;
+  bool killed = false;
+  so.tick = [&](double t) {
+    if (!killed && t > 1.0) {
+      const auto st = self->status();
+      ASSERT_GT(st[0].pid, 0);
+      kill(st[0].pid, SIGKILL);  // a daemon dies
+      killed = true;
+    }
+  };
+  ops::Supervisor sup(specs, so);
+  self = &sup;
+  std::atomic<bool> stop{false};
+  const int rc = sup.Run(stop);
+  EXPECT_EQ(rc, 1);  // one died, one failed: not clean
+  const auto st = sup.status();
+  EXPECT_EQ(st[0].restarts, 1);
+  EXPECT_EQ(st[0].state, "stopped");
+  EXPECT_EQ(st[0].last_exit.rfind("signal 15", 0), 0u) << st[0].last_exit;  // our SIGTERM at the end
+  EXPECT_EQ(st[1].state, "done");
+  EXPECT_EQ(st[1].restarts, 0);
+  EXPECT_EQ(st[2].state, "failed");
+  EXPECT_EQ(st[2].restarts, 0);
+  const std::string a = io::ReadFile(dir + "/worker_a.log");
+  size_t n = 0;
+  for (size_t k = 0; (k = a.find("started ", k)) != std::string::npos; ++k) ++n;
+  EXPECT_GE(n, 4u) << a;  // two "[launch] started pid" lines and two "started <pid>" from the child
+  EXPECT_NE(io::ReadFile(dir + "/misconfigured.log").find("rate_hz: must be in 1..1000"), std::string::npos);
+  const std::string events = io::ReadFile(dir + "/launch.log");
+  EXPECT_NE(events.find("worker/a died: signal 9"), std::string::npos) << events;
+  EXPECT_NE(events.find("restart in 0.2 s"), std::string::npos) << events;
+  EXPECT_NE(ops::Supervisor::FormatTable(st).find("worker/a"), std::string::npos);
+}
+
+TEST(Supervisor, CleanRunReturnsZero) {
+  std::vector<ops::ProcessSpec> specs(2);
+  specs[0].name = "x";
+  specs[0].argv = {"sleep", "30"};
+  specs[1].name = "last";
+  specs[1].argv = {"sleep", "30"};
+  specs[1].stop_stage = 2;
+  ops::SupervisorOptions so;
+  so.echo = false;
+  so.status_period_s = 0;
+  so.duration_s = 0.5;
+  ops::Supervisor sup(specs, so);
+  std::atomic<bool> stop{false};
+  EXPECT_EQ(sup.Run(stop), 0);
+  EXPECT_EQ(sup.status()[1].state, "stopped");
+}
+
+TEST(MocapLaunch, DryRunCheckAndConfigErrors) {
+  const std::string bin = std::string(MOCAP_BIN_DIR) + "/mocap-launch";
+  const std::string dir = TempDir();
+  std::string out;
+  EXPECT_EQ(ops::RunCapture({bin, "-c", std::string(MOCAP_SOURCE_DIR) + "/ops/examples/sim_site.conf", "--dry-run"}, &out), 0);
+  EXPECT_NE(out.find("# bob/positiond"), std::string::npos);
+  EXPECT_NE(out.find("mocap-fusiond"), std::string::npos);
+  out.clear();
+  EXPECT_EQ(ops::RunCapture({bin, "-c", std::string(MOCAP_SOURCE_DIR) + "/ops/examples/sim_site.conf", "--check"}, &out), 0);
+  EXPECT_NE(out.find("OK, 24 processes"), std::string::npos) << out;
+  std::ofstream(dir + "/bad.conf") << "wearer.ann.sensors = all\nwearer.ann.sensor.head.serial.baud = 1234\n";
+  out.clear();
+  EXPECT_EQ(ops::RunCapture({bin, "-c", dir + "/bad.conf", "--check"}, &out), 2);
+  EXPECT_NE(out.find("set by " + dir + "/bad.conf:2: wearer.ann.sensor.head.serial.baud"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(ops::RunCapture({bin, "-c", dir + "/missing.conf"}, &out), 2);
+  EXPECT_NE(out.find("missing.conf"), std::string::npos) << out;
+}
