@@ -9,3 +9,13 @@ mocap_warnings(mocap_supervisor)
 mocap_executable(mocap-launch SOURCES app/mocap_launch.cc DEPS mocap_supervisor mocap::io)
 mocap_executable(mocap-demo SOURCES app/mocap_demo.cc
   DEPS mocap_supervisor mocap::wearer_sim mocap::fusion mocap::lcmtypes mocap::io)
+
+# systemd template units, with the installed executables' paths (cmake --install puts them in
+# <prefix>/lib/systemd/system; set MOCAP_SYSTEMD_UNIT_DIR to change that). ExecStart names the
+# configured prefix: configure with -DCMAKE_INSTALL_PREFIX=... rather than cmake --install --prefix.
+set(MOCAP_SYSTEMD_UNIT_DIR "lib/systemd/system" CACHE STRING "where the systemd units are installed (relative: under the prefix)")
+foreach(unit mocap-sensord@ mocap-positiond@ mocap-fusiond@ mocap-launch@)
+  configure_file(systemd/${unit}.service.in ${CMAKE_CURRENT_BINARY_DIR}/systemd/${unit}.service @ONLY)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/systemd/${unit}.service DESTINATION ${MOCAP_SYSTEMD_UNIT_DIR})
+endforeach()
+install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mocap/examples)

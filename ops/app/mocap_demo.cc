@@ -418,8 +418,11 @@ int main(int argc, char** argv) {
   if (!no_render && postures > 0) {
     std::printf("== rendering %s\n", log_path.c_str());
     const std::string at = std::to_string(std::max(1.0, startup + duration - 3 - 1));
-    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--mp4", out + "/demo.mp4", "--png",
-                             out + "/demo.png", "--png-at", at});
+    // The video: the whole site from above (every wearer stays in view); the picture: behind the
+    // first wearer, close enough to see the posture; the map: the last frame from above.
+    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--mp4", out + "/demo.mp4", "--view", "map"});
+    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo.png", "--png-at", at,
+                             "--view", "follow"});
     rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo_map.png", "--view", "map"});
   }
 
