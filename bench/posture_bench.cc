@@ -25,6 +25,7 @@
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/calibration_procedure.h"
 #include "mocap/sensor/motion.h"
+#include "mocap/sensor/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
 
 using namespace mocap;
@@ -36,39 +37,6 @@ namespace {
 constexpr double kRate = 100;
 double kTransition = 3;  // s, --transition
 constexpr double kHold = 20, kCaptureAt = 19;
-
-// A sensor worn on one BVH joint: the reference pose, a move into the clip, the clip; mounted with
-// orientation `mount` (sensor in the joint frame).
-class WornSensor final : public Motion {
- public:
-  WornSensor(const BvhMotion& clip, const Quat& q_ref, const Quat& mount) : clip_(clip), ref_(q_ref), mount_(mount) {
-    const Quat q1 = clip.At(0).q_WS;
-    r_ = ToRotationVector(Conj(q_ref) * (Dot(q_ref, q1) < 0 ? -1.0 * q1 : q1));
-  }
-  MotionState At(double t) const override {
-    MotionState j;
-    if (t < kHold) {
-      j = {ref_, {}, {}, clip_.At(0).p_W};
-    } else if (t < kHold + kTransition) {
-      const double u = (t - kHold) / kTransition;
-      // The wearer also speeds up from rest to the clip's initial velocity, smoothly (raised-cosine
-      // speed profile: no acceleration at either end, peak pi/2 times the mean).
-      const double a = 0.5 * M_PI / kTransition * std::sin(M_PI * u);
-      j = {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / kTransition) * r_, a * clip_.InitialVelocity(),
-           clip_.At(0).p_W};
-    } else {
-      j = clip_.At(t - kHold - kTransition);
-    }
-    return {Normalized(j.q_WS * mount_), RotateInverse(mount_, j.w_S), std::getenv("MOCAP_BENCH_NOACC") ? Vec3{} : j.a_W, j.p_W};
-  }
-  double duration() const override { return kHold + kTransition + clip_.duration(); }
-  Quat Joint(double t) const { return At(t).q_WS * Conj(mount_); }
-
- private:
-  const BvhMotion& clip_;
-  Quat ref_, mount_;
-  Vec3 r_;
-};
 
 struct ClipResult {
   std::string name;
@@ -102,29 +70,17 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   const BvhClip clip = ParseBvh(io::ReadFile(path));
   ClipResult res;
   res.name = path.substr(path.rfind('/') + 1);
-  const auto pose0 = ForwardKinematics(clip, 1);
-  // Body dimensions measured from the clip's skeleton (frame 1).
-  BodyDimensions dims = BodyDimensions::FromHeight(1.75);
-  std::array<int, kSegments> joint{}, out{};
-  for (int i = 0; i < kSegments; ++i) {
-    const Segment s = static_cast<Segment>(i);
-    joint[i] = clip.Find(CmuJointForSegment(s));
-    out[i] = clip.Find(CmuOutboardJoint(s));
-    if (joint[i] < 0 || out[i] < 0) throw std::runtime_error(path + ": not a CMU skeleton (no " + CmuJointForSegment(s) + ")");
-    dims.length[i] = Norm(pose0[out[i]].p_W - pose0[joint[i]].p_W);
+  // Body dimensions, segment frames and sensor points measured from the clip's skeleton (frame 1).
+  CmuFit fit;
+  try {
+    fit = FitCmuSkeleton(clip, 1);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(path + ": " + e.what());
   }
-  dims.hip_half_width = 0.5 * Norm(pose0[joint[9]].p_W - pose0[joint[12]].p_W);
-  dims.shoulder_half_width = 0.5 * Norm(pose0[joint[3]].p_W - pose0[joint[6]].p_W);
-  dims.foot_drop = 0.3 * dims.length[11];
+  const BodyDimensions& dims = fit.dims;
   const BodyModel body(dims);
-  // A_s: our segment frame -> the joint frame, so that q_true = q_WJ A_s and the reference pose
-  // (q_true = I) is q_WJ = A_s^-1. The bone of the segment in the joint frame, from frame 1.
-  std::array<Quat, kSegments> A;
-  for (int i = 0; i < kSegments; ++i) {
-    const Vec3 bone_W = pose0[out[i]].p_W - pose0[joint[i]].p_W;
-    const Vec3 bone_J = Normalized(RotateInverse(pose0[joint[i]].q_WJ, bone_W));
-    A[i] = FromTwoVectors(Normalized(body.Bone(static_cast<Segment>(i))), bone_J);
-  }
+  const auto& joint = fit.joint;
+  const auto& A = fit.A;  // q_true = q_WJ A_s; the reference pose is q_WJ = A_s^-1
   std::vector<int> worn;
   for (int i = 0; i < kSegments; ++i) {
     const Segment s = static_cast<Segment>(i);
@@ -132,18 +88,19 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       worn.push_back(i);
   }
   std::vector<std::unique_ptr<BvhMotion>> clips;
-  std::vector<std::unique_ptr<WornSensor>> motions;
+  std::vector<std::unique_ptr<MountedMotion>> motions;  // a sensor worn on one BVH joint, mounted
   std::vector<std::unique_ptr<MargSimulator>> sims;
   std::vector<Calibration> cals;
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n01(0, 1);
   for (int i : worn) {
     const Segment s = static_cast<Segment>(i);
-    // The sensor at mid-segment.
-    const Vec3 mid_J = 0.5 * RotateInverse(pose0[joint[i]].q_WJ, pose0[out[i]].p_W - pose0[joint[i]].p_W);
-    clips.push_back(std::make_unique<BvhMotion>(clip, joint[i], mid_J));
+    clips.push_back(std::make_unique<BvhMotion>(clip, joint[i], fit.mid_J[i]));  // the sensor at mid-segment
     const Quat mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
-    motions.push_back(std::make_unique<WornSensor>(*clips.back(), Conj(A[i]), mount));
+    // 20 s in the reference pose, the move into the clip's first frame, the clip.
+    motions.push_back(std::make_unique<MountedMotion>(
+        std::make_unique<WornJoint>(*clips.back(), Conj(A[i]), kHold, kTransition, clips.back()->InitialVelocity()),
+        mount));
     SimulatorConfig cfg;
     cfg.errors = std::getenv("MOCAP_BENCH_IDEAL") ? ErrorModel::Ideal() : ErrorModel::LowCostMems(seed * 100 + i);
     cfg.errors.gyro.bias_walk = 0.002 * M_PI / 180;
@@ -185,7 +142,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     const PostureOut p = tracker.Posture(utime, {0, 0, 0});
     SegmentArray q_true;
     for (int i = 0; i < kSegments; ++i) q_true[i] = Quat::Identity();
-    for (size_t w = 0; w < worn.size(); ++w) q_true[worn[w]] = motions[w]->Joint(t) * A[worn[w]];
+    for (size_t w = 0; w < worn.size(); ++w) q_true[worn[w]] = motions[w]->frame().At(t).q_WS * A[worn[w]];
     // Untracked segments follow the model's rule in both (the comparison is of what is tracked).
     if (arm_only) {
       for (int i = 0; i < kSegments; ++i)

@@ -6,7 +6,6 @@
 #include <sched.h>
 #include <signal.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -111,23 +110,6 @@ bool Isolate(std::string* why) {
     return false;
   }
   return true;
-}
-
-// Runs a program with our stdout/stderr (its progress bar shows). Returns its exit code.
-int RunVisible(const std::vector<std::string>& argv) {
-  std::fflush(stdout);
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> a;
-    for (auto& x : argv) a.push_back(const_cast<char*>(x.c_str()));
-    a.push_back(nullptr);
-    execvp(a[0], a.data());
-    std::fprintf(stderr, "cannot run %s: %s\n", a[0], std::strerror(errno));
-    _exit(127);
-  }
-  int st = 0;
-  waitpid(pid, &st, 0);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
 }
 
 double Percentile(std::vector<double> v, double q) {
@@ -346,7 +328,6 @@ int main(int argc, char** argv) {
   for (const auto& w : ws) score[w.name].name = w.name, score[w.name].gait = w.gait;
   std::map<std::string, const DemoWearer*> by_name;
   for (const auto& w : ws) by_name[w.name] = &w;
-  bool damaged = false;
   try {
     lcm::LogFile log(log_path, "r");
     if (!log.good()) throw std::runtime_error("cannot read " + log_path);
@@ -385,12 +366,10 @@ int main(int argc, char** argv) {
         }
       }
     }
-    damaged = log.good() && false;
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
     return 1;
   }
-  (void)damaged;
   for (const auto& [name, r] : fusion_rx)
     if (score.count(name)) score[name].received = r.first, score[name].lost = r.second;
   int64_t n_pub = 0, n_recv = 0, n_gaps = 0;
@@ -420,10 +399,10 @@ int main(int argc, char** argv) {
     const std::string at = std::to_string(std::max(1.0, startup + duration - 3 - 1));
     // The video: the whole site from above (every wearer stays in view); the picture: behind the
     // first wearer, close enough to see the posture; the map: the last frame from above.
-    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--mp4", out + "/demo.mp4", "--view", "map"});
-    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo.png", "--png-at", at,
+    rc_render |= ops::RunForeground({bin_dir + "/mocap-render", "-i", log_path, "--mp4", out + "/demo.mp4", "--view", "map"});
+    rc_render |= ops::RunForeground({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo.png", "--png-at", at,
                              "--view", "follow"});
-    rc_render |= RunVisible({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo_map.png", "--view", "map"});
+    rc_render |= ops::RunForeground({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo_map.png", "--view", "map"});
   }
 
   std::ostringstream js;

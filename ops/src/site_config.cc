@@ -30,15 +30,11 @@ WearerConfig& WearerOf(SiteConfig* site, const std::string& name, const std::str
 SensorConfig& SensorOf(WearerConfig* w, const std::string& segment, const std::string& where) {
   const auto seg = SegmentFromName(segment);
   if (!seg) Bad(where, "unknown segment '" + segment + "'");
-  for (auto& s : w->sensors)
-    if (s.segment == segment) return s;
-  w->sensors.push_back({segment, {}});
-  std::sort(w->sensors.begin(), w->sensors.end(), [](const SensorConfig& a, const SensorConfig& b) {
-    return static_cast<int>(*SegmentFromName(a.segment)) < static_cast<int>(*SegmentFromName(b.segment));
-  });
-  for (auto& s : w->sensors)
-    if (s.segment == segment) return s;
-  throw std::logic_error("unreachable");
+  // Kept in segment order.
+  auto it = std::find_if(w->sensors.begin(), w->sensors.end(),
+                         [&](const SensorConfig& s) { return *SegmentFromName(s.segment) >= *seg; });
+  if (it != w->sensors.end() && it->segment == segment) return *it;
+  return *w->sensors.insert(it, {segment, {}});
 }
 
 std::string Join(const std::string& dir, const std::string& file) {
@@ -63,7 +59,7 @@ SiteConfig ParseSiteConfig(const std::string& text, const std::string& file) {
     const std::string& v = kv.value;
     const std::string w = kv.where + ": " + k;  // "FILE:LINE: KEY"
     if (k == "site.name") site.name = v;
-    else if (k == "site.origin") site.origin = v, site.origin_where = {k, v, w};
+    else if (k == "site.origin") site.origin = v, site.origin_where = w;
     else if (k == "site.declination") {
       site.declination_deg = ParseDouble(v, w);
       if (!(std::abs(site.declination_deg) <= 90)) Bad(w, "want -90..90 deg");
@@ -185,7 +181,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     p.name = w.name + "/positiond";
     p.argv = {bin("mocap-positiond"), "--lcm-url", url, "--wearer", w.name, "--source", w.positioning_source};
     if (!site.channel_prefix.empty()) add_set(&p, "channel_prefix", site.channel_prefix, "");
-    if (!site.origin.empty()) add_set(&p, "site.origin", site.origin, site.origin_where.where);
+    if (!site.origin.empty()) add_set(&p, "site.origin", site.origin, site.origin_where);
     if (w.positioning_source == "sim" && !w.sim_sets.empty()) {
       add_set(&p, "sim.path", "wearer", "");
       add_sim(&p, w);

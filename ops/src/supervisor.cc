@@ -46,6 +46,16 @@ std::string Stamp() {
   std::snprintf(b, sizeof b, "%02d:%02d:%02d.%03ld", t.tm_hour, t.tm_min, t.tm_sec, ts.tv_nsec / 1000000);
   return b;
 }
+// In a forked child: run argv (searched in PATH), or say why not and exit 127.
+[[noreturn]] void ExecOrExit(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  execvp(argv[0], argv.data());
+  std::fprintf(stderr, "cannot run %s: %s\n", argv[0], std::strerror(errno));
+  _exit(127);
+}
+int ExitCode(int status) { return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status); }
 std::string FileName(const std::string& name) {
   std::string s = name;
   for (char& c : s)
@@ -134,12 +144,7 @@ void Supervisor::Start(Proc& p, double now) {
     signal(SIGTERM, SIG_DFL);
     signal(SIGPIPE, SIG_DFL);
     prctl(PR_SET_PDEATHSIG, SIGTERM);
-    std::vector<char*> argv;
-    for (auto& a : p.spec.argv) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execvp(argv[0], argv.data());
-    std::fprintf(stderr, "cannot run %s: %s\n", argv[0], std::strerror(errno));
-    _exit(127);
+    ExecOrExit(p.spec.argv);
   }
   close(fds[1]);
   fcntl(fds[0], F_SETFL, O_NONBLOCK);
@@ -169,33 +174,34 @@ void Supervisor::Pump(int timeout_ms) {
     return;
   }
   if (poll(fds.data(), fds.size(), timeout_ms) <= 0) return;
-  for (size_t i = 0; i < fds.size(); ++i) {
-    if (!(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
-    Proc& p = *who[i];
-    char b[4096];
-    while (true) {
-      const ssize_t n = read(p.fd, b, sizeof b);
-      if (n > 0) {
-        p.buf.append(b, static_cast<size_t>(n));
-        size_t nl;
-        while ((nl = p.buf.find('\n')) != std::string::npos) {
-          Line(p, p.buf.substr(0, nl));
-          p.buf.erase(0, nl + 1);
-        }
-        if (p.buf.size() > 65536) {  // a process that never ends its line
-          Line(p, p.buf);
-          p.buf.clear();
-        }
-        continue;
+  for (size_t i = 0; i < fds.size(); ++i)
+    if (fds[i].revents & (POLLIN | POLLHUP | POLLERR)) Drain(*who[i]);
+}
+
+void Supervisor::Drain(Proc& p) {
+  char b[4096];
+  while (p.fd >= 0) {
+    const ssize_t n = read(p.fd, b, sizeof b);
+    if (n > 0) {
+      p.buf.append(b, static_cast<size_t>(n));
+      size_t nl;
+      while ((nl = p.buf.find('\n')) != std::string::npos) {
+        Line(p, p.buf.substr(0, nl));
+        p.buf.erase(0, nl + 1);
       }
-      if (n == 0) {  // all writers gone
-        if (!p.buf.empty()) Line(p, p.buf);
+      if (p.buf.size() > 65536) {  // a process that never ends its line
+        Line(p, p.buf);
         p.buf.clear();
-        close(p.fd);
-        p.fd = -1;
       }
-      break;
+      continue;
     }
+    if (n == 0) {  // all writers gone
+      if (!p.buf.empty()) Line(p, p.buf);
+      p.buf.clear();
+      close(p.fd);
+      p.fd = -1;
+    }
+    break;  // n < 0: nothing more for now (non-blocking)
   }
 }
 
@@ -208,21 +214,10 @@ void Supervisor::Reap(double now) {
     for (auto* q : procs_)
       if (q->pid == pid) p = q;
     if (!p) continue;
-    // The rest of its output first.
+    // The rest of its output first (blocking: the pipe ends when it and its children are gone).
     if (p->fd >= 0) {
       fcntl(p->fd, F_SETFL, 0);
-      char b[4096];
-      ssize_t n;
-      while ((n = read(p->fd, b, sizeof b)) > 0) p->buf.append(b, static_cast<size_t>(n));
-      size_t nl;
-      while ((nl = p->buf.find('\n')) != std::string::npos) {
-        Line(*p, p->buf.substr(0, nl));
-        p->buf.erase(0, nl + 1);
-      }
-      if (!p->buf.empty()) Line(*p, p->buf);
-      p->buf.clear();
-      close(p->fd);
-      p->fd = -1;
+      Drain(*p);
     }
     p->pid = -1;
     const double ran = now - p->started;
@@ -271,7 +266,6 @@ std::vector<ProcessStatus> Supervisor::status() const {
     s.name = p->spec.name;
     s.pid = p->pid;
     s.state = p->state;
-    s.starts = p->starts;
     s.restarts = p->restarts;
     s.uptime_s = p->pid > 0 ? now - p->started : 0;
     s.last_exit = p->last_exit;
@@ -379,12 +373,7 @@ int RunCapture(const std::vector<std::string>& argv, std::string* out, double ti
   if (pid == 0) {
     dup2(fds[1], 1);
     dup2(fds[1], 2);
-    std::vector<char*> a;
-    for (auto& x : argv) a.push_back(const_cast<char*>(x.c_str()));
-    a.push_back(nullptr);
-    execvp(a[0], a.data());
-    std::fprintf(stderr, "cannot run %s: %s\n", a[0], std::strerror(errno));
-    _exit(127);
+    ExecOrExit(argv);
   }
   close(fds[1]);
   const int64_t end = MonoUs() + static_cast<int64_t>(timeout_s * 1e6);
@@ -404,7 +393,17 @@ int RunCapture(const std::vector<std::string>& argv, std::string* out, double ti
   close(fds[0]);
   int st = 0;
   waitpid(pid, &st, 0);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  return ExitCode(st);
+}
+
+int RunForeground(const std::vector<std::string>& argv) {
+  std::fflush(stdout);
+  const pid_t pid = fork();
+  if (pid < 0) return 127;
+  if (pid == 0) ExecOrExit(argv);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return ExitCode(st);
 }
 
 std::string CheckPlan(const std::vector<ProcessSpec>& plan) {

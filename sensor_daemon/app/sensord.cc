@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -119,6 +120,18 @@ void Config::Set(const std::string& key, const std::string& v, const std::string
   }
 }
 
+namespace {
+// sim.mount other than random: identity or 'w x y z' (normalised); nullopt when neither.
+std::optional<Quat> ParseMount(const std::string& v) {
+  if (v == "identity") return Quat::Identity();
+  std::istringstream in(v);
+  Quat q;
+  std::string extra;
+  if (!(in >> q.w >> q.x >> q.y >> q.z) || (in >> extra) || !(Norm(q) > 0.1)) return std::nullopt;
+  return Normalized(q);
+}
+}  // namespace
+
 void Config::Validate() const {
   auto bad = [](const std::string& key, const std::string& why) { throw std::invalid_argument(key + ": " + why); };
   if (!channels::IsValidWearerName(wearer)) bad("wearer", "'" + wearer + "' is not [A-Za-z0-9_-]{1,32}");
@@ -134,13 +147,8 @@ void Config::Validate() const {
       sim_motion != "wearer")
     bad("sim.motion", "'" + sim_motion + "' is not static, tilt_table, calibration, bvh or wearer");
   sim_wearer.Validate();
-  if (sim_mount != "random" && sim_mount != "identity") {
-    std::istringstream in(sim_mount);
-    Quat q;
-    std::string extra;
-    if (!(in >> q.w >> q.x >> q.y >> q.z) || (in >> extra) || !(Norm(q) > 0.1))
-      bad("sim.mount", "'" + sim_mount + "' is not random, identity or 'w x y z'");
-  }
+  if (sim_mount != "random" && !ParseMount(sim_mount))
+    bad("sim.mount", "'" + sim_mount + "' is not random, identity or 'w x y z'");
   if (sim_errors != "lowcost" && sim_errors != "ideal") bad("sim.errors", "'" + sim_errors + "' is not lowcost or ideal");
   if (!(serial_reopen_max > 0)) bad("serial.reopen_max", "must be > 0");
   if (!io::IsSupportedBaud(serial_baud) || serial_baud < 9600) bad("serial.baud", std::to_string(serial_baud) + " is not a supported rate");
@@ -193,15 +201,13 @@ class SimSource final : public Source {
       const std::string file = c.sim_wearer.ClipFile(DataDir());
       const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(file));
       const sensor::SimulatedWearer wearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
-      Quat mount = Quat::Identity();
+      Quat mount;
       if (c.sim_mount == "random") {
         std::mt19937_64 rng(c.sim_seed * 31 + 7);
         std::normal_distribution<double> n01(0, 1);
         mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
-      } else if (c.sim_mount != "identity") {
-        std::istringstream in(c.sim_mount);
-        in >> mount.w >> mount.x >> mount.y >> mount.z;
-        mount = Normalized(mount);
+      } else {
+        mount = *ParseMount(c.sim_mount);  // validated
       }
       motion_ = wearer.SensorMotion(*SegmentFromName(c.segment), mount);
     } else {
@@ -234,23 +240,16 @@ class SimSource final : public Source {
   }
   bool Read(Acquired* out, bool* eof) override {
     *eof = false;
-    if (epoch_ > 0) {
-      const int64_t due = epoch_ + static_cast<int64_t>(std::llround((n_ + phase_) * 1e6 / rate_));
-      timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
-      while (clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
-      out->utime = due;  // the instant the sample is of
-      out->raw = sim_->Sample((due - epoch_) * 1e-6, rate_);
-      out->gap_before = false;
-      ++n_;
-      return true;
-    }
-    const int64_t due = start_mono_ + static_cast<int64_t>(std::llround(n_ * 1e6 / rate_));
+    // With an epoch: on the shared (realtime) clock, stamped with the sample's own instant;
+    // without: paced on the monotonic clock from the daemon's start, stamped when acquired.
+    const bool shared = epoch_ > 0;
+    const int64_t due = shared ? epoch_ + static_cast<int64_t>(std::llround((n_ + phase_) * 1e6 / rate_))
+                               : start_mono_ + static_cast<int64_t>(std::llround(n_ * 1e6 / rate_));
     timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    while (clock_nanosleep(shared ? CLOCK_REALTIME : CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
-    out->utime = NowUtime();
-    out->raw = sim_->Sample(n_ / rate_, rate_);
+    out->utime = shared ? due : NowUtime();
+    out->raw = sim_->Sample(shared ? (due - epoch_) * 1e-6 : n_ / rate_, rate_);
     out->gap_before = false;
     ++n_;
     return true;

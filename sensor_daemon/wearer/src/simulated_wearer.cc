@@ -41,49 +41,28 @@ Vec3 RootPosition(const BvhClip& clip, int frame) {
   return kUnit * Rotate(ClipToNed(), pos);
 }
 
-// A joint frame through the timeline: the reference pose, the move into the gait, the gait.
-class WornJoint final : public Motion {
- public:
-  WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity)
-      : gait_(std::move(gait)), ref_(q_ref), stand_(stand), transition_(transition), v0_(start_velocity) {
-    const Quat q1 = gait_.At(0).q_WS;
-    r_ = ToRotationVector(Conj(q_ref) * (Dot(q_ref, q1) < 0 ? -1.0 * q1 : q1));
-  }
-  MotionState At(double t) const override {
-    if (t < stand_) return {ref_, {}, {}, gait_.At(0).p_W};
-    if (t < stand_ + transition_) {
-      const double u = (t - stand_) / transition_;
-      // Raised-cosine speed profile from rest to the gait's speed: no acceleration at either end.
-      const double a = 0.5 * M_PI / transition_ * std::sin(M_PI * u);
-      return {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / transition_) * r_, a * v0_, gait_.At(0).p_W};
-    }
-    return gait_.At(t - stand_ - transition_);
-  }
-  double duration() const override { return stand_ + transition_ + gait_.duration(); }
-
- private:
-  BvhMotion gait_;
-  Quat ref_;
-  double stand_, transition_;
-  Vec3 v0_, r_;
-};
-
-// A sensor mounted on a frame: q_WS = q_WF * mount.
-class Mounted final : public Motion {
- public:
-  Mounted(std::unique_ptr<Motion> frame, const Quat& mount) : frame_(std::move(frame)), mount_(mount) {}
-  MotionState At(double t) const override {
-    const MotionState f = frame_->At(t);
-    return {Normalized(f.q_WS * mount_), RotateInverse(mount_, f.w_S), f.a_W, f.p_W};
-  }
-  double duration() const override { return frame_->duration(); }
-
- private:
-  std::unique_ptr<Motion> frame_;
-  Quat mount_;
-};
-
 }  // namespace
+
+WornJoint::WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity)
+    : gait_(std::move(gait)), ref_(q_ref), stand_(stand), transition_(transition), v0_(start_velocity) {
+  const Quat q1 = gait_.At(0).q_WS;
+  r_ = ToRotationVector(Conj(q_ref) * (Dot(q_ref, q1) < 0 ? -1.0 * q1 : q1));
+}
+
+MotionState WornJoint::At(double t) const {
+  if (t < stand_) return {ref_, {}, {}, gait_.At(0).p_W};
+  if (t < stand_ + transition_) {
+    const double u = (t - stand_) / transition_;
+    const double a = 0.5 * M_PI / transition_ * std::sin(M_PI * u);
+    return {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / transition_) * r_, a * v0_, gait_.At(0).p_W};
+  }
+  return gait_.At(t - stand_ - transition_);
+}
+
+MotionState MountedMotion::At(double t) const {
+  const MotionState f = frame_->At(t);
+  return {Normalized(f.q_WS * mount_), RotateInverse(mount_, f.w_S), f.a_W, f.p_W};
+}
 
 CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
   if (frame < 0 || frame >= static_cast<int>(clip.frames.size())) throw std::runtime_error("FitCmuSkeleton: no such frame");
@@ -158,7 +137,7 @@ void WearerScript::Validate() const {
   if (!std::isfinite(turn_radius) || (turn_radius != 0 && std::abs(turn_radius) < 1)) bad("turn_radius", "want 0 (straight) or |r| >= 1 m");
   if (!(stand_s >= 0 && stand_s < 1e6)) bad("stand", "want >= 0 s");
   if (!(transition_s >= 0.2 && transition_s < 1e3)) bad("transition", "want 0.2..1000 s");
-  if (!(gait_s >= 1 && gait_s <= 86400)) bad("gait", "want 1..86400 s");
+  if (!(gait_s >= 1 && gait_s <= 86400)) bad("gait_seconds", "want 1..86400 s");
 }
 
 SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script, double cycle_min_s, double cycle_max_s)
@@ -249,6 +228,16 @@ double SimulatedWearer::TransitionDistance(double t) const {
   return 0.5 * speed_ * script_.transition_s * (u - std::sin(M_PI * u) / M_PI);
 }
 
+int SimulatedWearer::GaitFrame(double t, double* w) const {
+  // As BvhMotion plays it: forwards, then backwards after the end.
+  const double dur = gait_.duration();
+  double tau = std::fmod(t - gait_start(), 2 * dur);
+  if (tau > dur) tau = 2 * dur - tau;
+  const size_t f = std::min(static_cast<size_t>(tau / gait_.frame_time), gait_.frames.size() - 2);
+  *w = std::clamp(tau / gait_.frame_time - static_cast<double>(f), 0.0, 1.0);
+  return static_cast<int>(f);
+}
+
 Quat SimulatedWearer::ReferenceJoint(int segment) const {
   return FromAxisAngle({0, 0, 1}, script_.heading) * Conj(fit_.A[segment]);
 }
@@ -273,7 +262,7 @@ std::unique_ptr<Motion> SimulatedWearer::JointMotion(int joint, Vec3 point_J) co
 
 std::unique_ptr<Motion> SimulatedWearer::SensorMotion(Segment s, const Quat& mount) const {
   const int i = static_cast<int>(s);
-  return std::make_unique<Mounted>(JointMotion(fit_.joint[i], fit_.mid_J[i]), Normalized(fit_.A[i] * mount));
+  return std::make_unique<MountedMotion>(JointMotion(fit_.joint[i], fit_.mid_J[i]), Normalized(fit_.A[i] * mount));
 }
 
 fusion::SegmentArray SimulatedWearer::Truth(double t) const {
@@ -292,14 +281,9 @@ fusion::SegmentArray SimulatedWearer::Truth(double t) const {
     }
     return out;
   }
-  // As BvhMotion plays it: forwards, then backwards after the end.
-  const double dur = gait_.duration();
-  double tau = std::fmod(t - gait_start(), 2 * dur);
-  if (tau > dur) tau = 2 * dur - tau;
-  const size_t n = gait_.frames.size();
-  const size_t f = std::min(static_cast<size_t>(tau / gait_.frame_time), n - 2);
-  const double w = std::clamp(tau / gait_.frame_time - static_cast<double>(f), 0.0, 1.0);
-  const auto a = ForwardKinematics(gait_, static_cast<int>(f)), b = ForwardKinematics(gait_, static_cast<int>(f + 1));
+  double w;
+  const int f = GaitFrame(t, &w);
+  const auto a = ForwardKinematics(gait_, f), b = ForwardKinematics(gait_, f + 1);
   for (int i = 0; i < kNumSegments; ++i) {
     const Quat qa = a[fit_.joint[i]].q_WJ;
     Quat qb = b[fit_.joint[i]].q_WJ;
@@ -316,13 +300,9 @@ Vec3 SimulatedWearer::Root(double t) const {
     const Vec3 h = PathPoint(TransitionDistance(t), 0);
     return {h.x, h.y, root0_.z};
   }
-  const double dur = gait_.duration();
-  double tau = std::fmod(t - gait_start(), 2 * dur);
-  if (tau > dur) tau = 2 * dur - tau;
-  const size_t n = gait_.frames.size();
-  const size_t f = std::min(static_cast<size_t>(tau / gait_.frame_time), n - 2);
-  const double w = std::clamp(tau / gait_.frame_time - static_cast<double>(f), 0.0, 1.0);
-  const Vec3 a = RootPosition(gait_, static_cast<int>(f)), b = RootPosition(gait_, static_cast<int>(f + 1));
+  double w;
+  const int f = GaitFrame(t, &w);
+  const Vec3 a = RootPosition(gait_, f), b = RootPosition(gait_, f + 1);
   return (1 - w) * a + w * b;
 }
 
@@ -367,11 +347,9 @@ void WearerSimSpec::Validate() const {
   if (gait.empty()) throw std::invalid_argument("sim.gait: want walk, run or a BVH file");
   if (epoch_utime < 0) throw std::invalid_argument("sim.epoch: want microseconds since the Unix epoch, or 0");
   try {
-    script.Validate();
+    script.Validate();  // names the field as its sim.* key without the prefix
   } catch (const std::invalid_argument& e) {
-    const std::string m = e.what();
-    const std::string k = m.substr(0, m.find(':'));
-    throw std::invalid_argument("sim." + (k == "gait" ? std::string("gait_seconds") : k) + m.substr(m.find(':')));
+    throw std::invalid_argument(std::string("sim.") + e.what());
   }
 }
 

@@ -48,7 +48,7 @@ struct SiteConfig {
   std::string file;
   std::string name = "site";
   std::string origin;        // '' = each positioning daemon's own default
-  Setting origin_where;
+  std::string origin_where;  // "FILE:LINE: site.origin"
   double declination_deg = 0;
   bool declination_set = false;
   std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";

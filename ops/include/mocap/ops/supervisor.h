@@ -33,7 +33,7 @@ struct ProcessStatus {
   std::string name;
   pid_t pid = -1;
   std::string state;      // running | backoff | done | failed | stopped
-  int starts = 0, restarts = 0;
+  int restarts = 0;
   double uptime_s = 0;
   std::string last_exit;  // "exit 0", "signal 9", ...
   int last_code = -1;     // exit code of the last run (-1: killed by a signal or never ended)
@@ -54,6 +54,7 @@ class Supervisor {
   void Start(Proc& p, double now);
   void Reap(double now);
   void Pump(int timeout_ms);
+  void Drain(Proc& p);  // everything readable now; closes the pipe at its end
   void Line(Proc& p, const std::string& line);
   void Event(const std::string& msg);
   void StopAll();
@@ -69,6 +70,10 @@ class Supervisor {
 /// Runs argv to the end (at most timeout_s, then SIGKILL), stdout+stderr into *out. Returns the
 /// exit code, 128+signal when killed, 127 when it cannot be run.
 int RunCapture(const std::vector<std::string>& argv, std::string* out, double timeout_s = 30);
+
+/// Runs argv to the end with our stdout and stderr (its progress shows). Returns the exit code,
+/// 128+signal when killed, 127 when it cannot be run.
+int RunForeground(const std::vector<std::string>& argv);
 
 /// Checks every mocap daemon of the plan with its own --dump-config (the daemons validate their
 /// keys). Returns "" or the errors, each naming the process, the daemon's message and the site

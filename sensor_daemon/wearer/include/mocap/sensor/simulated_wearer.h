@@ -47,6 +47,35 @@ struct GaitCycle {
 /// Throws std::invalid_argument when the clip is shorter than min_s + 2 frames.
 GaitCycle FindGaitCycle(const BvhClip& clip, double min_s, double max_s);
 
+/// A joint frame (and a point on it) through a wearer's timeline: `stand` s in the reference pose
+/// q_ref, `transition` s turning at a constant rate into the gait's first frame while speeding up
+/// from rest to `start_velocity` (raised cosine: no acceleration at either end), then the gait.
+class WornJoint final : public Motion {
+ public:
+  WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity);
+  MotionState At(double t) const override;
+  double duration() const override { return stand_ + transition_ + gait_.duration(); }
+
+ private:
+  BvhMotion gait_;
+  Quat ref_;
+  double stand_, transition_;
+  Vec3 v0_, r_;
+};
+
+/// A sensor mounted on a moving frame: q_WS = q_WF * mount (rates in the sensor frame).
+class MountedMotion final : public Motion {
+ public:
+  MountedMotion(std::unique_ptr<Motion> frame, const Quat& mount) : frame_(std::move(frame)), mount_(mount) {}
+  MotionState At(double t) const override;
+  double duration() const override { return frame_->duration(); }
+  const Motion& frame() const { return *frame_; }
+
+ private:
+  std::unique_ptr<Motion> frame_;
+  Quat mount_;
+};
+
 struct WearerScript {
   Vec3 start_W;               // where the wearer stands: the ground below the hips, NED site frame, m
   double heading = 0;         // facing direction at the start (and of the path), rad from north
@@ -54,7 +83,7 @@ struct WearerScript {
   double stand_s = 5;         // s in the reference pose
   double transition_s = 2;    // s moving into the gait
   double gait_s = 120;        // s of gait synthesised
-  /// Throws std::invalid_argument naming the field.
+  /// Throws std::invalid_argument naming the field as its sim.* key (start, ..., gait_seconds).
   void Validate() const;
 };
 
@@ -86,6 +115,7 @@ class SimulatedWearer {
 
  private:
   Quat ReferenceJoint(int segment) const;
+  int GaitFrame(double t, double* w) const;  // gait frame f and weight w of f + 1 at t (t >= gait_start)
   Vec3 PathPoint(double s, double lateral) const;
   double PathHeading(double s) const;
   double TransitionDistance(double t) const;  // distance along the path at t in the transition
