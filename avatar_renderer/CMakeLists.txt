@@ -1,4 +1,4 @@
 # mocap::render: drawing (to cv::Mat), no I/O. The avatar compositor joins it later.
 mocap_library(render SOURCES src/plot.cc src/camera.cc src/scene.cc DEPS mocap_opencv mocap::common)
 
-mocap_executable(mocap-render SOURCES app/mocap_render.cc DEPS mocap::render mocap::lcmtypes mocap::common)
+mocap_executable(mocap-render SOURCES app/mocap_render.cc DEPS mocap::render mocap::lcmtypes mocap::common mocap::io)

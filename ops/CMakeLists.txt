@@ -19,3 +19,9 @@ foreach(unit mocap-sensord@ mocap-positiond@ mocap-fusiond@ mocap-launch@)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/systemd/${unit}.service DESTINATION ${MOCAP_SYSTEMD_UNIT_DIR})
 endforeach()
 install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mocap/examples)
+
+# Offline replay: the fusion node and the sensor daemon's calibrator, driven by a log's clock.
+add_library(mocap_replay STATIC src/replay.cc src/sim_session.cc)
+target_link_libraries(mocap_replay PUBLIC mocap::ops mocap_fusiond_lib mocap_sensord_lib mocap::io mocap::lcmtypes)
+mocap_warnings(mocap_replay)
+mocap_executable(mocap-replay SOURCES app/mocap_replay.cc DEPS mocap_replay mocap_supervisor mocap::io)

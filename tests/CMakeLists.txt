@@ -92,3 +92,7 @@ mocap_warnings(mocap_demo_e2e_tests)
 add_dependencies(mocap_demo_e2e_tests mocap-demo mocap-sensord mocap-positiond mocap-fusiond mocap-render)
 add_test(NAME MocapDemo.EndToEndInPrivateNamespace COMMAND mocap_demo_e2e_tests)
 set_tests_properties(MocapDemo.EndToEndInPrivateNamespace PROPERTIES TIMEOUT 240)
+
+mocap_test(mocap_replay_tests SOURCES ops/replay_test.cc DEPS mocap_replay mocap_supervisor)
+target_compile_definitions(mocap_replay_tests PRIVATE MOCAP_REPLAY_BIN="$<TARGET_FILE:mocap-replay>")
+add_dependencies(mocap_replay_tests mocap-replay mocap-render)

@@ -2,6 +2,7 @@
 // fast as it can, with a progress bar) or live (-l), into PNG snapshots and/or an MP4 at 25 fps.
 // Thin shell: the drawing is mocap::render (camera.h, scene.h).
 #include <signal.h>
+#include <sys/stat.h>
 
 #include <lcm/lcm-cpp.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -14,12 +15,14 @@
 #include <ctime>
 #include <deque>
 #include <map>
+#include <memory>
 #include <string>
-#include <sys/stat.h>
 #include <vector>
 
+#include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/flags.h"
+#include "mocap/io/lcm_log.h"
 #include "mocap/render/camera.h"
 #include "mocap/render/scene.h"
 #include "mocap/root_fix_t.hpp"
@@ -77,7 +80,7 @@ class Renderer {
     const std::string wearer = rest.substr(0, slash), kind = rest.substr(slash + 1);
     if (kind == "POSTURE") {
       body_posture_t p{};
-      if (p.decode(data, 0, len) < 0) {
+      if (!DecodeLcm(&p, data, len)) {
         ++bad_messages;
         return;
       }
@@ -92,14 +95,14 @@ class Renderer {
       }
     } else if (kind.size() > 7 && kind.compare(kind.size() - 7, 7, "/HEALTH") == 0) {  // <segment>/HEALTH
       sensor_health_t h{};
-      if (h.decode(data, 0, len) < 0) {
+      if (!DecodeLcm(&h, data, len)) {
         ++bad_messages;
         return;
       }
       Get(wearer).sensor_state[kind.substr(0, kind.size() - 7)] = {h.state, utime};
     } else if (kind == "FIX") {
       root_fix_t f{};
-      if (f.decode(data, 0, len) < 0) {
+      if (!DecodeLcm(&f, data, len)) {
         ++bad_messages;
         return;
       }
@@ -326,33 +329,32 @@ int main(int argc, char** argv) {
   signal(SIGINT, OnSignal);
   signal(SIGTERM, OnSignal);
   if (!input.empty()) {
-    lcm::LogFile log(input, "r");
-    if (!log.good()) {
-      std::fprintf(stderr, "mocap-render: cannot read %s\n", input.c_str());
+    std::unique_ptr<io::LcmLogReader> log;
+    try {
+      log = std::make_unique<io::LcmLogReader>(input);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "mocap-render: %s\n", e.what());
       return 1;
     }
-    struct stat st{};
-    stat(input.c_str(), &st);
-    const double total = st.st_size > 0 ? static_cast<double>(st.st_size) : 1;
-    FILE* fp = log.getFilePtr();
+    const double total = log->size() > 0 ? static_cast<double>(log->size()) : 1;
     auto last_progress = std::chrono::steady_clock::now();
-    while (!g_stop) {
-      const lcm::LogEvent* ev = log.readNextEvent();
-      if (!ev) break;
-      if (ev->channel.find("/POSTURE") != std::string::npos && first == 0) {
-        first = ev->timestamp;
+    io::LogEvent ev;
+    while (!g_stop && log->Next(&ev)) {
+      if (ev.channel.find("/POSTURE") != std::string::npos && first == 0) {
+        first = ev.timestamp;
         next_frame = first;
       }
-      while (first != 0 && ev->timestamp >= next_frame + frame_us) {
+      while (first != 0 && ev.timestamp >= next_frame + frame_us) {
         next_frame += frame_us;
         emit(next_frame);
       }
-      r.OnEvent(ev->channel, ev->data, ev->datalen, ev->timestamp);
+      r.OnEvent(ev.channel, ev.data.data(), static_cast<int>(ev.data.size()), ev.timestamp);
       if (std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(200)) {
-        Progress(static_cast<double>(ftell(fp)) / total, frames);
+        Progress(static_cast<double>(log->offset()) / total, frames);
         last_progress = std::chrono::steady_clock::now();
       }
     }
+    if (log->damaged()) std::fprintf(stderr, "\nmocap-render: %s; rendered up to it\n", log->damage().c_str());
     if (first != 0) emit(next_frame + frame_us);
     Progress(1, frames);
     std::fprintf(stderr, "\n");

@@ -100,7 +100,7 @@ std::vector<std::string> FlagParser::Parse(int argc, const char* const* argv) co
 
 std::string FlagParser::Help() const {
   std::ostringstream o;
-  o << "Usage: " << program_ << " [options]\n" << summary_ << "\n\nOptions:\n";
+  o << "Usage: " << (usage_.empty() ? program_ + " [options]" : usage_) << "\n" << summary_ << "\n\nOptions:\n";
   for (const auto& f : flags_) {
     std::string left = "  ";
     left += f.short_name ? std::string("-") + f.short_name + ", " : "    ";

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_ack_t.hpp"
 #include "mocap/command_t.hpp"
@@ -157,9 +158,35 @@ FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeCl
   lcm_.subscribe(channels::EscapeForRegex(cfg_.channel_prefix) + "MOCAP/[^/]+/FIX", &FusionNode::OnFix, this);
 }
 
+template <typename Msg>
+void FusionNode::Publish(const std::string& channel, const Msg& m) {
+  if (!sink_) {
+    lcm_.publish(channel, &m);
+    return;
+  }
+  const int n = m.getEncodedSize();
+  if (encode_buf_.size() < static_cast<size_t>(n)) encode_buf_.resize(static_cast<size_t>(n));
+  m.encode(encode_buf_.data(), 0, n);
+  sink_(channel, encode_buf_.data(), n);
+}
+
+void FusionNode::Deliver(const std::string& channel, const void* data, int size) {
+  lcm::ReceiveBuffer rb{const_cast<void*>(data), static_cast<uint32_t>(size), WallUtime()};
+  const std::string& pre = cfg_.channel_prefix;
+  if (channel.compare(0, pre.size() + 6, pre + "MOCAP/") != 0) return;
+  if (channel.size() > 5 && channel.compare(channel.size() - 5, 5, "/MARG") == 0) {
+    OnMarg(&rb, channel);
+  } else if (channel == channels::Command(pre)) {
+    OnCommand(&rb, channel);
+  } else if (channel.size() > 4 && channel.compare(channel.size() - 4, 4, "/FIX") == 0 &&
+             channel.find('/', pre.size() + 6) == channel.size() - 4) {
+    OnFix(&rb, channel);
+  }
+}
+
 void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string&) {
   root_fix_t f;
-  if (f.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) {
+  if (!DecodeLcm(&f, rb->data, static_cast<int>(rb->data_size))) {
     ++malformed_unknown_;
     return;
   }
@@ -220,7 +247,7 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   Wearer* w = Find(sc.wearer, serve_all);
   if (!w) return;  // not ours
   marg_sample_t m;
-  if (m.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0 || m.wearer != sc.wearer ||
+  if (!DecodeLcm(&m, rb->data, static_cast<int>(rb->data_size)) || m.wearer != sc.wearer ||
       m.segment != static_cast<int8_t>(sc.segment)) {
     w->tracker->CountMalformed();
     return;
@@ -259,7 +286,7 @@ bool FusionNode::FreshSet(const Wearer& w, int64_t now) const {
 
 void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
   command_t c;
-  if (c.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) {
+  if (!DecodeLcm(&c, rb->data, static_cast<int>(rb->data_size))) {
     ++malformed_unknown_;
     return;
   }
@@ -298,7 +325,7 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
       }
     }
     ack.utime = WallUtime();
-    lcm_.publish(channels::CommandAck(cfg_.channel_prefix), &ack);
+    Publish(channels::CommandAck(cfg_.channel_prefix), ack);
   }
 }
 
@@ -346,7 +373,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
     m.root_state = root_state;
     m.flags = 0;
     m.publish_utime = WallUtime();
-    lcm_.publish(channels::Posture(name, cfg_.channel_prefix), &m);
+    Publish(channels::Posture(name, cfg_.channel_prefix), m);
     if (p.newest_utime > 0) {
       const int64_t lat = m.publish_utime - p.newest_utime;
       w.latency_ms.push_back(1e-3f * static_cast<float>(lat));
@@ -393,7 +420,7 @@ void FusionNode::PublishHealth(int64_t now) {
     int8_t rs = 0;
     RootOf(w, now, sg, &rs);
     h.root_state = rs;
-    lcm_.publish(channels::WearerHealth(name, cfg_.channel_prefix), &h);
+    Publish(channels::WearerHealth(name, cfg_.channel_prefix), h);
     w.postures_in_period = 0;
     w.latency_ms.clear();
   }

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -60,6 +61,13 @@ class FusionNode {
   /// Publishes the postures and health due by the clock's time, without waiting or handling
   /// messages (offline drivers call it between the messages they deliver).
   void Advance();
+  /// Offline drivers: hands the node one message as LCM would have delivered it on `channel`
+  /// (MARG, FIX and CMD channels are handled, any other is ignored). Same checks as live.
+  void Deliver(const std::string& channel, const void* data, int size);
+  /// Where the node's messages go: LCM (default, an empty sink) or this function (offline
+  /// drivers), called with the channel and the encoded message.
+  using Sink = std::function<void(const std::string& channel, const void* data, int size)>;
+  void SetSink(Sink sink) { sink_ = std::move(sink); }
   /// The final health report (Run does it on exit).
   void Finish() { PublishHealth(WallUtime()); }
   /// Runs until `stop` is set or the configured duration has passed. Returns 0.
@@ -101,8 +109,12 @@ class FusionNode {
   void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);
   bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
+  template <typename Msg>
+  void Publish(const std::string& channel, const Msg& m);
 
   FusionConfig cfg_;
+  Sink sink_;
+  std::vector<uint8_t> encode_buf_;
   std::unique_ptr<lcm::LCM> own_lcm_;
   lcm::LCM& lcm_;
   int64_t next_tick_ = 0, next_health_ = 0;

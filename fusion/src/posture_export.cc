@@ -1,5 +1,6 @@
 #include "mocap/fusion/posture_export.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -107,6 +108,15 @@ std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time)
     h += line;
   }
   return h;
+}
+
+double MedianFrameTime(const std::vector<PostureFrame>& frames) {
+  std::vector<int64_t> dts;
+  for (size_t i = 1; i < frames.size(); ++i) dts.push_back(frames[i].utime - frames[i - 1].utime);
+  if (dts.empty()) return 0.01;
+  std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
+  const int64_t m = dts[dts.size() / 2];
+  return m > 0 ? 1e-6 * static_cast<double>(m) : 0.01;
 }
 
 std::string PostureCsvHeader() { return "utime,wearer,segment,state,qw,qx,qy,qz,in_x,in_y,in_z,out_x,out_y,out_z\n"; }

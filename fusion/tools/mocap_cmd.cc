@@ -6,6 +6,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <random>
 
+#include "mocap/common/lcm_decode.h"
 #include "mocap/command_ack_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -17,7 +18,10 @@ namespace {
 struct Acks {
   int64_t id = 0;
   int ok = 0, failed = 0;
-  void Handle(const lcm::ReceiveBuffer*, const std::string&, const command_ack_t* a) {
+  void Handle(const lcm::ReceiveBuffer* rb, const std::string&) {
+    command_ack_t ack;
+    if (!DecodeLcm(&ack, rb->data, rb->data_size)) return;  // not an acknowledgement we can read
+    const command_ack_t* a = &ack;
     if (a->command_id != id) return;
     (a->ok ? ok : failed)++;
     std::printf("%s %s [%s]: %s\n", a->ok ? "ok" : "FAILED", a->node.c_str(), a->wearer.c_str(), a->message.c_str());

@@ -12,10 +12,13 @@
 #include <map>
 #include <regex>
 
+#include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
 #include "mocap/fusion/posture_export.h"
+#include "mocap/io/lcm_log.h"
+#include "lcm_conversions.h"
 
 using namespace mocap;
 using namespace mocap::fusion;
@@ -31,19 +34,11 @@ struct Collector {
   std::regex channel;
   void Add(const void* data, int size) {
     body_posture_t p;
-    if (p.decode(data, 0, size) < 0) {
+    if (!DecodeLcm(&p, data, size)) {
       ++undecodable;
       return;
     }
-    PostureFrame f;
-    f.utime = p.utime;
-    for (int i = 0; i < kNumSegments; ++i) {
-      f.q_WS[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
-      f.inboard[i] = {p.p_w_inboard[i][0], p.p_w_inboard[i][1], p.p_w_inboard[i][2]};
-      f.outboard[i] = {p.p_w_outboard[i][0], p.p_w_outboard[i][1], p.p_w_outboard[i][2]};
-      f.state[i] = p.segment_state[i];
-    }
-    frames[p.wearer].push_back(f);
+    frames[p.wearer].push_back(ToPostureFrame(p));
   }
   void Handle(const lcm::ReceiveBuffer* rb, const std::string&) { Add(rb->data, static_cast<int>(rb->data_size)); }
 };
@@ -84,16 +79,18 @@ int main(int argc, char** argv) {
   col.channel = std::regex(channels::PostureRegex(prefix));
   long events = 0;
   if (!input.empty()) {
-    lcm::LogFile log(input, "r");
-    if (!log.good()) {
-      std::cerr << "mocap-export: cannot read " << input << "\n";
+    try {
+      io::LcmLogReader log(input);
+      io::LogEvent ev;
+      while (log.Next(&ev)) {
+        ++events;
+        if (std::regex_match(ev.channel, col.channel)) col.Add(ev.data.data(), static_cast<int>(ev.data.size()));
+      }
+      if (log.damaged()) std::fprintf(stderr, "mocap-export: %s; exported the %ld events before it\n", log.damage().c_str(), events);
+    } catch (const std::exception& e) {
+      std::cerr << "mocap-export: " << e.what() << "\n";
       return 1;
     }
-    while (const lcm::LogEvent* ev = log.readNextEvent()) {
-      ++events;
-      if (std::regex_match(ev->channel, col.channel)) col.Add(ev->data, ev->datalen);
-    }
-    // readNextEvent stops at the end or at damage (a bad sync word, a short event).
     std::fprintf(stderr, "mocap-export: %s: read %ld events\n", input.c_str(), events);
   } else {
     if (lcm_url.empty()) {
@@ -132,14 +129,7 @@ int main(int argc, char** argv) {
       std::cerr << "mocap-export: no postures of wearer '" << wearer << "'\n";
       return 1;
     }
-    // Frame time: the median interval of the postures.
-    std::vector<int64_t> dts;
-    for (size_t i = 1; i < it->second.size(); ++i) dts.push_back(it->second[i].utime - it->second[i - 1].utime);
-    double ft = 0.01;
-    if (!dts.empty()) {
-      std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
-      if (dts[dts.size() / 2] > 0) ft = 1e-6 * static_cast<double>(dts[dts.size() / 2]);
-    }
+    const double ft = MedianFrameTime(it->second);
     std::ofstream out(bvh);
     out << WriteBvh(it->second, ft);
     if (!out) {

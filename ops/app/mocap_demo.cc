@@ -26,6 +26,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -33,6 +34,7 @@
 #include "mocap/fusion/body_model.h"
 #include "mocap/io/clock.h"
 #include "mocap/io/data_dir.h"
+#include "mocap/io/lcm_log.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/io/netns.h"
 #include "mocap/ops/site_config.h"
@@ -133,62 +135,8 @@ struct WearerScore {
   }
 };
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  int n_wearers = 3;
-  double duration = 20;
-  std::string out = "demo_out", bin_dir = ops::SelfDir();
-  bool no_isolate = false, no_render = false, help = false, version = false;
-  FlagParser flags("mocap-demo",
-                   "The end-to-end demo: N simulated wearers (walking and running on circles through an\n"
-                   "outdoor site; 15 simulated sensors each with drawn low-cost MEMS errors and a random\n"
-                   "mounting, a simulated DGPS receiver) run as real processes -- mocap-sensord, mocap-positiond,\n"
-                   "mocap-fusiond, lcm-logger -- over real LCM multicast inside a private network namespace.\n"
-                   "Each wearer stands in the reference pose (captured by a command after 3 s), then walks or\n"
-                   "runs. Afterwards the log is scored against the simulators' ground truth and rendered.\n"
-                   "Writes DIR/demo.mp4, DIR/demo.png, DIR/demo_map.png, DIR/summary.json, DIR/demo.lcmlog,\n"
-                   "DIR/site.conf (the site, for mocap-launch) and DIR/logs/. Needs root for the namespace.\n"
-                   "Exit: 0 done and every process ended cleanly, 1 a process failed or nothing was received,\n"
-                   "2 bad flags.");
-  flags.AddInt("wearers", 'n', &n_wearers, "number of wearers, 1..50 (default 3)");
-  flags.AddDouble("duration", 'd', &duration, "seconds of tracking, 8..3600 (default 20)");
-  flags.AddString("out", 'o', &out, "DIR", "output folder (default demo_out)");
-  flags.AddBool("no-isolate", 0, &no_isolate, "run on the host network (a real LAN) instead of a private namespace");
-  flags.AddBool("no-render", 0, &no_render, "skip the MP4/PNG rendering");
-  flags.AddString("bin-dir", 0, &bin_dir, "DIR", "where the mocap executables are (default: beside mocap-demo)");
-  flags.AddBool("help", 'h', &help, "show this help");
-  flags.AddBool("version", 'V', &version, "show the version");
-  try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
-    if (version) {
-      std::cout << "mocap-demo " << MOCAP_VERSION << "\n";
-      return 0;
-    }
-    if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
-    if (n_wearers < 1 || n_wearers > 50) throw FlagError("--wearers: want 1..50");
-    if (!(duration >= 8 && duration <= 3600)) throw FlagError("--duration: want 8..3600 s");
-  } catch (const std::exception& e) {
-    std::cerr << "mocap-demo: " << e.what() << "\n";
-    return 2;
-  }
-  if (!no_isolate) {
-    std::string why;
-    if (!Isolate(&why)) {
-      std::cerr << "mocap-demo: cannot make a private network namespace (" << why
-                << "); run as root (scripts/setup.sh's machine is), or pass --no-isolate to use the host network\n";
-      return 1;
-    }
-  }
-  mkdir(out.c_str(), 0755);
-  const std::string log_path = out + "/demo.lcmlog";
-  unlink(log_path.c_str());
-
-  // The wearers (the same simulated people the daemons will build from the site file).
+// The demo's wearers: i walks (even i) or runs (odd i) a circle; starts spread over the field.
+std::vector<DemoWearer> BuildWearers(int n_wearers, double duration) {
   std::vector<DemoWearer> ws(static_cast<size_t>(n_wearers));
   const std::string data = io::DataDir();
   std::map<std::string, sensor::BvhClip> clips;
@@ -208,6 +156,177 @@ int main(int argc, char** argv) {
     if (!clips.count(w.gait)) clips[w.gait] = sensor::ParseBvh(io::ReadFile(spec.ClipFile(data)));
     w.sim = std::make_unique<sensor::SimulatedWearer>(clips[w.gait], w.script, spec.CycleMin(), spec.CycleMax());
   }
+  return ws;
+}
+
+/// Scores the postures of a log against the wearers' ground truth: each segment at the instant of
+/// its own newest sample (the sensors are not synchronised; fusion does not extrapolate them to a
+/// common instant), while moving; the latency of every posture after the capture.
+void ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, int64_t epoch,
+              std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms) {
+  std::map<std::string, const DemoWearer*> by_name;
+  for (const auto& w : ws) {
+    by_name[w.name] = &w;
+    (*score)[w.name].name = w.name;
+    (*score)[w.name].gait = w.gait;
+  }
+  io::LcmLogReader log(log_path);
+  io::LogEvent ev;
+  while (log.Next(&ev)) {
+    const std::string& ch = ev.channel;
+    if (ch.size() <= 8 || ch.compare(ch.size() - 8, 8, "/POSTURE") != 0) continue;
+    body_posture_t p;
+    if (!DecodeLcm(&p, ev.data.data(), ev.data.size()) || !by_name.count(p.wearer)) continue;
+    const DemoWearer& w = *by_name[p.wearer];
+    WearerScore& s = (*score)[p.wearer];
+    ++s.postures;
+    const double t = (p.utime - epoch) * 1e-6;
+    if (t < kCaptureAt + 0.5) continue;  // before the reference pose was captured
+    latency_ms->push_back((p.publish_utime - p.utime) * 1e-3);
+    if (t < w.sim->gait_start()) continue;  // scored while moving
+    fusion::SegmentArray truth, est;
+    for (int i = 0; i < kNumSegments; ++i) {
+      const double ti = (p.publish_utime - p.segment_age_us[i] - epoch) * 1e-6;
+      truth[i] = w.sim->Truth(ti)[i];
+      est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
+      const double e = AngleBetween(est[i], truth[i]);
+      s.se[i] += e * e;
+    }
+    const fusion::BodyModel body(w.sim->fit().dims);
+    const auto je = body.Forward(est, {0, 0, 0}), jt = body.Forward(truth, {0, 0, 0});
+    double js = 0;
+    for (int i = 0; i < kNumSegments; ++i) js += Norm(je.outboard[i] - jt.outboard[i]);
+    s.joint_sum += js / kNumSegments;
+    ++s.scored;
+    if (std::isfinite(p.p_w_root[0])) {
+      const Vec3 r = w.sim->Root(t);
+      s.root_sum += std::hypot(p.p_w_root[0] - r.x, p.p_w_root[1] - r.y);
+      ++s.root_n;
+    }
+  }
+  if (log.damaged()) std::fprintf(stderr, "mocap-demo: %s; scored the postures before it\n", log.damage().c_str());
+}
+
+void PrintScores(const std::vector<DemoWearer>& ws, const std::map<std::string, WearerScore>& score) {
+  std::printf("   %-6s %-5s %7s %10s %10s %9s\n", "wearer", "gait", "m/s", "seg. deg", "joint cm", "root m");
+  double rmse = 0, joint = 0, root = 0;
+  int root_n = 0;
+  for (const auto& w : ws) {
+    const WearerScore& s = score.at(w.name);
+    const double j = 100 * s.joint_sum / std::max(1L, s.scored), r = s.root_n ? s.root_sum / s.root_n : NAN;
+    std::printf("   %-6s %-5s %7.2f %10.2f %10.2f %9.2f\n", s.name.c_str(), s.gait.c_str(), w.sim->speed(), s.SegmentRmse(), j, r);
+    rmse += s.SegmentRmse() / ws.size();
+    joint += j / ws.size();
+    if (s.root_n) root += r, ++root_n;
+  }
+  std::printf("   mean: segment RMSE %.2f deg, joint error %.2f cm, root %.2f m (while moving)\n", rmse, joint,
+              root_n ? root / root_n : NAN);
+}
+
+/// --score: the demo's wearers (from DIR/summary.json: wearers, duration_s, epoch_utime) against
+/// another log's postures.
+int ScoreOnly(const std::string& log_path, const std::string& out) {
+  std::string summary;
+  try {
+    summary = io::ReadFile(out + "/summary.json");
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-demo: --score needs the demo's summary: " << e.what() << "\n";
+    return 2;
+  }
+  auto field = [&](const char* key) {
+    const std::string k = std::string("\"") + key + "\": ";
+    const size_t at = summary.find(k);
+    if (at == std::string::npos) throw std::runtime_error(out + "/summary.json has no " + key);
+    return std::strtod(summary.c_str() + at + k.size(), nullptr);
+  };
+  try {
+    const int n = static_cast<int>(field("wearers"));
+    const double duration = field("duration_s");
+    const auto epoch = static_cast<int64_t>(field("epoch_utime"));
+    const std::vector<DemoWearer> ws = BuildWearers(n, duration);
+    std::map<std::string, WearerScore> score;
+    std::vector<double> latency_ms;
+    ScoreLog(log_path, ws, epoch, &score, &latency_ms);
+    std::printf("== %s against the ground truth of %s\n", log_path.c_str(), out.c_str());
+    PrintScores(ws, score);
+    std::ofstream j(out + "/score.json");
+    j << "{\n  \"log\": \"" << log_path << "\",\n  \"per_wearer\": [";
+    for (size_t i = 0; i < ws.size(); ++i) {
+      const WearerScore& s = score[ws[i].name];
+      j << (i ? "," : "") << "\n    {\"name\": \"" << s.name << "\", \"postures\": " << s.postures
+        << ", \"segment_rmse_deg\": " << s.SegmentRmse() << ", \"joint_error_cm\": "
+        << 100 * s.joint_sum / std::max(1L, s.scored) << "}";
+    }
+    j << "\n  ]\n}\n";
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-demo: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int n_wearers = 3;
+  double duration = 20;
+  std::string out = "demo_out", bin_dir = ops::SelfDir();
+  std::string score_log;
+  bool no_isolate = false, no_render = false, help = false, version = false;
+  FlagParser flags("mocap-demo",
+                   "The end-to-end demo: N simulated wearers (walking and running on circles through an\n"
+                   "outdoor site; 15 simulated sensors each with drawn low-cost MEMS errors and a random\n"
+                   "mounting, a simulated DGPS receiver) run as real processes -- mocap-sensord, mocap-positiond,\n"
+                   "mocap-fusiond, lcm-logger -- over real LCM multicast inside a private network namespace.\n"
+                   "Each wearer stands in the reference pose (captured by a command after 3 s), then walks or\n"
+                   "runs. Afterwards the log is scored against the simulators' ground truth and rendered.\n"
+                   "Writes DIR/demo.mp4, DIR/demo.png, DIR/demo_map.png, DIR/summary.json, DIR/demo.lcmlog,\n"
+                   "DIR/site.conf (the site, for mocap-launch) and DIR/logs/. Needs root for the namespace.\n"
+                   "Exit: 0 done and every process ended cleanly, 1 a process failed or nothing was received,\n"
+                   "2 bad flags.");
+  flags.AddInt("wearers", 'n', &n_wearers, "number of wearers, 1..50 (default 3)");
+  flags.AddDouble("duration", 'd', &duration, "seconds of tracking, 8..3600 (default 20)");
+  flags.AddString("out", 'o', &out, "DIR", "output folder (default demo_out)");
+  flags.AddBool("no-isolate", 0, &no_isolate, "run on the host network (a real LAN) instead of a private namespace");
+  flags.AddBool("no-render", 0, &no_render, "skip the MP4/PNG rendering");
+  flags.AddString("bin-dir", 0, &bin_dir, "DIR", "where the mocap executables are (default: beside mocap-demo)");
+  flags.AddString("score", 0, &score_log, "LOG",
+                  "run nothing: score the postures of LOG (e.g. mocap-replay's postures.lcmlog of DIR/demo.lcmlog)\n"
+                  "against the ground truth of the demo in --out DIR (its summary.json); writes DIR/score.json");
+  flags.AddBool("help", 'h', &help, "show this help");
+  flags.AddBool("version", 'V', &version, "show the version");
+  try {
+    const auto pos = flags.Parse(argc, argv);
+    if (help) {
+      std::cout << flags.Help();
+      return 0;
+    }
+    if (version) {
+      std::cout << "mocap-demo " << MOCAP_VERSION << "\n";
+      return 0;
+    }
+    if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
+    if (n_wearers < 1 || n_wearers > 50) throw FlagError("--wearers: want 1..50");
+    if (!(duration >= 8 && duration <= 3600)) throw FlagError("--duration: want 8..3600 s");
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-demo: " << e.what() << "\n";
+    return 2;
+  }
+  if (!score_log.empty()) return ScoreOnly(score_log, out);
+  if (!no_isolate) {
+    std::string why;
+    if (!Isolate(&why)) {
+      std::cerr << "mocap-demo: cannot make a private network namespace (" << why
+                << "); run as root (scripts/setup.sh's machine is), or pass --no-isolate to use the host network\n";
+      return 1;
+    }
+  }
+  mkdir(out.c_str(), 0755);
+  const std::string log_path = out + "/demo.lcmlog";
+  unlink(log_path.c_str());
+
+  // The wearers (the same simulated people the daemons will build from the site file).
+  const std::vector<DemoWearer> ws = BuildWearers(n_wearers, duration);
   const std::string site_file = out + "/site.conf";
   {
     std::ofstream f(site_file);
@@ -254,10 +373,10 @@ int main(int argc, char** argv) {
       channels::SegmentChannel sc;
       if (channels::ParseSegmentChannel(ch, &sc, "")) {
         sensor_health_t h;
-        if (h.decode(rb->data, 0, static_cast<int>(rb->data_size)) >= 0) (*published)[ch] = h.samples_published;
+        if (DecodeLcm(&h, rb->data, rb->data_size)) (*published)[ch] = h.samples_published;
       } else {
         wearer_health_t h;
-        if (h.decode(rb->data, 0, static_cast<int>(rb->data_size)) >= 0) (*fusion_rx)[h.wearer] = {h.samples_received, h.samples_lost};
+        if (DecodeLcm(&h, rb->data, rb->data_size)) (*fusion_rx)[h.wearer] = {h.samples_received, h.samples_lost};
       }
     }
   } rx{&mu, &published, &fusion_rx};
@@ -325,47 +444,8 @@ int main(int argc, char** argv) {
   // Score the log.
   std::map<std::string, WearerScore> score;
   std::vector<double> latency_ms;
-  for (const auto& w : ws) score[w.name].name = w.name, score[w.name].gait = w.gait;
-  std::map<std::string, const DemoWearer*> by_name;
-  for (const auto& w : ws) by_name[w.name] = &w;
   try {
-    lcm::LogFile log(log_path, "r");
-    if (!log.good()) throw std::runtime_error("cannot read " + log_path);
-    while (const lcm::LogEvent* ev = log.readNextEvent()) {
-      const std::string& ch = ev->channel;
-      if (ch.size() > 8 && ch.compare(ch.size() - 8, 8, "/POSTURE") == 0) {
-        body_posture_t p;
-        if (p.decode(ev->data, 0, ev->datalen) < 0 || !by_name.count(p.wearer)) continue;
-        const DemoWearer& w = *by_name[p.wearer];
-        WearerScore& s = score[p.wearer];
-        ++s.postures;
-        const double t = (p.utime - epoch) * 1e-6;
-        if (t < kCaptureAt + 0.5) continue;  // before the reference pose was captured
-        latency_ms.push_back((p.publish_utime - p.utime) * 1e-3);
-        if (t < w.sim->gait_start()) continue;  // scored while moving
-        // Each segment against the truth at the instant of its own newest sample (the sensors are
-        // not synchronised; fusion does not extrapolate them to a common instant).
-        fusion::SegmentArray truth, est;
-        for (int i = 0; i < kNumSegments; ++i) {
-          const double ti = (p.publish_utime - p.segment_age_us[i] - epoch) * 1e-6;
-          truth[i] = w.sim->Truth(ti)[i];
-          est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
-          const double e = AngleBetween(est[i], truth[i]);
-          s.se[i] += e * e;
-        }
-        const fusion::BodyModel body(w.sim->fit().dims);
-        const auto je = body.Forward(est, {0, 0, 0}), jt = body.Forward(truth, {0, 0, 0});
-        double js = 0;
-        for (int i = 0; i < kNumSegments; ++i) js += Norm(je.outboard[i] - jt.outboard[i]);
-        s.joint_sum += js / kNumSegments;
-        ++s.scored;
-        if (std::isfinite(p.p_w_root[0])) {
-          const Vec3 r = w.sim->Root(t);
-          s.root_sum += std::hypot(p.p_w_root[0] - r.x, p.p_w_root[1] - r.y);
-          ++s.root_n;
-        }
-      }
-    }
+    ScoreLog(log_path, ws, epoch, &score, &latency_ms);
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
     return 1;
@@ -407,7 +487,8 @@ int main(int argc, char** argv) {
 
   std::ostringstream js;
   js.precision(6);
-  js << "{\n  \"wearers\": " << n_wearers << ",\n  \"duration_s\": " << duration << ",\n  \"isolated\": "
+  js << "{\n  \"wearers\": " << n_wearers << ",\n  \"duration_s\": " << duration << ",\n  \"epoch_utime\": " << epoch
+     << ",\n  \"isolated\": "
      << (no_isolate ? "false" : "true") << ",\n  \"samples_published\": " << n_pub << ",\n  \"samples_received\": "
      << n_recv << ",\n  \"messages_lost\": " << std::max<int64_t>(0, n_pub - n_recv) << ",\n  \"sequence_gaps\": " << n_gaps
      << ",\n  \"postures\": " << postures << ",\n  \"postures_scored\": " << scored << ",\n  \"latency_p50_ms\": " << p50
@@ -433,13 +514,7 @@ int main(int argc, char** argv) {
   std::printf("   samples published %lld, received %lld, lost %lld; %ld postures\n", static_cast<long long>(n_pub),
               static_cast<long long>(n_recv), static_cast<long long>(std::max<int64_t>(0, n_pub - n_recv)), postures);
   std::printf("   latency sample -> posture: p50 %.2f ms, p99 %.2f ms\n", p50, p99);
-  std::printf("   %-6s %-5s %7s %10s %10s %9s\n", "wearer", "gait", "m/s", "seg. deg", "joint cm", "root m");
-  for (const auto& w : ws) {
-    const WearerScore& s = score[w.name];
-    std::printf("   %-6s %-5s %7.2f %10.2f %10.2f %9.2f\n", s.name.c_str(), s.gait.c_str(), w.sim->speed(), s.SegmentRmse(),
-                100 * s.joint_sum / std::max(1L, s.scored), s.root_n ? s.root_sum / s.root_n : NAN);
-  }
-  std::printf("   mean: segment RMSE %.2f deg, joint error %.2f cm, root %.2f m (while moving)\n", rmse, joint, root);
+  PrintScores(ws, score);
   if (!no_render) std::printf("== wrote %s/demo.mp4, %s/demo.png, %s/demo_map.png\n", out.c_str(), out.c_str(), out.c_str());
   if (n_recv == 0) {
     std::fprintf(stderr, "mocap-demo: fusion received nothing (see %s/logs)\n", out.c_str());

@@ -11,6 +11,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <sstream>
 
+#include "mocap/common/lcm_decode.h"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
 #include "mocap/io/line_reader.h"
@@ -55,7 +56,14 @@ class RawRx {
   Ui* ui;
   int64_t t0 = -1;
   long received = 0;
-  void Handle(const lcm::ReceiveBuffer*, const std::string&, const mocap::marg_raw_sample_t* m) {
+  long malformed = 0;
+  void Handle(const lcm::ReceiveBuffer* rb, const std::string&) {
+    mocap::marg_raw_sample_t msg;
+    if (!DecodeLcm(&msg, rb->data, rb->data_size)) {
+      ++malformed;
+      return;
+    }
+    const mocap::marg_raw_sample_t* m = &msg;
     RawSample s;
     s.device_time_us = m->device_time;
     for (int i = 0; i < 3; ++i) {

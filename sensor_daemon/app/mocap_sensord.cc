@@ -10,12 +10,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
+#include <fstream>
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <mutex>
 #include <thread>
 
 #include "mocap/command_ack_t.hpp"
+#include "mocap/common/lcm_decode.h"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
@@ -46,13 +48,22 @@ class CommandHandler {
  public:
   std::atomic<bool> set_reset{false};
   std::string wearer;
-  void Handle(const lcm::ReceiveBuffer*, const std::string&, const mocap::command_t* c) {
-    if (c->command == mocap::command_t::CMD_MAG_SET_RESET && (c->wearer.empty() || c->wearer == wearer)) {
+  void Handle(const lcm::ReceiveBuffer* rb, const std::string&) {
+    mocap::command_t c;
+    if (!DecodeLcm(&c, rb->data, rb->data_size)) {
+      if (counters) {
+        counters->malformed++;
+        counters->Error("malformed message on the command channel");
+      }
+      return;
+    }
+    if (c.command == mocap::command_t::CMD_MAG_SET_RESET && (c.wearer.empty() || c.wearer == wearer)) {
       set_reset = true;
-      last_id = c->command_id;
+      last_id = c.command_id;
     }
   }
   int64_t last_id = 0;
+  Counters* counters = nullptr;  // malformed commands are counted with the malformed input
 };
 
 constexpr const char* kSummary =
@@ -71,6 +82,7 @@ int main(int argc, char** argv) {
   Config cfg;
   std::string config_file, log_level = "info";
   bool dump = false, help = false, version = false, verbose = false;
+  std::string write_calibration;
   std::vector<std::pair<std::string, std::string>> sets;
   FlagParser flags("mocap-sensord", kSummary);
   flags.AddString("config", 'c', &config_file, "FILE", "configuration file (key = value lines)");
@@ -94,6 +106,9 @@ int main(int argc, char** argv) {
   });
   flags.AddBool("publish-raw", 0, &cfg.publish_raw, "key publish_raw = true");
   flags.AddBool("dump-config", 0, &dump, "print the effective configuration and exit");
+  flags.AddString("write-calibration", 0, &write_calibration, "FILE",
+                  "write the calibration in effect (e.g. sim-truth) as a calibration file and exit\n"
+                  "(mocap-replay recalibrates raw logs with such files)");
   flags.AddString("log-level", 0, &log_level, "LEVEL", "info | warn (warn: no start-up lines)");
   flags.AddBool("verbose", 'v', &verbose, "log every health report");
   flags.AddBool("help", 'h', &help, "show this help");
@@ -143,6 +158,18 @@ int main(int argc, char** argv) {
     std::cerr << "mocap-sensord: " << e.what() << "\n";
     return 2;
   }
+  if (!write_calibration.empty()) {
+    cal.sensor_id = cfg.sensor_id;
+    std::ofstream out(write_calibration);
+    out << sensor::FormatCalibration(cal);
+    if (!out.flush()) {
+      std::cerr << "mocap-sensord: cannot write " << write_calibration << "\n";
+      return 1;
+    }
+    std::cerr << "mocap-sensord: wrote " << write_calibration << " (calibration " << cfg.calibration << " of "
+              << cfg.sensor_id << ")\n";
+    return 0;
+  }
 
   FILE* record = nullptr;
   if (!cfg.record_raw.empty()) {
@@ -163,6 +190,7 @@ int main(int argc, char** argv) {
   const std::string ch_raw = channels::Raw(cfg.wearer, seg, cfg.channel_prefix);
   const std::string ch_health = channels::SensorHealth(cfg.wearer, seg, cfg.channel_prefix);
   CommandHandler cmd;
+  cmd.counters = &counters;
   cmd.wearer = cfg.wearer;
   lcm.subscribe(channels::Command(cfg.channel_prefix), &CommandHandler::Handle, &cmd);
 

@@ -188,52 +188,65 @@ sensor::ErrorModel SimErrors(const Config& c) {
   return c.sim_errors == "ideal" ? sensor::ErrorModel::Ideal() : sensor::ErrorModel::LowCostMems(c.sim_seed);
 }
 
+}  // namespace
+
+SimSampler::SimSampler(const Config& c) {
+  if (c.sim_motion == "static") {
+    motion_ = std::make_unique<sensor::StaticMotion>(FromEulerZYX({0.3, 0.05, -0.02}));
+  } else if (c.sim_motion == "tilt_table") {
+    motion_ = std::make_unique<sensor::ScriptedMotion>(sensor::ScriptedMotion::TiltTable(Quat::Identity()));
+  } else if (c.sim_motion == "calibration") {
+    motion_ = std::make_unique<sensor::SegmentedMotion>(sensor::SegmentedMotion::CalibrationSession());
+  } else if (c.sim_motion == "wearer") {
+    const std::string file = c.sim_wearer.ClipFile(DataDir());
+    const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(file));
+    const sensor::SimulatedWearer wearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
+    Quat mount;
+    if (c.sim_mount == "random") {
+      std::mt19937_64 rng(c.sim_seed * 31 + 7);
+      std::normal_distribution<double> n01(0, 1);
+      mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
+    } else {
+      mount = *ParseMount(c.sim_mount);  // validated
+    }
+    motion_ = wearer.SensorMotion(*SegmentFromName(c.segment), mount);
+  } else {
+    const std::string file = c.sim_bvh_file.empty() ? DataDir() + "/bvh/09_01.bvh" : c.sim_bvh_file;
+    clip_ = sensor::ParseBvh(io::ReadFile(file));
+    const std::string joint =
+        c.sim_bvh_joint.empty() ? sensor::CmuJointForSegment(*SegmentFromName(c.segment)) : c.sim_bvh_joint;
+    const int j = clip_.Find(joint);
+    if (j < 0) throw std::invalid_argument("sim.bvh_joint: no joint '" + joint + "' in " + file);
+    motion_ = std::make_unique<sensor::BvhMotion>(clip_, j, Vec3{0, 0, 0});
+  }
+  sensor::SimulatorConfig sc;
+  sc.errors = SimErrors(c);
+  sc.seed = c.sim_seed * 7919 + 17;
+  sc.site = {c.sim_field_strength, c.sim_field_dip, c.sim_field_declination};
+  sc.disturbances = c.sim_disturbances;
+  sim_ = std::make_unique<sensor::MargSimulator>(*motion_, sc);
+  rate_ = c.rate_hz;
+  // Real boards are not synchronised, and aligned instants would make every sensor of a site send
+  // in one burst (receivers with short queues, like lcm-logger's, drop from such bursts).
+  phase_ = static_cast<double>((c.sim_seed * 2654435761ULL) % 1000ULL) / 1000.0;
+}
+
+SimSampler::~SimSampler() = default;
+
+sensor::RawSample SimSampler::Sample(double t) { return sim_->Sample(t, rate_); }
+void SimSampler::SetReset() { sim_->SetReset(); }
+
+namespace {
+
 class SimSource final : public Source {
  public:
-  explicit SimSource(const Config& c) : rate_(c.rate_hz) {
-    if (c.sim_motion == "static") {
-      motion_ = std::make_unique<sensor::StaticMotion>(FromEulerZYX({0.3, 0.05, -0.02}));
-    } else if (c.sim_motion == "tilt_table") {
-      motion_ = std::make_unique<sensor::ScriptedMotion>(sensor::ScriptedMotion::TiltTable(Quat::Identity()));
-    } else if (c.sim_motion == "calibration") {
-      motion_ = std::make_unique<sensor::SegmentedMotion>(sensor::SegmentedMotion::CalibrationSession());
-    } else if (c.sim_motion == "wearer") {
-      const std::string file = c.sim_wearer.ClipFile(DataDir());
-      const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(file));
-      const sensor::SimulatedWearer wearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
-      Quat mount;
-      if (c.sim_mount == "random") {
-        std::mt19937_64 rng(c.sim_seed * 31 + 7);
-        std::normal_distribution<double> n01(0, 1);
-        mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
-      } else {
-        mount = *ParseMount(c.sim_mount);  // validated
-      }
-      motion_ = wearer.SensorMotion(*SegmentFromName(c.segment), mount);
-    } else {
-      const std::string file = c.sim_bvh_file.empty() ? DataDir() + "/bvh/09_01.bvh" : c.sim_bvh_file;
-      clip_ = sensor::ParseBvh(io::ReadFile(file));
-      const std::string joint =
-          c.sim_bvh_joint.empty() ? sensor::CmuJointForSegment(*SegmentFromName(c.segment)) : c.sim_bvh_joint;
-      const int j = clip_.Find(joint);
-      if (j < 0) throw std::invalid_argument("sim.bvh_joint: no joint '" + joint + "' in " + file);
-      motion_ = std::make_unique<sensor::BvhMotion>(clip_, j, Vec3{0, 0, 0});
-    }
-    sensor::SimulatorConfig sc;
-    sc.errors = SimErrors(c);
-    sc.seed = c.sim_seed * 7919 + 17;
-    sc.site = {c.sim_field_strength, c.sim_field_dip, c.sim_field_declination};
-    sc.disturbances = c.sim_disturbances;
-    sim_ = std::make_unique<sensor::MargSimulator>(*motion_, sc);
+  explicit SimSource(const Config& c) : sampler_(c), rate_(c.rate_hz) {
     start_mono_ = MonotonicUs();
     epoch_ = c.sim_wearer.epoch_utime;
     if (epoch_ > 0) {
-      // On the shared clock: sample n is the instant epoch + n / rate (none before the epoch), so the
-      // sensors of a wearer sample the same motion at the same instants.
-      // Sample n is at epoch + (n + phase) / rate with a phase in [0, 1) drawn from the seed: real
-      // boards are not synchronised, and aligned instants would make every sensor of a site send
-      // in one burst (receivers with short queues, like lcm-logger's, drop from such bursts).
-      phase_ = static_cast<double>((c.sim_seed * 2654435761ULL) % 1000ULL) / 1000.0;
+      // On the shared clock: sample n is at epoch + (n + phase) / rate (none before the epoch), so
+      // the sensors of a wearer sample the same motion, each at its own phase.
+      phase_ = sampler_.phase();
       const double since = (NowUtime() - epoch_) * 1e-6;
       n_ = std::max(0L, static_cast<long>(std::floor(since * rate_ - phase_)) + 1);
     }
@@ -249,19 +262,17 @@ class SimSource final : public Source {
     while (clock_nanosleep(shared ? CLOCK_REALTIME : CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
     out->utime = shared ? due : NowUtime();
-    out->raw = sim_->Sample(shared ? (due - epoch_) * 1e-6 : n_ / rate_, rate_);
+    out->raw = sampler_.Sample(shared ? (due - epoch_) * 1e-6 : n_ / rate_);
     out->gap_before = false;
     ++n_;
     return true;
   }
-  void SetReset() override { sim_->SetReset(); }
+  void SetReset() override { sampler_.SetReset(); }
   std::string Describe() const override { return "sim"; }
 
  private:
+  SimSampler sampler_;
   double rate_;
-  sensor::BvhClip clip_;
-  std::unique_ptr<sensor::Motion> motion_;
-  std::unique_ptr<sensor::MargSimulator> sim_;
   int64_t start_mono_;
   int64_t epoch_ = 0;
   double phase_ = 0;

@@ -107,6 +107,27 @@ class Source {
   virtual bool has_magnetometer() const { return true; }
 };
 
+/// The simulated board of one sensor (the sim.* keys), unpaced: what the sim source samples.
+/// The load generator and the tests make logs with it as fast as it computes.
+class SimSampler {
+ public:
+  /// Throws std::invalid_argument / std::runtime_error for a bad clip or joint.
+  explicit SimSampler(const Config& c);
+  ~SimSampler();
+  /// The raw sample at t s on the sensor's own timeline (t increasing from call to call).
+  sensor::RawSample Sample(double t);
+  void SetReset();
+  /// The sensor's sampling phase in [0, 1) periods, drawn from sim.seed (with sim.epoch the sim
+  /// source samples at epoch + (n + phase) / rate).
+  double phase() const { return phase_; }
+
+ private:
+  sensor::BvhClip clip_;
+  std::unique_ptr<sensor::Motion> motion_;
+  std::unique_ptr<sensor::MargSimulator> sim_;
+  double rate_ = 100, phase_ = 0;
+};
+
 std::unique_ptr<Source> MakeSimSource(const Config& cfg, sensor::CountScale* lsb);
 std::unique_ptr<Source> MakeSerialSource(const Config& cfg, Counters* counters);
 std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* counters);

@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -39,9 +40,14 @@ std::vector<double> Numbers(std::string_view v, size_t n, const std::string& whe
   return out;
 }
 
+// The shortest text that reads back as the same double: a file gives exactly the calibration
+// that was written (a replay recalibrating raw samples reproduces the daemon's numbers).
 std::string Fmt(double v) {
   char b[40];
-  std::snprintf(b, sizeof b, "%.10g", v);
+  for (int digits = 10; digits <= 17; ++digits) {
+    std::snprintf(b, sizeof b, "%.*g", digits, v);
+    if (std::strtod(b, nullptr) == v) break;
+  }
   return b;
 }
 std::string Fmt(Vec3 v) { return Fmt(v.x) + " " + Fmt(v.y) + " " + Fmt(v.z); }

@@ -27,6 +27,8 @@ class FlagParser {
   /// A flag with a custom setter (throws FlagError on a bad value).
   void AddCustom(const std::string& long_name, char short_name, const std::string& value_name,
                  const std::string& help, std::function<void(const std::string&)> set);
+  /// The usage line after "Usage: " (default "<program> [options]").
+  void SetUsage(std::string text) { usage_ = std::move(text); }
   /// Extra text printed after the options in --help.
   void SetEpilog(std::string text) { epilog_ = std::move(text); }
 
@@ -44,7 +46,7 @@ class FlagParser {
     std::function<void(const std::string&)> set;
   };
   const Flag* Find(const std::string& long_name, char short_name) const;
-  std::string program_, summary_, epilog_;
+  std::string program_, summary_, epilog_, usage_;
   std::vector<Flag> flags_;
 };
 

@@ -25,6 +25,10 @@ struct PostureFrame {
 /// BVH text of a sequence of postures at frame_time s. Throws std::invalid_argument when empty.
 std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time);
 
+/// The BVH frame time of a sequence: the median interval between its postures, s (0.01 when it
+/// has fewer than two or they share one time).
+double MedianFrameTime(const std::vector<PostureFrame>& frames);
+
 /// CSV: header "utime,wearer,segment,state,qw,qx,qy,qz,in_x,in_y,in_z,out_x,out_y,out_z"
 /// (us, -, segment name, body_posture_t.SEGMENT_*, NED quaternion, m NED), one row per segment.
 std::string PostureCsvHeader();

@@ -1,0 +1,83 @@
+#pragma once
+// LCM log files (the lcm-logger format), read defensively and written deterministically.
+//
+// An event on disk (big-endian): u32 sync 0xEDA1DA01, i64 event number, i64 timestamp (us since
+// the Unix epoch, when the logger received it), i32 channel length, i32 data length, channel bytes,
+// data bytes. lcm::LogFile trusts the lengths it reads; this reader checks every header against
+// bounds and the bytes left in the file, so a truncated or corrupt log ends with a message naming
+// the byte offset of the damage instead of a huge allocation or a garbage event.
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace mocap::io {
+
+struct LogEvent {
+  int64_t eventnum = 0;
+  int64_t timestamp = 0;  // us since the Unix epoch
+  std::string channel;
+  std::vector<uint8_t> data;
+  int64_t offset = 0;     // byte offset of the event's sync word in the file
+};
+
+class LcmLogReader {
+ public:
+  static constexpr uint32_t kSync = 0xEDA1DA01u;
+  static constexpr int32_t kMaxChannel = 1024;        // bytes; LCM itself allows 63
+  static constexpr int32_t kMaxData = 256 << 20;      // bytes
+
+  /// Throws std::runtime_error("cannot read PATH: reason") when the file cannot be opened.
+  explicit LcmLogReader(const std::string& path);
+  ~LcmLogReader();
+  LcmLogReader(const LcmLogReader&) = delete;
+  LcmLogReader& operator=(const LcmLogReader&) = delete;
+
+  /// The next event. False at the clean end of the file, or at damage (then damaged() is true
+  /// and damage() says what and where).
+  bool Next(LogEvent* ev);
+  /// After damage: searches forward for the next event whose header is valid and goes on from
+  /// there. False when there is none (the end of the file). skipped_bytes() grows by the gap.
+  bool Resync();
+
+  bool damaged() const { return !damage_.empty(); }
+  const std::string& damage() const { return damage_; }
+  int64_t damage_offset() const { return damage_offset_; }
+  int64_t skipped_bytes() const { return skipped_; }
+  int64_t offset() const { return offset_; }  // bytes consumed so far
+  int64_t size() const { return size_; }      // file size, bytes (-1 for a pipe)
+  const std::string& path() const { return path_; }
+
+ private:
+  bool ReadHeader(LogEvent* ev, int32_t* data_len);
+  bool Fail(int64_t at, const std::string& what);
+  std::string path_;
+  std::FILE* f_ = nullptr;
+  int64_t offset_ = 0, size_ = -1, skipped_ = 0, damage_offset_ = -1;
+  std::string damage_;
+  std::vector<char> buf_;
+};
+
+/// Writes events with the given timestamps and consecutive event numbers from 0 (so the same
+/// events give the same file, byte for byte).
+class LcmLogWriter {
+ public:
+  /// Throws std::runtime_error naming the path when it cannot be created.
+  explicit LcmLogWriter(const std::string& path);
+  ~LcmLogWriter();
+  LcmLogWriter(const LcmLogWriter&) = delete;
+  LcmLogWriter& operator=(const LcmLogWriter&) = delete;
+  void Write(const std::string& channel, int64_t timestamp, const void* data, size_t size);
+  /// Flushes and closes; throws std::runtime_error when a write failed.
+  void Close();
+  int64_t events() const { return next_; }
+
+ private:
+  std::string path_;
+  std::FILE* f_ = nullptr;
+  int64_t next_ = 0;
+  bool failed_ = false;
+  std::vector<char> buf_;
+};
+
+}  // namespace mocap::io

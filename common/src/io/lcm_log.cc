@@ -1,0 +1,150 @@
+#include "mocap/io/lcm_log.h"
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+namespace mocap::io {
+
+namespace {
+
+uint32_t U32(const unsigned char* p) {
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | uint32_t{p[3]};
+}
+int64_t I64(const unsigned char* p) {
+  return static_cast<int64_t>((uint64_t{U32(p)} << 32) | uint64_t{U32(p + 4)});
+}
+void PutU32(unsigned char* p, uint32_t v) {
+  p[0] = static_cast<unsigned char>(v >> 24), p[1] = static_cast<unsigned char>(v >> 16);
+  p[2] = static_cast<unsigned char>(v >> 8), p[3] = static_cast<unsigned char>(v);
+}
+void PutI64(unsigned char* p, int64_t v) {
+  PutU32(p, static_cast<uint32_t>(static_cast<uint64_t>(v) >> 32));
+  PutU32(p + 4, static_cast<uint32_t>(static_cast<uint64_t>(v)));
+}
+constexpr int kHeader = 28;
+
+}  // namespace
+
+LcmLogReader::LcmLogReader(const std::string& path) : path_(path), buf_(1 << 20) {
+  f_ = std::fopen(path.c_str(), "rb");
+  if (!f_) throw std::runtime_error("cannot read " + path + ": " + std::strerror(errno));
+  std::setvbuf(f_, buf_.data(), _IOFBF, buf_.size());
+  if (std::fseek(f_, 0, SEEK_END) == 0) {
+    size_ = std::ftell(f_);
+    std::fseek(f_, 0, SEEK_SET);
+  }
+}
+
+LcmLogReader::~LcmLogReader() {
+  if (f_) std::fclose(f_);
+}
+
+bool LcmLogReader::Fail(int64_t at, const std::string& what) {
+  damage_offset_ = at;
+  damage_ = path_ + ": " + what + " at byte " + std::to_string(at);
+  return false;
+}
+
+bool LcmLogReader::ReadHeader(LogEvent* ev, int32_t* data_len) {
+  if (damaged()) return false;
+  unsigned char h[kHeader];
+  const int64_t at = offset_;
+  const size_t n = std::fread(h, 1, kHeader, f_);
+  if (n == 0) return false;  // the clean end
+  if (n < static_cast<size_t>(kHeader))
+    return Fail(at, "truncated event header (" + std::to_string(n) + " of " + std::to_string(kHeader) + " bytes)");
+  if (U32(h) != kSync) return Fail(at, "no event sync word (corrupt log)");
+  const int32_t cl = static_cast<int32_t>(U32(h + 20)), dl = static_cast<int32_t>(U32(h + 24));
+  if (cl < 1 || cl > kMaxChannel) return Fail(at, "impossible channel length " + std::to_string(cl) + " (corrupt log)");
+  if (dl < 0 || dl > kMaxData) return Fail(at, "impossible data length " + std::to_string(dl) + " (corrupt log)");
+  if (size_ >= 0 && at + kHeader + cl + dl > size_)
+    return Fail(at, "truncated event (" + std::to_string(kHeader + cl + dl) + " bytes, " +
+                        std::to_string(size_ - at) + " left)");
+  ev->eventnum = I64(h + 4);
+  ev->timestamp = I64(h + 12);
+  ev->offset = at;
+  ev->channel.resize(static_cast<size_t>(cl));
+  if (std::fread(ev->channel.data(), 1, static_cast<size_t>(cl), f_) != static_cast<size_t>(cl))
+    return Fail(at, "truncated channel name");
+  for (char c : ev->channel)
+    if (c < 0x20 || c > 0x7e) return Fail(at, "unprintable channel name (corrupt log)");
+  offset_ = at + kHeader + cl;
+  *data_len = dl;
+  return true;
+}
+
+bool LcmLogReader::Next(LogEvent* ev) {
+  int32_t dl = 0;
+  if (!ReadHeader(ev, &dl)) return false;
+  ev->data.resize(static_cast<size_t>(dl));
+  if (dl > 0 && std::fread(ev->data.data(), 1, static_cast<size_t>(dl), f_) != static_cast<size_t>(dl))
+    return Fail(ev->offset, "truncated event data");
+  offset_ += dl;
+  return true;
+}
+
+bool LcmLogReader::Resync() {
+  if (!damaged()) return true;
+  if (size_ < 0) return false;  // a pipe cannot be searched
+  for (int64_t p = damage_offset_ + 1; p + kHeader <= size_;) {
+    if (std::fseek(f_, p, SEEK_SET) != 0) return false;
+    // Find the next sync word from p.
+    uint32_t w = 0;
+    int64_t q = p;
+    int got = 0;
+    for (int c; (c = std::fgetc(f_)) != EOF;) {
+      w = (w << 8) | static_cast<uint32_t>(c);
+      ++q;
+      if (++got >= 4 && w == kSync) break;
+    }
+    if (w != kSync) return false;
+    const int64_t start = q - 4;
+    unsigned char h[kHeader - 4];
+    if (std::fread(h, 1, sizeof h, f_) == sizeof h) {
+      const int32_t cl = static_cast<int32_t>(U32(h + 16)), dl = static_cast<int32_t>(U32(h + 20));
+      if (cl >= 1 && cl <= kMaxChannel && dl >= 0 && dl <= kMaxData && start + kHeader + cl + dl <= size_) {
+        std::fseek(f_, start, SEEK_SET);
+        skipped_ += start - damage_offset_;
+        offset_ = start;
+        damage_.clear();
+        damage_offset_ = -1;
+        return true;
+      }
+    }
+    p = start + 1;
+  }
+  return false;
+}
+
+LcmLogWriter::LcmLogWriter(const std::string& path) : path_(path), buf_(1 << 20) {
+  f_ = std::fopen(path.c_str(), "wb");
+  if (!f_) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+  std::setvbuf(f_, buf_.data(), _IOFBF, buf_.size());
+}
+
+LcmLogWriter::~LcmLogWriter() {
+  if (f_) std::fclose(f_);
+}
+
+void LcmLogWriter::Write(const std::string& channel, int64_t timestamp, const void* data, size_t size) {
+  unsigned char h[kHeader];
+  PutU32(h, LcmLogReader::kSync);
+  PutI64(h + 4, next_++);
+  PutI64(h + 12, timestamp);
+  PutU32(h + 20, static_cast<uint32_t>(channel.size()));
+  PutU32(h + 24, static_cast<uint32_t>(size));
+  if (std::fwrite(h, 1, kHeader, f_) != kHeader || std::fwrite(channel.data(), 1, channel.size(), f_) != channel.size() ||
+      (size && std::fwrite(data, 1, size, f_) != size))
+    failed_ = true;
+}
+
+void LcmLogWriter::Close() {
+  if (!f_) return;
+  const bool ok = std::fflush(f_) == 0 && !failed_;
+  std::fclose(f_);
+  f_ = nullptr;
+  if (!ok) throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+}
+
+}  // namespace mocap::io

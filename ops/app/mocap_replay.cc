@@ -1,0 +1,236 @@
+// mocap-replay LOG: offline fusion of a recorded LCM log, deterministic and as fast as the machine
+// goes: postures (an LCM log), CSV, one BVH per wearer, and an MP4 + PNG rendered by mocap-render.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "mocap/common/flags.h"
+#include "mocap/common/key_value.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/ops/replay.h"
+#include "mocap/ops/site_config.h"
+#include "mocap/ops/supervisor.h"
+
+using namespace mocap;
+
+namespace {
+
+const char* kSummary =
+    "Runs fusion offline over a recorded LCM log (lcm-logger) of calibrated MARG samples, or of raw\n"
+    "samples (RAW, recalibrated with the sensors' calibration files), with the fixes and commands\n"
+    "in it. The clock is the log's: the same log gives the same output, bit for bit, as fast as the\n"
+    "machine goes. Writes into --out DIR:\n"
+    "  postures.lcmlog   POSTURE, wearer HEALTH and CMD_ACK made by the replay, with the log's FIX,\n"
+    "                    sensor HEALTH, NODE status and CMD events (an LCM log: mocap-render,\n"
+    "                    mocap-export, lcm-logplayer read it)\n"
+    "  postures.csv      every wearer's postures (mocap-export's CSV)\n"
+    "  <wearer>.bvh      one BVH per wearer (Blender imports it)\n"
+    "  replay.mp4, replay.png   rendered by mocap-render (map view for several wearers, follow for one)\n"
+    "  replay.json       the counts printed at the end\n"
+    "A truncated or corrupt log is processed up to the damage (or past it with --resync), with a\n"
+    "message naming the byte offset. Fusion keys as mocap-fusiond's (-c FILE, --set KEY=VALUE).\n"
+    "Exit: 0 done, 1 I/O error or no postures, 2 bad flags, configuration or calibration, 3 the\n"
+    "log is damaged: everything before the damage was processed and written.";
+
+std::string DefaultOut(const std::string& log) {
+  std::string base = log;
+  const size_t slash = base.find_last_of('/');
+  const size_t dot = base.find_last_of('.');
+  if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) base = base.substr(0, dot);
+  return base + "_replay";
+}
+
+void ProgressBar(int64_t bytes, int64_t total, std::chrono::steady_clock::time_point t0) {
+  const double f = total > 0 ? static_cast<double>(bytes) / static_cast<double>(total) : 0;
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const int w = 40, filled = static_cast<int>(f * w + 0.5);
+  std::fprintf(stderr, "\rmocap-replay [%.*s%*s] %5.1f%%  %.1f MB  %.1f s", filled,
+               "########################################", w - filled, "", 100 * f, 1e-6 * static_cast<double>(bytes), s);
+  std::fflush(stderr);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ops::ReplayOptions opt;
+  std::string out_dir, config_file, site_file, view, size = "1280x720";
+  bool no_bvh = false, no_csv = false, no_render = false, quiet = false, help = false;
+  std::vector<std::pair<std::string, std::string>> sets;
+  FlagParser flags("mocap-replay", kSummary);
+  flags.SetUsage("mocap-replay [options] LOG");
+  flags.AddString("out", 'o', &out_dir, "DIR", "output directory (default: LOG without its extension + _replay)");
+  flags.AddString("site", 's', &site_file, "FILE",
+                  "site configuration (mocap-launch's): fusion as the site runs it (declination, wearers'\n"
+                  "dimensions, fusion.* keys); -c and --set override it");
+  flags.AddString("config", 'c', &config_file, "FILE", "fusion configuration (mocap-fusiond's keys)");
+  flags.AddCustom("set", 0, "KEY=VALUE", "set a fusion key (repeatable)", [&](const std::string& kv) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos) throw FlagError("--set wants KEY=VALUE, got '" + kv + "'");
+    sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+  });
+  flags.AddCustom("calibration", 0, "ID=FILE", "calibration file of sensor ID for its raw samples (repeatable)",
+                  [&](const std::string& kv) {
+                    const size_t eq = kv.find('=');
+                    if (eq == std::string::npos || eq == 0) throw FlagError("--calibration wants ID=FILE, got '" + kv + "'");
+                    opt.calibration[kv.substr(0, eq)] = kv.substr(eq + 1);
+                  });
+  flags.AddString("calibration-dir", 0, &opt.calibration_dir, "DIR", "calibration files as DIR/<sensor id>.cal");
+  flags.AddBool("use-raw", 0, &opt.use_raw, "recalibrate from RAW even where the log has calibrated MARG samples");
+  flags.AddBool("resync", 0, &opt.resync, "go on after damage, from the next valid event");
+  flags.AddBool("no-bvh", 0, &no_bvh, "do not write the BVH files");
+  flags.AddBool("no-csv", 0, &no_csv, "do not write postures.csv");
+  flags.AddBool("no-render", 0, &no_render, "do not render replay.mp4 / replay.png");
+  flags.AddString("view", 0, &view, "map|follow|perspective", "render camera (default follow for one wearer, map for more)");
+  flags.AddString("size", 0, &size, "WxH", "render size (default 1280x720)");
+  flags.AddBool("quiet", 'q', &quiet, "no progress bar");
+  flags.AddBool("help", 'h', &help, "show this help");
+  flags.SetEpilog("Fusion configuration keys:\n" + fusion::FusionConfig::KeysHelp());
+  std::string log;
+  try {
+    const auto pos = flags.Parse(argc, argv);
+    if (help) {
+      std::cout << flags.Help();
+      return 0;
+    }
+    if (pos.size() != 1) throw FlagError(pos.empty() ? "give the LOG to replay" : "one LOG only, got '" + pos[1] + "'");
+    log = pos[0];
+    if (!view.empty() && view != "map" && view != "follow" && view != "perspective")
+      throw FlagError("--view: map, follow or perspective, got '" + view + "'");
+    if (!site_file.empty()) {
+      // The fusion process the site's plan would start, its --set arguments applied here.
+      const ops::SiteConfig site = ops::ParseSiteConfig(io::ReadFile(site_file), site_file);
+      ops::PlanOptions po;
+      po.fusion = true;
+      for (const ops::ProcessSpec& p : ops::Plan(site, po)) {
+        if (p.name != "fusiond") continue;
+        for (size_t i = 0; i + 1 < p.argv.size(); ++i) {
+          if (p.argv[i] != "--set") continue;
+          const std::string& kv = p.argv[i + 1];
+          const size_t eq = kv.find('=');
+          const std::string key = kv.substr(0, eq);
+          const auto where = p.origin.find(key);
+          opt.fusion.Set(key, kv.substr(eq + 1), where != p.origin.end() ? where->second : site_file);
+        }
+      }
+    }
+    if (!config_file.empty())
+      for (const auto& kv : ParseKeyValues(io::ReadFile(config_file), config_file))
+        opt.fusion.Set(kv.key, kv.value, kv.where);
+    for (const auto& [k, v] : sets) opt.fusion.Set(k, v, "flag");
+    opt.fusion.Validate();
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-replay: " << e.what() << "\n";
+    return 2;
+  }
+  if (out_dir.empty()) out_dir = DefaultOut(log);
+  if (mkdir(out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+    std::perror(("mocap-replay: " + out_dir).c_str());
+    return 1;
+  }
+  opt.posture_log = out_dir + "/postures.lcmlog";
+  const auto t0 = std::chrono::steady_clock::now();
+  auto last = t0;
+  if (!quiet)
+    opt.progress = [&](int64_t bytes, int64_t total) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last < std::chrono::milliseconds(200) && bytes < total) return;
+      last = now;
+      ProgressBar(bytes, total, t0);
+    };
+  ops::ReplayResult r;
+  try {
+    r = ops::Replay(log, opt);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "mocap-replay: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-replay: " << e.what() << "\n";
+    return 1;
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!quiet) std::fprintf(stderr, "\n");
+  if (!r.damage.empty())
+    std::fprintf(stderr, "mocap-replay: %s: %s\n", r.damage.c_str(),
+                 opt.resync ? ("went on past it, " + std::to_string(r.damage_skipped_bytes) + " bytes skipped").c_str()
+                            : "processed the events before it (--resync goes on past it)");
+  const double span = 1e-6 * static_cast<double>(r.last_utime - r.first_utime);
+  int rc = r.damage.empty() ? 0 : 3;
+  if (r.postures == 0) {
+    std::fprintf(stderr, "mocap-replay: no postures: the log has no MARG samples (or RAW with calibration) of any wearer\n");
+    return 1;
+  }
+  // Exports.
+  std::vector<std::string> written = {opt.posture_log};
+  try {
+    if (!no_csv) {
+      const std::string f = out_dir + "/postures.csv";
+      std::ofstream csv(f);
+      csv << fusion::PostureCsvHeader();
+      for (const auto& [w, fs] : r.frames)
+        for (const auto& fr : fs) csv << fusion::PostureCsvRows(w, fr);
+      if (!csv.flush()) throw std::runtime_error("cannot write " + f);
+      written.push_back(f);
+    }
+    if (!no_bvh)
+      for (const auto& [w, fs] : r.frames) {
+        const std::string f = out_dir + "/" + w + ".bvh";
+        std::ofstream bvh(f);
+        bvh << fusion::WriteBvh(fs, fusion::MedianFrameTime(fs));
+        if (!bvh.flush()) throw std::runtime_error("cannot write " + f);
+        written.push_back(f);
+      }
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-replay: " << e.what() << "\n";
+    return 1;
+  }
+  const double speed = wall > 0 ? span / wall : 0;
+  const auto& t = r.totals;
+  char json[2048];
+  std::snprintf(json, sizeof json,
+                "{\n  \"log\": \"%s\",\n  \"events\": %lld,\n  \"log_seconds\": %.3f,\n  \"marg_samples\": %lld,\n"
+                "  \"raw_samples_recalibrated\": %lld,\n  \"raw_samples_ignored\": %lld,\n  \"raw_undecodable\": %lld,\n"
+                "  \"fixes\": %lld,\n  \"commands\": %lld,\n  \"samples_received\": %lld,\n  \"samples_lost\": %lld,\n"
+                "  \"samples_malformed\": %lld,\n  \"postures\": %lld,\n  \"wearers\": %zu,\n  \"damage\": \"%s\",\n"
+                "  \"wall_seconds\": %.3f,\n  \"speed_x_realtime\": %.1f\n}\n",
+                log.c_str(), static_cast<long long>(r.events), span, static_cast<long long>(r.marg),
+                static_cast<long long>(r.raw), static_cast<long long>(r.raw_ignored), static_cast<long long>(r.undecodable_raw),
+                static_cast<long long>(r.fixes), static_cast<long long>(r.commands), static_cast<long long>(t.received),
+                static_cast<long long>(t.lost), static_cast<long long>(t.malformed), static_cast<long long>(r.postures),
+                r.frames.size(), r.damage.c_str(), wall, speed);
+  {
+    std::ofstream j(out_dir + "/replay.json");
+    j << json;
+  }
+  std::printf("mocap-replay: %s: %.1f s of log, %lld events (%lld MARG, %lld RAW recalibrated), %zu wearer%s, "
+              "%lld postures in %.2f s = %.0fx real time\n",
+              log.c_str(), span, static_cast<long long>(r.events), static_cast<long long>(r.marg),
+              static_cast<long long>(r.raw), r.frames.size(), r.frames.size() == 1 ? "" : "s",
+              static_cast<long long>(r.postures), wall, speed);
+  if (!no_render) {
+    if (view.empty()) view = r.frames.size() == 1 ? "follow" : "map";
+    const std::string render = ops::SelfDir() + "/mocap-render";
+    std::vector<std::string> cmd = {render, "-i", opt.posture_log, "--mp4", out_dir + "/replay.mp4", "--png",
+                                    out_dir + "/replay.png", "--view", view, "--size", size};
+    if (!opt.fusion.channel_prefix.empty()) {
+      cmd.push_back("--prefix");
+      cmd.push_back(opt.fusion.channel_prefix);
+    }
+    const int rr = ops::RunForeground(cmd);
+    if (rr != 0) {
+      std::fprintf(stderr, "mocap-replay: mocap-render exited %d\n", rr);
+      return 1;
+    }
+    written.push_back(out_dir + "/replay.mp4");
+    written.push_back(out_dir + "/replay.png");
+  }
+  written.push_back(out_dir + "/replay.json");
+  for (const auto& f : written) std::printf("  %s\n", f.c_str());
+  return rc;
+}
