@@ -274,10 +274,10 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
 }
 
 bool FusionNode::FreshSet(const Wearer& w, int64_t now) const {
-  const PostureOut p = w.tracker->Posture(now, {0, 0, 0});
   int live = 0;
   for (int i = 0; i < kSegments; ++i) {
-    if (p.state[i] == SegmentState::kUntracked || p.state[i] == SegmentState::kStale) continue;
+    const SegmentState st = w.tracker->StateOf(static_cast<Segment>(i), now);
+    if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
     ++live;
     if (w.tracker->segment_samples(static_cast<Segment>(i)) <= w.samples_at_last_posture[i]) return false;
   }
@@ -374,7 +374,10 @@ void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
     m.flags = 0;
     m.publish_utime = WallUtime();
     Publish(channels::Posture(name, cfg_.channel_prefix), m);
-    if (p.newest_utime > 0) {
+    // Latency: of postures that carry a sample not published before (a posture the tick repeats
+    // for a wearer whose sensors have stopped is not a sample's latency).
+    if (p.newest_utime > w.last_latency_utime) {
+      w.last_latency_utime = p.newest_utime;
       const int64_t lat = m.publish_utime - p.newest_utime;
       w.latency_ms.push_back(1e-3f * static_cast<float>(lat));
       ++latency_hist_[static_cast<size_t>(std::clamp<int64_t>(lat / 10, 0, 5000))];

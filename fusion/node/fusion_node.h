@@ -78,7 +78,9 @@ class FusionNode {
   struct Totals {
     int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, postures = 0, fixes = 0,
             fixes_rejected = 0;
-    double latency_p50_ms = NAN, latency_p99_ms = NAN;  // newest sample's acquisition -> publish, whole run
+    /// Newest sample's acquisition -> publish, whole run, over postures with a sample not
+    /// published before.
+    double latency_p50_ms = NAN, latency_p99_ms = NAN;
   };
   Totals totals() const;
 
@@ -96,6 +98,7 @@ class FusionNode {
     std::array<int64_t, kSegments> samples_at_last_posture{};
     int64_t last_publish_mono = 0;
     int64_t last_arrival_mono = 0;  // last posture published on arrival
+    int64_t last_latency_utime = 0;  // newest sample time of the last posture whose latency counted
     positioning::RootFilter root;
     bool have_fix = false;
     int64_t fixes = 0, fixes_rejected = 0;

@@ -93,13 +93,18 @@ PostureOut WearerTracker::Posture(int64_t now, Vec3 root) const {
     }
     p.age_us[i] = now - g.last_utime;
     p.newest_utime = std::max(p.newest_utime, g.last_utime);
-    if (p.age_us[i] > static_cast<int64_t>(params_.stale_timeout * 1e6)) p.state[i] = SegmentState::kStale;
-    else if (!alignment_.has_sensor(static_cast<Segment>(i)) ||
-             g.last_utime - g.first_utime < static_cast<int64_t>(params_.settle_time * 1e6))
-      p.state[i] = SegmentState::kInitialising;
-    else p.state[i] = SegmentState::kTracked;
+    p.state[i] = StateOf(static_cast<Segment>(i), now);
   }
   return p;
+}
+
+SegmentState WearerTracker::StateOf(Segment s, int64_t now) const {
+  const Seg& g = seg_[static_cast<int>(s)];
+  if (!g.filter) return SegmentState::kUntracked;
+  if (now - g.last_utime > static_cast<int64_t>(params_.stale_timeout * 1e6)) return SegmentState::kStale;
+  if (!alignment_.has_sensor(s) || g.last_utime - g.first_utime < static_cast<int64_t>(params_.settle_time * 1e6))
+    return SegmentState::kInitialising;
+  return SegmentState::kTracked;
 }
 
 }  // namespace mocap::fusion

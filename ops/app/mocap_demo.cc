@@ -95,24 +95,6 @@ std::string SiteText(const std::vector<DemoWearer>& ws, double gait_seconds) {
   return o.str();
 }
 
-bool Isolate(std::string* why) {
-  if (io::OnlyLoopbackInterfaces()) return true;  // already inside one
-  if (unshare(CLONE_NEWNET) != 0) {
-    *why = std::string("unshare(CLONE_NEWNET): ") + std::strerror(errno);
-    return false;
-  }
-  std::string out;
-  if (ops::RunCapture({"ip", "link", "set", "lo", "up"}, &out) != 0 ||
-      ops::RunCapture({"ip", "route", "add", "224.0.0.0/4", "dev", "lo"}, &out) != 0) {
-    *why = "ip: " + out;
-    return false;
-  }
-  if (!io::OnlyLoopbackInterfaces()) {
-    *why = "the new namespace has other interfaces than lo";
-    return false;
-  }
-  return true;
-}
 
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return NAN;
@@ -315,7 +297,7 @@ int main(int argc, char** argv) {
   if (!score_log.empty()) return ScoreOnly(score_log, out);
   if (!no_isolate) {
     std::string why;
-    if (!Isolate(&why)) {
+    if (!ops::IsolateNetwork(&why)) {
       std::cerr << "mocap-demo: cannot make a private network namespace (" << why
                 << "); run as root (scripts/setup.sh's machine is), or pass --no-isolate to use the host network\n";
       return 1;

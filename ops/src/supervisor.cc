@@ -1,6 +1,9 @@
 #include "mocap/ops/supervisor.h"
 
+#include "mocap/io/netns.h"
+
 #include <fcntl.h>
+#include <sched.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -423,6 +426,25 @@ std::string CheckPlan(const std::vector<ProcessSpec>& plan) {
     errors += p.name + ": " + (rc == 127 ? out : out + from) + "\n";
   }
   return errors;
+}
+
+bool IsolateNetwork(std::string* why) {
+  if (io::OnlyLoopbackInterfaces()) return true;  // already inside one
+  if (unshare(CLONE_NEWNET) != 0) {
+    *why = std::string("unshare(CLONE_NEWNET): ") + std::strerror(errno);
+    return false;
+  }
+  std::string out;
+  if (RunCapture({"ip", "link", "set", "lo", "up"}, &out) != 0 ||
+      RunCapture({"ip", "route", "add", "224.0.0.0/4", "dev", "lo"}, &out) != 0) {
+    *why = "ip: " + out;
+    return false;
+  }
+  if (!io::OnlyLoopbackInterfaces()) {
+    *why = "the new namespace has other interfaces than lo";
+    return false;
+  }
+  return true;
 }
 
 std::string SelfDir() {

@@ -80,6 +80,11 @@ int RunForeground(const std::vector<std::string>& argv);
 /// file's line the key came from.
 std::string CheckPlan(const std::vector<ProcessSpec>& plan);
 
+/// Moves this process (and what it starts afterwards) into a private network namespace whose
+/// only interface is loopback, with a multicast route on it (unshare + ip; needs root), unless it
+/// is in one already. False with the reason when it cannot.
+bool IsolateNetwork(std::string* why);
+
 /// The directory of the running executable.
 std::string SelfDir();
 
