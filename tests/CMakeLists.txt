@@ -80,7 +80,8 @@ add_dependencies(mocap_render_cli_tests mocap-render)
 
 mocap_test(mocap_ops_tests SOURCES ops/ops_test.cc DEPS mocap_supervisor mocap::io)
 target_compile_definitions(mocap_ops_tests PRIVATE MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}" MOCAP_BUILD_DIR="${PROJECT_BINARY_DIR}"
+  MOCAP_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}")
 add_dependencies(mocap_ops_tests mocap-launch mocap-sensord mocap-positiond mocap-fusiond)
 
 # The end-to-end demo as CI runs it: real processes over multicast in the private namespace that
@@ -96,3 +97,14 @@ set_tests_properties(MocapDemo.EndToEndInPrivateNamespace PROPERTIES TIMEOUT 240
 mocap_test(mocap_replay_tests SOURCES ops/replay_test.cc DEPS mocap_replay mocap_supervisor)
 target_compile_definitions(mocap_replay_tests PRIVATE MOCAP_REPLAY_BIN="$<TARGET_FILE:mocap-replay>")
 add_dependencies(mocap_replay_tests mocap-replay mocap-render)
+
+# lcm-logplayer into a live mocap-fusiond over multicast: in a private namespace, like the others.
+add_executable(mocap_playback_multicast_tests ops/playback_multicast_test.cc)
+target_link_libraries(mocap_playback_multicast_tests PRIVATE mocap_replay mocap_supervisor GTest::gtest GTest::gtest_main)
+target_include_directories(mocap_playback_multicast_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(mocap_playback_multicast_tests PRIVATE MOCAP_FUSIOND_BIN="$<TARGET_FILE:mocap-fusiond>")
+mocap_warnings(mocap_playback_multicast_tests)
+add_dependencies(mocap_playback_multicast_tests mocap-fusiond)
+add_test(NAME Playback.LcmLogplayerIntoLiveFusionInPrivateNamespace
+  COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_playback_multicast_tests>")
+set_tests_properties(Playback.LcmLogplayerIntoLiveFusionInPrivateNamespace PROPERTIES TIMEOUT 120)

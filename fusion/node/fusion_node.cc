@@ -206,7 +206,7 @@ void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string&) {
   for (int k = 0; k < 3; ++k)
     if (!(sigma[k] > 0)) sigma[k] = 5.0;  // unknown: an autonomous receiver's
   ++w->fixes;
-  if (!w->root.AddFix(root, sigma, f.utime, WallUtime())) ++w->fixes_rejected;
+  if (!w->root.AddFix(root, sigma, f.utime, SampleClock(*w))) ++w->fixes_rejected;
   w->have_fix = true;
 }
 
@@ -261,6 +261,13 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   x.mag = mag_ok ? Vec3{m.mag[0], m.mag[1], m.mag[2]} : Vec3{NAN, NAN, NAN};
   x.gyro_saturated = (m.flags & marg_sample_t::FLAG_GYRO_SATURATED) != 0;
   w->tracker->Add(sc.segment, x);
+  // The samples' clock: the host's, unless they are far off it (a log played by lcm-logplayer, a
+  // host without time sync); then the wearer is judged on the samples' own timeline.
+  const int64_t d = WallUtime() - m.utime;
+  if (std::llabs(d - w->clock_offset) > kClockResyncUs) {
+    w->clock_offset = std::llabs(d) > kClockResyncUs ? d : 0;
+    ++clock_resyncs_;
+  }
   if (w->first_utime < 0) {
     w->first_utime = m.utime;
     w->first_mono = MonoUtime();
@@ -269,7 +276,8 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   // but no more often than the posture rate (the tick still covers a wearer whose sensors stall).
   if (cfg_.publish_on_arrival) {
     const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
-    if (MonoUtime() - w->last_publish_mono >= period * 4 / 5 && FreshSet(*w, WallUtime())) PublishPosture(*w, WallUtime(), true);
+    if (MonoUtime() - w->last_publish_mono >= period * 4 / 5 && FreshSet(*w, SampleClock(*w)))
+      PublishPosture(*w, WallUtime(), true);
   }
 }
 
@@ -340,8 +348,9 @@ void FusionNode::PublishPostures(int64_t now) {
   }
 }
 
-void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
+void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
   const std::string& name = w.name;
+  const int64_t now = wall - w.clock_offset;
   {
     if (cfg_.capture_after >= 0 && !w.auto_captured &&
         MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
@@ -372,7 +381,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
     }
     m.root_state = root_state;
     m.flags = 0;
-    m.publish_utime = WallUtime();
+    m.publish_utime = now;
     Publish(channels::Posture(name, cfg_.channel_prefix), m);
     // Latency: of postures that carry a sample not published before (a posture the tick repeats
     // for a wearer whose sensors have stopped is not a sample's latency).
@@ -390,8 +399,9 @@ void FusionNode::PublishPosture(Wearer& w, int64_t now, bool on_arrival) {
   }
 }
 
-void FusionNode::PublishHealth(int64_t now) {
+void FusionNode::PublishHealth(int64_t wall) {
   for (auto& [name, w] : wearers_) {
+    const int64_t now = wall - w.clock_offset;
     const PostureOut p = w.tracker->Posture(now, {0, 0, 0});
     const TrackerCounters& c = w.tracker->counters();
     wearer_health_t h;
@@ -482,6 +492,7 @@ FusionNode::Totals FusionNode::totals() const {
     t.fixes_rejected += w.fixes_rejected;
   }
   t.malformed += malformed_unknown_;
+  t.clock_resyncs = clock_resyncs_;
   t.postures = postures_;
   int64_t n = 0;
   for (int64_t c : latency_hist_) n += c;

@@ -78,6 +78,7 @@ class FusionNode {
   struct Totals {
     int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, postures = 0, fixes = 0,
             fixes_rejected = 0;
+    int64_t clock_resyncs = 0;  // times a wearer's samples were found > 2 s off the host clock (or back)
     /// Newest sample's acquisition -> publish, whole run, over postures with a sample not
     /// published before.
     double latency_p50_ms = NAN, latency_p99_ms = NAN;
@@ -99,6 +100,7 @@ class FusionNode {
     int64_t last_publish_mono = 0;
     int64_t last_arrival_mono = 0;  // last posture published on arrival
     int64_t last_latency_utime = 0;  // newest sample time of the last posture whose latency counted
+    int64_t clock_offset = 0;  // host clock - the samples' clock, us (0 unless they are > 2 s apart)
     positioning::RootFilter root;
     bool have_fix = false;
     int64_t fixes = 0, fixes_rejected = 0;
@@ -112,6 +114,10 @@ class FusionNode {
   void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);
   bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
+  /// Now on the wearer's samples' clock.
+  int64_t SampleClock(const Wearer& w) const { return WallUtime() - w.clock_offset; }
+  static constexpr int64_t kClockResyncUs = 2000000;
+  int64_t clock_resyncs_ = 0;
   template <typename Msg>
   void Publish(const std::string& channel, const Msg& m);
 

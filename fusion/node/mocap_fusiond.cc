@@ -91,10 +91,11 @@ int main(int argc, char** argv) {
     const auto t = node.totals();
     std::fprintf(stderr,
                  "mocap-fusiond: stopped: %lld samples, %lld lost, %lld duplicate, %lld out of order, %lld malformed, "
-                 "%lld postures, latency p50 %.2f ms p99 %.2f ms\n",
+                 "%lld postures, latency p50 %.2f ms p99 %.2f ms, %lld clock resyncs\n",
                  static_cast<long long>(t.received), static_cast<long long>(t.lost), static_cast<long long>(t.duplicate),
                  static_cast<long long>(t.out_of_order), static_cast<long long>(t.malformed),
-                 static_cast<long long>(t.postures), t.latency_p50_ms, t.latency_p99_ms);
+                 static_cast<long long>(t.postures), t.latency_p50_ms, t.latency_p99_ms,
+                 static_cast<long long>(t.clock_resyncs));
   } catch (const std::exception& e) {
     std::cerr << "mocap-fusiond: " << e.what() << "\n";
     return 1;
