@@ -105,6 +105,6 @@ target_include_directories(mocap_playback_multicast_tests PRIVATE ${CMAKE_CURREN
 target_compile_definitions(mocap_playback_multicast_tests PRIVATE MOCAP_FUSIOND_BIN="$<TARGET_FILE:mocap-fusiond>")
 mocap_warnings(mocap_playback_multicast_tests)
 add_dependencies(mocap_playback_multicast_tests mocap-fusiond)
-add_test(NAME Playback.LcmLogplayerIntoLiveFusionInPrivateNamespace
+add_test(NAME FusionMulticast.PlaybackAndReceiverInPrivateNamespace
   COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_playback_multicast_tests>")
-set_tests_properties(Playback.LcmLogplayerIntoLiveFusionInPrivateNamespace PROPERTIES TIMEOUT 120)
+set_tests_properties(FusionMulticast.PlaybackAndReceiverInPrivateNamespace PROPERTIES TIMEOUT 120)

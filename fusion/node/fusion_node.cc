@@ -1,5 +1,7 @@
 #include "fusion_node.h"
 
+#include <poll.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -43,6 +45,8 @@ std::string FusionConfig::KeysHelp() {
          "  stale_timeout         s without a sample before a segment is held and flagged stale (default 0.25)\n"
          "  health_period         s between wearer_health_t messages (default 1)\n"
          "  duration              stop after this many seconds, 0 = until SIGINT/SIGTERM (default 0)\n"
+         "  fast_receive          udpm:// URLs: receive LCM's multicast protocol with recvmmsg, many\n"
+         "                        datagrams per system call, instead of LCM's receive thread (default true)\n"
          "  attitude.<param>      any attitude filter parameter (see mocap-filter --help)\n";
 }
 
@@ -63,6 +67,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "declination") declination_deg = ParseDouble(v, w);
   else if (key == "health_period") health_period = ParseDouble(v, w);
   else if (key == "duration") duration = ParseDouble(v, w);
+  else if (key == "fast_receive") fast_receive = ParseBool(v, w);
   else if (key.rfind("attitude.", 0) == 0) {
     try {
       SetAttitudeParam(&attitude, key.substr(9), v);
@@ -135,8 +140,9 @@ std::string FusionConfig::Dump() const {
   for (const auto& [n, d] : wearer_dims)
     for (const auto& [what, v] : d) o << "\nwearer." << n << "." << what << " = " << v;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
-    << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout << "\nhealth_period = " << health_period << "\nduration = " << duration
-    << "\n";
+    << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
+    << "\nhealth_period = " << health_period << "\nduration = " << duration
+    << "\nfast_receive = " << (fast_receive ? "true" : "false") << "\n";
   std::istringstream params(DescribeAttitudeParams(attitude));
   for (std::string line; std::getline(params, line);) o << "attitude." << line.substr(0, line.find('#')) << "\n";
   return o.str();
@@ -150,6 +156,12 @@ FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeCl
       clock_(clock ? clock : &real_clock_) {
   if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
   for (const auto& w : cfg_.wearers) Find(w, true);
+  UdpmAddress addr;
+  if (!external && cfg_.fast_receive && ParseUdpmUrl(cfg_.lcm_url, &addr)) {
+    // LCM opens its receive socket on the first subscription only: with none, lcm_ only publishes.
+    receiver_ = std::make_unique<UdpmReceiver>(addr);
+    return;
+  }
   const std::string regex = cfg_.wearers.size() == 1 ? channels::MargRegex(cfg_.wearers[0], cfg_.channel_prefix)
                                                      : channels::MargRegex("", cfg_.channel_prefix);
   auto* s = lcm_.subscribe(regex, &FusionNode::OnMarg, this);
@@ -461,11 +473,21 @@ void FusionNode::Advance() {
 
 void FusionNode::Spin(double seconds) {
   const int64_t end = MonoUtime() + static_cast<int64_t>(seconds * 1e6);
+  const UdpmReceiver::Handler deliver = [this](const std::string& ch, const uint8_t* data, int size) {
+    Deliver(ch, data, size);
+  };
   while (true) {
     Advance();
-    if (MonoUtime() >= end) break;
-    const int64_t wait_us = std::max<int64_t>(0, std::min({next_tick_, next_health_, end}) - MonoUtime());
-    lcm_.handleTimeout(static_cast<int>((wait_us + 999) / 1000));
+    const int64_t now = MonoUtime();
+    if (now >= end) break;
+    const int64_t wait_us = std::max<int64_t>(0, std::min({next_tick_, next_health_, end}) - now);
+    const int wait_ms = static_cast<int>((wait_us + 999) / 1000);
+    if (!receiver_) {
+      lcm_.handleTimeout(wait_ms);
+      continue;
+    }
+    pollfd pfd{receiver_->fd(), POLLIN, 0};
+    if (poll(&pfd, 1, wait_ms) > 0) receiver_->Drain(deliver);
   }
 }
 
@@ -491,7 +513,7 @@ FusionNode::Totals FusionNode::totals() const {
     t.fixes += w.fixes;
     t.fixes_rejected += w.fixes_rejected;
   }
-  t.malformed += malformed_unknown_;
+  t.malformed += malformed_unknown_ + (receiver_ ? receiver_->counters().malformed : 0);
   t.clock_resyncs = clock_resyncs_;
   t.postures = postures_;
   int64_t n = 0;

@@ -15,6 +15,7 @@
 
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/positioning/root_filter.h"
+#include "udpm_receiver.h"
 
 namespace mocap::fusion {
 
@@ -36,6 +37,7 @@ struct FusionConfig {
   double declination_deg = 0;        // site magnetic declination, deg east of true north
   double health_period = 1.0;        // s
   double duration = 0;               // s, 0 = until SIGINT/SIGTERM
+  bool fast_receive = true;          // udpm://: receive with recvmmsg (UdpmReceiver), not LCM's path
   AttitudeParams attitude;           // attitude.<param> keys
 
   void Set(const std::string& key, const std::string& value, const std::string& where);
@@ -123,6 +125,7 @@ class FusionNode {
 
   FusionConfig cfg_;
   Sink sink_;
+  std::unique_ptr<UdpmReceiver> receiver_;  // the fast receive path (udpm:// and fast_receive)
   std::vector<uint8_t> encode_buf_;
   std::unique_ptr<lcm::LCM> own_lcm_;
   lcm::LCM& lcm_;

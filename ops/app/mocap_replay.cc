@@ -35,7 +35,8 @@ const char* kSummary =
     "  replay.mp4, replay.png   rendered by mocap-render (map view for several wearers, follow for one)\n"
     "  replay.json       the counts printed at the end\n"
     "A truncated or corrupt log is processed up to the damage (or past it with --resync), with a\n"
-    "message naming the byte offset. Fusion keys as mocap-fusiond's (-c FILE, --set KEY=VALUE).\n"
+    "message naming the byte offset. Fusion keys as mocap-fusiond's: --site FILE takes them as a\n"
+    "site sets them (declination, the wearers' dimensions, fusion.*), then -c FILE, then --set.\n"
     "Exit: 0 done, 1 I/O error or no postures, 2 bad flags, configuration or calibration, 3 the\n"
     "log is damaged: everything before the damage was processed and written.";
 
@@ -67,8 +68,7 @@ int main(int argc, char** argv) {
   flags.SetUsage("mocap-replay [options] LOG");
   flags.AddString("out", 'o', &out_dir, "DIR", "output directory (default: LOG without its extension + _replay)");
   flags.AddString("site", 's', &site_file, "FILE",
-                  "site configuration (mocap-launch's): fusion as the site runs it (declination, wearers'\n"
-                  "dimensions, fusion.* keys); -c and --set override it");
+                  "site configuration (mocap-launch's): fusion keys as the site sets them");
   flags.AddString("config", 'c', &config_file, "FILE", "fusion configuration (mocap-fusiond's keys)");
   flags.AddCustom("set", 0, "KEY=VALUE", "set a fusion key (repeatable)", [&](const std::string& kv) {
     const size_t eq = kv.find('=');

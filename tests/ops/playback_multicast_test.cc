@@ -1,6 +1,9 @@
-// Live playback: a recorded session played by lcm-logplayer over real multicast (in the private
+// Multicast tests of the fusion side (run by ctest in a private namespace). Live playback: a recorded session played by lcm-logplayer over real multicast (in the private
 // namespace ctest runs this in) into a live mocap-fusiond gives the postures of the offline replay.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <poll.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -13,15 +16,16 @@
 #include <thread>
 #include <vector>
 
-#include "lcm_conversions.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/lcm_decode.h"
+#include "mocap/io/lcm_log.h"
 #include "mocap/io/netns.h"
 #include "mocap/ops/replay.h"
 #include "mocap/ops/sim_session.h"
 #include "mocap/ops/supervisor.h"
 #include "support/process.h"
+#include "udpm_receiver.h"
 
 using namespace mocap;
 
@@ -38,15 +42,15 @@ TEST(Playback, LcmLogplayerIntoLiveFusionGivesTheOfflinePostures) {
   lcm::LCM lcm(url);
   ASSERT_TRUE(lcm.good());
   std::mutex mu;
-  std::vector<fusion::PostureFrame> live;
+  std::vector<body_posture_t> live;
   struct Rx {
     std::mutex* mu;
-    std::vector<fusion::PostureFrame>* out;
+    std::vector<body_posture_t>* out;
     void Handle(const lcm::ReceiveBuffer* rb, const std::string&) {
       body_posture_t p;
       if (!DecodeLcm(&p, rb->data, rb->data_size)) return;
       std::lock_guard<std::mutex> l(*mu);
-      out->push_back(fusion::ToPostureFrame(p));
+      out->push_back(p);
     }
   } rx{&mu, &live};
   lcm.subscribe(channels::Posture("ann"), &Rx::Handle, &rx)->setQueueCapacity(10000);
@@ -54,10 +58,12 @@ TEST(Playback, LcmLogplayerIntoLiveFusionGivesTheOfflinePostures) {
   std::thread th([&] {
     while (!done) lcm.handleTimeout(50);
   });
-  const test::Proc fus = test::Spawn(MOCAP_FUSIOND_BIN, {"--lcm-url", url, "--duration", "9"}, dir + "/fusiond.err");
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  const test::Proc fus = test::Spawn(MOCAP_FUSIOND_BIN, {"--lcm-url", url, "--duration", "10"}, dir + "/fusiond.err");
+  // Until fusiond is listening (its start-up line), then played at the recorded pace (6 s).
+  for (int i = 0; i < 100 && test::Slurp(dir + "/fusiond.err").find("wearers at") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   std::string out;
-  // Played at the recorded pace (6 s): the live system sees the session as it happened.
   ASSERT_EQ(ops::RunCapture({"lcm-logplayer", "-l", url, log}, &out, 30), 0) << out;
   EXPECT_EQ(test::Wait(fus, 20), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -66,28 +72,100 @@ TEST(Playback, LcmLogplayerIntoLiveFusionGivesTheOfflinePostures) {
   const std::string err = test::Slurp(dir + "/fusiond.err");
   EXPECT_NE(err.find("stopped: 9000 samples, 0 lost"), std::string::npos) << err;
 
-  // The offline replay of the same log.
-  const ops::ReplayResult off = ops::Replay(log, ops::ReplayOptions{});
-  const auto& ref = off.frames.at("ann");
+  // The offline replay of the same log, its postures as published.
+  ops::ReplayOptions ro;
+  ro.posture_log = dir + "/offline.lcmlog";
+  ops::Replay(log, ro);
+  std::map<std::pair<int, int64_t>, Quat> offline;  // (segment, its sample's time) -> orientation
+  auto quat = [](const body_posture_t& p, int i) { return Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]}; };
+  {
+    io::LcmLogReader r(ro.posture_log);
+    io::LogEvent ev;
+    while (r.Next(&ev)) {
+      body_posture_t p;
+      if (ev.channel != channels::Posture("ann") || !DecodeLcm(&p, ev.data.data(), ev.data.size())) continue;
+      for (int i = 0; i < kNumSegments; ++i) offline[{i, p.publish_utime - p.segment_age_us[i]}] = quat(p, i);
+    }
+  }
   ASSERT_GT(live.size(), 500u);
-  std::map<int64_t, const fusion::PostureFrame*> by_time;
-  for (const auto& f : ref) by_time[f.utime] = &f;
-  // Posture by posture at the same newest-sample time, once captured (t > 2 s): the same filters
-  // on the same samples. The postures may differ in which sample of a segment they hold (the live
-  // node publishes when a set is complete by its clock, the replay by the log's): at most one
-  // 10 ms sample of motion; the median is that of identical sets.
+  // Segment by segment at the same sample (publish_utime - segment_age_us: the segment's newest
+  // sample, on the samples' clock), once captured (t > 2 s): the same filters on the same samples.
   std::vector<double> err_deg;
-  for (const auto& f : live) {
-    if (f.utime < so.epoch_utime + 2000000) continue;
-    const auto it = by_time.find(f.utime);
-    if (it == by_time.end()) continue;
-    for (int i = 0; i < kNumSegments; ++i) err_deg.push_back(AngleBetween(f.q_WS[i], it->second->q_WS[i]) * 180 / M_PI);
+  for (const auto& p : live) {
+    if (p.utime < so.epoch_utime + 2000000) continue;
+    for (int i = 0; i < kNumSegments; ++i) {
+      const auto it = offline.find({i, p.publish_utime - p.segment_age_us[i]});
+      if (it != offline.end()) err_deg.push_back(AngleBetween(Normalized(quat(p, i)), Normalized(it->second)) * 180 / M_PI);
+    }
   }
   ASSERT_GT(err_deg.size(), 300u * kNumSegments);
   std::sort(err_deg.begin(), err_deg.end());
-  EXPECT_LT(err_deg[err_deg.size() / 2], 0.01);
-  EXPECT_LT(err_deg[err_deg.size() * 95 / 100], 1.0);
-  std::printf("live vs offline: %zu segment postures, median %.4f deg, p95 %.3f deg, max %.3f deg\n", err_deg.size(),
-              err_deg[err_deg.size() / 2], err_deg[err_deg.size() * 95 / 100], err_deg.back());
+  EXPECT_LT(err_deg.back(), 0.01);
+  std::printf("live vs offline: %zu segment postures, median %.4f deg, max %.4f deg\n", err_deg.size(),
+              err_deg[err_deg.size() / 2], err_deg.back());
   ops::RunCapture({"rm", "-rf", dir}, &out);
+}
+
+// fusiond's receive path against LCM's own publisher: short and fragmented messages arrive whole
+// and in order; datagrams that are not LCM's are counted, never delivered.
+TEST(UdpmReceiver, ReceivesWhatLcmPublishesShortAndFragmentedAndCountsGarbage) {
+  if (!io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "needs the private network namespace (ctest runs it in one)";
+  const std::string url = "udpm://239.255.76.67:7771?ttl=0&recv_buf_size=4194304";
+  fusion::UdpmAddress addr;
+  ASSERT_TRUE(fusion::ParseUdpmUrl(url, &addr));
+  EXPECT_EQ(addr.port, 7771);
+  EXPECT_EQ(addr.recv_buf_size, 4194304);
+  fusion::UdpmAddress dflt;
+  ASSERT_TRUE(fusion::ParseUdpmUrl("udpm://", &dflt));
+  EXPECT_EQ(dflt.group, "239.255.76.67");
+  EXPECT_EQ(dflt.port, 7667);
+  EXPECT_FALSE(fusion::ParseUdpmUrl("memq://", &dflt));
+  EXPECT_THROW(fusion::ParseUdpmUrl("udpm://10.0.0.1:7667", &dflt), std::invalid_argument);
+  EXPECT_THROW(fusion::ParseUdpmUrl("udpm://239.255.76.67:99999", &dflt), std::invalid_argument);
+
+  fusion::UdpmReceiver rx(addr);
+  lcm::LCM pub(url);
+  ASSERT_TRUE(pub.good());
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> sent;
+  for (int i = 0; i < 300; ++i) {
+    // Sizes around LCM's short-message limit and far beyond it (fragmented: 1, 2, 3+ fragments).
+    const size_t size = i % 50 == 7 ? 200000 + 13 * static_cast<size_t>(i) : i % 10 == 3 ? 1390 + static_cast<size_t>(i % 20) : static_cast<size_t>(i);
+    std::vector<uint8_t> data(size);
+    for (size_t k = 0; k < size; ++k) data[k] = static_cast<uint8_t>(k * 31 + static_cast<size_t>(i));
+    const std::string ch = "T/CH" + std::to_string(i % 7);
+    pub.publish(ch, data.data(), static_cast<unsigned>(data.size()));
+    sent.emplace_back(ch, std::move(data));
+    if (i % 20 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  // Garbage straight onto the group: too short, a wrong magic, a short message without a channel
+  // end, fragments with an impossible count and offset.
+  const int s = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(7771);
+  inet_pton(AF_INET, "239.255.76.67", &to.sin_addr);
+  const std::vector<std::vector<uint8_t>> garbage = {
+      {1, 2, 3},
+      {0xde, 0xad, 0xbe, 0xef, 0, 0, 0, 1, 'x', 0},
+      {0x4c, 0x43, 0x30, 0x32, 0, 0, 0, 9, 'n', 'o', 'e', 'n', 'd'},
+      {0x4c, 0x43, 0x30, 0x33, 0, 0, 0, 9, 0, 0, 0, 10, 0, 0, 0, 0, 0, 5, 0, 2},             // fragment 5 of 2
+      {0x4c, 0x43, 0x30, 0x33, 0, 0, 0, 10, 0, 0, 0, 4, 0, 0, 0, 2, 0, 1, 0, 2, 9, 9, 9, 9},  // past the end
+  };
+  for (const auto& g : garbage) sendto(s, g.data(), g.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
+  close(s);
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> got;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (got.size() < sent.size() && std::chrono::steady_clock::now() < end) {
+    pollfd p{rx.fd(), POLLIN, 0};
+    if (poll(&p, 1, 50) > 0)
+      rx.Drain([&](const std::string& ch, const uint8_t* d, int n) { got.emplace_back(ch, std::vector<uint8_t>(d, d + n)); });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  rx.Drain([&](const std::string& ch, const uint8_t* d, int n) { got.emplace_back(ch, std::vector<uint8_t>(d, d + n)); });
+  ASSERT_EQ(got.size(), sent.size());
+  for (size_t i = 0; i < sent.size(); ++i) {
+    EXPECT_EQ(got[i].first, sent[i].first) << i;
+    ASSERT_EQ(got[i].second, sent[i].second) << i << " (" << sent[i].second.size() << " bytes)";
+  }
+  EXPECT_EQ(rx.counters().malformed, 5);
 }

@@ -44,7 +44,8 @@ void RunAt(double rate, double seconds, int port) {
   lcm::LCM lcm(url);
   ASSERT_TRUE(lcm.good());
   Rx rx;
-  lcm.subscribe("MCAST/MOCAP/mc/l_shank/MARG", &Rx::Marg, &rx);
+  // A deep queue: a loaded CI machine may stall this process for more than LCM's default 30 messages.
+  lcm.subscribe("MCAST/MOCAP/mc/l_shank/MARG", &Rx::Marg, &rx)->setQueueCapacity(20000);
   lcm.subscribe("MCAST/MOCAP/mc/l_shank/HEALTH", &Rx::Health, &rx);
   const pid_t pid = fork();
   if (pid == 0) {
