@@ -1,5 +1,8 @@
 #include "mocap/io/lcm_log.h"
 
+#include <sys/mman.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -26,18 +29,46 @@ constexpr int kHeader = 28;
 
 }  // namespace
 
-LcmLogReader::LcmLogReader(const std::string& path) : path_(path), buf_(1 << 20) {
+LcmLogReader::LcmLogReader(const std::string& path) : path_(path) {
   f_ = std::fopen(path.c_str(), "rb");
   if (!f_) throw std::runtime_error("cannot read " + path + ": " + std::strerror(errno));
-  std::setvbuf(f_, buf_.data(), _IOFBF, buf_.size());
   if (std::fseek(f_, 0, SEEK_END) == 0) {
     size_ = std::ftell(f_);
     std::fseek(f_, 0, SEEK_SET);
   }
+  // A file is read through a read-only mapping (no copy per read call); a pipe through stdio.
+  if (size_ > 0) {
+    void* m = mmap(nullptr, static_cast<size_t>(size_), PROT_READ, MAP_PRIVATE, fileno(f_), 0);
+    if (m != MAP_FAILED) {
+      map_ = static_cast<const uint8_t*>(m);
+      madvise(m, static_cast<size_t>(size_), MADV_SEQUENTIAL);
+    }
+  }
+  if (!map_) {
+    buf_.resize(1 << 20);
+    std::setvbuf(f_, buf_.data(), _IOFBF, buf_.size());
+  }
 }
 
 LcmLogReader::~LcmLogReader() {
+  if (map_) munmap(const_cast<uint8_t*>(map_), static_cast<size_t>(size_));
   if (f_) std::fclose(f_);
+}
+
+size_t LcmLogReader::ReadBytes(void* dst, size_t n) {
+  if (!map_) return std::fread(dst, 1, n, f_);
+  const size_t left = static_cast<size_t>(size_ - pos_);
+  const size_t k = std::min(n, left);
+  std::memcpy(dst, map_ + pos_, k);
+  pos_ += static_cast<int64_t>(k);
+  return k;
+}
+
+bool LcmLogReader::SeekTo(int64_t at) {
+  if (!map_) return std::fseek(f_, at, SEEK_SET) == 0;
+  if (at < 0 || at > size_) return false;
+  pos_ = at;
+  return true;
 }
 
 bool LcmLogReader::Fail(int64_t at, const std::string& what) {
@@ -50,7 +81,7 @@ bool LcmLogReader::ReadHeader(LogEvent* ev, int32_t* data_len) {
   if (damaged()) return false;
   unsigned char h[kHeader];
   const int64_t at = offset_;
-  const size_t n = std::fread(h, 1, kHeader, f_);
+  const size_t n = ReadBytes(h, kHeader);
   if (n == 0) return false;  // the clean end
   if (n < static_cast<size_t>(kHeader))
     return Fail(at, "truncated event header (" + std::to_string(n) + " of " + std::to_string(kHeader) + " bytes)");
@@ -65,7 +96,7 @@ bool LcmLogReader::ReadHeader(LogEvent* ev, int32_t* data_len) {
   ev->timestamp = I64(h + 12);
   ev->offset = at;
   ev->channel.resize(static_cast<size_t>(cl));
-  if (std::fread(ev->channel.data(), 1, static_cast<size_t>(cl), f_) != static_cast<size_t>(cl))
+  if (ReadBytes(ev->channel.data(), static_cast<size_t>(cl)) != static_cast<size_t>(cl))
     return Fail(at, "truncated channel name");
   for (char c : ev->channel)
     if (c < 0x20 || c > 0x7e) return Fail(at, "unprintable channel name (corrupt log)");
@@ -78,7 +109,7 @@ bool LcmLogReader::Next(LogEvent* ev) {
   int32_t dl = 0;
   if (!ReadHeader(ev, &dl)) return false;
   ev->data.resize(static_cast<size_t>(dl));
-  if (dl > 0 && std::fread(ev->data.data(), 1, static_cast<size_t>(dl), f_) != static_cast<size_t>(dl))
+  if (dl > 0 && ReadBytes(ev->data.data(), static_cast<size_t>(dl)) != static_cast<size_t>(dl))
     return Fail(ev->offset, "truncated event data");
   offset_ += dl;
   return true;
@@ -88,23 +119,23 @@ bool LcmLogReader::Resync() {
   if (!damaged()) return true;
   if (size_ < 0) return false;  // a pipe cannot be searched
   for (int64_t p = damage_offset_ + 1; p + kHeader <= size_;) {
-    if (std::fseek(f_, p, SEEK_SET) != 0) return false;
+    if (!SeekTo(p)) return false;
     // Find the next sync word from p.
     uint32_t w = 0;
     int64_t q = p;
     int got = 0;
-    for (int c; (c = std::fgetc(f_)) != EOF;) {
-      w = (w << 8) | static_cast<uint32_t>(c);
+    for (unsigned char c; ReadBytes(&c, 1) == 1;) {
+      w = (w << 8) | c;
       ++q;
       if (++got >= 4 && w == kSync) break;
     }
     if (w != kSync) return false;
     const int64_t start = q - 4;
     unsigned char h[kHeader - 4];
-    if (std::fread(h, 1, sizeof h, f_) == sizeof h) {
+    if (ReadBytes(h, sizeof h) == sizeof h) {
       const int32_t cl = static_cast<int32_t>(U32(h + 16)), dl = static_cast<int32_t>(U32(h + 20));
       if (cl >= 1 && cl <= kMaxChannel && dl >= 0 && dl <= kMaxData && start + kHeader + cl + dl <= size_) {
-        std::fseek(f_, start, SEEK_SET);
+        SeekTo(start);
         skipped_ += start - damage_offset_;
         offset_ = start;
         damage_.clear();

@@ -51,8 +51,12 @@ class LcmLogReader {
  private:
   bool ReadHeader(LogEvent* ev, int32_t* data_len);
   bool Fail(int64_t at, const std::string& what);
+  size_t ReadBytes(void* dst, size_t n);
+  bool SeekTo(int64_t at);
   std::string path_;
   std::FILE* f_ = nullptr;
+  const uint8_t* map_ = nullptr;  // the file, mapped read-only (none for a pipe)
+  int64_t pos_ = 0;               // read position in map_
   int64_t offset_ = 0, size_ = -1, skipped_ = 0, damage_offset_ = -1;
   std::string damage_;
   std::vector<char> buf_;
