@@ -21,6 +21,8 @@
 
 #include "mocap/fusion/attitude_params_table.h"
 #include "mocap/fusion/wearer_tracker.h"
+#include "mocap/positioning/fix_simulator.h"
+#include "mocap/positioning/root_acceleration.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/calibration_procedure.h"
@@ -64,6 +66,7 @@ Calibration CalibrateBoard(const ErrorModel& e, uint64_t seed) {
 }
 
 int g_trace = -1;  // segment index to trace (--trace NAME)
+bool g_velocity_aiding = true;  // --no-velocity-aiding
 AttitudeParams g_attitude;  // -p NAME=VALUE
 
 ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
@@ -115,6 +118,19 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   tp.attitude = g_attitude;
   tp.declination = SiteField{}.declination_deg * M_PI / 180;  // the site's declination, as configured
   WearerTracker tracker(dims, tp);
+  // A DGPS receiver on the wearer (the first worn segment's sensor point: the pelvis for the whole
+  // body): its Doppler velocity drives the velocity aiding, as mocap-fusiond does with root_fix_t.
+  const Motion& carrier = motions[0]->frame();
+  positioning::FixSimulatorConfig fc = positioning::FixSimulatorConfig::Preset("dgps");
+  fc.seed = seed * 77 + 5;
+  fc.trajectory = [&carrier](double t) { return carrier.At(t).p_W; };
+  fc.trajectory_velocity = [&carrier](double t) {
+    constexpr double h = 0.005;
+    return (1.0 / (2 * h)) * (carrier.At(t + h).p_W - carrier.At(std::max(0.0, t - h)).p_W);
+  };
+  positioning::FixSimulator gnss(fc);
+  positioning::SimulatedFix fix = gnss.Next();
+  positioning::RootAcceleration root_acc;
   const double t_end = kHold + kTransition + clips[0]->duration();
   std::array<double, kSegments> se{};
   double joint_sum = 0, joint_max = 0;
@@ -133,6 +149,13 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       x.mag = cals[w].mag.Apply(r.mag);
       x.gyro_saturated = (r.flags & kRawGyroSaturated) != 0;
       tracker.Add(static_cast<Segment>(worn[w]), x);
+    }
+    while (fix.t_available <= t) {
+      if (g_velocity_aiding) {
+        root_acc.AddVelocity(fix.v_W, 1'700'000'000'000'000 + static_cast<int64_t>(std::llround(fix.t_valid * 1e6)));
+        tracker.SetLinearAcceleration(root_acc.At(utime));
+      }
+      fix = gnss.Next();
     }
     if (!captured && t >= kCaptureAt) {
       tracker.CaptureReferencePose(0);
@@ -191,6 +214,7 @@ int main(int argc, char** argv) {
     else if (a == "--arm") arm = true;
     else if (a == "-v" || a == "--verbose") verbose = true;
     else if (a == "--transition" && i + 1 < argc) kTransition = std::atof(argv[++i]);
+    else if (a == "--no-velocity-aiding") g_velocity_aiding = false;
     else if ((a == "-p" || a == "--param") && i + 1 < argc) {
       const std::string kv = argv[++i];
       try {
@@ -212,14 +236,16 @@ int main(int argc, char** argv) {
     else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
     else if (a == "-h" || a == "--help") {
       std::printf(
-          "usage: mocap-posture-bench [--json FILE] [--arm] [--seed N] [-v] [--trace SEGMENT] [-p NAME=VALUE] [--transition S] CLIP.bvh...\n"
+          "usage: mocap-posture-bench [--json FILE] [--arm] [--seed N] [-v] [--trace SEGMENT] [-p NAME=VALUE] [--transition S] [--no-velocity-aiding] CLIP.bvh...\n"
           "Simulated wearer per CMU-skeleton clip: 15 sensors with drawn low-cost MEMS errors and random\n"
           "mountings, each calibrated by the guided procedure, 20 s in the reference pose (captured),\n"
           "a magnetic disturbance on the legs; fused as mocap-fusiond does. Prints per clip the mean and\n"
           "worst segment orientation RMSE (deg) and the joint position error (cm); --json writes per clip\n"
           "segment_rmse_deg and joint_error_cm. --arm: the paper's experiment, three sensors on the\n"
           "right arm. -v: per-segment RMSE. --trace: one segment's error over time (stderr).\n"
-          "--transition: the move (and speed-up) from the reference pose into the clip, s (default 3).\n");
+          "--transition: the move (and speed-up) from the reference pose into the clip, s (default 3).\n"
+          "A simulated DGPS receiver (5 Hz, Doppler velocity 0.05 m/s) on the wearer feeds the velocity aiding\n"
+          "as in mocap-fusiond; --no-velocity-aiding leaves it out.\n");
       return 0;
     } else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "mocap-posture-bench: unknown flag %s\n", a.c_str());

@@ -2,7 +2,7 @@
 # fix simulator. Pure: no I/O, no clock, no LCM. The daemon and the replayer are thin shells in app/.
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)
-mocap_library(positioning SOURCES src/nmea.cc src/site_frame.cc src/root_filter.cc src/uwb.cc src/fix_simulator.cc
+mocap_library(positioning SOURCES src/nmea.cc src/site_frame.cc src/root_filter.cc src/uwb.cc src/fix_simulator.cc src/root_acceleration.cc
   DEPS mocap::common)
 target_include_directories(mocap_positioning SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(mocap_positioning PUBLIC ${GeographicLib_LIBRARIES})

@@ -45,6 +45,9 @@ std::string FusionConfig::KeysHelp() {
          "  stale_timeout         s without a sample before a segment is held and flagged stale (default 0.25)\n"
          "  health_period         s between wearer_health_t messages (default 1)\n"
          "  duration              stop after this many seconds, 0 = until SIGINT/SIGTERM (default 0)\n"
+         "  velocity_aiding       the wearer's acceleration from its fixes' velocity (a GNSS receiver's Doppler\n"
+         "                        velocity, else the root filter's) is subtracted from every sensor's specific\n"
+         "                        force, so speeding up or running a curve does not tilt the filters (default true)\n"
          "  fast_receive          udpm:// URLs: receive LCM's multicast protocol with recvmmsg, many\n"
          "                        datagrams per system call, instead of LCM's receive thread (default true)\n"
          "  attitude.<param>      any attitude filter parameter (see mocap-filter --help)\n";
@@ -68,6 +71,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "health_period") health_period = ParseDouble(v, w);
   else if (key == "duration") duration = ParseDouble(v, w);
   else if (key == "fast_receive") fast_receive = ParseBool(v, w);
+  else if (key == "velocity_aiding") velocity_aiding = ParseBool(v, w);
   else if (key.rfind("attitude.", 0) == 0) {
     try {
       SetAttitudeParam(&attitude, key.substr(9), v);
@@ -142,7 +146,8 @@ std::string FusionConfig::Dump() const {
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
     << "\nhealth_period = " << health_period << "\nduration = " << duration
-    << "\nfast_receive = " << (fast_receive ? "true" : "false") << "\n";
+    << "\nfast_receive = " << (fast_receive ? "true" : "false")
+    << "\nvelocity_aiding = " << (velocity_aiding ? "true" : "false") << "\n";
   std::istringstream params(DescribeAttitudeParams(attitude));
   for (std::string line; std::getline(params, line);) o << "attitude." << line.substr(0, line.find('#')) << "\n";
   return o.str();
@@ -218,8 +223,16 @@ void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string&) {
   for (int k = 0; k < 3; ++k)
     if (!(sigma[k] > 0)) sigma[k] = 5.0;  // unknown: an autonomous receiver's
   ++w->fixes;
-  if (!w->root.AddFix(root, sigma, f.utime, SampleClock(*w))) ++w->fixes_rejected;
+  const bool accepted = w->root.AddFix(root, sigma, f.utime, SampleClock(*w));
+  if (!accepted) ++w->fixes_rejected;
   w->have_fix = true;
+  if (cfg_.velocity_aiding && accepted) {
+    // The receiver's own (Doppler) velocity when it gives one, else the smoothed root's.
+    const bool doppler = std::isfinite(f.v_local[0]) && std::isfinite(f.v_local[1]);
+    const Vec3 v = doppler ? Vec3{f.v_local[0], f.v_local[1], f.v_local[2]} : w->root.At(f.utime).v_W;
+    w->root_acc.AddVelocity(v, f.utime);
+    w->tracker->SetLinearAcceleration(w->root_acc.At(f.utime));
+  }
 }
 
 Vec3 FusionNode::RootOf(Wearer& w, int64_t now, double sigma[3], int8_t* state) {
@@ -369,6 +382,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
       w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0);
       w.auto_captured = true;
     }
+    if (cfg_.velocity_aiding) w.tracker->SetLinearAcceleration(w.root_acc.At(now));  // zero once stale
     double root_sigma[3];
     int8_t root_state = 0;
     const Vec3 root = RootOf(w, now, root_sigma, &root_state);

@@ -14,6 +14,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "mocap/fusion/wearer_tracker.h"
+#include "mocap/positioning/root_acceleration.h"
 #include "mocap/positioning/root_filter.h"
 #include "udpm_receiver.h"
 
@@ -38,6 +39,7 @@ struct FusionConfig {
   double health_period = 1.0;        // s
   double duration = 0;               // s, 0 = until SIGINT/SIGTERM
   bool fast_receive = true;          // udpm://: receive with recvmmsg (UdpmReceiver), not LCM's path
+  bool velocity_aiding = true;       // the wearer's acceleration from its fixes' velocity into the filters
   AttitudeParams attitude;           // attitude.<param> keys
 
   void Set(const std::string& key, const std::string& value, const std::string& where);
@@ -104,6 +106,7 @@ class FusionNode {
     int64_t last_latency_utime = 0;  // newest sample time of the last posture whose latency counted
     int64_t clock_offset = 0;  // host clock - the samples' clock, us (0 unless they are > 2 s apart)
     positioning::RootFilter root;
+    positioning::RootAcceleration root_acc;
     bool have_fix = false;
     int64_t fixes = 0, fixes_rejected = 0;
   };

@@ -497,7 +497,9 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   // 2. Specific force into I, low-passed there. Every sample enters, impacts too: the low-pass relies
   // on the linear acceleration of a moving person averaging to zero, and a gate that drops large
   // samples biases it (BROAD trial 15: 29% of the samples are more than 6 m/s^2 off gravity).
-  const Vec3 a_I = Rotate(s_.q_IB, acc);
+  Vec3 a_I = Rotate(s_.q_IB, acc);
+  if (lin_acc_N_.x != 0 || lin_acc_N_.y != 0 || lin_acc_N_.z != 0)
+    a_I = a_I - Rotate(Conj(s_.q_heading * s_.q_tilt), lin_acc_N_);  // f_N = a_N - g_N: keep -g_N
   s_.acc_time += dt;
   if (s_.acc_time < params_.tau_acc) {
     // Start: running mean of everything so far (fast initialisation); both stages hold it.

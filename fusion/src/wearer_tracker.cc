@@ -35,6 +35,7 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
     dt = 0;
   }
   if (x.gyro_saturated) g.filter->MarkGyroSaturated();
+  g.filter->SetLinearAcceleration(lin_acc_filter_);
   g.filter->Update(x.gyro, x.accel, x.mag, dt);
   g.last_seq = x.seq;
   g.last_utime = x.utime;
@@ -59,6 +60,11 @@ std::array<std::optional<Quat>, kSegments> WearerTracker::Sensors() const {
   std::array<std::optional<Quat>, kSegments> q;
   for (int i = 0; i < kSegments; ++i) q[i] = SensorOrientation(static_cast<Segment>(i));
   return q;
+}
+
+void WearerTracker::SetLinearAcceleration(Vec3 a_W) {
+  // The filters' north is magnetic: the same vector in their frame.
+  lin_acc_filter_ = Rotate(Conj(HeadingRotation(params_.declination)), a_W);
 }
 
 int WearerTracker::CaptureReferencePose(double heading) {

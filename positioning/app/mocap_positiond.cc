@@ -102,6 +102,7 @@ const KeyDoc kKeys[] = {
     {"sim.latency", "fix latency, s (dgps 0.1, rtk 0.05)"},
     {"sim.sigma_h", "white error per horizontal axis, m (dgps 0.5, rtk 0.02)"},
     {"sim.sigma_v", "white vertical error, m (dgps 1, rtk 0.03)"},
+    {"sim.sigma_vel", "white error of the reported (Doppler) velocity per horizontal axis, m/s (dgps 0.05, rtk 0.02; x1.5 vertical)"},
     {"sim.correlated_h", "Gauss-Markov error per horizontal axis, m (dgps 0.3, rtk 0.005)"},
     {"sim.tau", "Gauss-Markov time constant, s (default 30)"},
     {"sim.speed", "walking speed, m/s (default 1.4)"},
@@ -214,6 +215,7 @@ struct Config {
     else if (key == "sim.latency") sim.latency_s = ParseDouble(v, w);
     else if (key == "sim.sigma_h") sim.sigma_h = ParseDouble(v, w);
     else if (key == "sim.sigma_v") sim.sigma_v = ParseDouble(v, w);
+    else if (key == "sim.sigma_vel") sim.sigma_vel = ParseDouble(v, w);
     else if (key == "sim.correlated_h") sim.correlated_h = ParseDouble(v, w);
     else if (key == "sim.tau") sim.tau_s = ParseDouble(v, w);
     else if (key == "sim.speed") sim.speed = ParseDouble(v, w);
@@ -271,7 +273,7 @@ struct Config {
       << uwb_transform.origin_W.x << " " << uwb_transform.origin_W.y << " " << uwb_transform.origin_W.z
       << "\nuwb.sigma = " << uwb_sigma << "\nuwb.min_quality = " << uwb_min_quality << "\nuwb.rate_hz = " << uwb_rate
       << "\nsim.rate_hz = " << sim.rate_hz << "\nsim.latency = " << sim.latency_s << "\nsim.sigma_h = " << sim.sigma_h
-      << "\nsim.sigma_v = " << sim.sigma_v << "\nsim.correlated_h = " << sim.correlated_h << "\nsim.tau = " << sim.tau_s
+      << "\nsim.sigma_v = " << sim.sigma_v << "\nsim.sigma_vel = " << sim.sigma_vel << "\nsim.correlated_h = " << sim.correlated_h << "\nsim.tau = " << sim.tau_s
       << "\nsim.speed = " << sim.speed << "\nsim.radius = " << sim.radius << "\nsim.centre = " << sim.centre_W.x << " "
       << sim.centre_W.y << " " << sim.centre_W.z << "\nsim.seed = " << sim.seed << "\nsim.path = " << sim_path << "\n"
       << sim_wearer.Dump();
@@ -684,8 +686,7 @@ void RunSim(const Config& c, Publisher* pub, int64_t start) {
     f.have_local = true;
     f.p_W = next.p_W;
     f.sigma = next.sigma;
-    const Vec3 v = sim.TruthVelocity(next.t_valid);
-    f.v_W = {v.x, v.y, v.z};
+    f.v_W = next.v_W;
     f.satellites = 12;
     pub->Publish(f);
     pub->Tick();

@@ -14,6 +14,7 @@ FixSimulatorConfig FixSimulatorConfig::Preset(const std::string& name) {
     c.latency_s = 0.05;
     c.sigma_h = 0.02;
     c.sigma_v = 0.03;
+    c.sigma_vel = 0.02;
     c.correlated_h = 0.005;
     return c;
   }
@@ -26,13 +27,14 @@ void FixSimulatorConfig::Validate() const {
   if (!(latency_s >= 0 && latency_s < 5)) bad("sim.latency", "must be in [0, 5) s");
   if (!(sigma_h >= 0) || !(sigma_v >= 0) || !(correlated_h >= 0)) bad("sim.sigma_h", "sigmas must be >= 0");
   if (!(tau_s > 0)) bad("sim.tau", "must be > 0");
+  if (!(sigma_vel >= 0)) bad("sim.sigma_vel", "must be >= 0");
   if (!(speed >= 0 && speed < 50)) bad("sim.speed", "must be in [0, 50) m/s");
   if (!(radius > 0)) bad("sim.radius", "must be > 0");
   for (const auto& o : outages)
     if (!(o.t1 > o.t0)) bad("sim.outage", "wants t0 < t1");
 }
 
-FixSimulator::FixSimulator(const FixSimulatorConfig& c) : c_(c), rng_(c.seed) {
+FixSimulator::FixSimulator(const FixSimulatorConfig& c) : c_(c), rng_(c.seed), rng_vel_(c.seed * 2654435761ULL + 99) {
   c_.Validate();
   k_ = static_cast<long>(std::ceil(c_.t_first * c_.rate_hz - 1e-9));
 }
@@ -69,6 +71,8 @@ SimulatedFix FixSimulator::Next() {
     const double sh = std::hypot(c_.sigma_h, c_.correlated_h), sv = std::hypot(c_.sigma_v, 1.5 * c_.correlated_h);
     f.sigma = {sh, sh, sv};
     f.type = c_.type;
+    // Doppler velocity: white noise, from its own stream (the positions stay those of the seed).
+    f.v_W = TruthVelocity(t) + Vec3{c_.sigma_vel * nv_(rng_vel_), c_.sigma_vel * nv_(rng_vel_), 1.5 * c_.sigma_vel * nv_(rng_vel_)};
     bool out = false;
     for (const auto& o : c_.outages) out |= t >= o.t0 && t < o.t1;
     if (!out) return f;

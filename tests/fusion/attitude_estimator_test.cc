@@ -231,6 +231,35 @@ TEST(AttitudeEstimator, LinearAccelerationDoesNotTiltTheEstimate) {
   EXPECT_GT(worst_paper, 2.0) << "the paper's filter is expected to tilt with the acceleration";
 }
 
+TEST(AttitudeEstimator, VelocityAidingRemovesTheTiltOfASustainedAcceleration) {
+  // Level, running a curve: a constant horizontal acceleration of 1.2 m/s^2 (3.6 m/s on a 10.8 m
+  // radius) for 60 s. No filter can tell it from a tilt by its accelerometer: unaided, the estimate
+  // settles at atan(1.2 / 9.81) = 7.0 deg. Given the acceleration (as from GNSS velocity), it
+  // stays level; with an aiding 0.1 m/s^2 off, within atan(0.1 / 9.81) = 0.6 deg (+ noise).
+  const Quat q = FromEulerZYX({0.7, 0, 0});
+  testing::Trajectory tr = testing::Static(q);
+  const Vec3 a{1.2 * std::cos(0.3), 1.2 * std::sin(0.3), 0};
+  tr.a_N = [a](double) { return a; };
+  const auto s = testing::Generate(tr, 0, 60, 100, MemsNoise(41));
+  auto final_tilt = [&](Vec3 aiding) {
+    AttitudeEstimator f;
+    f.SetLinearAcceleration(aiding);
+    const auto r = RunFilter(&f, s);
+    double h, inc;
+    SplitError(r.q.back(), q, &h, &inc);
+    return inc;
+  };
+  const double unaided = final_tilt({0, 0, 0});
+  EXPECT_NEAR(unaided, std::atan(1.2 / kG) / kDeg, 0.5);
+  EXPECT_LT(final_tilt(a), 0.2);
+  EXPECT_LT(final_tilt(a + Vec3{0.1, 0, 0}), std::atan(0.1 / kG) / kDeg + 0.2);
+  // Zero aiding is no aiding, bit for bit (the BROAD figures do not move).
+  AttitudeEstimator plain, zero;
+  zero.SetLinearAcceleration({0, 0, 0});
+  const auto rp = RunFilter(&plain, s), rz = RunFilter(&zero, s);
+  EXPECT_EQ(std::memcmp(&rp.q.back(), &rz.q.back(), sizeof(Quat)), 0);
+}
+
 // Stands still for `rest` seconds (as for the reference pose), then turns slowly about the vertical.
 std::vector<testing::Sample> RestThenTurn(double rest, double t_end, unsigned seed, Vec3 bias_deg) {
   const Quat q0 = FromEulerZYX({0.0, 0.15, 0.1});

@@ -45,8 +45,8 @@ TEST(MocapDemo, ThreeWearersOverMulticastNothingLostAccurateCleanExit) {
   EXPECT_EQ(JsonNumber(json, "sequence_gaps"), 0) << json;
   // Accuracy while walking and running (measured 3.2 deg / 1.5 cm on this machine class; the
   // run's take-off transient dominates, see issue 4). Bounds with margin, not the targets.
-  EXPECT_LT(JsonNumber(json, "segment_rmse_deg"), 5.0) << json;
-  EXPECT_LT(JsonNumber(json, "joint_error_cm"), 3.0) << json;
+  EXPECT_LT(JsonNumber(json, "segment_rmse_deg"), 2.0) << json;  // measured 0.72 (20 s run)
+  EXPECT_LT(JsonNumber(json, "joint_error_cm"), 1.0) << json;  // measured 0.34
   EXPECT_LT(JsonNumber(json, "root_error_m"), 1.5) << json;
   EXPECT_GT(JsonNumber(json, "latency_p50_ms"), 0) << json;
   EXPECT_NE(json.find("\"clean_exit\": true"), std::string::npos) << json;

@@ -1,6 +1,7 @@
 // The root smoother: noise reduction on a known track, outlier gate, outage and recovery, latency
-// compensation, lever arm.
+// compensation, lever arm; the acceleration from velocity (velocity aiding).
 #include "mocap/positioning/root_filter.h"
+#include "mocap/positioning/root_acceleration.h"
 
 #include <gtest/gtest.h>
 
@@ -93,6 +94,57 @@ TEST(RootFilter, LeverArm) {
   const Vec3 r2 = RootFromAntenna(antenna, {0, 0, -0.6}, FromAxisAngle({0, 1, 0}, -M_PI / 2), {0, 0, -0.1});
   EXPECT_NEAR(r2.x, 9.9, 1e-12);
   EXPECT_NEAR(r2.z, -1.1, 1e-12);
+}
+
+}  // namespace
+}  // namespace mocap::positioning
+
+namespace mocap::positioning {
+namespace {
+
+TEST(RootAcceleration, FollowsASpeedUpAndACurveFromNoisyDopplerVelocity) {
+  // 5 Hz velocities with 0.05 m/s white noise (a DGPS receiver's Doppler velocity).
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 0.05);
+  RootAcceleration ra;
+  const int64_t t0 = 1'000'000'000;
+  // 0-10 s: speeding up at 1 m/s^2 north; 10-30 s: a circle of 10 m at 3 m/s (0.9 m/s^2 inwards).
+  double err_speedup = 0, err_curve = 0;
+  int n_speedup = 0, n_curve = 0;
+  for (int k = 0; k <= 150; ++k) {
+    const double t = 0.2 * k;
+    Vec3 v, a;
+    if (t < 10) {
+      v = {t, 0, 0};
+      a = {1, 0, 0};
+    } else {
+      const double ang = 3.0 * (t - 10) / 10.0;  // rad
+      v = {3 * std::cos(ang), 3 * std::sin(ang), 0};
+      a = {-0.9 * std::sin(ang), 0.9 * std::cos(ang), 0};
+    }
+    const int64_t ut = t0 + static_cast<int64_t>(t * 1e6);
+    ra.AddVelocity(v + Vec3{n(rng), n(rng), NAN}, ut);  // no vertical velocity: vertical acceleration 0
+    const Vec3 e = ra.At(ut) - a;
+    if (t > 1 && t < 10) err_speedup += Dot(e, e), ++n_speedup;
+    if (t > 11) err_curve += Dot(e, e), ++n_curve;
+    EXPECT_EQ(ra.At(ut).z, 0.0);
+  }
+  // The difference quotient of 0.05 m/s noise at 0.2 s, low-passed over 0.1 s: ~0.35 m/s^2 RMS
+  // per axis; what the attitude filters see is that low-passed again over seconds.
+  EXPECT_LT(std::sqrt(err_speedup / n_speedup), 0.6);
+  EXPECT_LT(std::sqrt(err_curve / n_curve), 0.6);
+  // Averaged over 2 s (as the filters do), the acceleration is right to ~0.1 m/s^2.
+  RootAcceleration smooth({1.0, 1.5, 6.0});
+  for (int k = 0; k <= 50; ++k) smooth.AddVelocity(Vec3{0.2 * k + n(rng), n(rng), 0}, t0 + k * 200000);
+  EXPECT_NEAR(smooth.At(t0 + 50 * 200000).x, 1.0, 0.15);
+  // No velocity for longer than max_gap: zero; an older velocity is ignored; an outlier is clamped.
+  EXPECT_EQ(Norm(ra.At(t0 + static_cast<int64_t>(32.0 * 1e6))), 0.0);
+  RootAcceleration c;
+  c.AddVelocity({0, 0, 0}, t0);
+  c.AddVelocity({100, 0, 0}, t0 + 200000);  // 500 m/s^2: a glitch
+  EXPECT_LE(c.At(t0 + 200000).x, 6.0);
+  c.AddVelocity({5, 0, 0}, t0 + 100000);    // older than the last
+  EXPECT_EQ(c.velocities(), 2);
 }
 
 }  // namespace

@@ -50,11 +50,16 @@ WornJoint::WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double tra
 }
 
 MotionState WornJoint::At(double t) const {
-  if (t < stand_) return {ref_, {}, {}, gait_.At(0).p_W};
+  // The point covers v0 * transition / 2 while it speeds up (the integral of the raised cosine),
+  // ending where the gait starts: position, velocity and acceleration agree.
+  const Vec3 p0 = gait_.At(0).p_W;
+  if (t < stand_) return {ref_, {}, {}, p0 - (0.5 * transition_) * v0_};
   if (t < stand_ + transition_) {
     const double u = (t - stand_) / transition_;
     const double a = 0.5 * M_PI / transition_ * std::sin(M_PI * u);
-    return {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / transition_) * r_, a * v0_, gait_.At(0).p_W};
+    const double covered = transition_ * (0.5 * u - std::sin(M_PI * u) / (2 * M_PI));
+    return {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / transition_) * r_, a * v0_,
+            p0 - (0.5 * transition_ - covered) * v0_};
   }
   return gait_.At(t - stand_ - transition_);
 }

@@ -240,6 +240,13 @@ class AttitudeEstimator {
   bool recovering() const { return s_.recovery_time > 0; }
   /// Sets the bias estimate and its uncertainty (1 sigma, rad/s), e.g. from calibration.
   void SetBias(Vec3 bias, double sigma);
+  /// Velocity aiding: the sensor's known linear acceleration, NED, m/s^2 (gravity not included),
+  /// e.g. the wearer's from its GNSS velocity. Subtracted from the specific force before the tilt
+  /// low-pass, so a sustained acceleration (speeding up, running a curve: v^2/r) does not tilt
+  /// the estimate. Held until changed; zero (the default) leaves the filter exactly as without.
+  /// An input, not part of state().
+  void SetLinearAcceleration(Vec3 a_N) { lin_acc_N_ = a_N; }
+  Vec3 linear_acceleration() const { return lin_acc_N_; }
   const AttitudeParams& params() const { return params_; }
 
  private:
@@ -253,6 +260,7 @@ class AttitudeEstimator {
   AttitudeParams params_;
   AttitudeState s_{};
   uint32_t flags_ = 0;
+  Vec3 lin_acc_N_{0, 0, 0};
   // Derived once from params_ (units converted).
   double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_, scale_var_init_;
   double acc_adapt_gyr_, acc_adapt_acc_;

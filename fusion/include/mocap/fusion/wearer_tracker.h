@@ -63,6 +63,11 @@ class WearerTracker {
   void AlignHeading(double heading_rad);
   /// Restart every segment's filter.
   void ResetFilters();
+  /// Velocity aiding: the wearer's low-frequency linear acceleration, W (true NED), m/s^2, e.g.
+  /// from its GNSS velocity (positioning::RootAcceleration). Every segment's filter subtracts it
+  /// from its specific force (AttitudeEstimator::SetLinearAcceleration) until it is changed;
+  /// zero = none.
+  void SetLinearAcceleration(Vec3 a_W);
 
   /// The posture at time now_us with the root at p_W_root.
   PostureOut Posture(int64_t now_us, Vec3 p_W_root) const;
@@ -82,6 +87,7 @@ class WearerTracker {
   int64_t segment_samples(Segment s) const { return seg_[static_cast<int>(s)].samples; }
 
  private:
+  Vec3 lin_acc_filter_{0, 0, 0};  // SetLinearAcceleration's, in the filters' (magnetic) frame
   struct Seg {
     std::unique_ptr<AttitudeEstimator> filter;
     int64_t last_seq = -1;

@@ -21,6 +21,7 @@ struct FixSimulatorConfig {
   double rate_hz = 5;             // 1..20
   double latency_s = 0.1;
   double sigma_h = 0.5, sigma_v = 1.0, correlated_h = 0.3, tau_s = 30;
+  double sigma_vel = 0.05;        // Doppler velocity, white, per horizontal axis, m/s (x1.5 vertical)
   double speed = 1.4, radius = 30;
   Vec3 centre_W{0, 30, 0};
   struct Outage {
@@ -33,8 +34,8 @@ struct FixSimulatorConfig {
   /// Time of the first fix epoch, s (fixes are valid at k / rate_hz from here on).
   double t_first = 0;
 
-  /// Presets: "dgps" (0.5 m white + 0.3 m correlated, 5 Hz, 0.1 s latency) or "rtk" (2 cm, 10 Hz,
-  /// 50 ms latency). Throws std::invalid_argument on another name.
+  /// Presets: "dgps" (0.5 m white + 0.3 m correlated, 5 Hz, 0.1 s latency, velocity 0.05 m/s) or
+  /// "rtk" (2 cm, 10 Hz, 50 ms latency, velocity 0.02 m/s). Throws std::invalid_argument on another name.
   static FixSimulatorConfig Preset(const std::string& name);
   /// Throws std::invalid_argument naming the sim.* key.
   void Validate() const;
@@ -43,6 +44,7 @@ struct FixSimulatorConfig {
 struct SimulatedFix {
   double t_valid = 0, t_available = 0;  // s from the start
   Vec3 truth_W, p_W;                    // NED, m
+  Vec3 v_W;                             // reported velocity (truth + Doppler noise), NED, m/s
   Vec3 sigma;                           // 1-sigma per axis, m
   FixType type = FixType::kDgps;
 };
@@ -60,7 +62,8 @@ class FixSimulator {
  private:
   FixSimulatorConfig c_;
   std::mt19937_64 rng_;
-  std::normal_distribution<double> n_{0, 1};
+  std::normal_distribution<double> n_{0, 1}, nv_{0, 1};
+  std::mt19937_64 rng_vel_;
   long k_ = 0;
   Vec3 bias_;
 };
