@@ -4,6 +4,6 @@ mocap_executable(mocap-bench-calibration SOURCES calibration_bench.cc DEPS mocap
 mocap_executable(mocap-bench-sensord SOURCES sensord_bench.cc DEPS mocap::lcmtypes mocap::io)
 mocap_executable(mocap-posture-bench SOURCES posture_bench.cc DEPS mocap::fusion mocap::sensor mocap::wearer_sim mocap::positioning mocap::io)
 mocap_executable(mocap-bench-root SOURCES root_bench.cc DEPS mocap::positioning mocap::render)
-mocap_executable(mocap-bench-render SOURCES render_bench.cc DEPS mocap::render mocap::fusion benchmark::benchmark)
+mocap_executable(mocap-bench-render SOURCES render_bench.cc DEPS mocap::render mocap::fusion mocap_opencv benchmark::benchmark)
 mocap_executable(mocap-bench-ops SOURCES ops_bench.cc DEPS mocap_replay mocap_supervisor mocap::io mocap::lcmtypes Threads::Threads)
 add_dependencies(mocap-bench-ops mocap-fusiond mocap-sensord)

@@ -1,11 +1,15 @@
 // mocap-bench-render: frames per second compositing N wearers at 1280x720 on one core (Google
 // Benchmark; items_per_second = frames per second). Wearers stand in the reference pose spread over
 // a 20 m square (perspective, the fixed camera framing them all) or a 2 km site (map view).
+// --png-dir DIR: also writes the measured frames (perspective_N.png, map_N.png) to look at.
 #include <benchmark/benchmark.h>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
+#include <cstring>
 #include <random>
+#include <string>
 
 #include "mocap/fusion/body_model.h"
 #include "mocap/render/camera.h"
@@ -41,6 +45,12 @@ std::vector<render::Avatar> Wearers(int n, double spread) {
   return out;
 }
 
+std::string g_png_dir;
+
+void Save(const char* view, benchmark::State& st, const cv::Mat& img) {
+  if (!g_png_dir.empty()) cv::imwrite(g_png_dir + "/" + view + "_" + std::to_string(st.range(0)) + ".png", img);
+}
+
 void Perspective(benchmark::State& st) {
   cv::setNumThreads(1);
   const auto w = Wearers(static_cast<int>(st.range(0)), 20);
@@ -55,6 +65,7 @@ void Perspective(benchmark::State& st) {
     benchmark::DoNotOptimize(img.data);
   }
   st.SetItemsProcessed(st.iterations());
+  Save("perspective", st, img);
 }
 
 void Map(benchmark::State& st) {
@@ -70,10 +81,26 @@ void Map(benchmark::State& st) {
     benchmark::DoNotOptimize(img.data);
   }
   st.SetItemsProcessed(st.iterations());
+  Save("map", st, img);
 }
 
 }  // namespace
 
 BENCHMARK(Perspective)->Arg(1)->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond);
 BENCHMARK(Map)->Arg(1)->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond);
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  std::vector<char*> args;
+  for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--png-dir") == 0 && i + 1 < argc) {
+      g_png_dir = argv[++i];
+      continue;
+    }
+    args.push_back(argv[i]);
+  }
+  int n = static_cast<int>(args.size());
+  benchmark::Initialize(&n, args.data());
+  if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 2;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

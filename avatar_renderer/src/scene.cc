@@ -38,8 +38,17 @@ void Text(cv::Mat* img, const std::string& s, cv::Point at, double scale, cv::Sc
 }
 
 // A shaded capsule between two pixels: dark rim, body, highlight offset towards the top-left light.
+// Level of detail: a capsule or head a few pixels wide (a distant figure) is drawn without
+// anti-aliasing and without its rim and highlight, which cost most of the time and are invisible
+// at that size (100 wearers at 1280x720: see mocap-bench-render).
+constexpr double kLodPx = 2.5;
+
 void Capsule(cv::Mat* img, cv::Point a, cv::Point b, double r_px, cv::Scalar c) {
   const int r = std::max(1, static_cast<int>(std::lround(r_px)));
+  if (r_px < kLodPx) {
+    cv::line(*img, a, b, Mix(c, kBlack, 0.2), 2 * r + 1, cv::LINE_8);
+    return;
+  }
   cv::line(*img, a, b, Mix(c, kBlack, 0.45), 2 * r + 2, cv::LINE_AA);
   cv::line(*img, a, b, c, 2 * r, cv::LINE_AA);
   if (r >= 3) {
@@ -50,6 +59,10 @@ void Capsule(cv::Mat* img, cv::Point a, cv::Point b, double r_px, cv::Scalar c) 
 
 void Sphere(cv::Mat* img, cv::Point c, double r_px, cv::Scalar col) {
   const int r = std::max(1, static_cast<int>(std::lround(r_px)));
+  if (r_px < kLodPx) {
+    cv::circle(*img, c, r + 1, Mix(col, kBlack, 0.2), cv::FILLED, cv::LINE_8);
+    return;
+  }
   cv::circle(*img, c, r + 1, Mix(col, kBlack, 0.45), cv::FILLED, cv::LINE_AA);
   cv::circle(*img, c, r, col, cv::FILLED, cv::LINE_AA);
   if (r >= 3) cv::circle(*img, c + cv::Point(-r / 3, -r / 3), r / 3, Mix(col, kWhite, 0.6), cv::FILLED, cv::LINE_AA);
@@ -215,25 +228,51 @@ int DrawPerspective(cv::Mat* img, const PerspectiveCamera& cam, const std::vecto
     if (p.head) Sphere(img, p.a, p.r_px, c);
     else Capsule(img, p.a, p.b, p.r_px, c);
   }
-  // Labels and badges above each head (or root).
+  // Labels and badges above each head (or root), nearest wearer first; a label that would overlap
+  // one already drawn is left out (a crowd stays readable: the near ones are labelled), the stale
+  // and disconnected ones still show their grey figure.
   int count = 0;
+  struct Label {
+    double depth;
+    size_t avatar;
+    cv::Point at;
+  };
+  std::vector<Label> labels;
   for (size_t ai = 0; ai < avatars.size(); ++ai) {
     const Avatar& a = avatars[ai];
     count += visible[ai];
     Vec3 top = Finite(a.outboard[2]) ? a.outboard[2] : a.root;
     if (!Finite(top)) continue;
     top.z -= 0.25;
+    const Vec3 c = cam.ToCamera(top);
     const auto px = cam.Project(top);
     if (!px || !Reasonable(*px)) continue;
-    const cv::Point at = P(*px);
+    labels.push_back({c.z, ai, P(*px)});
+  }
+  std::stable_sort(labels.begin(), labels.end(), [](const Label& x, const Label& y) { return x.depth < y.depth; });
+  std::vector<cv::Rect> taken;
+  for (const Label& l : labels) {
+    const Avatar& a = avatars[l.avatar];
+    const cv::Point at = l.at;
     int base = 0;
     const cv::Size ts = cv::getTextSize(a.name, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &base);
+    const cv::Rect name_box(at.x - ts.width / 2 - 1, at.y - 4 - ts.height - 1, ts.width + 4, ts.height + base + 3);
+    cv::Rect box = name_box, badge_box;
+    cv::Size bs;
+    if (!a.badge.empty()) {
+      bs = cv::getTextSize(a.badge, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
+      badge_box = cv::Rect(at.x - bs.width / 2 - 3, at.y - ts.height - bs.height - 14, bs.width + 6, bs.height + 6);
+      box |= badge_box;
+    }
+    bool free = true;
+    for (const cv::Rect& t : taken) free &= (t & box).area() == 0;
+    if (!free) continue;
+    taken.push_back(box);
     Text(img, a.name, at - cv::Point(ts.width / 2, 4), 0.5, a.stale ? kGrey : Mix(a.color, kBlack, 0.3));
     if (!a.badge.empty()) {
-      const cv::Size bs = cv::getTextSize(a.badge, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
-      const cv::Rect r(at.x - bs.width / 2 - 3, at.y - ts.height - bs.height - 14, bs.width + 6, bs.height + 6);
-      cv::rectangle(*img, r, a.stale ? kGrey : a.badge_color, cv::FILLED);
-      cv::putText(*img, a.badge, {r.x + 3, r.y + bs.height + 2}, cv::FONT_HERSHEY_SIMPLEX, 0.4, kWhite, 1, cv::LINE_AA);
+      cv::rectangle(*img, badge_box, a.stale ? kGrey : a.badge_color, cv::FILLED);
+      cv::putText(*img, a.badge, {badge_box.x + 3, badge_box.y + bs.height + 2}, cv::FONT_HERSHEY_SIMPLEX, 0.4, kWhite, 1,
+                  cv::LINE_AA);
     }
   }
   // North arrow: the image direction of a step north on the ground in front of the camera.
@@ -267,45 +306,47 @@ int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, 
     const Pixel a = v.Project({n_top, e, 0}), b = v.Project({n_bottom, e, 0});
     cv::line(*img, P(a), P(b), {205, 212, 200}, 1);
   }
-  // Zoomed insets when the figures are only markers.
+  // Zoomed insets when the figures are only markers: which wearers and where (drawn last, on top).
+  struct Inset {
+    size_t avatar;
+    cv::Rect box;
+  };
+  std::vector<Inset> insets;
   if (1.8 / mpp < figure_min_px && max_insets > 0) {
     const int n = std::min<int>(max_insets, static_cast<int>(avatars.size()));
     const int side = std::min(img->rows / 3, (img->cols - 20) / std::max(n, 1) - 10);
-    int drawn = 0;
-    for (size_t ai = 0; ai < avatars.size() && drawn < n && side >= 48; ++ai) {
-      const Avatar& a = avatars[ai];
-      if (!a.has_root || !Finite(a.root)) continue;
-      const Pixel r = v.Project(a.root);
-      if (!Reasonable(r)) continue;
-      const cv::Rect box(img->cols - 10 - (n - drawn) * (side + 10), img->rows - 50 - side, side, side);
+    // Wearers whose markers lie above the band of insets first (their leader lines cross no inset),
+    // then any others.
+    const int band_top = img->rows - 50 - side;
+    std::vector<size_t> order;
+    for (int pass = 0; pass < 2; ++pass)
+      for (size_t ai = 0; ai < avatars.size(); ++ai) {
+        const Avatar& a = avatars[ai];
+        if (!a.has_root || !Finite(a.root)) continue;
+        const Pixel r = v.Project(a.root);
+        if (!Reasonable(r)) continue;
+        if ((r.v < band_top - 8) == (pass == 0)) order.push_back(ai);
+      }
+    for (size_t k = 0; k < order.size() && static_cast<int>(insets.size()) < n && side >= 48; ++k) {
+      const cv::Rect box(img->cols - 10 - (n - static_cast<int>(insets.size())) * (side + 10), band_top, side, side);
       if (box.x < 0 || box.y < 0) break;
-      double ground = -1e300;
-      for (int s : {11, 14})
-        if (Finite(a.outboard[s])) ground = std::max(ground, a.outboard[s].z);
-      if (ground < -1e299) ground = a.root.z + 0.95;
-      const Vec3 target{a.root.x, a.root.y, ground - 0.9};
-      const auto cam = PerspectiveCamera::LookAt({target.x - 3.2, target.y - 2.2, target.z - 1.4}, target, side, side, 50);
-      cv::Mat inset;
-      SceneOptions io;
-      io.ground_down = ground;
-      io.grid_centre = target;
-      io.grid_extent = 4;
-      io.furniture = false;
-      Avatar one = a;
-      one.trail.clear();
-      one.badge.clear();
-      one.name.clear();
-      DrawPerspective(&inset, cam, {one}, io);
-      // The inset without its own furniture: keep the figure and the grid, label it with the name.
-      inset.copyTo((*img)(box));
-      cv::rectangle(*img, box, a.stale ? kGrey : a.color, 2);
-      cv::line(*img, P(r), {box.x + box.width / 2, box.y}, Mix(a.stale ? kGrey : a.color, kGround, 0.3), 1, cv::LINE_AA);
-      Text(img, a.name, {box.x + 4, box.y + 16}, 0.45, a.stale ? kGrey : Mix(a.color, kBlack, 0.3));
-      ++drawn;
+      insets.push_back({order[k], box});
     }
+    // Left to right in the order of the markers, so that the leader lines do not cross.
+    std::vector<size_t> chosen;
+    for (const Inset& in : insets) chosen.push_back(in.avatar);
+    std::sort(chosen.begin(), chosen.end(), [&](size_t x, size_t y) { return v.Project(avatars[x].root).u < v.Project(avatars[y].root).u; });
+    for (size_t k = 0; k < insets.size(); ++k) insets[k].avatar = chosen[k];
   }
+  // Trails and markers (or figures to scale); labels after, decluttered.
+  struct Label {
+    size_t avatar;
+    cv::Point at;
+  };
+  std::vector<Label> labels;
   int count = 0;
-  for (const Avatar& a : avatars) {
+  for (size_t ai = 0; ai < avatars.size(); ++ai) {
+    const Avatar& a = avatars[ai];
     const cv::Scalar col = a.stale ? kGrey : a.color;
     std::vector<std::vector<cv::Point>> runs(1);
     for (const Vec3& t : a.trail) {
@@ -335,8 +376,65 @@ int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, 
       cv::circle(*img, P(r), 5, col, cv::FILLED, cv::LINE_AA);
     }
     const int off = 10 + (body_px >= figure_min_px ? static_cast<int>(0.9 / mpp) : 0);  // beside the figure
-    Text(img, a.name, P(r) + cv::Point(off, -8), 0.5, a.stale ? kGrey : Mix(col, kBlack, 0.3));
-    if (!a.badge.empty()) Text(img, a.badge, P(r) + cv::Point(off, 10), 0.4, a.stale ? kGrey : a.badge_color);
+    labels.push_back({ai, P(r) + cv::Point(off, 0)});
+  }
+  // Labels: the inset wearers' first, then in order; one that would overlap a label already drawn
+  // or an inset is left out (the marker stays).
+  std::vector<cv::Rect> taken;
+  for (const Inset& in : insets) taken.push_back(in.box);
+  std::stable_partition(labels.begin(), labels.end(), [&](const Label& l) {
+    return std::any_of(insets.begin(), insets.end(), [&](const Inset& in) { return in.avatar == l.avatar; });
+  });
+  for (const Label& l : labels) {
+    const Avatar& a = avatars[l.avatar];
+    int base = 0;
+    const cv::Size ns = cv::getTextSize(a.name, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &base);
+    cv::Rect box(l.at.x - 1, l.at.y - 8 - ns.height - 2, ns.width + 4, ns.height + base + 4);
+    cv::Size bs;
+    if (!a.badge.empty()) {
+      bs = cv::getTextSize(a.badge, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
+      box |= cv::Rect(l.at.x - 1, l.at.y + 10 - bs.height - 2, bs.width + 4, bs.height + base + 4);
+    }
+    bool free = true;
+    for (const cv::Rect& t : taken) free &= (t & box).area() == 0;
+    if (!free) continue;
+    taken.push_back(box);
+    const cv::Scalar col = a.stale ? kGrey : a.color;
+    Text(img, a.name, l.at + cv::Point(0, -8), 0.5, a.stale ? kGrey : Mix(col, kBlack, 0.3));
+    if (!a.badge.empty()) Text(img, a.badge, l.at + cv::Point(0, 10), 0.4, a.stale ? kGrey : a.badge_color);
+  }
+  // The insets on top: a small perspective view of each, then the leader lines to the markers.
+  for (const Inset& in : insets) {
+    const Avatar& a = avatars[in.avatar];
+    const cv::Rect& box = in.box;
+    double ground = -1e300;
+    for (int s : {11, 14})
+      if (Finite(a.outboard[s])) ground = std::max(ground, a.outboard[s].z);
+    if (ground < -1e299) ground = a.root.z + 0.95;
+    const Vec3 target{a.root.x, a.root.y, ground - 0.9};
+    const auto cam = PerspectiveCamera::LookAt({target.x - 3.2, target.y - 2.2, target.z - 1.4}, target, box.width,
+                                               box.height, 50);
+    cv::Mat inset;
+    SceneOptions io;
+    io.ground_down = ground;
+    io.grid_centre = target;
+    io.grid_extent = 4;
+    io.furniture = false;
+    Avatar one = a;
+    one.trail.clear();
+    one.badge.clear();
+    one.name.clear();
+    DrawPerspective(&inset, cam, {one}, io);
+    inset.copyTo((*img)(box));
+    cv::rectangle(*img, box, a.stale ? kGrey : a.color, 2);
+    Text(img, a.name, {box.x + 4, box.y + 16}, 0.45, a.stale ? kGrey : Mix(a.color, kBlack, 0.3));
+  }
+  for (const Inset& in : insets) {
+    const Avatar& a = avatars[in.avatar];
+    const Pixel r = v.Project(a.root);
+    if (r.v >= in.box.y) continue;  // its marker is under the band: no line into the insets
+    cv::line(*img, P(r), {in.box.x + in.box.width / 2, in.box.y}, Mix(a.stale ? kGrey : a.color, kGround, 0.3), 1,
+             cv::LINE_AA);
   }
   NorthArrow(img, {img->cols - 40, 60}, 0);
   ScaleBar(img, 1 / mpp);

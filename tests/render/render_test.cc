@@ -140,6 +140,35 @@ TEST(Scene, NearerFigureIsDrawnOverTheFarther) {
 }
 
 // A wide site: wearers kilometres apart become markers, and each gets a zoomed inset with its figure.
+// Labels do not pile up: of two wearers whose labels would overlap only the nearer one's is drawn;
+// apart, both are. Each badge has a colour no figure uses, so its pixels can be counted.
+TEST(Scene, OverlappingLabelsKeepOnlyTheNearerOne) {
+  const auto cam = PerspectiveCamera::LookAt({-8, 0, -1.5}, {0, 0, -1}, 640, 480, 50);
+  auto badge_pixels = [](const cv::Mat& img, cv::Vec3b c) {
+    int n = 0;
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x) n += img.at<cv::Vec3b>(y, x) == c;
+    return n;
+  };
+  const cv::Vec3b red(0, 0, 255), blue(255, 0, 0);
+  auto scene = [&](double far_y) {
+    Avatar near = Standing("near", {-2, 0, -0.95}, 0), far = Standing("far", {2, far_y, -0.95}, 1);
+    near.badge_color = cv::Scalar(0, 0, 255);
+    far.badge_color = cv::Scalar(255, 0, 0);
+    cv::Mat img;
+    SceneOptions o;
+    o.ground_down = Ground(near);
+    DrawPerspective(&img, cam, {far, near}, o);  // the order given does not matter: nearest first
+    return std::make_pair(badge_pixels(img, red), badge_pixels(img, blue));
+  };
+  const auto together = scene(0.1);
+  EXPECT_GT(together.first, 100);
+  EXPECT_EQ(together.second, 0);
+  const auto apart = scene(4.0);
+  EXPECT_GT(apart.first, 100);
+  EXPECT_GT(apart.second, 100);
+}
+
 TEST(Scene, WideSiteMapHasMarkersAndZoomedInsets) {
   const std::vector<Avatar> w = {Standing("ann", {0, 0, -0.95}, 0), Standing("bob", {2500, 800, -0.95}, 1),
                                  Standing("cyd", {-900, 3100, -0.95}, 2)};
