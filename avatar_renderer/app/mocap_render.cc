@@ -3,20 +3,27 @@
 // Thin shell: the drawing is mocap::render (camera.h, scene.h).
 #include <signal.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <lcm/lcm-cpp.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#ifdef MOCAP_HAVE_HIGHGUI
+#include <opencv2/highgui.hpp>
+#endif
 
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <deque>
 #include <map>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "mocap/common/lcm_decode.h"
@@ -257,6 +264,22 @@ struct LiveHandler {
   }
 };
 
+#ifdef MOCAP_HAVE_HIGHGUI
+// Whether a window can be opened: tried in a child process, because a GUI toolkit that cannot
+// reach the display may abort the process (Qt does) instead of reporting an error.
+bool WindowWorks() {
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    cv::namedWindow("mocap-render", cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+    cv::destroyAllWindows();
+    _exit(0);
+  }
+  int st = 0;
+  return pid > 0 && waitpid(pid, &st, 0) == pid && WIFEXITED(st) && WEXITSTATUS(st) == 0;
+}
+#endif
+
 void Progress(double frac, long frames) {
   const int w = 40, n = static_cast<int>(frac * w);
   std::fprintf(stderr, "\r[%s%s] %3.0f%%  %ld frames", std::string(static_cast<size_t>(n), '#').c_str(),
@@ -268,10 +291,12 @@ void Progress(double frac, long frames) {
 int main(int argc, char** argv) {
   FlagParser flags("mocap-render",
                    "Composites every wearer's avatar (postures, root positions, fix status) from an LCM log or live\n"
-                   "into PNG snapshots and/or an MP4 at 25 fps. Exit: 0 done, 1 I/O error or nothing to draw, 2 bad flags.");
+                   "into PNG snapshots, an MP4 at 25 fps and/or a live window (--window: where a display exists and\n"
+                   "OpenCV highgui was found at build time; q or Esc closes it). Exit: 0 done, 1 I/O error, no\n"
+                   "display or nothing to draw, 2 bad flags.");
   std::string input, url, png, png_dir, mp4, view = "perspective", follow, prefix, size = "1280x720";
-  double duration = 10, png_at = -1, fps = 25;
-  bool help = false;
+  double duration = 10, png_at = -1, fps = 25, speed = 1;
+  bool help = false, window = false;
   flags.AddString("input-file", 'i', &input, "LOG", "LCM log to render (as fast as possible); default: live");
   flags.AddString("lcm-url", 'l', &url, "URL", "live: LCM URL (default $LCM_DEFAULT_URL)");
   flags.AddDouble("duration", 0, &duration, "live: seconds to render (default 10)");
@@ -284,6 +309,8 @@ int main(int argc, char** argv) {
   flags.AddString("follow", 0, &follow, "WEARER", "the wearer the follow view tracks (default the first)");
   flags.AddString("size", 0, &size, "WxH", "image size (default 1280x720)");
   flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix before MOCAP/");
+  flags.AddBool("window", 0, &window, "show the frames in a window (q or Esc closes it)");
+  flags.AddDouble("speed", 0, &speed, "with --window, from a log: playback speed, x real time (0 = as fast as possible)");
   flags.AddBool("help", 'h', &help, "this help");
   Renderer::Options ro;
   try {
@@ -296,10 +323,31 @@ int main(int argc, char** argv) {
       throw FlagError("--size: want WxH between 64x64 and 7680x4320, got '" + size + "'");
     if (view != "perspective" && view != "follow" && view != "map") throw FlagError("--view: '" + view + "' is not perspective, follow or map");
     if (!(fps >= 1 && fps <= 120)) throw FlagError("--fps: must be in 1..120");
-    if (png.empty() && png_dir.empty() && mp4.empty()) throw FlagError("nothing to write: give --png, --png-dir or --mp4");
+    if (png.empty() && png_dir.empty() && mp4.empty() && !window)
+      throw FlagError("nothing to write: give --png, --png-dir, --mp4 or --window");
+    if (!(speed >= 0 && speed <= 1000)) throw FlagError("--speed: must be in 0..1000");
+#ifndef MOCAP_HAVE_HIGHGUI
+    if (window)
+      throw FlagError("--window: this mocap-render was built without OpenCV highgui (install libopencv-highgui-dev, rebuild)");
+#endif
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mocap-render: %s\n", e.what());
     return 2;
+  }
+  if (window) {
+    const char* d = std::getenv("DISPLAY");
+    const char* wl = std::getenv("WAYLAND_DISPLAY");
+    if ((!d || !*d) && (!wl || !*wl)) {
+      std::fprintf(stderr, "mocap-render: --window: no display (DISPLAY is not set); write --png or --mp4 instead\n");
+      return 1;
+    }
+#ifdef MOCAP_HAVE_HIGHGUI
+    if (!WindowWorks()) {
+      std::fprintf(stderr, "mocap-render: --window: cannot open a window on display '%s'; write --png or --mp4 instead\n",
+                   d ? d : wl);
+      return 1;
+    }
+#endif
   }
   ro.view = view;
   ro.follow = follow;
@@ -315,9 +363,23 @@ int main(int argc, char** argv) {
   long frames = 0;
   int64_t first = 0, next_frame = 0;
   cv::Mat last, at_frame;
+  const auto wall0 = std::chrono::steady_clock::now();
   auto emit = [&](int64_t t) {
     last = r.Draw(t);
     if (video.isOpened()) video.write(last);
+#ifdef MOCAP_HAVE_HIGHGUI
+    if (window) {
+      if (!input.empty() && speed > 0) {  // a log in the window: at its own pace (x speed)
+        const auto due = wall0 + std::chrono::microseconds(static_cast<int64_t>((t - first) / speed));
+        std::this_thread::sleep_until(due);
+      }
+      if (frames == 0) cv::namedWindow("mocap-render", cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+      cv::imshow("mocap-render", last);
+      const int key = cv::waitKey(1);
+      if (key == 'q' || key == 'Q' || key == 27) g_stop = true;
+      if (frames > 2 && cv::getWindowProperty("mocap-render", cv::WND_PROP_VISIBLE) < 1) g_stop = true;  // closed
+    }
+#endif
     if (!png_dir.empty()) {
       char name[64];
       std::snprintf(name, sizeof name, "/frame_%06ld.png", frames);

@@ -4,6 +4,9 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+
+#include <fstream>
+#include <iterator>
 #include <lcm/lcm-cpp.hpp>
 
 #include <cmath>
@@ -30,6 +33,11 @@ std::string TempDir() {
     return std::string(mkdtemp(tmpl));
   }();
   return dir;
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
 int RunRender(const std::string& args) {
@@ -168,3 +176,42 @@ TEST(MocapRender, BadFlagsAndEmptyLog) {
 }
 
 }  // namespace
+
+// The live window: a clear error without a display (or without highgui in the build), and under a
+// virtual X server (Xvfb, where the machine has one) a real window of the frame size for the run.
+TEST(MocapRender, WindowNeedsADisplayAndOpensOneUnderXvfb) {
+  const std::string log = MakeLog(3.0);
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(MOCAP_RENDER_BIN) + " -i " + log +
+                          " --window 2>" + TempDir() + "/win_err.txt";
+  const int st = std::system(cmd.c_str());
+  const std::string err = Slurp(TempDir() + "/win_err.txt");
+#ifdef MOCAP_HAVE_HIGHGUI
+  EXPECT_EQ(WEXITSTATUS(st), 1) << err;
+  EXPECT_NE(err.find("no display"), std::string::npos) << err;
+#else
+  EXPECT_EQ(WEXITSTATUS(st), 2) << err;
+  EXPECT_NE(err.find("without OpenCV highgui"), std::string::npos) << err;
+  GTEST_SKIP() << "built without OpenCV highgui: no window to open";
+#endif
+  if (std::system("command -v xvfb-run >/dev/null && command -v xwininfo >/dev/null") != 0)
+    GTEST_SKIP() << "no xvfb-run / xwininfo on this machine";
+  // 3 s of log at 1x in a 480x270 window; while it plays, xwininfo must find it mapped at that size.
+  const std::string script = TempDir() + "/win.sh";
+  {
+    std::ofstream f(script);
+    f << std::string(MOCAP_RENDER_BIN) << " -i " << log << " --window --size 480x270 --view map > " << TempDir()
+      << "/win_run.txt 2>&1 &\nP=$!\nfor i in $(seq 1 40); do xwininfo -name mocap-render > " << TempDir()
+      << "/win_info.txt 2>/dev/null && grep -q IsViewable " << TempDir() << "/win_info.txt && break; sleep 0.1; done\n"
+      << "wait $P\n";
+  }
+  const int rc = std::system(("timeout 60 xvfb-run -a -s '-screen 0 800x600x24' sh " + script).c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0) << Slurp(TempDir() + "/win_run.txt");
+  const std::string info = Slurp(TempDir() + "/win_info.txt");
+  EXPECT_NE(info.find("IsViewable"), std::string::npos) << info;
+  EXPECT_NE(info.find("Width: 480"), std::string::npos) << info;
+  EXPECT_NE(info.find("Height: 270"), std::string::npos) << info;
+  const std::string run = Slurp(TempDir() + "/win_run.txt");
+  const size_t at = run.find("mocap-render: ");
+  ASSERT_NE(at, std::string::npos) << run;
+  EXPECT_NEAR(std::atoi(run.c_str() + at + 14), 75, 2) << run;  // 3 s at 25 fps, shown at 1x
+}
