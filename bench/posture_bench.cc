@@ -4,8 +4,10 @@
 // calibration), then worn: 20 s standing in the reference pose (captured after 19 s, Eq. 26), a
 // move into the clip's first frame (speeding up smoothly to its initial velocity, 3 s), then the clip; the leg
 // sensors pass a magnetic disturbance. The
-// samples go through the same code as the daemons (calibration as mocap-sensord applies it, the
-// WearerTracker of mocap-fusiond), in-process, without the LCM transport. Scores against the clip:
+// samples go through the daemons' own code in-process, without the LCM transport: mocap-sensord's
+// calibrator, the messages they publish (MARG, a DGPS receiver's FIX, the capture command) handed
+// to mocap-fusiond's node (FusionNode, velocity aiding included) on the samples' clock, the
+// postures it publishes scored. Scores against the clip:
 // per-segment orientation RMSE (deg) and joint position error (cm, the body model's forward
 // kinematics with the estimated against the true orientations; lengths measured from the clip).
 //   mocap-posture-bench [--json FILE] [--arm] [--seed N] CLIP.bvh...
@@ -19,10 +21,18 @@
 #include <string>
 #include <vector>
 
+#include <lcm/lcm-cpp.hpp>
+
+#include "fusion_node.h"
+#include "mocap/body_posture_t.hpp"
+#include "mocap/command_t.hpp"
+#include "mocap/common/channels.h"
+#include "mocap/common/lcm_decode.h"
 #include "mocap/fusion/attitude_params_table.h"
-#include "mocap/fusion/wearer_tracker.h"
+#include "mocap/marg_sample_t.hpp"
 #include "mocap/positioning/fix_simulator.h"
-#include "mocap/positioning/root_acceleration.h"
+#include "mocap/root_fix_t.hpp"
+#include "sensord.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/calibration_procedure.h"
@@ -114,69 +124,137 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     cals.push_back(CalibrateBoard(cfg.errors, cfg.seed + 7));
     sims.push_back(std::make_unique<MargSimulator>(*motions.back(), cfg));
   }
-  TrackerParams tp;
-  tp.attitude = g_attitude;
-  tp.declination = SiteField{}.declination_deg * M_PI / 180;  // the site's declination, as configured
-  WearerTracker tracker(dims, tp);
+  // mocap-fusiond's own node, driven in-process by the samples' clock: the samples, fixes and the
+  // capture command go in as the LCM messages the daemons send (Deliver), postures come out as
+  // published (SetSink). Calibration: mocap-sensord's calibrator (flip detector included).
+  struct Clock : NodeClock {
+    int64_t now = 0;
+    int64_t Wall() const override { return now; }
+    int64_t Mono() const override { return now; }
+  } clock;
+  FusionConfig fc;
+  fc.attitude = g_attitude;
+  fc.declination_deg = SiteField{}.declination_deg;  // the site's declination, as configured
+  fc.velocity_aiding = g_velocity_aiding;
+  const std::string wearer = "bench";
+  fc.wearers = {wearer};
+  for (int i = 0; i < kSegments; ++i)
+    fc.Set("wearer.bench.length." + std::string(SegmentName(static_cast<Segment>(i))), std::to_string(dims.length[i]), "bench");
+  fc.Set("wearer.bench.hip_half_width", std::to_string(dims.hip_half_width), "bench");
+  fc.Set("wearer.bench.shoulder_half_width", std::to_string(dims.shoulder_half_width), "bench");
+  fc.Set("wearer.bench.foot_drop", std::to_string(dims.foot_drop), "bench");
+  fc.Validate();
+  lcm::LCM lcm("memq://");
+  FusionNode node(fc, &lcm, &clock);
+  std::vector<body_posture_t> postures;
+  node.SetSink([&](const std::string& ch, const void* data, int n) {
+    if (ch != channels::Posture(wearer)) return;
+    body_posture_t m;
+    if (DecodeLcm(&m, data, static_cast<size_t>(n))) postures.push_back(m);
+  });
+  std::vector<uint8_t> buf;
+  auto deliver = [&](const std::string& ch, const auto& msg) {
+    buf.resize(static_cast<size_t>(msg.getEncodedSize()));
+    msg.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    node.Deliver(ch, buf.data(), static_cast<int>(buf.size()));
+  };
+  std::vector<std::unique_ptr<sensord::Counters>> counters;
+  std::vector<std::unique_ptr<sensord::Calibrator>> calibrators;
+  for (size_t w = 0; w < worn.size(); ++w) {
+    counters.push_back(std::make_unique<sensord::Counters>());
+    calibrators.push_back(std::make_unique<sensord::Calibrator>(cals[w], true, counters.back().get()));
+  }
   // A DGPS receiver on the wearer (the first worn segment's sensor point: the pelvis for the whole
-  // body): its Doppler velocity drives the velocity aiding, as mocap-fusiond does with root_fix_t.
+  // body), as mocap-positiond publishes it: position and Doppler velocity, 5 Hz, 0.1 s late.
   const Motion& carrier = motions[0]->frame();
-  positioning::FixSimulatorConfig fc = positioning::FixSimulatorConfig::Preset("dgps");
-  fc.seed = seed * 77 + 5;
-  fc.trajectory = [&carrier](double t) { return carrier.At(t).p_W; };
-  fc.trajectory_velocity = [&carrier](double t) {
+  positioning::FixSimulatorConfig gc = positioning::FixSimulatorConfig::Preset("dgps");
+  gc.seed = seed * 77 + 5;
+  gc.trajectory = [&carrier](double t) { return carrier.At(t).p_W; };
+  gc.trajectory_velocity = [&carrier](double t) {
     constexpr double h = 0.005;
     return (1.0 / (2 * h)) * (carrier.At(t + h).p_W - carrier.At(std::max(0.0, t - h)).p_W);
   };
-  positioning::FixSimulator gnss(fc);
+  positioning::FixSimulator gnss(gc);
   positioning::SimulatedFix fix = gnss.Next();
-  positioning::RootAcceleration root_acc;
+  constexpr int64_t kEpoch = 1'700'000'000'000'000;
+  auto utime_of = [](double t) { return kEpoch + static_cast<int64_t>(std::llround(t * 1e6)); };
   const double t_end = kHold + kTransition + clips[0]->duration();
+  bool captured = false;
+  marg_sample_t m;
+  m.wearer = wearer;
+  for (long k = 0; k / kRate <= t_end; ++k) {
+    const double t = k / kRate;
+    const int64_t utime = utime_of(t);
+    clock.now = utime + 300;  // delivered 0.3 ms after acquisition
+    while (fix.t_available <= t) {
+      root_fix_t f{};
+      f.utime = utime_of(fix.t_valid);
+      f.wearer = wearer;
+      f.fix_type = root_fix_t::FIX_DGPS;
+      f.antenna_segment = static_cast<int8_t>(worn[0]);
+      for (int i = 0; i < 3; ++i) {
+        f.p_local[i] = fix.p_W[i];
+        f.sigma_local[i] = fix.sigma[i];
+        f.v_local[i] = fix.v_W[i];
+        f.lever_arm[i] = 0;
+      }
+      f.receive_utime = utime;
+      f.latitude_deg = f.longitude_deg = f.height_m = NAN;
+      deliver(channels::Fix(wearer), f);
+      fix = gnss.Next();
+    }
+    for (size_t w = 0; w < worn.size(); ++w) {
+      sensord::Acquired a;
+      a.raw = sims[w]->Sample(t, kRate);
+      a.utime = utime;
+      const sensord::Calibrator::Out c = calibrators[w]->Apply(a, k ? 1.0 / kRate : 0.0);
+      if (c.flip_detected_now) calibrators[w]->ResetFlip();
+      m.utime = utime;
+      m.seq = k;
+      m.segment = static_cast<int8_t>(worn[w]);
+      m.sensor_id = wearer + "-" + std::string(SegmentName(static_cast<Segment>(worn[w])));
+      for (int i = 0; i < 3; ++i) m.gyro[i] = c.gyro[i], m.accel[i] = c.accel[i], m.mag[i] = c.mag[i];
+      m.flags = c.flags;
+      deliver(channels::Marg(wearer, static_cast<Segment>(worn[w])), m);
+    }
+    if (!captured && t >= kCaptureAt) {
+      command_t cmd;
+      cmd.utime = utime;
+      cmd.command_id = 1;
+      cmd.wearer = wearer;
+      cmd.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
+      cmd.argument = "0";
+      deliver(channels::Command(), cmd);
+      captured = true;
+    }
+    node.Advance();
+  }
+  // Score every posture published after the move into the clip: each segment against the truth
+  // at the instant of its own newest sample (publish_utime - segment_age_us).
   std::array<double, kSegments> se{};
   double joint_sum = 0, joint_max = 0;
   long n_eval = 0;
-  bool captured = false;
-  for (long k = 0; k / kRate <= t_end; ++k) {
-    const double t = k / kRate;
-    const int64_t utime = 1'700'000'000'000'000 + static_cast<int64_t>(std::llround(t * 1e6));
-    for (size_t w = 0; w < worn.size(); ++w) {
-      const RawSample r = sims[w]->Sample(t, kRate);
-      SegmentSample x;
-      x.utime = utime;
-      x.seq = k;
-      x.gyro = cals[w].gyro.Apply(r.gyro);
-      x.accel = cals[w].accel.Apply(r.accel);
-      x.mag = cals[w].mag.Apply(r.mag);
-      x.gyro_saturated = (r.flags & kRawGyroSaturated) != 0;
-      tracker.Add(static_cast<Segment>(worn[w]), x);
-    }
-    while (fix.t_available <= t) {
-      if (g_velocity_aiding) {
-        root_acc.AddVelocity(fix.v_W, 1'700'000'000'000'000 + static_cast<int64_t>(std::llround(fix.t_valid * 1e6)));
-        tracker.SetLinearAcceleration(root_acc.At(utime));
-      }
-      fix = gnss.Next();
-    }
-    if (!captured && t >= kCaptureAt) {
-      tracker.CaptureReferencePose(0);
-      captured = true;
-    }
+  for (const body_posture_t& p : postures) {
+    const double t = (p.utime - kEpoch) * 1e-6;
     if (t < kHold + kTransition) continue;
-    const PostureOut p = tracker.Posture(utime, {0, 0, 0});
-    SegmentArray q_true;
-    for (int i = 0; i < kSegments; ++i) q_true[i] = Quat::Identity();
-    for (size_t w = 0; w < worn.size(); ++w) q_true[worn[w]] = motions[w]->frame().At(t).q_WS * A[worn[w]];
-    // Untracked segments follow the model's rule in both (the comparison is of what is tracked).
-    if (arm_only) {
-      for (int i = 0; i < kSegments; ++i)
-        if (std::find(worn.begin(), worn.end(), i) == worn.end()) q_true[i] = p.q_WS[i];
+    SegmentArray q_est, q_true;
+    for (int i = 0; i < kSegments; ++i) {
+      q_est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
+      q_true[i] = q_est[i];  // untracked segments follow the model's rule in both
+    }
+    for (size_t w = 0; w < worn.size(); ++w) {
+      const int i = worn[w];
+      const double ti = (p.publish_utime - p.segment_age_us[i] - kEpoch) * 1e-6;
+      q_true[i] = motions[w]->frame().At(ti).q_WS * A[i];
     }
     for (int i : worn) {
-      const double e = AngleBetween(p.q_WS[i], q_true[i]);
+      const double e = AngleBetween(q_est[i], q_true[i]);
       se[i] += e * e;
-      if (i == g_trace && k % 25 == 0) std::fprintf(stderr, "trace %s t=%.2f err=%.2f deg flags=%u\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(), t - kHold - kTransition, e * 180 / M_PI, tracker.FilterFlags(static_cast<Segment>(i)));
+      if (i == g_trace && n_eval % 25 == 0)
+        std::fprintf(stderr, "trace %s t=%.2f err=%.2f deg\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(),
+                     t - kHold - kTransition, e * 180 / M_PI);
     }
-    const Joints je = body.Forward(p.q_WS, {0, 0, 0}), jt = body.Forward(q_true, {0, 0, 0});
+    const Joints je = body.Forward(q_est, {0, 0, 0}), jt = body.Forward(q_true, {0, 0, 0});
     double js = 0;
     int nj = 0;
     for (int i : worn) {
@@ -188,6 +266,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     joint_sum += js / nj;
     ++n_eval;
   }
+  if (n_eval == 0) throw std::runtime_error(path + ": no postures to score");
   res.duration = clips[0]->duration();
   for (int i : worn) {
     res.rmse[i] = std::sqrt(se[i] / n_eval) * 180 / M_PI;

@@ -195,13 +195,15 @@ TEST(MocapRender, WindowNeedsADisplayAndOpensOneUnderXvfb) {
 #endif
   if (std::system("command -v xvfb-run >/dev/null && command -v xwininfo >/dev/null") != 0)
     GTEST_SKIP() << "no xvfb-run / xwininfo on this machine";
-  // 3 s of log at 1x in a 480x270 window; while it plays, xwininfo must find it mapped at that size.
+  // 3 s of log at 1x in a 480x270 window; while it plays, xwininfo must find it mapped at that size
+  // (polled: the toolkit maps a small window first and sizes it to the first frame).
   const std::string script = TempDir() + "/win.sh";
   {
     std::ofstream f(script);
     f << std::string(MOCAP_RENDER_BIN) << " -i " << log << " --window --size 480x270 --view map > " << TempDir()
       << "/win_run.txt 2>&1 &\nP=$!\nfor i in $(seq 1 40); do xwininfo -name mocap-render > " << TempDir()
-      << "/win_info.txt 2>/dev/null && grep -q IsViewable " << TempDir() << "/win_info.txt && break; sleep 0.1; done\n"
+      << "/win_info.txt 2>/dev/null && grep -q IsViewable " << TempDir() << "/win_info.txt && grep -q 'Width: 480' "
+      << TempDir() << "/win_info.txt && break; sleep 0.1; done\n"
       << "wait $P\n";
   }
   const int rc = std::system(("timeout 60 xvfb-run -a -s '-screen 0 800x600x24' sh " + script).c_str());
