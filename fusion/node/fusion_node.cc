@@ -223,7 +223,12 @@ void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string&) {
   for (int k = 0; k < 3; ++k)
     if (!(sigma[k] > 0)) sigma[k] = 5.0;  // unknown: an autonomous receiver's
   ++w->fixes;
-  const bool accepted = w->root.AddFix(root, sigma, f.utime, SampleClock(*w));
+  // The receiver's velocity, where it gives one (a Doppler velocity: 1-sigma by fix type, m/s).
+  const double sv = f.fix_type == root_fix_t::FIX_RTK_FIXED || f.fix_type == root_fix_t::FIX_RTK_FLOAT ? 0.03
+                    : f.fix_type == root_fix_t::FIX_DGPS                                                ? 0.08
+                                                                                                         : 0.2;
+  const Vec3 v_rx{f.v_local[0], f.v_local[1], f.v_local[2]};
+  const bool accepted = w->root.AddFix(root, sigma, f.utime, SampleClock(*w), v_rx, {sv, sv, 1.5 * sv});
   if (!accepted) ++w->fixes_rejected;
   w->have_fix = true;
   if (cfg_.velocity_aiding && accepted) {

@@ -18,12 +18,14 @@ void RootFilter::Predict(Axis& a, double dt) const {
   a.Ppv = ppv;
 }
 
-bool RootFilter::AddFix(Vec3 z, Vec3 sigma, int64_t t_fix, int64_t now) {
+bool RootFilter::AddFix(Vec3 z, Vec3 sigma, int64_t t_fix, int64_t now, Vec3 vel, Vec3 sigma_vel) {
   (void)now;
+  auto has_v = [&](int i) { return std::isfinite(vel[i]) && sigma_vel[i] > 0; };
   const bool restart = t_ < 0 || (last_accept_ >= 0 && t_fix - last_accept_ > params_.lost_after * 1e6);
   if (restart) {
     for (int i = 0; i < 3; ++i) {
-      ax_[i] = {z[i], 0, sigma[i] * sigma[i], 0, params_.initial_velocity_sigma * params_.initial_velocity_sigma};
+      const double sv = has_v(i) ? sigma_vel[i] : params_.initial_velocity_sigma;
+      ax_[i] = {z[i], has_v(i) ? vel[i] : 0, sigma[i] * sigma[i], 0, sv * sv};
     }
     t_ = t_fix;
     last_accept_ = t_fix;
@@ -58,6 +60,16 @@ bool RootFilter::AddFix(Vec3 z, Vec3 sigma, int64_t t_fix, int64_t now) {
     a.v += kv * e;
     const double ppp = (1 - kp) * a.Ppp, ppv = (1 - kp) * a.Ppv, pvv = a.Pvv - kv * a.Ppv;
     a.Ppp = ppp, a.Ppv = ppv, a.Pvv = pvv;
+    if (has_v(i)) {  // the receiver's velocity: H = [0 1]
+      const double rv = sigma_vel[i] * sigma_vel[i];
+      const double sv = a.Pvv + rv;
+      const double gp = a.Ppv / sv, gv = a.Pvv / sv;
+      const double ev = vel[i] - a.v;
+      a.p += gp * ev;
+      a.v += gv * ev;
+      const double qpp = a.Ppp - gp * a.Ppv, qpv = a.Ppv - gp * a.Pvv, qvv = a.Pvv - gv * a.Pvv;
+      a.Ppp = qpp, a.Ppv = qpv, a.Pvv = qvv;
+    }
     if (dt < 0) a.p -= dt * a.v;  // back to the state's time
     ax_[i] = a;
   }

@@ -256,6 +256,8 @@ int main(int argc, char** argv) {
   r.sensor_id = cfg.sensor_id;
   r.wearer = cfg.wearer;
   r.segment = static_cast<int8_t>(seg);
+  int8_t last_state = mocap::sensor_health_t::STATE_OK;
+  int64_t last_report_utime = 0;
   auto publish_health = [&](bool final_report) {
     mocap::sensor_health_t h;
     h.utime = NowUtime();
@@ -278,13 +280,18 @@ int main(int argc, char** argv) {
     h.reopens = counters.reopens;
     h.last_gap_us = counters.last_gap_us;
     h.last_error = counters.LastError();
+    // The final report on a stop may close a period of a few ms: no sample in it says nothing.
+    const bool short_final = final_report && h.utime - last_report_utime < static_cast<int64_t>(3e6 / cfg.rate_hz);
     if (source->reopening()) h.state = mocap::sensor_health_t::STATE_REOPENING;
+    else if (short_final && period_published == 0) h.state = last_state;
     else if (period_published == 0) h.state = mocap::sensor_health_t::STATE_NO_DATA;
     else if (counters.malformed != reported_malformed || counters.dropped != reported_dropped ||
              counters.mag_flips != reported_flips)
       h.state = mocap::sensor_health_t::STATE_DEGRADED;
     else h.state = mocap::sensor_health_t::STATE_OK;
     lcm.publish(ch_health, &h);
+    last_state = h.state;
+    last_report_utime = h.utime;
     if (verbose || (h.state != mocap::sensor_health_t::STATE_OK && !final_report))
       log.Warn("health", "state " + std::to_string(h.state) + ", " + std::to_string(h.rate_achieved_hz) +
                              " Hz, dropped " + std::to_string(h.samples_dropped) + ", malformed " +

@@ -45,6 +45,39 @@ TEST(RootFilter, SmoothsDgpsNoiseOnAWalk) {
   EXPECT_EQ(f.rejected(), 0);
 }
 
+TEST(RootFilter, DopplerVelocityHalvesTheErrorOnAWalkAroundACircle) {
+  // The same 5 Hz, 0.5 m fixes on a 1.4 m/s walk around a 6 m circle, with and without the
+  // receiver's velocity (0.05 m/s white). With it the filter needs the positions only for where,
+  // not for how fast: measured 0.41 m without, 0.12 m with.
+  auto circle = [](double t) { return Vec3{6 * std::cos(1.4 * t / 6), 6 * std::sin(1.4 * t / 6), 0}; };
+  auto circle_v = [](double t) { return Vec3{-1.4 * std::sin(1.4 * t / 6), 1.4 * std::cos(1.4 * t / 6), 0}; };
+  auto run = [&](bool doppler) {
+    std::mt19937 rng(5);
+    std::normal_distribution<double> n(0, 0.5), nv(0, 0.05);
+    RootFilter f;
+    double e = 0;
+    int m = 0;
+    for (int k = 0; k <= 6000; ++k) {
+      const int64_t t = 10000LL * k;
+      const double ts = 1e-6 * t;
+      if (k % 20 == 0) {
+        const Vec3 z = circle(ts) + Vec3{n(rng), n(rng), 0};
+        const Vec3 v = circle_v(ts) + Vec3{nv(rng), nv(rng), 0};
+        if (doppler) f.AddFix(z, {0.5, 0.5, 0.5}, t, t, v, {0.08, 0.08, 0.12});
+        else f.AddFix(z, {0.5, 0.5, 0.5}, t, t);
+      }
+      if (ts < 10) continue;
+      e += std::pow(Norm(f.At(t).p_W - circle(ts)), 2);
+      ++m;
+    }
+    return std::sqrt(e / m);
+  };
+  const double without = run(false), with = run(true);
+  EXPECT_LT(with, 0.6 * without) << "without " << without << " with " << with;
+  EXPECT_LT(with, 0.25);
+  std::printf("root error on the circle: %.3f m without the velocity, %.3f m with it\n", without, with);
+}
+
 TEST(RootFilter, GateRejectsAnOutlier) {
   RootFilter f;
   for (int k = 0; k < 50; ++k) f.AddFix(Track(0.2 * k), {0.1, 0.1, 0.1}, 200000LL * k, 200000LL * k);

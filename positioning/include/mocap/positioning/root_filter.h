@@ -8,6 +8,7 @@
 // the gate (chi^2, 3 degrees of freedom) is rejected and counted. Without accepted fixes the root is
 // extrapolated for `max_extrapolation` s, then held, and reported lost after `lost_after` s; the
 // next fix after a loss restarts the filter there.
+#include <cmath>
 #include <cstdint>
 
 #include "mocap/common/quat.h"
@@ -30,8 +31,12 @@ class RootFilter {
  public:
   explicit RootFilter(const RootFilterParams& p = {});
   /// A fix of the root (antenna minus lever arm), W NED m, sigma per axis m, valid at t_fix_us.
-  /// Returns false when gated out.
-  bool AddFix(Vec3 p_W, Vec3 sigma, int64_t t_fix_us, int64_t now_us);
+  /// With the receiver's (Doppler) velocity v_W (m/s, NaN per axis = none) and its 1-sigma
+  /// sigma_v (m/s), the velocity is a measurement too: a receiver's velocity is far better than
+  /// the difference of its positions, so the smoothed root follows the wearer with less lag and
+  /// noise. Returns false when gated out (the position decides).
+  bool AddFix(Vec3 p_W, Vec3 sigma, int64_t t_fix_us, int64_t now_us, Vec3 v_W = {NAN, NAN, NAN},
+              Vec3 sigma_v = {NAN, NAN, NAN});
   struct Out {
     Vec3 p_W, v_W, sigma;
     RootState state = RootState::kNone;
