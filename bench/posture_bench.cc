@@ -209,12 +209,9 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       a.utime = utime;
       const sensord::Calibrator::Out c = calibrators[w]->Apply(a, k ? 1.0 / kRate : 0.0);
       if (c.flip_detected_now) calibrators[w]->ResetFlip();
-      m.utime = utime;
-      m.seq = k;
+      sensord::FillMarg(a, c, k, &m);
       m.segment = static_cast<int8_t>(worn[w]);
       m.sensor_id = wearer + "-" + std::string(SegmentName(static_cast<Segment>(worn[w])));
-      for (int i = 0; i < 3; ++i) m.gyro[i] = c.gyro[i], m.accel[i] = c.accel[i], m.mag[i] = c.mag[i];
-      m.flags = c.flags;
       deliver(channels::Marg(wearer, static_cast<Segment>(worn[w])), m);
     }
     if (!captured && t >= kCaptureAt) {

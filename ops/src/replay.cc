@@ -163,33 +163,14 @@ ReplayResult Replay(const std::string& path, const ReplayOptions& o) {
               rs->m.wearer = r.wearer;
               rs->m.segment = r.segment;
             }
-            sensord::Acquired a;
-            a.utime = r.utime;
-            a.gap_before = rs->last_seq >= 0 && r.seq != rs->last_seq + 1;
-            for (int k = 0; k < 3; ++k) {
-              a.raw.gyro[k] = r.gyro[k];
-              a.raw.accel[k] = r.accel[k];
-              a.raw.mag[k] = r.mag[k];
-            }
-            a.raw.flags = static_cast<uint32_t>(r.flags & 7);
-            if (r.mag[0] == marg_raw_sample_t::MAG_ABSENT) a.raw.flags |= sensor::kRawMagAbsent;
-            a.raw.temperature = r.temperature;
-            a.raw.device_time_us = r.device_time;
+            const sensord::Acquired a = sensord::FromRaw(r, rs->last_seq >= 0 && r.seq != rs->last_seq + 1);
             const double dt = rs->last_utime < 0 ? 0.0 : 1e-6 * static_cast<double>(r.utime - rs->last_utime);
             const sensord::Calibrator::Out c = rs->calib.Apply(a, dt);
             if (c.flip_detected_now) rs->calib.ResetFlip();  // mocap-sensord pulses set/reset (its default)
             rs->last_seq = r.seq;
             rs->last_utime = r.utime;
             marg_sample_t& m = rs->m;
-            m.utime = r.utime;
-            m.seq = r.seq;
-            for (int k = 0; k < 3; ++k) {
-              m.gyro[k] = c.gyro[k];
-              m.accel[k] = c.accel[k];
-              m.mag[k] = c.mag[k];
-            }
-            m.temperature = r.temperature;
-            m.flags = c.flags;
+            sensord::FillMarg(a, c, r.seq, &m);
             const int len = m.getEncodedSize();
             if (buf.size() < static_cast<size_t>(len)) buf.resize(static_cast<size_t>(len));
             m.encode(buf.data(), 0, len);

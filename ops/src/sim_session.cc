@@ -111,19 +111,10 @@ bool SimSession::Next(io::LogEvent* ev) {
   if (c.flip_detected_now) s.calib.ResetFlip();
   if (opt_.raw) {
     marg_raw_sample_t r;
-    r.utime = due;
-    r.seq = s.n;
+    sensord::FillRaw(a, s.n, &r);
     r.sensor_id = s.cfg.sensor_id;
     r.wearer = s.cfg.wearer;
     r.segment = static_cast<int8_t>(s.segment);
-    for (int k = 0; k < 3; ++k) {
-      r.gyro[k] = a.raw.gyro[k];
-      r.accel[k] = a.raw.accel[k];
-      r.mag[k] = (a.raw.flags & sensor::kRawMagAbsent) ? marg_raw_sample_t::MAG_ABSENT : a.raw.mag[k];
-    }
-    r.temperature = a.raw.temperature;
-    r.device_time = a.raw.device_time_us;
-    r.flags = static_cast<int32_t>(a.raw.flags & 7);
     io::LogEvent e;
     e.timestamp = log_t;
     e.channel = s.raw_channel;
@@ -132,18 +123,10 @@ bool SimSession::Next(io::LogEvent* ev) {
   }
   if (opt_.marg) {
     marg_sample_t m;
-    m.utime = due;
-    m.seq = s.n;
+    sensord::FillMarg(a, c, s.n, &m);
     m.sensor_id = s.cfg.sensor_id;
     m.wearer = s.cfg.wearer;
     m.segment = static_cast<int8_t>(s.segment);
-    for (int k = 0; k < 3; ++k) {
-      m.gyro[k] = c.gyro[k];
-      m.accel[k] = c.accel[k];
-      m.mag[k] = c.mag[k];
-    }
-    m.temperature = a.raw.temperature;
-    m.flags = c.flags;
     io::LogEvent e;
     e.timestamp = log_t;
     e.channel = s.marg_channel;

@@ -321,27 +321,11 @@ int main(int argc, char** argv) {
         log.Warn("flip", "magnetometer polarity flip detected: set/reset pulse sent");
       }
       if (record) std::fprintf(record, "%s\n", sensor::FormatRawCsvLine(a.raw).c_str());
-      m.utime = a.utime;
-      m.seq = seq;
-      for (int i = 0; i < 3; ++i) {
-        m.gyro[i] = o.gyro[i];
-        m.accel[i] = o.accel[i];
-        m.mag[i] = o.mag[i];
-      }
-      m.temperature = a.raw.temperature;
-      m.flags = o.flags | (cfg.source == "sim" ? mocap::marg_sample_t::FLAG_SIMULATED : 0);
+      FillMarg(a, o, seq, &m);
+      if (cfg.source == "sim") m.flags |= mocap::marg_sample_t::FLAG_SIMULATED;
       lcm.publish(ch_marg, &m);
       if (cfg.publish_raw) {
-        r.utime = a.utime;
-        r.seq = seq;
-        for (int i = 0; i < 3; ++i) {
-          r.gyro[i] = a.raw.gyro[i];
-          r.accel[i] = a.raw.accel[i];
-          r.mag[i] = (a.raw.flags & sensor::kRawMagAbsent) ? mocap::marg_raw_sample_t::MAG_ABSENT : a.raw.mag[i];
-        }
-        r.temperature = a.raw.temperature;
-        r.device_time = a.raw.device_time_us;
-        r.flags = static_cast<int32_t>(a.raw.flags & 7);
+        FillRaw(a, seq, &r);
         lcm.publish(ch_raw, &r);
       }
       ++seq;

@@ -557,4 +557,45 @@ Calibrator::Out Calibrator::Apply(const Acquired& a, double dt) {
   return o;
 }
 
+void FillMarg(const Acquired& a, const Calibrator::Out& c, int64_t seq, marg_sample_t* m) {
+  m->utime = a.utime;
+  m->seq = seq;
+  for (int i = 0; i < 3; ++i) {
+    m->gyro[i] = c.gyro[i];
+    m->accel[i] = c.accel[i];
+    m->mag[i] = c.mag[i];
+  }
+  m->temperature = a.raw.temperature;
+  m->flags = c.flags;
+}
+
+void FillRaw(const Acquired& a, int64_t seq, marg_raw_sample_t* r) {
+  r->utime = a.utime;
+  r->seq = seq;
+  for (int i = 0; i < 3; ++i) {
+    r->gyro[i] = a.raw.gyro[i];
+    r->accel[i] = a.raw.accel[i];
+    r->mag[i] = (a.raw.flags & sensor::kRawMagAbsent) ? marg_raw_sample_t::MAG_ABSENT : a.raw.mag[i];
+  }
+  r->temperature = a.raw.temperature;
+  r->device_time = a.raw.device_time_us;
+  r->flags = static_cast<int32_t>(a.raw.flags & 7);
+}
+
+Acquired FromRaw(const marg_raw_sample_t& r, bool gap_before) {
+  Acquired a;
+  a.utime = r.utime;
+  a.gap_before = gap_before;
+  for (int i = 0; i < 3; ++i) {
+    a.raw.gyro[i] = r.gyro[i];
+    a.raw.accel[i] = r.accel[i];
+    a.raw.mag[i] = r.mag[i];
+  }
+  a.raw.flags = static_cast<uint32_t>(r.flags & 7);
+  if (r.mag[0] == marg_raw_sample_t::MAG_ABSENT) a.raw.flags |= sensor::kRawMagAbsent;
+  a.raw.temperature = r.temperature;
+  a.raw.device_time_us = r.device_time;
+  return a;
+}
+
 }  // namespace mocap::sensord

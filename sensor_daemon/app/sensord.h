@@ -13,6 +13,8 @@
 #include "mocap/common/segments.h"
 #include "mocap/io/clock.h"
 #include "mocap/io/data_dir.h"
+#include "mocap/marg_raw_sample_t.hpp"
+#include "mocap/marg_sample_t.hpp"
 #include "mocap/sensor/calibration.h"
 #include "mocap/sensor/mag_flip_detector.h"
 #include "mocap/sensor/motion.h"
@@ -156,6 +158,14 @@ class Calibrator {
   sensor::MagFlipDetector flip_;
   bool flipped_ = false;
 };
+
+/// The messages mocap-sensord publishes for one acquired sample (ids, wearer and segment are the
+/// caller's): the calibrated one (flags from the calibrator) and the raw one; and back from a raw
+/// message (a recorded log) to the acquired sample. One place for the conversion, shared by the
+/// daemon, mocap-replay, the simulated sessions and the posture benchmark.
+void FillMarg(const Acquired& a, const Calibrator::Out& c, int64_t seq, marg_sample_t* m);
+void FillRaw(const Acquired& a, int64_t seq, marg_raw_sample_t* r);
+Acquired FromRaw(const marg_raw_sample_t& r, bool gap_before);
 
 using io::MonotonicUs;  // CLOCK_MONOTONIC, us
 using io::NowUtime;     // CLOCK_REALTIME, us
