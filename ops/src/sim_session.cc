@@ -84,6 +84,14 @@ bool SimSession::Next(io::LogEvent* ev) {
   const int64_t end = opt_.epoch_utime + static_cast<int64_t>(opt_.duration * 1e6);
   if (!next || due >= end) return false;
   const int64_t log_t = due + static_cast<int64_t>(opt_.log_delay_s * 1e6);
+  // Events of this instant, handed out in the order pushed.
+  auto push = [&](const std::string& channel, const auto& msg) {
+    io::LogEvent e;
+    e.timestamp = log_t;
+    e.channel = channel;
+    Encode(msg, &e.data);
+    pending_.insert(pending_.begin(), std::move(e));
+  };
   if (!captured_ && opt_.capture_at >= 0 && due >= opt_.epoch_utime + static_cast<int64_t>(opt_.capture_at * 1e6)) {
     captured_ = true;
     for (const auto& w : opt_.wearers) {
@@ -93,11 +101,7 @@ bool SimSession::Next(io::LogEvent* ev) {
       c.wearer = w;
       c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
       c.argument = "0";
-      io::LogEvent e;
-      e.timestamp = log_t;
-      e.channel = channels::Command();
-      Encode(c, &e.data);
-      pending_.insert(pending_.begin(), std::move(e));
+      push(channels::Command(), c);
     }
     return Next(ev);
   }
@@ -115,11 +119,7 @@ bool SimSession::Next(io::LogEvent* ev) {
     r.sensor_id = s.cfg.sensor_id;
     r.wearer = s.cfg.wearer;
     r.segment = static_cast<int8_t>(s.segment);
-    io::LogEvent e;
-    e.timestamp = log_t;
-    e.channel = s.raw_channel;
-    Encode(r, &e.data);
-    pending_.insert(pending_.begin(), std::move(e));
+    push(s.raw_channel, r);
   }
   if (opt_.marg) {
     marg_sample_t m;
@@ -127,11 +127,7 @@ bool SimSession::Next(io::LogEvent* ev) {
     m.sensor_id = s.cfg.sensor_id;
     m.wearer = s.cfg.wearer;
     m.segment = static_cast<int8_t>(s.segment);
-    io::LogEvent e;
-    e.timestamp = log_t;
-    e.channel = s.marg_channel;
-    Encode(m, &e.data);
-    pending_.insert(pending_.begin(), std::move(e));
+    push(s.marg_channel, m);
   }
   ++s.n;
   return Next(ev);
