@@ -161,10 +161,10 @@ FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeCl
       clock_(clock ? clock : &real_clock_) {
   if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
   for (const auto& w : cfg_.wearers) Find(w, true);
-  UdpmAddress addr;
-  if (!external && cfg_.fast_receive && ParseUdpmUrl(cfg_.lcm_url, &addr)) {
+  io::UdpmAddress addr;
+  if (!external && cfg_.fast_receive && io::ParseUdpmUrl(cfg_.lcm_url, &addr)) {
     // LCM opens its receive socket on the first subscription only: with none, lcm_ only publishes.
-    receiver_ = std::make_unique<UdpmReceiver>(addr);
+    receiver_ = std::make_unique<io::UdpmReceiver>(addr);
     return;
   }
   const std::string regex = cfg_.wearers.size() == 1 ? channels::MargRegex(cfg_.wearers[0], cfg_.channel_prefix)
@@ -492,7 +492,7 @@ void FusionNode::Advance() {
 
 void FusionNode::Spin(double seconds) {
   const int64_t end = MonoUtime() + static_cast<int64_t>(seconds * 1e6);
-  const UdpmReceiver::Handler deliver = [this](const std::string& ch, const uint8_t* data, int size) {
+  const io::UdpmReceiver::Handler deliver = [this](const std::string& ch, const uint8_t* data, int size) {
     Deliver(ch, data, size);
   };
   while (true) {

@@ -16,7 +16,7 @@
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/positioning/root_acceleration.h"
 #include "mocap/positioning/root_filter.h"
-#include "udpm_receiver.h"
+#include "mocap/io/udpm_receiver.h"
 
 namespace mocap::fusion {
 
@@ -128,7 +128,7 @@ class FusionNode {
 
   FusionConfig cfg_;
   Sink sink_;
-  std::unique_ptr<UdpmReceiver> receiver_;  // the fast receive path (udpm:// and fast_receive)
+  std::unique_ptr<io::UdpmReceiver> receiver_;  // the fast receive path (udpm:// and fast_receive)
   std::vector<uint8_t> encode_buf_;
   std::unique_ptr<lcm::LCM> own_lcm_;
   lcm::LCM& lcm_;

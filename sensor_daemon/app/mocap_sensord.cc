@@ -18,6 +18,7 @@
 
 #include "mocap/command_ack_t.hpp"
 #include "mocap/common/lcm_decode.h"
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
@@ -192,7 +193,24 @@ int main(int argc, char** argv) {
   CommandHandler cmd;
   cmd.counters = &counters;
   cmd.wearer = cfg.wearer;
-  lcm.subscribe(channels::Command(cfg.channel_prefix), &CommandHandler::Handle, &cmd);
+  // Commands: on udpm:// read with recvmmsg and filtered by channel here (every daemon receives
+  // every packet on the group: through LCM's receive path that cost more than the daemon's own
+  // work with a few wearers on one machine); else through LCM.
+  const std::string cmd_channel = channels::Command(cfg.channel_prefix);
+  std::unique_ptr<io::UdpmReceiver> cmd_rx;
+  io::UdpmAddress udpm;
+  try {
+    if (io::ParseUdpmUrl(cfg.lcm_url, &udpm)) cmd_rx = std::make_unique<io::UdpmReceiver>(udpm);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mocap-sensord: %s\n", e.what());
+    return 1;
+  }
+  if (!cmd_rx) lcm.subscribe(cmd_channel, &CommandHandler::Handle, &cmd);
+  const io::UdpmReceiver::Handler on_datagram = [&](const std::string& ch, const uint8_t* data, int size) {
+    if (ch != cmd_channel) return;
+    lcm::ReceiveBuffer rb{const_cast<uint8_t*>(data), static_cast<uint32_t>(size), NowUtime()};
+    cmd.Handle(&rb, ch);
+  };
 
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
@@ -332,7 +350,8 @@ int main(int argc, char** argv) {
       ++period_published;
       counters.published++;
     }
-    lcm.handleTimeout(0);
+    if (cmd_rx) cmd_rx->Drain(on_datagram, 100000);  // everything waiting: a command must not be dropped
+    else lcm.handleTimeout(0);
     if (cmd.set_reset.exchange(false)) {
       want_set_reset = true;
       calib.ResetFlip();

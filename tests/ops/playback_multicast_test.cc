@@ -25,7 +25,7 @@
 #include "mocap/ops/sim_session.h"
 #include "mocap/ops/supervisor.h"
 #include "support/process.h"
-#include "udpm_receiver.h"
+#include "mocap/io/udpm_receiver.h"
 
 using namespace mocap;
 
@@ -111,19 +111,19 @@ TEST(Playback, LcmLogplayerIntoLiveFusionGivesTheOfflinePostures) {
 TEST(UdpmReceiver, ReceivesWhatLcmPublishesShortAndFragmentedAndCountsGarbage) {
   if (!io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "needs the private network namespace (ctest runs it in one)";
   const std::string url = "udpm://239.255.76.67:7771?ttl=0&recv_buf_size=4194304";
-  fusion::UdpmAddress addr;
-  ASSERT_TRUE(fusion::ParseUdpmUrl(url, &addr));
+  io::UdpmAddress addr;
+  ASSERT_TRUE(io::ParseUdpmUrl(url, &addr));
   EXPECT_EQ(addr.port, 7771);
   EXPECT_EQ(addr.recv_buf_size, 4194304);
-  fusion::UdpmAddress dflt;
-  ASSERT_TRUE(fusion::ParseUdpmUrl("udpm://", &dflt));
+  io::UdpmAddress dflt;
+  ASSERT_TRUE(io::ParseUdpmUrl("udpm://", &dflt));
   EXPECT_EQ(dflt.group, "239.255.76.67");
   EXPECT_EQ(dflt.port, 7667);
-  EXPECT_FALSE(fusion::ParseUdpmUrl("memq://", &dflt));
-  EXPECT_THROW(fusion::ParseUdpmUrl("udpm://10.0.0.1:7667", &dflt), std::invalid_argument);
-  EXPECT_THROW(fusion::ParseUdpmUrl("udpm://239.255.76.67:99999", &dflt), std::invalid_argument);
+  EXPECT_FALSE(io::ParseUdpmUrl("memq://", &dflt));
+  EXPECT_THROW(io::ParseUdpmUrl("udpm://10.0.0.1:7667", &dflt), std::invalid_argument);
+  EXPECT_THROW(io::ParseUdpmUrl("udpm://239.255.76.67:99999", &dflt), std::invalid_argument);
 
-  fusion::UdpmReceiver rx(addr);
+  io::UdpmReceiver rx(addr);
   lcm::LCM pub(url);
   ASSERT_TRUE(pub.good());
   std::vector<std::pair<std::string, std::vector<uint8_t>>> sent;

@@ -17,6 +17,8 @@
 
 #include "mocap/io/netns.h"
 #include "mocap/body_posture_t.hpp"
+#include "mocap/command_ack_t.hpp"
+#include "mocap/command_t.hpp"
 #include "mocap/common/quat.h"
 #include "mocap/marg_sample_t.hpp"
 #include "mocap/positioning/fix_simulator.h"
@@ -220,3 +222,57 @@ TEST(PositiondMulticast, SimulatedRtkRootFollowsTheWalkInThePosture) {
 }
 
 }  // namespace
+
+struct AckRx {
+  std::vector<mocap::command_ack_t> a;
+  std::vector<mocap::sensor_health_t> h;
+  void Ack(const lcm::ReceiveBuffer*, const std::string&, const mocap::command_ack_t* m) { a.push_back(*m); }
+  void Health(const lcm::ReceiveBuffer*, const std::string&, const mocap::sensor_health_t* m) { h.push_back(*m); }
+};
+
+TEST(SensordMulticast, SetResetCommandGetsThroughAFloodAndMalformedCommandsAreCounted) {
+  // The daemon reads the group itself (recvmmsg) and keeps only the command channel: 60000 other
+  // messages in a second around it, ten malformed commands (a zero string length makes lcm-gen's
+  // decoder throw), then one CMD_MAG_SET_RESET: it is answered, the ten are counted, the daemon
+  // runs on and exits 0.
+  if (!mocap::io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace";
+  const std::string url = "udpm://239.255.76.67:7707?ttl=0&recv_buf_size=4194304";
+  lcm::LCM lcm(url);
+  ASSERT_TRUE(lcm.good());
+  AckRx rx;
+  lcm.subscribe("SR/MOCAP/CMD_ACK", &AckRx::Ack, &rx);
+  lcm.subscribe("SR/MOCAP/sr/pelvis/HEALTH", &AckRx::Health, &rx)->setQueueCapacity(1000);
+  const pid_t sensor = Start({MOCAP_SENSORD_BIN, "--lcm-url", url, "--wearer", "sr", "--segment", "pelvis", "--prefix", "SR/",
+                              "--set", "sim.motion=static", "--set", "health_period=0.5", "--duration", "5",
+                              "--log-level", "warn"});
+  auto spin = [&](double s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
+    while (std::chrono::steady_clock::now() < end) lcm.handleTimeout(20);
+  };
+  spin(1.0);
+  std::vector<uint8_t> junk(120, 0x5a);
+  for (int i = 0; i < 60000; ++i) {
+    lcm.publish("SR/MOCAP/other" + std::to_string(i % 50) + "/pelvis/MARG", junk.data(), static_cast<unsigned>(junk.size()));
+    if (i % 2000 == 0) lcm.handleTimeout(1);
+  }
+  mocap::command_t c;
+  c.utime = 1;
+  c.command_id = 77;
+  c.wearer = "sr";
+  c.command = mocap::command_t::CMD_MAG_SET_RESET;
+  std::vector<uint8_t> bad(static_cast<size_t>(c.getEncodedSize()));
+  c.encode(bad.data(), 0, static_cast<int>(bad.size()));
+  // hash (8) + utime (8) + command_id (8), then the wearer's length: 0.
+  for (int k = 24; k < 28; ++k) bad[static_cast<size_t>(k)] = 0;
+  for (int i = 0; i < 10; ++i) lcm.publish("SR/MOCAP/CMD", bad.data(), static_cast<unsigned>(bad.size()));
+  lcm.publish("SR/MOCAP/CMD", &c);
+  spin(2.0);
+  ASSERT_EQ(rx.a.size(), 1u);
+  EXPECT_EQ(rx.a[0].command_id, 77);
+  EXPECT_TRUE(rx.a[0].ok);
+  EXPECT_EQ(rx.a[0].node, "sensord:sr-pelvis");
+  EXPECT_EQ(WaitExit(sensor, 8), 0);
+  spin(0.5);
+  ASSERT_FALSE(rx.h.empty());
+  EXPECT_EQ(rx.h.back().malformed_input, 10);
+}

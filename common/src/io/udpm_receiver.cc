@@ -1,4 +1,4 @@
-#include "udpm_receiver.h"
+#include "mocap/io/udpm_receiver.h"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -9,7 +9,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace mocap::fusion {
+namespace mocap::io {
 
 namespace {
 
@@ -94,12 +94,12 @@ UdpmReceiver::~UdpmReceiver() {
   if (fd_ >= 0) close(fd_);
 }
 
-int UdpmReceiver::Drain(const Handler& handler) {
+int UdpmReceiver::Drain(const Handler& handler, int max_batches) {
   const int64_t before = counters_.messages;
   mmsghdr msgs[kBatch];
   iovec iov[kBatch];
-  // At most 16 batches: the caller's timers (the posture tick) run between calls.
-  for (int batch = 0; batch < 16; ++batch) {
+  // At most max_batches: the caller's timers (the posture tick) run between calls.
+  for (int batch = 0; batch < max_batches; ++batch) {
     for (int i = 0; i < kBatch; ++i) {
       iov[i] = {bufs_[i].data(), kDatagram};
       msgs[i] = {};
@@ -198,4 +198,4 @@ void UdpmReceiver::OnDatagram(const uint8_t* p, size_t n, const sockaddr_in& fro
   handler(done.channel, done.data.data(), static_cast<int>(done.data.size()));
 }
 
-}  // namespace mocap::fusion
+}  // namespace mocap::io

@@ -15,7 +15,7 @@
 #include <utility>
 #include <vector>
 
-namespace mocap::fusion {
+namespace mocap::io {
 
 struct UdpmAddress {
   std::string group = "239.255.76.67";
@@ -37,9 +37,9 @@ class UdpmReceiver {
 
   int fd() const { return fd_; }
   using Handler = std::function<void(const std::string& channel, const uint8_t* data, int size)>;
-  /// Reads the datagrams waiting (at most 1024), without blocking; calls `handler` for each
-  /// complete message. Returns the number of messages delivered.
-  int Drain(const Handler& handler);
+  /// Reads the datagrams waiting (at most max_batches x 64), without blocking; calls `handler` for
+  /// each complete message. Returns the number of messages delivered.
+  int Drain(const Handler& handler, int max_batches = 16);
 
   struct Counters {
     int64_t datagrams = 0, messages = 0, malformed = 0, fragments_dropped = 0;
@@ -63,4 +63,4 @@ class UdpmReceiver {
   Counters counters_;
 };
 
-}  // namespace mocap::fusion
+}  // namespace mocap::io
