@@ -1,7 +1,7 @@
 // mocap-demo: the end-to-end demo. N simulated wearers (walking and running on circles through a
 // site, each with 15 simulated sensors and a simulated DGPS receiver) run as real processes over
 // real LCM multicast (in a private network namespace unless --no-isolate), supervised as
-// mocap-launch does; lcm-logger records everything; afterwards the log is scored against the
+// mocap-launch does; mocap-record records everything; afterwards the log is scored against the
 // simulated wearers' ground truth and rendered.
 #include <sched.h>
 #include <signal.h>
@@ -259,7 +259,7 @@ int main(int argc, char** argv) {
                    "The end-to-end demo: N simulated wearers (walking and running on circles through an\n"
                    "outdoor site; 15 simulated sensors each with drawn low-cost MEMS errors and a random\n"
                    "mounting, a simulated DGPS receiver) run as real processes -- mocap-sensord, mocap-positiond,\n"
-                   "mocap-fusiond, lcm-logger -- over real LCM multicast inside a private network namespace.\n"
+                   "mocap-fusiond, mocap-record -- over real LCM multicast inside a private network namespace.\n"
                    "Each wearer stands in the reference pose (captured by a command after 3 s), then walks or\n"
                    "runs. Afterwards the log is scored against the simulators' ground truth and rendered.\n"
                    "Writes DIR/demo.mp4, DIR/demo.png, DIR/demo_map.png, DIR/summary.json, DIR/demo.lcmlog,\n"

@@ -30,17 +30,18 @@ int main(int argc, char** argv) {
   FlagParser flags("mocap-launch",
                    "Starts the daemons of a site from its configuration: one mocap-sensord per sensor, a\n"
                    "mocap-positiond per wearer with a positioning source, mocap-fusiond for the wearers, and\n"
-                   "optionally lcm-logger and mocap-renderer. Every daemon's configuration is checked first\n"
-                   "(errors name the site file's line and key). Supervises them: a daemon that dies is restarted\n"
-                   "with exponential backoff, output is gathered line by line with the process name, a status\n"
-                   "table is printed every --status-period s, and SIGINT/SIGTERM stop everything cleanly.\n"
+                   "optionally a recorder (mocap-record or lcm-logger) and mocap-render. Every daemon's\n"
+                   "configuration is checked first (errors name the site file's line and key). Supervises\n"
+                   "them: a daemon that dies is restarted with exponential backoff, output is gathered line by\n"
+                   "line with the process name, a status table is printed every --status-period s, and\n"
+                   "SIGINT/SIGTERM stop everything cleanly.\n"
                    "Exit: 0 all stopped cleanly, 1 a daemon failed or died, 2 configuration error.");
   flags.AddString("config", 'c', &config, "SITE.conf", "the site configuration (required)");
   flags.AddCustom("wearer", 'w', "NAME", "start only this wearer's daemons (repeatable; fusion serves just them)",
                   [&](const std::string& v) { wearers.push_back(v); });
   flags.AddBool("no-fusion", 0, &no_fusion, "do not start mocap-fusiond (it runs elsewhere)");
   flags.AddBool("render", 0, &render, "also start mocap-render (render.args)");
-  flags.AddBool("record", 0, &record, "also record with lcm-logger (logger.file)");
+  flags.AddBool("record", 0, &record, "also record everything (mocap-record or lcm-logger: logger.tool; logger.file)");
   flags.AddString("lcm-url", 'l', &lcm_url, "URL", "override the file's lcm_url");
   flags.AddString("log-dir", 0, &log_dir, "DIR", "write DIR/<process>.log and DIR/launch.log (default: none)");
   flags.AddString("out-dir", 0, &out_dir, "DIR", "where relative output files go (logger.file, render outputs)");

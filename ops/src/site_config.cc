@@ -72,6 +72,10 @@ SiteConfig ParseSiteConfig(const std::string& text, const std::string& file) {
     else if (k == "render.args") site.render_args = v;
     else if (k == "logger.enable") site.logger = ParseBool(v, w);
     else if (k == "logger.file") site.logger_file = v;
+    else if (k == "logger.tool") {
+      if (v != "auto" && v != "mocap-record" && v != "lcm-logger") Bad(w, "want auto, mocap-record or lcm-logger");
+      site.logger_tool = v;
+    }
     else if (StartsWith(k, "wearer.")) {
       const size_t dot = k.find('.', 7);
       if (dot == std::string::npos || dot + 1 >= k.size()) Bad(w, "want wearer.<name>.<key>");
@@ -142,7 +146,14 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
   if (site.logger || opt.logger) {
     ProcessSpec p;
     p.name = "logger";
-    p.argv = {"lcm-logger", "--lcm-url=" + url, "--force", "--quiet", Join(opt.out_dir, site.logger_file)};
+    // mocap-record reads udpm:// with recvmmsg and keeps up where lcm-logger drops; lcm-logger
+    // records any provider.
+    const bool udpm = url.rfind("udpm://", 0) == 0;
+    const std::string tool = site.logger_tool == "auto" ? (udpm ? "mocap-record" : "lcm-logger") : site.logger_tool;
+    if (tool == "mocap-record" && !udpm)
+      throw std::invalid_argument("logger.tool: mocap-record records udpm:// only, the site's URL is " + url);
+    if (tool == "mocap-record") p.argv = {bin("mocap-record"), "--lcm-url", url, "--quiet", Join(opt.out_dir, site.logger_file)};
+    else p.argv = {"lcm-logger", "--lcm-url=" + url, "--force", "--quiet", Join(opt.out_dir, site.logger_file)};
     p.stop_stage = 2;
     out.push_back(p);
   }

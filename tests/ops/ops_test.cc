@@ -101,6 +101,16 @@ TEST(SiteConfig, PlanStartsOneDaemonPerSensorAndPassesTheKeys) {
   EXPECT_EQ(one[0].name, "logger");
   EXPECT_EQ(one[0].stop_stage, 2);
   EXPECT_EQ(one[0].argv.back(), "/data/site.lcmlog");
+  // udpm://: mocap-record (lcm-logger drops at high rates); lcm-logger by name or for another URL.
+  EXPECT_NE(one[0].argv[0].find("mocap-record"), std::string::npos) << one[0].argv[0];
+  ops::SiteConfig s2 = s;
+  s2.logger_tool = "lcm-logger";
+  EXPECT_EQ(ops::Plan(s2, po)[0].argv[0], "lcm-logger");
+  po.lcm_url = "memq://";
+  EXPECT_EQ(ops::Plan(s, po)[0].argv[0], "lcm-logger");
+  s2.logger_tool = "mocap-record";
+  EXPECT_THROW(ops::Plan(s2, po), std::invalid_argument);
+  po.lcm_url.clear();
   po.only_wearers = {"zed"};
   EXPECT_THROW(ops::Plan(s, po), std::invalid_argument);
 }

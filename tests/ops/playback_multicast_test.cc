@@ -169,3 +169,49 @@ TEST(UdpmReceiver, ReceivesWhatLcmPublishesShortAndFragmentedAndCountsGarbage) {
   }
   EXPECT_EQ(rx.counters().malformed, 5);
 }
+
+// mocap-record keeps up with a flood that LCM's own receive path drops: every message, in order,
+// byte for byte, fragmented ones included; SIGTERM closes a log that LCM's reader reads.
+TEST(MocapRecord, RecordsAFloodLosslesslyAndStopsCleanly) {
+  if (!io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "needs the private network namespace (ctest runs it in one)";
+  char tmpl[] = "/tmp/mocap_record_test_XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const std::string url = "udpm://239.255.76.67:7773?ttl=0";
+  const std::string file = dir + "/rec.lcmlog";
+  const test::Proc rec = test::Spawn(MOCAP_RECORD_BIN, {"--lcm-url", url, "--quiet", file}, dir + "/rec.err");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  lcm::LCM pub(url);
+  ASSERT_TRUE(pub.good());
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> sent;
+  for (int i = 0; i < 60000; ++i) {
+    const size_t size = i % 5000 == 17 ? 150000 : 100 + static_cast<size_t>(i % 90);
+    std::vector<uint8_t> data(size);
+    for (size_t k = 0; k < size; ++k) data[k] = static_cast<uint8_t>(k + static_cast<size_t>(i));
+    const std::string ch = "R/MOCAP/w" + std::to_string(i % 100) + "/pelvis/MARG";
+    pub.publish(ch, data.data(), static_cast<unsigned>(data.size()));
+    sent.emplace_back(ch, std::move(data));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  kill(rec.pid, SIGTERM);
+  ASSERT_EQ(test::Wait(rec, 10), 0) << test::Slurp(dir + "/rec.err");
+  io::LcmLogReader r(file);
+  io::LogEvent ev;
+  size_t n = 0;
+  int64_t last_t = 0;
+  while (r.Next(&ev)) {
+    ASSERT_LT(n, sent.size());
+    ASSERT_EQ(ev.channel, sent[n].first) << n;
+    ASSERT_EQ(ev.data, sent[n].second) << n;
+    EXPECT_GE(ev.timestamp, last_t);
+    last_t = ev.timestamp;
+    ++n;
+  }
+  EXPECT_FALSE(r.damaged()) << r.damage();
+  EXPECT_EQ(n, sent.size());
+  lcm::LogFile lf(file, "r");
+  size_t m = 0;
+  while (lf.readNextEvent()) ++m;
+  EXPECT_EQ(m, sent.size());
+  std::string out;
+  ops::RunCapture({"rm", "-rf", dir}, &out);
+}

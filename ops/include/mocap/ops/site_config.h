@@ -6,7 +6,8 @@
 //   site.name, site.origin ('LAT LON H' | first), site.declination (deg), lcm_url, channel_prefix
 //   fusion.enable (true), fusion.<key>            any mocap-fusiond key
 //   render.enable (false), render.args            mocap-render arguments (live: -l is added)
-//   logger.enable (false), logger.file            record everything with lcm-logger
+//   logger.enable (false), logger.file            record everything (logger.tool: auto = mocap-record on
+//   logger.tool (auto)                            udpm://, else lcm-logger; or either by name)
 //   wearer.<w>.height, wearer.<w>.length.<seg>, .hip_half_width, .shoulder_half_width, .foot_drop
 //   wearer.<w>.sensors                            'all' or segment names: the wearer's sensors
 //   wearer.<w>.sensor.<seg>.<key>                 any mocap-sensord key for that sensor
@@ -59,6 +60,7 @@ struct SiteConfig {
   std::string render_args = "--view map --png-dir render";
   bool logger = false;
   std::string logger_file = "site.lcmlog";
+  std::string logger_tool = "auto";  // auto | mocap-record | lcm-logger
   std::vector<WearerConfig> wearers;  // in the order of first mention
 
   const WearerConfig* Find(const std::string& name) const;
