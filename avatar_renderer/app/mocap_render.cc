@@ -1,6 +1,7 @@
 // mocap-render: composites the positioned avatars of every wearer, from a recorded LCM log (-i, as
 // fast as it can, with a progress bar) or live (-l), into PNG snapshots and/or an MP4 at 25 fps.
 // Thin shell: the drawing is mocap::render (camera.h, scene.h).
+#include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -29,7 +30,9 @@
 #include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/flags.h"
+#include "mocap/io/clock.h"
 #include "mocap/io/lcm_log.h"
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/render/camera.h"
 #include "mocap/render/scene.h"
 #include "mocap/root_fix_t.hpp"
@@ -94,6 +97,10 @@ class Renderer {
       WearerState& w = Get(wearer);
       w.posture = p;
       w.have_posture = true;
+      if (p.utime > 0) {
+        const int64_t d = utime - p.utime;
+        if (std::llabs(d - clock_offset_) > 2000000) clock_offset_ = std::llabs(d) > 2000000 ? d : 0;
+      }
       const Vec3 r{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]};
       if (std::isfinite(r.x) && p.utime - w.last_trail_utime > 200000) {
         w.trail.push_back(r);
@@ -129,7 +136,7 @@ class Renderer {
       a.name = name;
       a.color = render::WearerColor(w.index);
       const body_posture_t& p = w.posture;
-      a.stale = now_utime - p.utime > static_cast<int64_t>(o_.stale_s * 1e6);
+      a.stale = now_utime - clock_offset_ - p.utime > static_cast<int64_t>(o_.stale_s * 1e6);
       int tracked = 0;
       for (int s = 0; s < render::kSegments; ++s) {
         a.inboard[s] = {p.p_w_inboard[s][0], p.p_w_inboard[s][1], p.p_w_inboard[s][2]};
@@ -169,11 +176,12 @@ class Renderer {
     if (!followed && !avatars.empty()) followed = &avatars.front();
     render::SceneOptions so;
     char clock[64];
-    const time_t t = static_cast<time_t>(now_utime / 1000000);
+    const int64_t shown = now_utime - clock_offset_;  // the samples' time
+    const time_t t = static_cast<time_t>(shown / 1000000);
     tm g{};
     gmtime_r(&t, &g);
     std::snprintf(clock, sizeof clock, "%04d-%02d-%02d %02d:%02d:%02d.%01d UTC", g.tm_year + 1900, g.tm_mon + 1, g.tm_mday,
-                  g.tm_hour, g.tm_min, g.tm_sec, static_cast<int>(now_utime / 100000 % 10));
+                  g.tm_hour, g.tm_min, g.tm_sec, static_cast<int>(shown / 100000 % 10));
     so.clock = clock;
     char title[64];
     std::snprintf(title, sizeof title, "%zu wearer%s", avatars.size(), avatars.size() == 1 ? "" : "s");
@@ -248,6 +256,9 @@ class Renderer {
   }
   Options o_;
   std::map<std::string, WearerState> wearers_;
+  // Receive clock - the postures' clock, us: 0 unless they are > 2 s apart (a log played live by
+  // lcm-logplayer), so that such postures are not all drawn stale.
+  int64_t clock_offset_ = 0;
   bool have_fixed_ = false;
   Vec3 fixed_target_;
   double fixed_distance_ = 8;
@@ -421,18 +432,45 @@ int main(int argc, char** argv) {
     Progress(1, frames);
     std::fprintf(stderr, "\n");
   } else {
-    lcm::LCM lcm(url);
-    if (!lcm.good()) {
-      std::fprintf(stderr, "mocap-render: cannot create LCM (lcm_url '%s')\n", url.c_str());
-      return 1;
+    // udpm://: read the group with recvmmsg (at 100 wearers LCM's receive path would fill a core
+    // with samples this process does not draw); other providers through LCM.
+    if (url.empty()) {
+      const char* env = std::getenv("LCM_DEFAULT_URL");
+      url = env ? env : "udpm://239.255.76.67:7667?ttl=0";
     }
     LiveHandler h{&r};
-    lcm.subscribe(".*", &LiveHandler::Handle, &h);
+    std::unique_ptr<lcm::LCM> lcm;
+    std::unique_ptr<io::UdpmReceiver> rx;
+    io::UdpmAddress ua;
+    try {
+      if (io::ParseUdpmUrl(url, &ua)) rx = std::make_unique<io::UdpmReceiver>(ua);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "mocap-render: %s\n", e.what());
+      return 1;
+    }
+    if (!rx) {
+      lcm = std::make_unique<lcm::LCM>(url);
+      if (!lcm->good()) {
+        std::fprintf(stderr, "mocap-render: cannot create LCM (lcm_url '%s')\n", url.c_str());
+        return 1;
+      }
+      lcm->subscribe(".*", &LiveHandler::Handle, &h);
+    }
+    const io::UdpmReceiver::Handler on_datagram = [&](const std::string& ch, const uint8_t* data, int size) {
+      const int64_t now = io::NowUtime();
+      r.OnEvent(ch, data, size, now);
+      h.last_utime = now;
+    };
     const auto t0 = std::chrono::steady_clock::now();
     const auto end = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(duration));
     auto next = t0;
     while (!g_stop && std::chrono::steady_clock::now() < end) {
-      lcm.handleTimeout(5);
+      if (rx) {
+        pollfd p{rx->fd(), POLLIN, 0};
+        if (poll(&p, 1, 5) > 0) rx->Drain(on_datagram);
+      } else {
+        lcm->handleTimeout(5);
+      }
       if (std::chrono::steady_clock::now() >= next && h.last_utime != 0) {
         if (first == 0) first = h.last_utime;
         emit(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -24,6 +25,7 @@
 #include "mocap/ops/replay.h"
 #include "mocap/ops/sim_session.h"
 #include "mocap/ops/supervisor.h"
+#include "mocap/render/scene.h"
 #include "support/process.h"
 #include "mocap/io/udpm_receiver.h"
 
@@ -213,5 +215,37 @@ TEST(MocapRecord, RecordsAFloodLosslesslyAndStopsCleanly) {
   while (lf.readNextEvent()) ++m;
   EXPECT_EQ(m, sent.size());
   std::string out;
+  ops::RunCapture({"rm", "-rf", dir}, &out);
+}
+
+// mocap-render live on a log played by lcm-logplayer: the postures are drawn in the wearer's
+// colour (judged on their own clock), not greyed out as stale for being a week old.
+TEST(MocapRenderLive, DrawsAPlayedBackLogInColour) {
+  if (!io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "needs the private network namespace (ctest runs it in one)";
+  char tmpl[] = "/tmp/mocap_render_live_XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  ops::SimSessionOptions so;
+  so.duration = 4;
+  ops::SimSession::WriteLog(so, dir + "/session.lcmlog");
+  ops::ReplayOptions ro;
+  ro.posture_log = dir + "/postures.lcmlog";
+  ops::Replay(dir + "/session.lcmlog", ro);  // postures of 2026-01-01
+  const std::string url = "udpm://239.255.76.67:7775?ttl=0";
+  const test::Proc render = test::Spawn(MOCAP_RENDER_BIN, {"-l", url, "--duration", "3", "--png", dir + "/live.png",
+                                                           "--size", "640x360", "--view", "follow"}, dir + "/render.err");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::string out;
+  ASSERT_EQ(ops::RunCapture({"lcm-logplayer", "-l", url, "-s", "2", ro.posture_log}, &out, 30), 0) << out;
+  ASSERT_EQ(test::Wait(render, 10), 0) << test::Slurp(dir + "/render.err");
+  const cv::Mat img = cv::imread(dir + "/live.png");
+  ASSERT_FALSE(img.empty());
+  const cv::Scalar c = render::WearerColor(0);
+  long coloured = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+      coloured += std::abs(p[0] - c[0]) < 12 && std::abs(p[1] - c[1]) < 12 && std::abs(p[2] - c[2]) < 12;
+    }
+  EXPECT_GT(coloured, 200) << "the wearer is drawn grey (stale) or not at all";
   ops::RunCapture({"rm", "-rf", dir}, &out);
 }
