@@ -1,4 +1,5 @@
 // mocap-export: postures (a recorded LCM log, or live) -> BVH (one wearer) and CSV (every wearer).
+#include <poll.h>
 #include <signal.h>
 
 #include <algorithm>
@@ -10,6 +11,7 @@
 #include <iostream>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
+#include <memory>
 #include <regex>
 
 #include "mocap/common/lcm_decode.h"
@@ -18,6 +20,7 @@
 #include "mocap/common/flags.h"
 #include "mocap/fusion/posture_export.h"
 #include "mocap/io/lcm_log.h"
+#include "mocap/io/udpm_receiver.h"
 #include "lcm_conversions.h"
 
 using namespace mocap;
@@ -97,15 +100,39 @@ int main(int argc, char** argv) {
       const char* env = std::getenv("LCM_DEFAULT_URL");
       lcm_url = env ? env : "udpm://239.255.76.67:7667?ttl=0";
     }
-    lcm::LCM lcm(lcm_url);
-    if (!lcm.good()) {
-      std::cerr << "mocap-export: cannot open LCM " << lcm_url << "\n";
+    // udpm://: read the group with recvmmsg, keep the postures (LCM's receive path would read every
+    // sample of every wearer through a lock hand-off); other providers through LCM.
+    io::UdpmAddress ua;
+    std::unique_ptr<io::UdpmReceiver> rx;
+    std::unique_ptr<lcm::LCM> lcm;
+    try {
+      if (io::ParseUdpmUrl(lcm_url, &ua)) rx = std::make_unique<io::UdpmReceiver>(ua);
+    } catch (const std::exception& e) {
+      std::cerr << "mocap-export: " << e.what() << "\n";
       return 1;
     }
-    lcm.subscribe(channels::PostureRegex(prefix), &Collector::Handle, &col);
+    if (!rx) {
+      lcm = std::make_unique<lcm::LCM>(lcm_url);
+      if (!lcm->good()) {
+        std::cerr << "mocap-export: cannot open LCM " << lcm_url << "\n";
+        return 1;
+      }
+      lcm->subscribe(channels::PostureRegex(prefix), &Collector::Handle, &col);
+    }
+    const io::UdpmReceiver::Handler keep = [&](const std::string& ch, const uint8_t* data, int size) {
+      const bool posture = ch.size() > 8 && ch.compare(ch.size() - 8, 8, "/POSTURE") == 0;  // before the regex: cheap
+      if (posture && std::regex_match(ch, col.channel)) col.Add(data, size);
+    };
     signal(SIGINT, OnSignal);
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration);
-    while (!g_stop && std::chrono::steady_clock::now() < end) lcm.handleTimeout(100);
+    while (!g_stop && std::chrono::steady_clock::now() < end) {
+      if (!rx) {
+        lcm->handleTimeout(100);
+        continue;
+      }
+      pollfd p{rx->fd(), POLLIN, 0};
+      if (poll(&p, 1, 100) > 0) rx->Drain(keep);
+    }
   }
   if (col.undecodable) std::fprintf(stderr, "mocap-export: %ld undecodable posture messages skipped\n", col.undecodable);
   if (col.frames.empty()) {
