@@ -1,12 +1,16 @@
 // mocap-cmd: sends one command to the running processes and prints their answers.
+#include <poll.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <memory>
 #include <lcm/lcm-cpp.hpp>
 #include <random>
 
 #include "mocap/common/lcm_decode.h"
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/command_ack_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -84,7 +88,26 @@ int main(int argc, char** argv) {
   }
   Acks acks;
   acks.id = static_cast<int64_t>(std::random_device{}()) << 16 | std::random_device{}() % 65536;
-  lcm.subscribe(channels::CommandAck(prefix), &Acks::Handle, &acks);
+  // The answers: on udpm:// read from the group with recvmmsg (a busy site's samples would flood
+  // LCM's subscription queue and could drop them); else through LCM.
+  const std::string ack_channel = channels::CommandAck(prefix);
+  io::UdpmAddress ua;
+  std::unique_ptr<io::UdpmReceiver> rx;
+  try {
+    if (io::ParseUdpmUrl(lcm_url, &ua)) {
+      if (ua.recv_buf_size == 0) ua.recv_buf_size = 4 << 20;
+      rx = std::make_unique<io::UdpmReceiver>(ua);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-cmd: " << e.what() << "\n";
+    return 1;
+  }
+  if (!rx) lcm.subscribe(ack_channel, &Acks::Handle, &acks);
+  const io::UdpmReceiver::Handler on_datagram = [&](const std::string& ch, const uint8_t* data, int size) {
+    if (ch != ack_channel) return;
+    lcm::ReceiveBuffer rb{const_cast<uint8_t*>(data), static_cast<uint32_t>(size), 0};
+    acks.Handle(&rb, ch);
+  };
   command_t cmd;
   cmd.utime = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
   cmd.command_id = acks.id;
@@ -93,7 +116,14 @@ int main(int argc, char** argv) {
   cmd.argument = argument;
   lcm.publish(channels::Command(prefix), &cmd);
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
-  while (std::chrono::steady_clock::now() < end && acks.ok < expect) lcm.handleTimeout(50);
+  while (std::chrono::steady_clock::now() < end && acks.ok < expect) {
+    if (!rx) {
+      lcm.handleTimeout(50);
+      continue;
+    }
+    pollfd p{rx->fd(), POLLIN, 0};
+    if (poll(&p, 1, 50) > 0) rx->Drain(on_datagram, 100000);
+  }
   if (acks.ok < expect) {
     std::fprintf(stderr, "mocap-cmd: %d of %d answers ok within %.1f s\n", acks.ok, expect, timeout);
     return 1;
