@@ -213,7 +213,7 @@ TEST(Positiond, NmeaSerialThroughAPtyWithGarbageAndAPulledCable) {
   const Proc p = Spawn(MOCAP_POSITIOND_BIN, Args(log, "pty", {"--source", "nmea", "--device", link, "--duration", "6",
                                                   "--origin", "-27.21 153.05 40", "--set", "lost_timeout=0.5",
                                                   "--set", "health_period=0.25", "--set", "serial.reopen_max=0.2"}), "nmea_pty");
-  std::this_thread::sleep_for(300ms);
+  ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << "the daemon never opened " << link;
   const auto lines = NmeaLines("haicom-305N.log");
   const size_t half = lines.size() / 2;
   std::string first;
@@ -225,7 +225,7 @@ TEST(Positiond, NmeaSerialThroughAPtyWithGarbageAndAPulledCable) {
   dev.Pull();
   std::this_thread::sleep_for(1500ms);
   dev.Plug(link);
-  std::this_thread::sleep_for(600ms);
+  ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << "the daemon never reopened " << link;
   std::string second;
   for (size_t i = half; i < lines.size(); ++i) second += lines[i] + "\r\n";
   dev.Write(second);
@@ -274,7 +274,7 @@ TEST(Positiond, UwbTagThroughAPty) {
                                                   "--origin", "52.0 4.37 0", "--set", "uwb.heading=90",
                                                   "--set", "uwb.origin=10 20 0", "--set", "uwb.min_quality=50",
                                                   "--set", "antenna.segment=pelvis"}), "uwb");
-  std::this_thread::sleep_for(300ms);
+  ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << "the daemon never opened " << link;
   std::string s = "dwm> lec\r\n";
   for (int i = 0; i < 20; ++i) {
     char b[200];

@@ -130,7 +130,7 @@ TEST(Sensord, SerialThroughAPtyWithGarbageAndAPulledDevice) {
                         "--lcm-url", "file://" + log + "?mode=w", "--set", "health_period=0.5",
                         "--set", "serial.reopen_max=0.2", "--duration", "7", "--wearer", "pty"},
                        "serial");
-  std::this_thread::sleep_for(700ms);  // the daemon opens the port
+  ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << "the daemon never opened " << link;
   auto pace = [&](int n) {
     for (int i = 0; i < n; ++i) {
       board.WriteSample();
@@ -150,7 +150,7 @@ TEST(Sensord, SerialThroughAPtyWithGarbageAndAPulledDevice) {
   std::this_thread::sleep_for(1000ms);
   board.SkipSamples(100);
   board.Plug(link);
-  std::this_thread::sleep_for(600ms);  // backoff <= 0.2 s: reopened by now
+  ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << "the daemon never reopened " << link;  // backoff <= 0.2 s
   pace(150);
   EXPECT_EQ(Wait(p, 15), 0) << Slurp(p.err_path);
 

@@ -1,12 +1,15 @@
 #pragma once
 // Test helpers: run an executable as a child process with its stdout and stderr in a file, wait for
 // it with a timeout, read a file whole. Shared by the tests that exercise daemons as processes.
+#include <dirent.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <climits>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -51,6 +54,31 @@ inline int Wait(const Proc& p, double timeout_s) {
   kill(p.pid, SIGKILL);
   waitpid(p.pid, &st, 0);
   return -2;
+}
+
+/// Waits until process `pid` holds `path` (a symlink is followed: the pty a "device" link names)
+/// open; false after timeout_s. For tests that write to a serial device only once the daemon is
+/// reading it (a loaded machine starts a daemon late).
+inline bool WaitUntilOpen(pid_t pid, const std::string& path, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    char target[4096];
+    if (realpath(path.c_str(), target)) {
+      const std::string dir = "/proc/" + std::to_string(pid) + "/fd";
+      if (DIR* d = opendir(dir.c_str())) {
+        bool found = false;
+        while (dirent* e = readdir(d)) {
+          char buf[4096];
+          const ssize_t n = readlink((dir + "/" + e->d_name).c_str(), buf, sizeof buf - 1);
+          if (n > 0 && std::string(buf, static_cast<size_t>(n)) == target) found = true;
+        }
+        closedir(d);
+        if (found) return true;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
 }
 
 inline std::string Slurp(const std::string& path) {
