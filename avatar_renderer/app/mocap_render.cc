@@ -29,6 +29,7 @@
 
 #include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
+#include "mocap/common/clock_offset.h"
 #include "mocap/common/flags.h"
 #include "mocap/io/clock.h"
 #include "mocap/io/lcm_log.h"
@@ -97,10 +98,7 @@ class Renderer {
       WearerState& w = Get(wearer);
       w.posture = p;
       w.have_posture = true;
-      if (p.utime > 0) {
-        const int64_t d = utime - p.utime;
-        if (std::llabs(d - clock_offset_) > 2000000) clock_offset_ = std::llabs(d) > 2000000 ? d : 0;
-      }
+      if (p.utime > 0) clock_.Update(utime, p.utime);
       const Vec3 r{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]};
       if (std::isfinite(r.x) && p.utime - w.last_trail_utime > 200000) {
         w.trail.push_back(r);
@@ -136,7 +134,7 @@ class Renderer {
       a.name = name;
       a.color = render::WearerColor(w.index);
       const body_posture_t& p = w.posture;
-      a.stale = now_utime - clock_offset_ - p.utime > static_cast<int64_t>(o_.stale_s * 1e6);
+      a.stale = now_utime - clock_.offset() - p.utime > static_cast<int64_t>(o_.stale_s * 1e6);
       int tracked = 0;
       for (int s = 0; s < render::kSegments; ++s) {
         a.inboard[s] = {p.p_w_inboard[s][0], p.p_w_inboard[s][1], p.p_w_inboard[s][2]};
@@ -176,7 +174,7 @@ class Renderer {
     if (!followed && !avatars.empty()) followed = &avatars.front();
     render::SceneOptions so;
     char clock[64];
-    const int64_t shown = now_utime - clock_offset_;  // the samples' time
+    const int64_t shown = now_utime - clock_.offset();  // the samples' time
     const time_t t = static_cast<time_t>(shown / 1000000);
     tm g{};
     gmtime_r(&t, &g);
@@ -258,7 +256,7 @@ class Renderer {
   std::map<std::string, WearerState> wearers_;
   // Receive clock - the postures' clock, us: 0 unless they are > 2 s apart (a log played live by
   // lcm-logplayer), so that such postures are not all drawn stale.
-  int64_t clock_offset_ = 0;
+  ClockOffset clock_;
   bool have_fixed_ = false;
   Vec3 fixed_target_;
   double fixed_distance_ = 8;

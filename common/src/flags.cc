@@ -47,6 +47,15 @@ void FlagParser::AddCustom(const std::string& l, char s, const std::string& vn, 
   flags_.push_back({l, s, vn, h, "", std::move(set)});
 }
 
+void FlagParser::AddKeyValue(const std::string& l, char s, const std::string& vn, const std::string& h,
+                             std::function<void(const std::string&, const std::string&)> set) {
+  AddCustom(l, s, vn, h, [l, vn, set = std::move(set)](const std::string& kv) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) throw FlagError("--" + l + " wants " + vn + ", got '" + kv + "'");
+    set(kv.substr(0, eq), kv.substr(eq + 1));
+  });
+}
+
 const FlagParser::Flag* FlagParser::Find(const std::string& l, char s) const {
   for (const auto& f : flags_)
     if ((!l.empty() && f.long_name == l) || (s != 0 && f.short_name == s)) return &f;

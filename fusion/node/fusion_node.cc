@@ -158,7 +158,9 @@ std::string FusionConfig::Dump() const {
 
 FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeClock* clock)
     : cfg_(cfg), own_lcm_(external ? nullptr : new lcm::LCM(cfg.lcm_url)), lcm_(external ? *external : *own_lcm_),
-      clock_(clock ? clock : &real_clock_) {
+      clock_(clock ? clock : &real_clock_),
+      mocap_prefix_(cfg.channel_prefix + "MOCAP/"),
+      command_channel_(channels::Command(cfg.channel_prefix)) {
   if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
   for (const auto& w : cfg_.wearers) Find(w, true);
   io::UdpmAddress addr;
@@ -189,14 +191,14 @@ void FusionNode::Publish(const std::string& channel, const Msg& m) {
 
 void FusionNode::Deliver(const std::string& channel, const void* data, int size) {
   lcm::ReceiveBuffer rb{const_cast<void*>(data), static_cast<uint32_t>(size), WallUtime()};
-  const std::string& pre = cfg_.channel_prefix;
-  if (channel.compare(0, pre.size() + 6, pre + "MOCAP/") != 0) return;
+  // Per message: compared against names made once (no string built here).
+  if (channel.compare(0, mocap_prefix_.size(), mocap_prefix_) != 0) return;
   if (channel.size() > 5 && channel.compare(channel.size() - 5, 5, "/MARG") == 0) {
     OnMarg(&rb, channel);
-  } else if (channel == channels::Command(pre)) {
+  } else if (channel == command_channel_) {
     OnCommand(&rb, channel);
   } else if (channel.size() > 4 && channel.compare(channel.size() - 4, 4, "/FIX") == 0 &&
-             channel.find('/', pre.size() + 6) == channel.size() - 4) {
+             channel.find('/', mocap_prefix_.size()) == channel.size() - 4) {
     OnFix(&rb, channel);
   }
 }
@@ -293,11 +295,7 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   w->tracker->Add(sc.segment, x);
   // The samples' clock: the host's, unless they are far off it (a log played by lcm-logplayer, a
   // host without time sync); then the wearer is judged on the samples' own timeline.
-  const int64_t d = WallUtime() - m.utime;
-  if (std::llabs(d - w->clock_offset) > kClockResyncUs) {
-    w->clock_offset = std::llabs(d) > kClockResyncUs ? d : 0;
-    ++clock_resyncs_;
-  }
+  if (w->clock.Update(WallUtime(), m.utime)) ++clock_resyncs_;
   if (w->first_utime < 0) {
     w->first_utime = m.utime;
     w->first_mono = MonoUtime();
@@ -380,7 +378,7 @@ void FusionNode::PublishPostures(int64_t now) {
 
 void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
   const std::string& name = w.name;
-  const int64_t now = wall - w.clock_offset;
+  const int64_t now = wall - w.clock.offset();
   {
     if (cfg_.capture_after >= 0 && !w.auto_captured &&
         MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
@@ -432,7 +430,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
 
 void FusionNode::PublishHealth(int64_t wall) {
   for (auto& [name, w] : wearers_) {
-    const int64_t now = wall - w.clock_offset;
+    const int64_t now = wall - w.clock.offset();
     const PostureOut p = w.tracker->Posture(now, {0, 0, 0});
     const TrackerCounters& c = w.tracker->counters();
     wearer_health_t h;

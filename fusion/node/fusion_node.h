@@ -13,6 +13,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "mocap/common/clock_offset.h"
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/positioning/root_acceleration.h"
 #include "mocap/positioning/root_filter.h"
@@ -104,7 +105,7 @@ class FusionNode {
     int64_t last_publish_mono = 0;
     int64_t last_arrival_mono = 0;  // last posture published on arrival
     int64_t last_latency_utime = 0;  // newest sample time of the last posture whose latency counted
-    int64_t clock_offset = 0;  // host clock - the samples' clock, us (0 unless they are > 2 s apart)
+    ClockOffset clock;  // host clock - the samples' clock (0 unless they are > 2 s apart)
     positioning::RootFilter root;
     positioning::RootAcceleration root_acc;
     bool have_fix = false;
@@ -120,8 +121,7 @@ class FusionNode {
   bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
   /// Now on the wearer's samples' clock.
-  int64_t SampleClock(const Wearer& w) const { return WallUtime() - w.clock_offset; }
-  static constexpr int64_t kClockResyncUs = 2000000;
+  int64_t SampleClock(const Wearer& w) const { return WallUtime() - w.clock.offset(); }
   int64_t clock_resyncs_ = 0;
   template <typename Msg>
   void Publish(const std::string& channel, const Msg& m);
@@ -139,6 +139,8 @@ class FusionNode {
   int64_t postures_ = 0;
   NodeClock real_clock_;
   const NodeClock* clock_;
+  const std::string mocap_prefix_;     // channel_prefix + "MOCAP/"
+  const std::string command_channel_;  // channels::Command(channel_prefix)
   int64_t WallUtime() const { return clock_->Wall(); }
   int64_t MonoUtime() const { return clock_->Mono(); }
 };

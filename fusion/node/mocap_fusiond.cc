@@ -42,11 +42,8 @@ int main(int argc, char** argv) {
   flags.AddCustom("capture-after", 0, "S", "key capture_after (the CLI trigger of the reference pose)", set("capture_after"));
   flags.AddCustom("duration", 0, "S", "key duration", set("duration"));
   flags.AddCustom("prefix", 0, "TEXT", "key channel_prefix", set("channel_prefix"));
-  flags.AddCustom("set", 0, "KEY=VALUE", "set any configuration key (repeatable)", [&](const std::string& kv) {
-    const size_t eq = kv.find('=');
-    if (eq == std::string::npos) throw FlagError("--set wants KEY=VALUE, got '" + kv + "'");
-    sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
-  });
+  flags.AddKeyValue("set", 0, "KEY=VALUE", "set any configuration key (repeatable)",
+                    [&](const std::string& k, const std::string& v) { sets.emplace_back(k, v); });
   flags.AddBool("dump-config", 0, &dump, "print the effective configuration and exit");
   flags.AddBool("help", 'h', &help, "show this help");
   flags.AddBool("version", 'V', &version, "show the version");

@@ -11,16 +11,14 @@ void AddFilterFlags(FlagParser* p, FilterOptions* o, bool io_flags) {
     p->AddString("frame", 0, &o->frame, "NED|ENU", "earth frame of the output quaternion");
     p->AddBool("6d", 0, &o->six_d, "ignore the magnetometer (gyro + accelerometer only)");
   }
-  p->AddCustom("param", 'p', "NAME=VALUE", "set a mocap filter parameter (repeatable; list below)",
-               [o](const std::string& kv) {
-                 const size_t eq = kv.find('=');
-                 if (eq == std::string::npos) throw FlagError("--param wants NAME=VALUE, got '" + kv + "'");
-                 try {
-                   SetAttitudeParam(&o->attitude, kv.substr(0, eq), kv.substr(eq + 1));
-                 } catch (const std::invalid_argument& e) {
-                   throw FlagError(std::string("--param: ") + e.what());
-                 }
-               });
+  p->AddKeyValue("param", 'p', "NAME=VALUE", "set a mocap filter parameter (repeatable; list below)",
+                 [o](const std::string& name, const std::string& value) {
+                   try {
+                     SetAttitudeParam(&o->attitude, name, value);
+                   } catch (const std::invalid_argument& e) {
+                     throw FlagError(std::string("--param: ") + e.what());
+                   }
+                 });
   p->AddDouble("gain", 0, &o->gauss_newton.gain, "paper filter: gain k of Eq. 14, 1/s");
   p->AddDouble("rho", 0, &o->gauss_newton.rho, "paper filter: magnetometer weight rho of Eq. 20");
   p->AddString("form", 0, &o->form, "full|reduced", "paper filter: Gauss-Newton form (Eq. 11 or 16-19)");

@@ -3,17 +3,14 @@
 // real LCM multicast (in a private network namespace unless --no-isolate), supervised as
 // mocap-launch does; mocap-record records everything; afterwards the log is scored against the
 // simulated wearers' ground truth and rendered.
-#include <sched.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -36,7 +33,6 @@
 #include "mocap/io/data_dir.h"
 #include "mocap/io/lcm_log.h"
 #include "mocap/io/line_reader.h"
-#include "mocap/io/netns.h"
 #include "mocap/ops/site_config.h"
 #include "mocap/ops/supervisor.h"
 #include "mocap/sensor/simulated_wearer.h"
@@ -147,10 +143,12 @@ std::vector<DemoWearer> BuildWearers(int n_wearers, double duration) {
 void ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, int64_t epoch,
               std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms) {
   std::map<std::string, const DemoWearer*> by_name;
+  std::map<std::string, fusion::BodyModel> bodies;  // each wearer's, for the joint error
   for (const auto& w : ws) {
     by_name[w.name] = &w;
     (*score)[w.name].name = w.name;
     (*score)[w.name].gait = w.gait;
+    bodies.emplace(w.name, fusion::BodyModel(w.sim->fit().dims));
   }
   io::LcmLogReader log(log_path);
   io::LogEvent ev;
@@ -174,7 +172,7 @@ void ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
       const double e = AngleBetween(est[i], truth[i]);
       s.se[i] += e * e;
     }
-    const fusion::BodyModel body(w.sim->fit().dims);
+    const fusion::BodyModel& body = bodies.at(p.wearer);
     const auto je = body.Forward(est, {0, 0, 0}), jt = body.Forward(truth, {0, 0, 0});
     double js = 0;
     for (int i = 0; i < kNumSegments; ++i) js += Norm(je.outboard[i] - jt.outboard[i]);

@@ -70,17 +70,10 @@ int main(int argc, char** argv) {
   flags.AddString("site", 's', &site_file, "FILE",
                   "site configuration (mocap-launch's): fusion keys as the site sets them");
   flags.AddString("config", 'c', &config_file, "FILE", "fusion configuration (mocap-fusiond's keys)");
-  flags.AddCustom("set", 0, "KEY=VALUE", "set a fusion key (repeatable)", [&](const std::string& kv) {
-    const size_t eq = kv.find('=');
-    if (eq == std::string::npos) throw FlagError("--set wants KEY=VALUE, got '" + kv + "'");
-    sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
-  });
-  flags.AddCustom("calibration", 0, "ID=FILE", "calibration file of sensor ID for its raw samples (repeatable)",
-                  [&](const std::string& kv) {
-                    const size_t eq = kv.find('=');
-                    if (eq == std::string::npos || eq == 0) throw FlagError("--calibration wants ID=FILE, got '" + kv + "'");
-                    opt.calibration[kv.substr(0, eq)] = kv.substr(eq + 1);
-                  });
+  flags.AddKeyValue("set", 0, "KEY=VALUE", "set a fusion key (repeatable)",
+                    [&](const std::string& k, const std::string& v) { sets.emplace_back(k, v); });
+  flags.AddKeyValue("calibration", 0, "ID=FILE", "calibration file of sensor ID for its raw samples (repeatable)",
+                    [&](const std::string& id, const std::string& file) { opt.calibration[id] = file; });
   flags.AddString("calibration-dir", 0, &opt.calibration_dir, "DIR", "calibration files as DIR/<sensor id>.cal");
   flags.AddBool("use-raw", 0, &opt.use_raw, "recalibrate from RAW even where the log has calibrated MARG samples");
   flags.AddBool("resync", 0, &opt.resync, "go on after damage, from the next valid event");

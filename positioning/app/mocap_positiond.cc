@@ -339,38 +339,13 @@ class LineSource {
       log_->Info("reopened " + path_);
     }
     while (true) {
-      const size_t nl = buf_.find('\n');
-      if (nl != std::string::npos) {
-        *line = buf_.substr(0, nl);
-        buf_.erase(0, nl + 1);
-        if (!line->empty() && line->back() == '\r') line->pop_back();
-        return true;
+      std::string why;
+      switch (lines_.Next(fd_, line, &why)) {
+        case io::SerialLines::Status::kLine: return true;
+        case io::SerialLines::Status::kNothing: return false;
+        case io::SerialLines::Status::kOverlong: counters_->Add("overlong_lines"); continue;  // garbage without line ends
+        case io::SerialLines::Status::kLost: Lost(why); return false;
       }
-      if (buf_.size() > 4096) {  // garbage without line ends
-        counters_->Add("overlong_lines");
-        buf_.clear();
-      }
-      pollfd p{fd_, POLLIN, 0};
-      const int r = poll(&p, 1, 100);
-      if (r == 0) return false;
-      if (r < 0) {
-        if (errno == EINTR) return false;
-        Lost(std::string("poll: ") + std::strerror(errno));
-        return false;
-      }
-      if ((p.revents & (POLLHUP | POLLERR | POLLNVAL)) && !(p.revents & POLLIN)) {
-        Lost("hangup");
-        return false;
-      }
-      char chunk[512];
-      const ssize_t n = read(fd_, chunk, sizeof chunk);
-      if (n > 0) {
-        buf_.append(chunk, static_cast<size_t>(n));
-        continue;
-      }
-      if (n < 0 && (errno == EAGAIN || errno == EINTR)) return false;
-      Lost(n == 0 ? "device closed" : std::string("read: ") + std::strerror(errno));
-      return false;
     }
   }
 
@@ -384,7 +359,7 @@ class LineSource {
       return false;
     }
     fd_ = fd;
-    buf_.clear();
+    lines_.Clear();
     backoff_ = 0.1;
     if (!start_.empty() && write(fd_, start_.data(), start_.size()) < 0)
       log_->Warn("write", "write " + path_ + ": " + std::strerror(errno));
@@ -410,7 +385,7 @@ class LineSource {
   bool is_file_ = false;
   std::unique_ptr<io::LineReader> file_;
   int fd_ = -1;
-  std::string buf_;
+  io::SerialLines lines_{4096};
   double backoff_ = 0.1;
   int64_t next_try_ = 0;
 };
@@ -816,11 +791,8 @@ int main(int argc, char** argv) {
   flags.AddCustom("origin", 0, "'LAT LON H'|first", "key site.origin", set("site.origin"));
   flags.AddCustom("duration", 0, "S", "key duration", set("duration"));
   flags.AddCustom("prefix", 0, "TEXT", "key channel_prefix", set("channel_prefix"));
-  flags.AddCustom("set", 0, "KEY=VALUE", "set any configuration key (repeatable)", [&](const std::string& kv) {
-    const size_t eq = kv.find('=');
-    if (eq == std::string::npos) throw FlagError("--set wants KEY=VALUE, got '" + kv + "'");
-    sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
-  });
+  flags.AddKeyValue("set", 0, "KEY=VALUE", "set any configuration key (repeatable)",
+                    [&](const std::string& k, const std::string& v) { sets.emplace_back(k, v); });
   flags.AddBool("dump-config", 0, &dump, "print the effective configuration and exit");
   flags.AddBool("help", 'h', &help, "this help");
   flags.SetEpilog("Configuration keys:\n" + KeysHelp());

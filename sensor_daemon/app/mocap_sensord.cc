@@ -100,11 +100,8 @@ int main(int argc, char** argv) {
   flags.AddCustom("replay", 0, "FILE", "key replay.file", set("replay.file"));
   flags.AddCustom("duration", 0, "S", "key duration", set("duration"));
   flags.AddCustom("prefix", 0, "TEXT", "key channel_prefix", set("channel_prefix"));
-  flags.AddCustom("set", 0, "KEY=VALUE", "set any configuration key (repeatable)", [&](const std::string& kv) {
-    const size_t eq = kv.find('=');
-    if (eq == std::string::npos) throw FlagError("--set wants KEY=VALUE, got '" + kv + "'");
-    sets.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
-  });
+  flags.AddKeyValue("set", 0, "KEY=VALUE", "set any configuration key (repeatable)",
+                    [&](const std::string& k, const std::string& v) { sets.emplace_back(k, v); });
   flags.AddBool("publish-raw", 0, &cfg.publish_raw, "key publish_raw = true");
   flags.AddBool("dump-config", 0, &dump, "print the effective configuration and exit");
   flags.AddString("write-calibration", 0, &write_calibration, "FILE",
@@ -274,8 +271,7 @@ int main(int argc, char** argv) {
   r.sensor_id = cfg.sensor_id;
   r.wearer = cfg.wearer;
   r.segment = static_cast<int8_t>(seg);
-  int8_t last_state = mocap::sensor_health_t::STATE_OK;
-  int64_t last_report_utime = 0;
+  int64_t last_sample_utime = 0;  // acquisition time of the last sample published (host clock)
   auto publish_health = [&](bool final_report) {
     mocap::sensor_health_t h;
     h.utime = NowUtime();
@@ -298,18 +294,16 @@ int main(int argc, char** argv) {
     h.reopens = counters.reopens;
     h.last_gap_us = counters.last_gap_us;
     h.last_error = counters.LastError();
-    // The final report on a stop may close a period of a few ms: no sample in it says nothing.
-    const bool short_final = final_report && h.utime - last_report_utime < static_cast<int64_t>(3e6 / cfg.rate_hz);
+    // No data: no sample for a whole health period (not "none since the last report": the final
+    // report on a stop may close a period of a few ms).
+    const bool no_data = last_sample_utime == 0 || h.utime - last_sample_utime > static_cast<int64_t>(cfg.health_period * 1e6);
     if (source->reopening()) h.state = mocap::sensor_health_t::STATE_REOPENING;
-    else if (short_final && period_published == 0) h.state = last_state;
-    else if (period_published == 0) h.state = mocap::sensor_health_t::STATE_NO_DATA;
+    else if (no_data) h.state = mocap::sensor_health_t::STATE_NO_DATA;
     else if (counters.malformed != reported_malformed || counters.dropped != reported_dropped ||
              counters.mag_flips != reported_flips)
       h.state = mocap::sensor_health_t::STATE_DEGRADED;
     else h.state = mocap::sensor_health_t::STATE_OK;
     lcm.publish(ch_health, &h);
-    last_state = h.state;
-    last_report_utime = h.utime;
     if (verbose || (h.state != mocap::sensor_health_t::STATE_OK && !final_report))
       log.Warn("health", "state " + std::to_string(h.state) + ", " + std::to_string(h.rate_achieved_hz) +
                              " Hz, dropped " + std::to_string(h.samples_dropped) + ", malformed " +
@@ -348,6 +342,7 @@ int main(int argc, char** argv) {
       }
       ++seq;
       ++period_published;
+      last_sample_utime = a.utime;  // acquisition, host clock
       counters.published++;
     }
     if (cmd_rx) cmd_rx->Drain(on_datagram, 100000);  // everything waiting: a command must not be dropped

@@ -324,62 +324,39 @@ class SerialSource final : public Source {
       reopening_ = false;
       backoff_ = 0.1;
     }
+    std::string line, why;
     while (true) {
-      // A complete line already buffered?
-      const size_t nl = buf_.find('\n');
-      if (nl != std::string::npos) {
-        std::string line = buf_.substr(0, nl);
-        buf_.erase(0, nl + 1);
-        if (line.empty() || line == "\r") continue;
-        sensor::RawSample s;
-        const sensor::LineError e = sensor::ParseMargLine(line, &s);
-        if (e != sensor::LineError::kOk) {
-          counters_->malformed++;
-          counters_->Error(std::string("malformed line: ") + sensor::LineErrorName(e));
-          continue;
-        }
-        out->raw = s;
-        out->utime = NowUtime();
-        // Device-time gap: samples lost on the wire.
-        if (last_device_us_ >= 0) {
-          const double dt = 1e-6 * static_cast<double>(s.device_time_us - last_device_us_);
-          const long missing = std::lround(dt * rate_) - 1;
-          if (missing > 0 && missing < 100000) counters_->dropped += missing;
-        }
-        last_device_us_ = s.device_time_us;
-        out->gap_before = gap_pending_;
-        gap_pending_ = false;
-        return true;
+      const io::SerialLines::Status st = lines_.Next(fd_, &line, &why);
+      if (st == io::SerialLines::Status::kNothing) return false;
+      if (st == io::SerialLines::Status::kLost) {
+        Lost(why);
+        return false;
       }
-      if (buf_.size() > 4 * sensor::kMaxLineLength) {  // garbage without line ends
+      if (st == io::SerialLines::Status::kOverlong) {  // garbage without line ends
         counters_->malformed++;
         counters_->Error("malformed input: no line end");
-        buf_.clear();
-      }
-      pollfd p{fd_, POLLIN, 0};
-      const int r = poll(&p, 1, 100);
-      if (r == 0) return false;
-      if (r < 0) {
-        if (errno == EINTR) return false;
-        Lost(std::string("poll: ") + std::strerror(errno));
-        return false;
-      }
-      if ((p.revents & (POLLHUP | POLLERR | POLLNVAL)) && !(p.revents & POLLIN)) {
-        // A pty whose master closed (a USB adapter pulled) reports a hangup, and a non-blocking
-        // read then says EAGAIN forever: the device is gone.
-        Lost("hangup");
-        return false;
-      }
-      char chunk[512];
-      const ssize_t n = read(fd_, chunk, sizeof chunk);
-      if (n > 0) {
-        buf_.append(chunk, static_cast<size_t>(n));
         continue;
       }
-      if (n < 0 && (errno == EAGAIN || errno == EINTR)) return false;
-      // EOF, EIO or hangup: the device went away.
-      Lost(n == 0 ? "device closed" : std::string("read: ") + std::strerror(errno));
-      return false;
+      if (line.empty()) continue;
+      sensor::RawSample s;
+      const sensor::LineError e = sensor::ParseMargLine(line, &s);
+      if (e != sensor::LineError::kOk) {
+        counters_->malformed++;
+        counters_->Error(std::string("malformed line: ") + sensor::LineErrorName(e));
+        continue;
+      }
+      out->raw = s;
+      out->utime = NowUtime();
+      // Device-time gap: samples lost on the wire.
+      if (last_device_us_ >= 0) {
+        const double dt = 1e-6 * static_cast<double>(s.device_time_us - last_device_us_);
+        const long missing = std::lround(dt * rate_) - 1;
+        if (missing > 0 && missing < 100000) counters_->dropped += missing;
+      }
+      last_device_us_ = s.device_time_us;
+      out->gap_before = gap_pending_;
+      gap_pending_ = false;
+      return true;
     }
   }
 
@@ -392,7 +369,7 @@ class SerialSource final : public Source {
       return false;
     }
     fd_ = fd;
-    buf_.clear();
+    lines_.Clear();
     return true;
   }
   void Lost(const std::string& why) {
@@ -410,7 +387,7 @@ class SerialSource final : public Source {
   double reopen_max_, rate_;
   Counters* counters_;
   int fd_ = -1;
-  std::string buf_;
+  io::SerialLines lines_{4 * sensor::kMaxLineLength};
   bool reopening_ = false, gap_pending_ = false;
   int64_t gap_start_ = 0, next_try_ = 0, last_device_us_ = -1;
   double backoff_ = 0.1;

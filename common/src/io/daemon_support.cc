@@ -1,4 +1,5 @@
 #include <fcntl.h>
+#include <poll.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -75,6 +76,45 @@ int OpenRawSerial(const std::string& path, int baud, std::string* error) {
     tcsetattr(fd, TCSANOW, &t);
   }
   return fd;
+}
+
+SerialLines::Status SerialLines::Next(int fd, std::string* line, std::string* why, int timeout_ms) {
+  while (true) {
+    const size_t nl = buf_.find('\n');
+    if (nl != std::string::npos) {
+      line->assign(buf_, 0, nl);
+      buf_.erase(0, nl + 1);
+      if (!line->empty() && line->back() == '\r') line->pop_back();
+      return Status::kLine;
+    }
+    if (buf_.size() > max_) {
+      buf_.clear();
+      return Status::kOverlong;
+    }
+    pollfd p{fd, POLLIN, 0};
+    const int r = poll(&p, 1, timeout_ms);
+    if (r == 0) return Status::kNothing;
+    if (r < 0) {
+      if (errno == EINTR) return Status::kNothing;
+      *why = std::string("poll: ") + std::strerror(errno);
+      return Status::kLost;
+    }
+    if ((p.revents & (POLLHUP | POLLERR | POLLNVAL)) && !(p.revents & POLLIN)) {
+      // A pty whose master closed (a USB adapter pulled) reports a hangup, and a non-blocking
+      // read then says EAGAIN forever: the device is gone.
+      *why = "hangup";
+      return Status::kLost;
+    }
+    char chunk[512];
+    const ssize_t n = read(fd, chunk, sizeof chunk);
+    if (n > 0) {
+      buf_.append(chunk, static_cast<size_t>(n));
+      continue;
+    }
+    if (n < 0 && (errno == EAGAIN || errno == EINTR)) return Status::kNothing;
+    *why = n == 0 ? "device closed" : std::string("read: ") + std::strerror(errno);
+    return Status::kLost;
+  }
 }
 
 }  // namespace mocap::io

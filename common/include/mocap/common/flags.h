@@ -29,6 +29,10 @@ class FlagParser {
                  const std::string& help, std::function<void(const std::string&)> set);
   /// The usage line after "Usage: " (default "<program> [options]").
   void SetUsage(std::string text) { usage_ = std::move(text); }
+  /// A flag whose value is KEY=VALUE (value_name says what, e.g. "KEY=VALUE", "ID=FILE"): `set`
+  /// gets the two halves; no '=' or an empty key is a FlagError naming the flag.
+  void AddKeyValue(const std::string& long_name, char short_name, const std::string& value_name,
+                   const std::string& help, std::function<void(const std::string& key, const std::string& value)> set);
   /// Extra text printed after the options in --help.
   void SetEpilog(std::string text) { epilog_ = std::move(text); }
 

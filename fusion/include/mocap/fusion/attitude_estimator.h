@@ -246,7 +246,6 @@ class AttitudeEstimator {
   /// the estimate. Held until changed; zero (the default) leaves the filter exactly as without.
   /// An input, not part of state().
   void SetLinearAcceleration(Vec3 a_N) { lin_acc_N_ = a_N; }
-  Vec3 linear_acceleration() const { return lin_acc_N_; }
   const AttitudeParams& params() const { return params_; }
 
  private:
