@@ -58,11 +58,17 @@ std::string CalibrationFileOf(const std::string& sensor_id, const ReplayOptions&
 
 ReplayPlan PlanReplay(const std::string& path, const ReplayOptions& o) {
   io::LcmLogReader log(path);
+  // The plan reads the log once and the replay again: a pipe would be empty the second time.
+  if (log.size() < 0) throw std::runtime_error(path + ": not a file (a replay reads the log twice; save it first)");
   std::set<std::string> marg, raw;
   std::map<std::string, std::string> raw_sensor;  // RAW channel -> sensor id
   io::LogEvent ev;
+  // The data only of RAW events whose channel's sensor id is not known yet.
+  const auto want = [&](const std::string& ch) {
+    return ch.size() > 4 && ch.compare(ch.size() - 4, 4, "/RAW") == 0 && !raw_sensor.count(ch);
+  };
   while (true) {
-    while (log.Next(&ev)) {
+    while (log.Next(&ev, want)) {
       channels::SegmentChannel sc;
       if (!channels::ParseSegmentChannel(ev.channel, &sc, o.fusion.channel_prefix)) continue;
       if (sc.kind == "MARG") marg.insert(ev.channel);

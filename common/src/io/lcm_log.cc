@@ -105,6 +105,32 @@ bool LcmLogReader::ReadHeader(LogEvent* ev, int32_t* data_len) {
   return true;
 }
 
+bool LcmLogReader::Next(LogEvent* ev, const std::function<bool(const std::string&)>& want) {
+  int32_t dl = 0;
+  if (!ReadHeader(ev, &dl)) return false;
+  if (!want(ev->channel)) {
+    ev->data.clear();
+    // Mapped: a skip is free (ReadHeader checked the data are in the file); a pipe: read past them.
+    if (map_) {
+      SeekTo(offset_ + dl);
+    } else {
+      for (int32_t left = dl; left > 0;) {
+        char scratch[4096];
+        const size_t k = std::min<size_t>(sizeof scratch, static_cast<size_t>(left));
+        if (ReadBytes(scratch, k) != k) return Fail(ev->offset, "truncated event data");
+        left -= static_cast<int32_t>(k);
+      }
+    }
+    offset_ += dl;
+    return true;
+  }
+  ev->data.resize(static_cast<size_t>(dl));
+  if (dl > 0 && ReadBytes(ev->data.data(), static_cast<size_t>(dl)) != static_cast<size_t>(dl))
+    return Fail(ev->offset, "truncated event data");
+  offset_ += dl;
+  return true;
+}
+
 bool LcmLogReader::Next(LogEvent* ev) {
   int32_t dl = 0;
   if (!ReadHeader(ev, &dl)) return false;

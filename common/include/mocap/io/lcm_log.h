@@ -8,6 +8,7 @@
 // the byte offset of the damage instead of a huge allocation or a garbage event.
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,9 @@ class LcmLogReader {
   /// The next event. False at the clean end of the file, or at damage (then damaged() is true
   /// and damage() says what and where).
   bool Next(LogEvent* ev);
+  /// The same, but the data are read only when `want(channel)` says so (else ev->data is empty
+  /// and they are skipped: a scan that needs the channels).
+  bool Next(LogEvent* ev, const std::function<bool(const std::string& channel)>& want);
   /// After damage: searches forward for the next event whose header is valid and goes on from
   /// there. False when there is none (the end of the file). skipped_bytes() grows by the gap.
   bool Resync();
