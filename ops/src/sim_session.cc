@@ -1,6 +1,7 @@
 #include "mocap/ops/sim_session.h"
 
 #include <cmath>
+#include <optional>
 #include <queue>
 #include <stdexcept>
 
@@ -13,8 +14,8 @@
 namespace mocap::ops {
 
 struct SimSession::Sensor {
-  explicit Sensor(const sensord::Config& c, const sensor::Calibration& cal)
-      : cfg(c), sampler(c), calib(cal, true, &counters) {}
+  Sensor(const sensord::Config& c, const sensor::Calibration& cal, const sensor::SimulatedWearer& wearer)
+      : cfg(c), sampler(c, &wearer), calib(cal, true, &counters) {}
   sensord::Config cfg;
   sensord::SimSampler sampler;
   sensord::Counters counters;
@@ -37,6 +38,7 @@ void Encode(const Msg& m, std::vector<uint8_t>* out) {
 
 SimSession::SimSession(const SimSessionOptions& o) : opt_(o) {
   for (size_t wi = 0; wi < o.wearers.size(); ++wi) {
+    std::optional<sensor::SimulatedWearer> wearer;  // one per wearer, built from its first sensor's keys
     for (int si = 0; si < kNumSegments; ++si) {
       const Segment s = *SegmentFromIndex(si);
       sensord::Config c;
@@ -57,7 +59,8 @@ SimSession::SimSession(const SimSessionOptions& o) : opt_(o) {
       sensor::Calibration cal = sensord::LoadCalibration(c, sensor::CountScale{});
       cal.sensor_id = c.sensor_id;
       calibrations_[c.sensor_id] = cal;
-      auto x = std::make_unique<Sensor>(c, cal);
+      if (!wearer) wearer.emplace(sensord::MakeSimulatedWearer(c));
+      auto x = std::make_unique<Sensor>(c, cal, *wearer);
       x->segment = s;
       x->marg_channel = channels::Marg(o.wearers[wi], s);
       x->raw_channel = channels::Raw(o.wearers[wi], s);

@@ -190,7 +190,12 @@ sensor::ErrorModel SimErrors(const Config& c) {
 
 }  // namespace
 
-SimSampler::SimSampler(const Config& c) {
+sensor::SimulatedWearer MakeSimulatedWearer(const Config& c) {
+  const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(c.sim_wearer.ClipFile(DataDir())));
+  return sensor::SimulatedWearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
+}
+
+SimSampler::SimSampler(const Config& c, const sensor::SimulatedWearer* shared) {
   if (c.sim_motion == "static") {
     motion_ = std::make_unique<sensor::StaticMotion>(FromEulerZYX({0.3, 0.05, -0.02}));
   } else if (c.sim_motion == "tilt_table") {
@@ -198,9 +203,9 @@ SimSampler::SimSampler(const Config& c) {
   } else if (c.sim_motion == "calibration") {
     motion_ = std::make_unique<sensor::SegmentedMotion>(sensor::SegmentedMotion::CalibrationSession());
   } else if (c.sim_motion == "wearer") {
-    const std::string file = c.sim_wearer.ClipFile(DataDir());
-    const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(file));
-    const sensor::SimulatedWearer wearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
+    std::optional<sensor::SimulatedWearer> own;
+    if (!shared) own.emplace(MakeSimulatedWearer(c));
+    const sensor::SimulatedWearer& wearer = shared ? *shared : *own;
     Quat mount;
     if (c.sim_mount == "random") {
       std::mt19937_64 rng(c.sim_seed * 31 + 7);

@@ -109,12 +109,17 @@ class Source {
   virtual bool has_magnetometer() const { return true; }
 };
 
+/// The simulated wearer the sim.* keys describe (sim.gait's clip, sim.start, sim.heading, ...).
+sensor::SimulatedWearer MakeSimulatedWearer(const Config& c);
+
 /// The simulated board of one sensor (the sim.* keys), unpaced: what the sim source samples.
 /// The load generator and the tests make logs with it as fast as it computes.
 class SimSampler {
  public:
-  /// Throws std::invalid_argument / std::runtime_error for a bad clip or joint.
-  explicit SimSampler(const Config& c);
+  /// Throws std::invalid_argument / std::runtime_error for a bad clip or joint. sim.motion =
+  /// wearer: `shared`, when given, is the wearer (MakeSimulatedWearer of the same keys) instead of
+  /// one built here: a process simulating all of a wearer's sensors builds it once.
+  explicit SimSampler(const Config& c, const sensor::SimulatedWearer* shared = nullptr);
   ~SimSampler();
   /// The raw sample at t s on the sensor's own timeline (t increasing from call to call).
   sensor::RawSample Sample(double t);
