@@ -59,7 +59,7 @@ mocap_test(mocap_calibrate_tests SOURCES sensor/calibrate_cli_test.cc DEPS mocap
 target_compile_definitions(mocap_calibrate_tests PRIVATE MOCAP_CALIBRATE_BIN="$<TARGET_FILE:mocap-calibrate>")
 add_dependencies(mocap_calibrate_tests mocap-calibrate)
 
-mocap_test(mocap_fusiond_tests SOURCES fusion/fusion_node_test.cc DEPS mocap_fusiond_lib)
+mocap_test(mocap_fusiond_tests SOURCES fusion/fusion_node_test.cc fusion/fusion_node_hostile_test.cc DEPS mocap_fusiond_lib)
 
 mocap_test(mocap_export_tests SOURCES tools/mocap_export_cli_test.cc DEPS mocap::fusion mocap::sensor mocap::io mocap::lcmtypes)
 target_compile_definitions(mocap_export_tests PRIVATE MOCAP_EXPORT_BIN="$<TARGET_FILE:mocap-export>")
@@ -112,3 +112,5 @@ add_dependencies(mocap_playback_multicast_tests mocap-fusiond mocap-record mocap
 add_test(NAME FusionMulticast.PlaybackAndReceiverInPrivateNamespace
   COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_playback_multicast_tests>")
 set_tests_properties(FusionMulticast.PlaybackAndReceiverInPrivateNamespace PROPERTIES TIMEOUT 120)
+
+mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc DEPS mocap::io)

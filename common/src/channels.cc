@@ -41,6 +41,13 @@ bool IsValidWearerName(std::string_view w) {
   return true;
 }
 
+bool IsValidLcmChannel(std::string_view ch) {
+  if (ch.empty() || ch.size() > kMaxLcmChannel) return false;
+  for (char c : ch)
+    if (c < 0x20 || c > 0x7e) return false;
+  return true;
+}
+
 std::string Marg(std::string_view w, Segment s, std::string_view p) { return SegmentChannelName(p, w, s, "MARG"); }
 std::string Raw(std::string_view w, Segment s, std::string_view p) { return SegmentChannelName(p, w, s, "RAW"); }
 std::string SensorHealth(std::string_view w, Segment s, std::string_view p) {

@@ -1,6 +1,7 @@
 #include "fusion_node.h"
 
 #include <poll.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -17,6 +18,8 @@
 #include "mocap/common/key_value.h"
 #include "mocap/fusion/attitude_params_table.h"
 #include "mocap/marg_sample_t.hpp"
+#include "mocap/node_status_t.hpp"
+#include "mocap/sensor_health_t.hpp"
 #include "mocap/root_fix_t.hpp"
 #include "mocap/wearer_health_t.hpp"
 
@@ -50,6 +53,16 @@ std::string FusionConfig::KeysHelp() {
          "                        force, so speeding up or running a curve does not tilt the filters (default true)\n"
          "  fast_receive          udpm:// URLs: receive LCM's multicast protocol with recvmmsg, many\n"
          "                        datagrams per system call, instead of LCM's receive thread (default true)\n"
+         "  max_wearers           wearers tracked at once; a new wearer name beyond it is counted (wearers_refused)\n"
+         "                        and ignored (default 256)\n"
+         "  wearer_timeout        s without an accepted sample before a wearer not listed in `wearers` is forgotten\n"
+         "                        (counted: wearers_expired); 0 = never (default 30)\n"
+         "  max_commands_per_s    commands carried out per second, bursts of 2 s worth; more are counted\n"
+         "                        (commands_rate_limited) and ignored (default 20)\n"
+         "  receive.max_message_bytes  largest fragmented LCM message reassembled (default 4194304)\n"
+         "  receive.max_partial_bytes  bytes held for all incomplete fragmented messages (default 16777216)\n"
+         "  receive.max_partials       incomplete fragmented messages held at once, one per sender (default 64)\n"
+         "  receive.partial_timeout    s before an incomplete fragmented message is dropped (default 1)\n"
          "  attitude.<param>      any attitude filter parameter (see mocap-filter --help)\n";
 }
 
@@ -72,6 +85,14 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "duration") duration = ParseDouble(v, w);
   else if (key == "fast_receive") fast_receive = ParseBool(v, w);
   else if (key == "velocity_aiding") velocity_aiding = ParseBool(v, w);
+  else if (key == "max_wearers") max_wearers = static_cast<int>(ParseDouble(v, w));
+  else if (key == "wearer_timeout") wearer_timeout = ParseDouble(v, w);
+  else if (key == "max_commands_per_s") max_commands_per_s = ParseDouble(v, w);
+  else if (key == "receive.max_message_bytes") receive.max_message_bytes = static_cast<size_t>(ParseDouble(v, w));
+  else if (key == "receive.max_partial_bytes") receive.max_partial_bytes = static_cast<size_t>(ParseDouble(v, w));
+  else if (key == "receive.max_partials") receive.max_partials = static_cast<int>(ParseDouble(v, w));
+  else if (key == "receive.partial_timeout")
+    receive.partial_timeout_us = static_cast<int64_t>(ParseDouble(v, w) * 1e6);
   else if (key.rfind("attitude.", 0) == 0) {
     try {
       SetAttitudeParam(&attitude, key.substr(9), v);
@@ -113,6 +134,16 @@ void FusionConfig::Validate() const {
   if (!(stale_timeout > 0)) bad("stale_timeout", "must be > 0");
   if (!(health_period > 0)) bad("health_period", "must be > 0");
   if (!(duration >= 0)) bad("duration", "must be >= 0");
+  if (!(max_wearers >= 1 && max_wearers <= 100000)) bad("max_wearers", "must be in 1..100000");
+  if (static_cast<int>(wearers.size()) > max_wearers) bad("max_wearers", "is smaller than the wearers listed");
+  if (!(wearer_timeout >= 0)) bad("wearer_timeout", "must be >= 0");
+  if (!(max_commands_per_s > 0)) bad("max_commands_per_s", "must be > 0");
+  if (!(receive.max_message_bytes >= 1024 && receive.max_message_bytes <= (1u << 30)))
+    bad("receive.max_message_bytes", "must be in 1024..1073741824");
+  if (!(receive.max_partial_bytes >= receive.max_message_bytes))
+    bad("receive.max_partial_bytes", "must be >= receive.max_message_bytes");
+  if (!(receive.max_partials >= 1 && receive.max_partials <= 100000)) bad("receive.max_partials", "must be in 1..100000");
+  if (!(receive.partial_timeout_us > 0)) bad("receive.partial_timeout", "must be > 0");
   try {
     attitude.Validate();
   } catch (const std::invalid_argument& e) {
@@ -147,7 +178,12 @@ std::string FusionConfig::Dump() const {
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
     << "\nhealth_period = " << health_period << "\nduration = " << duration
     << "\nfast_receive = " << (fast_receive ? "true" : "false")
-    << "\nvelocity_aiding = " << (velocity_aiding ? "true" : "false") << "\n";
+    << "\nvelocity_aiding = " << (velocity_aiding ? "true" : "false") << "\nmax_wearers = " << max_wearers
+    << "\nwearer_timeout = " << wearer_timeout << "\nmax_commands_per_s = " << max_commands_per_s
+    << "\nreceive.max_message_bytes = " << receive.max_message_bytes
+    << "\nreceive.max_partial_bytes = " << receive.max_partial_bytes
+    << "\nreceive.max_partials = " << receive.max_partials
+    << "\nreceive.partial_timeout = " << 1e-6 * static_cast<double>(receive.partial_timeout_us) << "\n";
   std::istringstream params(DescribeAttitudeParams(attitude));
   for (std::string line; std::getline(params, line);) o << "attitude." << line.substr(0, line.find('#')) << "\n";
   return o.str();
@@ -162,11 +198,11 @@ FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeCl
       mocap_prefix_(cfg.channel_prefix + "MOCAP/"),
       command_channel_(channels::Command(cfg.channel_prefix)) {
   if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
-  for (const auto& w : cfg_.wearers) Find(w, true);
+  for (const auto& w : cfg_.wearers) Find(w, true)->configured = true;
   io::UdpmAddress addr;
   if (!external && cfg_.fast_receive && io::ParseUdpmUrl(cfg_.lcm_url, &addr)) {
     // LCM opens its receive socket on the first subscription only: with none, lcm_ only publishes.
-    receiver_ = std::make_unique<io::UdpmReceiver>(addr);
+    receiver_ = std::make_unique<io::UdpmReceiver>(addr, cfg_.receive);
     return;
   }
   const std::string regex = cfg_.wearers.size() == 1 ? channels::MargRegex(cfg_.wearers[0], cfg_.channel_prefix)
@@ -203,14 +239,25 @@ void FusionNode::Deliver(const std::string& channel, const void* data, int size)
   }
 }
 
-void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string&) {
+void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string& channel) {
   root_fix_t f;
   if (!DecodeLcm(&f, rb->data, static_cast<int>(rb->data_size))) {
     ++malformed_unknown_;
     return;
   }
-  Wearer* w = Find(f.wearer, cfg_.wearers.empty() && channels::IsValidWearerName(f.wearer));
+  // MOCAP/<wearer>/FIX must carry that wearer: a fix on another wearer's channel is malformed.
+  const size_t at = mocap_prefix_.size();
+  if (channel.compare(at, std::string::npos, f.wearer + "/FIX") != 0) {
+    ++fixes_mismatched_;
+    return;
+  }
+  // Fixes never create a wearer: one is made by its sensors' samples.
+  Wearer* w = Find(f.wearer, false);
   if (!w) return;
+  if (f.utime < 0 || f.utime > kMaxSampleUtime) {
+    ++w->fixes_rejected;
+    return;
+  }
   if (f.fix_type == root_fix_t::FIX_NONE || !std::isfinite(f.p_local[0]) || !std::isfinite(f.p_local[1]) ||
       !std::isfinite(f.p_local[2]))
     return;  // a lost fix: the root filter extrapolates, then reports the root lost
@@ -258,6 +305,13 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   auto it = wearers_.find(name);
   if (it != wearers_.end()) return &it->second;
   if (!create) return nullptr;
+  if (static_cast<int>(wearers_.size()) >= cfg_.max_wearers) {
+    ExpireWearers();
+    if (static_cast<int>(wearers_.size()) >= cfg_.max_wearers) {
+      ++wearers_refused_;
+      return nullptr;
+    }
+  }
   Wearer w;
   w.name = name;
   TrackerParams tp;
@@ -276,14 +330,16 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
     return;
   }
   const bool serve_all = cfg_.wearers.empty();
-  Wearer* w = Find(sc.wearer, serve_all);
-  if (!w) return;  // not ours
   marg_sample_t m;
-  if (!DecodeLcm(&m, rb->data, static_cast<int>(rb->data_size)) || m.wearer != sc.wearer ||
-      m.segment != static_cast<int8_t>(sc.segment)) {
-    w->tracker->CountMalformed();
+  const bool decoded = DecodeLcm(&m, rb->data, static_cast<int>(rb->data_size));
+  // A payload that contradicts its channel (wearer, segment) is malformed, and never makes a wearer.
+  if (!decoded || m.wearer != sc.wearer || m.segment != static_cast<int8_t>(sc.segment)) {
+    if (Wearer* known = Find(sc.wearer, false)) known->tracker->CountMalformed();
+    else ++malformed_unknown_;
     return;
   }
+  Wearer* w = Find(sc.wearer, serve_all);
+  if (!w) return;  // not ours, or no room
   SegmentSample x;
   x.utime = m.utime;
   x.seq = m.seq;
@@ -292,9 +348,11 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   const bool mag_ok = !(m.flags & (marg_sample_t::FLAG_MAG_INVALID | marg_sample_t::FLAG_MAG_FLIPPED));
   x.mag = mag_ok ? Vec3{m.mag[0], m.mag[1], m.mag[2]} : Vec3{NAN, NAN, NAN};
   x.gyro_saturated = (m.flags & marg_sample_t::FLAG_GYRO_SATURATED) != 0;
-  w->tracker->Add(sc.segment, x);
+  if (w->tracker->Add(sc.segment, x) != SampleResult::kAccepted) return;
+  w->last_sample_mono = MonoUtime();
   // The samples' clock: the host's, unless they are far off it (a log played by lcm-logplayer, a
-  // host without time sync); then the wearer is judged on the samples' own timeline.
+  // host without time sync); then the wearer is judged on the samples' own timeline. Only accepted
+  // samples move it (a wild stamp is rejected by the tracker first).
   if (w->clock.Update(WallUtime(), m.utime)) ++clock_resyncs_;
   if (w->first_utime < 0) {
     w->first_utime = m.utime;
@@ -307,6 +365,50 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
     if (MonoUtime() - w->last_publish_mono >= period * 4 / 5 && FreshSet(*w, SampleClock(*w)))
       PublishPosture(*w, WallUtime(), true);
   }
+}
+
+bool FusionNode::HasLiveSegment(const Wearer& w, int64_t now) const {
+  for (int i = 0; i < kSegments; ++i) {
+    const SegmentState st = w.tracker->StateOf(static_cast<Segment>(i), now);
+    if (st != SegmentState::kUntracked && st != SegmentState::kStale) return true;
+  }
+  return false;
+}
+
+void FusionNode::ExpireWearers() {
+  if (!(cfg_.wearer_timeout > 0)) return;
+  const int64_t now = MonoUtime(), timeout = static_cast<int64_t>(cfg_.wearer_timeout * 1e6);
+  for (auto it = wearers_.begin(); it != wearers_.end();) {
+    const Wearer& w = it->second;
+    const int64_t last = w.last_sample_mono >= 0 ? w.last_sample_mono : w.first_mono;
+    if (w.configured || (last >= 0 && now - last < timeout)) {
+      ++it;
+      continue;
+    }
+    const TrackerCounters& c = w.tracker->counters();
+    retired_received_ += c.received;
+    retired_lost_ += c.lost;
+    retired_duplicate_ += c.duplicate;
+    retired_out_of_order_ += c.out_of_order;
+    retired_malformed_ += c.malformed;
+    retired_resyncs_ += c.resyncs;
+    retired_restarts_ += c.sensor_restarts;
+    ++wearers_expired_;
+    it = wearers_.erase(it);
+  }
+}
+
+bool FusionNode::TakeCommandToken() {
+  // A token bucket on the node's clock: max_commands_per_s, bursts of two seconds' worth.
+  const double cap = 2 * cfg_.max_commands_per_s;
+  const int64_t now = MonoUtime();
+  if (command_tokens_ < 0) command_tokens_ = cap;
+  else command_tokens_ = std::min(cap, command_tokens_ + 1e-6 * static_cast<double>(now - command_tokens_mono_) *
+                                                             cfg_.max_commands_per_s);
+  command_tokens_mono_ = now;
+  if (command_tokens_ < 1) return false;
+  command_tokens_ -= 1;
+  return true;
 }
 
 bool FusionNode::FreshSet(const Wearer& w, int64_t now) const {
@@ -326,8 +428,15 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     ++malformed_unknown_;
     return;
   }
+  if (!TakeCommandToken()) {
+    ++commands_rate_limited_;
+    return;
+  }
+  ++commands_;
   for (auto& [name, w] : wearers_) {
     if (!c.wearer.empty() && c.wearer != name) continue;
+    // Every wearer: those with live sensors answer (a wearer heard of once is not a target).
+    if (c.wearer.empty() && !HasLiveSegment(w, SampleClock(w))) continue;
     command_ack_t ack;
     ack.command_id = c.command_id;
     ack.node = "fusiond";
@@ -369,6 +478,7 @@ void FusionNode::PublishPostures(int64_t now) {
   const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
   for (auto& [name, w] : wearers_) {
     if (w.first_utime < 0) continue;  // nothing heard yet
+    if (!HasLiveSegment(w, now - w.clock.offset())) continue;  // no live sensors: no postures (health says so)
     // With publishing on arrival the tick is the fallback: only when no complete set of samples
     // has come for 1.5 periods (a stalled or lost sensor).
     if (cfg_.publish_on_arrival && MonoUtime() - w.last_arrival_mono < period * 3 / 2) continue;
@@ -468,6 +578,47 @@ void FusionNode::PublishHealth(int64_t wall) {
   }
 }
 
+void FusionNode::PublishNodeStatus(int64_t wall) {
+  const Totals t = totals();
+  node_status_t n;
+  n.utime = wall;
+  n.node = "fusiond";
+  n.pid = sink_ ? 0 : static_cast<int32_t>(getpid());  // offline: deterministic output
+  const bool trouble = t.receiver.kernel_drops > 0 || t.wearers_refused > 0 || t.receiver.partials_evicted > 0;
+  n.state = trouble ? sensor_health_t::STATE_DEGRADED : sensor_health_t::STATE_OK;
+  const std::pair<const char*, int64_t> counters[] = {
+      {"samples_received", t.received},
+      {"samples_lost", t.lost},
+      {"samples_duplicate", t.duplicate},
+      {"samples_out_of_order", t.out_of_order},
+      {"malformed", t.malformed},
+      {"seq_resyncs", t.seq_resyncs},
+      {"sensor_restarts", t.sensor_restarts},
+      {"postures", t.postures},
+      {"fixes", t.fixes},
+      {"fixes_rejected", t.fixes_rejected},
+      {"fixes_mismatched", t.fixes_mismatched},
+      {"wearers", t.wearers},
+      {"wearers_refused", t.wearers_refused},
+      {"wearers_expired", t.wearers_expired},
+      {"commands", t.commands},
+      {"commands_rate_limited", t.commands_rate_limited},
+      {"clock_resyncs", t.clock_resyncs},
+      {"datagrams", t.receiver.datagrams},
+      {"datagrams_malformed", t.receiver.malformed},
+      {"fragments_dropped", t.receiver.fragments_dropped},
+      {"messages_incomplete", t.receiver.messages_incomplete},
+      {"partials_evicted", t.receiver.partials_evicted},
+      {"kernel_drops", t.receiver.kernel_drops},
+  };
+  for (const auto& [name, value] : counters) {
+    n.counter_names.push_back(name);
+    n.counter_values.push_back(value);
+  }
+  n.num_counters = static_cast<int32_t>(n.counter_names.size());
+  Publish(channels::NodeStatus("fusiond", cfg_.channel_prefix), n);
+}
+
 void FusionNode::Advance() {
   const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
   const int64_t health = static_cast<int64_t>(cfg_.health_period * 1e6);
@@ -482,7 +633,9 @@ void FusionNode::Advance() {
     if (now - next_tick_ > 10 * period) next_tick_ = now + period;  // fell far behind: resync
   }
   if (now >= next_health_) {
+    ExpireWearers();
     PublishHealth(WallUtime());
+    PublishNodeStatus(WallUtime());
     next_health_ += health;
     if (now - next_health_ > 10 * health) next_health_ = now + health;
   }
@@ -515,11 +668,19 @@ int FusionNode::Run(const std::atomic<bool>& stop) {
     Spin(0.1);
   }
   PublishHealth(WallUtime());
+  PublishNodeStatus(WallUtime());
   return 0;
 }
 
 FusionNode::Totals FusionNode::totals() const {
   Totals t;
+  t.received = retired_received_;
+  t.lost = retired_lost_;
+  t.duplicate = retired_duplicate_;
+  t.out_of_order = retired_out_of_order_;
+  t.malformed = retired_malformed_;
+  t.seq_resyncs = retired_resyncs_;
+  t.sensor_restarts = retired_restarts_;
   for (const auto& [name, w] : wearers_) {
     const auto& c = w.tracker->counters();
     t.received += c.received;
@@ -527,10 +688,19 @@ FusionNode::Totals FusionNode::totals() const {
     t.duplicate += c.duplicate;
     t.out_of_order += c.out_of_order;
     t.malformed += c.malformed;
+    t.seq_resyncs += c.resyncs;
+    t.sensor_restarts += c.sensor_restarts;
     t.fixes += w.fixes;
     t.fixes_rejected += w.fixes_rejected;
   }
-  t.malformed += malformed_unknown_ + (receiver_ ? receiver_->counters().malformed : 0);
+  if (receiver_) t.receiver = receiver_->counters();
+  t.malformed += malformed_unknown_ + t.receiver.malformed;
+  t.wearers = static_cast<int64_t>(wearers_.size());
+  t.wearers_refused = wearers_refused_;
+  t.wearers_expired = wearers_expired_;
+  t.fixes_mismatched = fixes_mismatched_;
+  t.commands = commands_;
+  t.commands_rate_limited = commands_rate_limited_;
   t.clock_resyncs = clock_resyncs_;
   t.postures = postures_;
   int64_t n = 0;

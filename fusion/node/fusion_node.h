@@ -41,6 +41,11 @@ struct FusionConfig {
   double duration = 0;               // s, 0 = until SIGINT/SIGTERM
   bool fast_receive = true;          // udpm://: receive with recvmmsg (UdpmReceiver), not LCM's path
   bool velocity_aiding = true;       // the wearer's acceleration from its fixes' velocity into the filters
+  // Bounds on what a stranger on the network can make the node do.
+  int max_wearers = 256;             // wearers tracked at once; a new name beyond it is counted and ignored
+  double wearer_timeout = 30;        // s without a sample: a wearer not in `wearers` is forgotten (0 = never)
+  double max_commands_per_s = 20;    // commands carried out per second (burst: 2 s worth); more are counted, ignored
+  io::UdpmLimits receive;            // receive.max_message_bytes, .max_partial_bytes, .max_partials, .partial_timeout
   AttitudeParams attitude;           // attitude.<param> keys
 
   void Set(const std::string& key, const std::string& value, const std::string& where);
@@ -84,6 +89,11 @@ class FusionNode {
     int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, postures = 0, fixes = 0,
             fixes_rejected = 0;
     int64_t clock_resyncs = 0;  // times a wearer's samples were found > 2 s off the host clock (or back)
+    int64_t seq_resyncs = 0, sensor_restarts = 0;
+    int64_t wearers = 0, wearers_refused = 0, wearers_expired = 0;
+    int64_t fixes_mismatched = 0;     // FIX whose wearer is not its channel's
+    int64_t commands = 0, commands_rate_limited = 0;
+    io::UdpmCounters receiver;        // the fast receive path's (zero without it)
     /// Newest sample's acquisition -> publish, whole run, over postures with a sample not
     /// published before.
     double latency_p50_ms = NAN, latency_p99_ms = NAN;
@@ -96,6 +106,8 @@ class FusionNode {
     std::unique_ptr<WearerTracker> tracker;
     int64_t first_utime = -1;
     int64_t first_mono = -1;
+    int64_t last_sample_mono = -1;  // last accepted sample (expiry)
+    bool configured = false;        // named in cfg.wearers: never expires
     bool auto_captured = false;
     int64_t seq = 0;
     int64_t postures_in_period = 0;
@@ -120,6 +132,10 @@ class FusionNode {
   void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);
   bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
+  void PublishNodeStatus(int64_t now_utime);
+  void ExpireWearers();
+  bool HasLiveSegment(const Wearer& w, int64_t now_utime) const;
+  bool TakeCommandToken();
   /// Now on the wearer's samples' clock.
   int64_t SampleClock(const Wearer& w) const { return WallUtime() - w.clock.offset(); }
   int64_t clock_resyncs_ = 0;
@@ -135,6 +151,12 @@ class FusionNode {
   int64_t next_tick_ = 0, next_health_ = 0;
   std::map<std::string, Wearer> wearers_;
   int64_t malformed_unknown_ = 0;  // undecodable messages on channels of no known wearer
+  int64_t wearers_refused_ = 0, wearers_expired_ = 0, fixes_mismatched_ = 0, commands_ = 0,
+          commands_rate_limited_ = 0;
+  int64_t retired_received_ = 0, retired_lost_ = 0, retired_duplicate_ = 0, retired_out_of_order_ = 0,
+          retired_malformed_ = 0, retired_resyncs_ = 0, retired_restarts_ = 0;  // of expired wearers
+  double command_tokens_ = -1;     // token bucket (-1 = full at the first command)
+  int64_t command_tokens_mono_ = 0;
   std::vector<int64_t> latency_hist_ = std::vector<int64_t>(5001, 0);  // 10 us bins to 50 ms, then overflow
   int64_t postures_ = 0;
   NodeClock real_clock_;

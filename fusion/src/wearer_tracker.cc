@@ -1,6 +1,18 @@
 #include "mocap/fusion/wearer_tracker.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace mocap::fusion {
+
+namespace {
+// now - t without overflow, whatever the caller's now is.
+int64_t Age(int64_t now, int64_t t) {
+  int64_t d = 0;
+  if (__builtin_sub_overflow(now, t, &d)) return now < t ? INT64_MIN : INT64_MAX;
+  return d;
+}
+}  // namespace
 
 WearerTracker::WearerTracker(const BodyDimensions& body, const TrackerParams& params)
     : body_(body), params_(params) {
@@ -8,36 +20,88 @@ WearerTracker::WearerTracker(const BodyDimensions& body, const TrackerParams& pa
   params_.attitude.Validate();
 }
 
+WearerTracker::Order WearerTracker::Classify(Seg& g, int64_t seq, int64_t utime) {
+  if (g.last_seq < 0) return Order::kInWindow;
+  const int64_t last_seq = std::max(g.last_seq, g.seen_seq);
+  if (seq == last_seq || seq == g.last_seq) return Order::kDuplicate;
+  const int64_t dseq = seq - last_seq, dt = utime - g.last_utime;  // no overflow: both bounded
+  const int64_t window_us = static_cast<int64_t>(params_.time_window * 1e6);
+  if (dseq > 0 && dseq <= params_.seq_window && dt > 0 && dt <= window_us) return Order::kInWindow;
+  if (seq < last_seq && seq < params_.restart_seq && dt > 0) return Order::kRestart;
+  // Out of the window: a candidate for a new base, taken when resync_after of them follow each
+  // other.
+  const bool follows = g.cand_count > 0 && seq > g.cand_seq && seq - g.cand_seq <= 16 && utime > g.cand_utime &&
+                       utime - g.cand_utime <= 1000000;
+  g.cand_count = follows ? g.cand_count + 1 : 1;
+  g.cand_seq = seq;
+  g.cand_utime = utime;
+  return g.cand_count >= params_.resync_after ? Order::kResync : Order::kReject;
+}
+
 SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
   Seg& g = seg_[static_cast<int>(s)];
-  if (!IsFinite(x.gyro) || !IsFinite(x.accel) || !(Norm(x.accel) > 0)) {
+  if (x.utime < 0 || x.utime > kMaxSampleUtime || x.seq < 0) {
     ++counters_.malformed;
     return SampleResult::kMalformed;
   }
-  if (g.last_seq >= 0) {
-    if (x.seq == g.last_seq) {
-      ++counters_.duplicate;
-      return SampleResult::kDuplicate;
+  const bool values_ok = IsFinite(x.gyro) && IsFinite(x.accel) && Norm(x.accel) > 0;
+  const int64_t prev_cand_utime = g.cand_utime;
+  const Order order = Classify(g, x.seq, x.utime);
+  if (order == Order::kDuplicate) {
+    ++counters_.duplicate;
+    return SampleResult::kDuplicate;
+  }
+  if (order == Order::kReject) {
+    ++counters_.out_of_order;
+    return SampleResult::kOutOfOrder;
+  }
+  if (!values_ok) {
+    // It arrived, in order: its seq is no loss; its values are never integrated.
+    ++counters_.malformed;
+    if (order == Order::kInWindow && x.seq > g.seen_seq) {
+      if (g.last_seq >= 0) counters_.lost += x.seq - std::max(g.last_seq, g.seen_seq) - 1;
+      g.seen_seq = x.seq;
     }
-    if (x.seq < g.last_seq || x.utime <= g.last_utime) {
-      ++counters_.out_of_order;
-      return SampleResult::kOutOfOrder;
-    }
-    if (x.seq > g.last_seq + 1) counters_.lost += x.seq - g.last_seq - 1;
+    return SampleResult::kMalformed;
   }
   double dt = 0;
-  if (g.last_utime >= 0) dt = 1e-6 * static_cast<double>(x.utime - g.last_utime);
-  if (!g.filter || dt > params_.max_dt) {
+  switch (order) {
+    case Order::kInWindow:
+      if (g.last_seq >= 0) {
+        counters_.lost += x.seq - std::max(g.last_seq, g.seen_seq) - 1;
+        dt = 1e-6 * static_cast<double>(x.utime - g.last_utime);
+      }
+      break;
+    case Order::kRestart: {
+      ++counters_.sensor_restarts;
+      dt = 1e-6 * static_cast<double>(x.utime - g.last_utime);
+      // Lost: what the gap would have held at the sensor's rate (the daemon was down, then its new
+      // run's first samples may not have arrived either).
+      if (g.dt_avg > 0) counters_.lost += std::max<int64_t>(0, std::llround(dt / g.dt_avg) - 1);
+      break;
+    }
+    case Order::kResync:
+      ++counters_.resyncs;  // (the candidates before this one were rejected: out of order)
+      dt = prev_cand_utime >= 0 ? 1e-6 * static_cast<double>(x.utime - prev_cand_utime) : 0;
+      break;
+    default:
+      break;
+  }
+  g.cand_count = 0;
+  if (!g.filter || dt > params_.max_dt || dt < 0) {
     // First sample, or back after a long silence: start the filter again from this sample.
     if (g.filter) ++counters_.restarts;
     g.filter = std::make_unique<AttitudeEstimator>(params_.attitude);
     g.first_utime = x.utime;
     dt = 0;
   }
+  if (dt > 0 && order == Order::kInWindow && x.seq == g.last_seq + 1)
+    g.dt_avg = g.dt_avg > 0 ? 0.99 * g.dt_avg + 0.01 * dt : dt;
   if (x.gyro_saturated) g.filter->MarkGyroSaturated();
   g.filter->SetLinearAcceleration(lin_acc_filter_);
   g.filter->Update(x.gyro, x.accel, x.mag, dt);
   g.last_seq = x.seq;
+  g.seen_seq = x.seq;
   g.last_utime = x.utime;
   ++g.samples;
   ++counters_.received;
@@ -97,7 +161,7 @@ PostureOut WearerTracker::Posture(int64_t now, Vec3 root) const {
       p.age_us[i] = -1;
       continue;
     }
-    p.age_us[i] = now - g.last_utime;
+    p.age_us[i] = Age(now, g.last_utime);
     p.newest_utime = std::max(p.newest_utime, g.last_utime);
     p.state[i] = StateOf(static_cast<Segment>(i), now);
   }
@@ -107,7 +171,7 @@ PostureOut WearerTracker::Posture(int64_t now, Vec3 root) const {
 SegmentState WearerTracker::StateOf(Segment s, int64_t now) const {
   const Seg& g = seg_[static_cast<int>(s)];
   if (!g.filter) return SegmentState::kUntracked;
-  if (now - g.last_utime > static_cast<int64_t>(params_.stale_timeout * 1e6)) return SegmentState::kStale;
+  if (Age(now, g.last_utime) > static_cast<int64_t>(params_.stale_timeout * 1e6)) return SegmentState::kStale;
   if (!alignment_.has_sensor(s) || g.last_utime - g.first_utime < static_cast<int64_t>(params_.settle_time * 1e6))
     return SegmentState::kInitialising;
   return SegmentState::kTracked;

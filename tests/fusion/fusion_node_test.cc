@@ -1,6 +1,7 @@
-// The fusion node in-process over memq:// with injected faults: two wearers, duplicates, an
-// out-of-order and an undecodable message, a sequence gap, a sensor that stops and comes back, and
-// the reference-pose command.
+// The fusion node in-process with injected faults: two wearers, duplicates, an out-of-order and an
+// undecodable message, a sequence gap, a sensor that stops and comes back, and the reference-pose
+// command. Driven by a virtual clock (NodeClock): messages are handed to the node with Deliver and
+// its output read from memq://, so the figures are exact whatever the machine's load.
 #include "fusion_node.h"
 
 #include <gtest/gtest.h>
@@ -28,6 +29,30 @@ struct Sink {
   void Health(const lcm::ReceiveBuffer*, const std::string&, const wearer_health_t* h) { health[h->wearer].push_back(*h); }
   void Ack(const lcm::ReceiveBuffer*, const std::string&, const command_ack_t* a) { acks.push_back(*a); }
 };
+
+// The node's clock, advanced by the test.
+struct TestClock : NodeClock {
+  int64_t t = 0;
+  int64_t Wall() const override { return 1700000000000000 + t; }
+  int64_t Mono() const override { return 1000000 + t; }
+};
+
+template <typename Msg>
+void Hand(FusionNode& node, const std::string& channel, const Msg& m) {
+  std::vector<uint8_t> buf(static_cast<size_t>(m.getEncodedSize()));
+  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+  node.Deliver(channel, buf.data(), static_cast<int>(buf.size()));
+}
+
+// Advances the clock by dt_us in 1 ms steps, running the node's timers and reading its output.
+void RunFor(FusionNode& node, TestClock& clock, lcm::LCM& lcm, int64_t dt_us) {
+  for (int64_t end = clock.t + dt_us; clock.t < end;) {
+    clock.t = std::min(end, clock.t + 1000);
+    node.Advance();
+    while (lcm.handleTimeout(0) > 0) {
+    }
+  }
+}
 
 struct Sensor {
   std::string wearer;
@@ -61,7 +86,8 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   FusionConfig cfg;
   cfg.rate_hz = 100;
   cfg.stale_timeout = 0.25;
-  FusionNode node(cfg, &lcm);
+  TestClock clock;
+  FusionNode node(cfg, &lcm, &clock);
   Sink sink;
   lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
   lcm.subscribe("MOCAP/[^/]+/HEALTH", &Sink::Health, &sink);
@@ -75,17 +101,17 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   std::vector<std::pair<int, int8_t>> thigh_states;  // step, l_thigh state in bob's newest posture
   body_posture_t bob_at_150;
   for (int step = 0; step < 300; ++step) {
-    const int64_t now = io::NowUtime();
+    const int64_t now = clock.Wall();
     for (auto& s : sensors) {
       if (s.wearer == "bob" && s.seg == Segment::kLeftThigh && step >= 150 && step < 200) continue;  // stops
       if (s.wearer == "bob" && s.seg == Segment::kPelvis && step == 80) s.seq += 3;                  // 3 lost
       const marg_sample_t m = Sample(s, s.seq++, now);
-      lcm.publish(channels::Marg(s.wearer, s.seg), &m);
+      Hand(node, channels::Marg(s.wearer, s.seg), m);
       if (s.wearer == "alice" && s.seg == Segment::kRightForearm) {
-        if (step == 50) lcm.publish(channels::Marg(s.wearer, s.seg), &m);  // duplicate
+        if (step == 50) Hand(node, channels::Marg(s.wearer, s.seg), m);  // duplicate
         if (step == 60) {
           const marg_sample_t old = Sample(s, s.seq - 6, now - 60000);  // out of order
-          lcm.publish(channels::Marg(s.wearer, s.seg), &old);
+          Hand(node, channels::Marg(s.wearer, s.seg), old);
         }
       }
     }
@@ -113,11 +139,11 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
       f.num_satellites = 12;
       f.hdop = 0.8f;
       f.antenna_segment = static_cast<int8_t>(Segment::kHead);
-      lcm.publish(channels::Fix("bob"), &f);
+      Hand(node, channels::Fix("bob"), f);
     }
     if (step == 70) {
       const uint8_t junk[5] = {1, 2, 3, 4, 5};
-      lcm.publish(channels::Marg("alice", Segment::kRightHand), junk, sizeof junk);  // undecodable
+      node.Deliver(channels::Marg("alice", Segment::kRightHand), junk, sizeof junk);  // undecodable
     }
     if (step == 120) {
       command_t c;
@@ -126,23 +152,29 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
       c.wearer = "alice";
       c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
       c.argument = "";
-      lcm.publish(channels::Command(), &c);
+      Hand(node, channels::Command(), c);
     }
-    node.Spin(0.01);
+    RunFor(node, clock, lcm, 10000);
     if (step == 150) bob_at_150 = sink.postures["bob"].back();
     if (!sink.postures["bob"].empty())
       thigh_states.emplace_back(step, sink.postures["bob"].back().segment_state[static_cast<int>(Segment::kLeftThigh)]);
   }
   const body_posture_t last = sink.postures["alice"].back();  // while all sensors were live
-  node.Spin(1.1);  // one more health report (and every segment goes stale: no samples any more)
-  // Both wearers were posed at ~100 Hz throughout (3.0 s + 1.1 s of spinning).
+  const size_t alice_at_end = sink.postures["alice"].size();
+  RunFor(node, clock, lcm, 1100000);  // one more health report (and every segment goes stale: no samples any more)
+  // Both wearers were posed at 100 Hz while their sensors were live (3.0 s): one posture per
+  // instant, numbered without a gap.
   for (const char* w : {"alice", "bob"}) {
     const auto& p = sink.postures[w];
-    ASSERT_GT(p.size(), 300u) << w;
+    ASSERT_GE(p.size(), 299u) << w;
     const double span = 1e-6 * static_cast<double>(p.back().publish_utime - p.front().publish_utime);
-    EXPECT_NEAR((p.size() - 1) / span, 100.0, 5.0) << w;
+    EXPECT_NEAR((p.size() - 1) / span, 100.0, 1.0) << w;
     for (size_t i = 1; i < p.size(); ++i) ASSERT_EQ(p[i].seq, p[i - 1].seq + 1);
   }
+  // Once every sensor of a wearer is stale no posture is published (its health says stale): the
+  // tick holds the pose for stale_timeout (0.25 s) after the last sample, then stops.
+  EXPECT_LE(sink.postures["alice"].size(), alice_at_end + 26);
+  EXPECT_LE(sink.postures["alice"].back().publish_utime, last.publish_utime + 260000);
   // The stalled sensor was flagged stale while silent and tracked again after it came back.
   bool stale = false, back = false;
   for (const auto& [step, st] : thigh_states) {
@@ -163,7 +195,7 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   EXPECT_EQ(hb.samples_lost, 3);  // the pelvis's sequence gap; the silent thigh is stale, not lost
   EXPECT_EQ(hb.samples_duplicate, 0);
   EXPECT_GT(hb.posture_rate_hz, 0);
-  EXPECT_TRUE(std::isfinite(ha.latency_p50_ms));
+  EXPECT_TRUE(std::isfinite(sink.health["alice"].front().latency_p50_ms));
   // The capture command was carried out and answered; alice's segments are now in the reference
   // pose (identity), whatever the sensor mounting.
   ASSERT_EQ(sink.acks.size(), 1u);
@@ -177,7 +209,7 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
     EXPECT_EQ(last.segment_state[i], body_posture_t::SEGMENT_TRACKED) << SegmentName(s);
   }
   EXPECT_EQ(last.segment_state[static_cast<int>(Segment::kLeftFoot)], body_posture_t::SEGMENT_UNTRACKED);
-  EXPECT_EQ(sink.postures["alice"].back().segment_state[static_cast<int>(Segment::kRightHand)],
+  EXPECT_EQ(sink.health["alice"].back().segment_state[static_cast<int>(Segment::kRightHand)],
             body_posture_t::SEGMENT_STALE);
   // Root: alice has no position source; bob's root is his antenna minus the head offset and the
   // lever arm, smoothed, walking north at 1 m/s; after the fixes stop it is extrapolated.
@@ -188,7 +220,7 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   EXPECT_NEAR(bob_at_150.p_w_root[1], 50, 0.05);
   EXPECT_NEAR(bob_at_150.p_w_root[2], -1.0, 0.05);
   EXPECT_NEAR(bob_at_150.p_w_inboard[0][0], bob_at_150.p_w_root[0], 1e-9);  // the body is placed there
-  EXPECT_EQ(sink.postures["bob"].back().root_state, body_posture_t::ROOT_EXTRAPOLATED);
+  EXPECT_EQ(sink.health["bob"].back().root_state, body_posture_t::ROOT_EXTRAPOLATED);
 }
 
 }  // namespace

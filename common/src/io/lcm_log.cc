@@ -98,8 +98,7 @@ bool LcmLogReader::ReadHeader(LogEvent* ev, int32_t* data_len) {
   ev->channel.resize(static_cast<size_t>(cl));
   if (ReadBytes(ev->channel.data(), static_cast<size_t>(cl)) != static_cast<size_t>(cl))
     return Fail(at, "truncated channel name");
-  for (char c : ev->channel)
-    if (c < 0x20 || c > 0x7e) return Fail(at, "unprintable channel name (corrupt log)");
+  if (!channels::IsValidLcmChannel(ev->channel)) return Fail(at, "unprintable channel name (corrupt log)");
   offset_ = at + kHeader + cl;
   *data_len = dl;
   return true;
@@ -185,6 +184,9 @@ LcmLogWriter::~LcmLogWriter() {
 }
 
 void LcmLogWriter::Write(const std::string& channel, int64_t timestamp, const void* data, size_t size) {
+  // Never write what the reader would refuse.
+  if (!channels::IsValidLcmChannel(channel))
+    throw std::invalid_argument(path_ + ": channel name '" + channel.substr(0, 80) + "' is not 1-63 printable characters");
   unsigned char h[kHeader];
   PutU32(h, LcmLogReader::kSync);
   PutI64(h + 4, next_++);

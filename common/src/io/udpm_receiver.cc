@@ -6,8 +6,15 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <cstring>
+#include <string_view>
 #include <stdexcept>
+
+#include <linux/sock_diag.h>
+
+#include "mocap/common/channels.h"
+#include "mocap/io/clock.h"
 
 namespace mocap::io {
 
@@ -66,7 +73,146 @@ bool ParseUdpmUrl(const std::string& url, UdpmAddress* out) {
   return true;
 }
 
-UdpmReceiver::UdpmReceiver(const UdpmAddress& a) : bufs_(kBatch, std::vector<uint8_t>(kDatagram)), from_(kBatch) {
+void UdpmReassembler::Drop(std::map<uint64_t, Partial>::iterator it, bool evicted) {
+  counters_.fragments_dropped += static_cast<int64_t>(it->second.frags.size());
+  ++counters_.messages_incomplete;
+  if (evicted) ++counters_.partials_evicted;
+  partial_bytes_ -= it->second.bytes;
+  partial_.erase(it);
+}
+
+void UdpmReassembler::Expire(int64_t now_us) {
+  for (auto it = partial_.begin(); it != partial_.end();) {
+    auto next = std::next(it);
+    if (now_us - it->second.first_us > limits_.partial_timeout_us) Drop(it, false);
+    it = next;
+  }
+}
+
+void UdpmReassembler::Feed(const uint8_t* p, size_t n, uint64_t source, int64_t now_us, const Handler& handler) {
+  ++counters_.datagrams;
+  if (n < 8) {
+    ++counters_.malformed;
+    return;
+  }
+  const uint32_t magic = U32(p), seq = U32(p + 4);
+  if (magic == kShortMagic) {
+    const uint8_t* end = static_cast<const uint8_t*>(std::memchr(p + 8, 0, n - 8));
+    const std::string_view channel(reinterpret_cast<const char*>(p + 8),
+                                   end ? static_cast<size_t>(end - (p + 8)) : 0);
+    if (!end || !channels::IsValidLcmChannel(channel)) {
+      ++counters_.malformed;
+      return;
+    }
+    ++counters_.messages;
+    handler(std::string(channel), end + 1, static_cast<int>(p + n - (end + 1)));
+    return;
+  }
+  if (magic != kLongMagic || n < 20) {
+    ++counters_.malformed;
+    return;
+  }
+  const uint32_t size = U32(p + 8), offset = U32(p + 12);
+  const uint16_t frag = U16(p + 16), count = U16(p + 18);
+  // A message LCM fragments has at least two fragments, each carrying data.
+  if (count < 2 || frag >= count || size == 0 || size > limits_.max_message_bytes || count > size) {
+    ++counters_.malformed;
+    return;
+  }
+  auto it = partial_.find(source);
+  if (it != partial_.end() && (it->second.seq != seq || it->second.size != size || it->second.count != count)) {
+    // LCM sends a message's fragments back to back: another message from the sender means the
+    // old one is lost (or the header contradicts the message it claims to belong to).
+    Drop(it, false);
+    it = partial_.end();
+  }
+  const uint8_t* data = p + 20;
+  size_t len = n - 20;
+  std::string_view channel;
+  if (frag == 0) {
+    const uint8_t* end = static_cast<const uint8_t*>(std::memchr(data, 0, len));
+    if (end) channel = std::string_view(reinterpret_cast<const char*>(data), static_cast<size_t>(end - data));
+    if (!end || !channels::IsValidLcmChannel(channel)) {
+      ++counters_.malformed;
+      return;
+    }
+    len -= static_cast<size_t>(end + 1 - data);
+    data = end + 1;
+  }
+  if (len == 0 || static_cast<uint64_t>(offset) + len > size) {
+    ++counters_.malformed;
+    return;
+  }
+  if (it != partial_.end() && it->second.frags.count(frag)) {
+    ++counters_.fragments_duplicate;
+    return;
+  }
+  if (it == partial_.end()) {
+    Expire(now_us);
+    // Room for one more: the oldest partial goes first.
+    while (!partial_.empty() && static_cast<int>(partial_.size()) >= limits_.max_partials) {
+      auto oldest = partial_.begin();
+      for (auto j = partial_.begin(); j != partial_.end(); ++j)
+        if (j->second.first_us < oldest->second.first_us) oldest = j;
+      Drop(oldest, true);
+    }
+    Partial part;
+    part.seq = seq;
+    part.size = size;
+    part.count = count;
+    part.first_us = now_us;
+    it = partial_.emplace(source, std::move(part)).first;
+  }
+  // Bytes held: never more than the budget (the oldest others go first, then this one).
+  while (partial_bytes_ + len > limits_.max_partial_bytes) {
+    auto oldest = partial_.end();
+    for (auto j = partial_.begin(); j != partial_.end(); ++j)
+      if (j != it && (oldest == partial_.end() || j->second.first_us < oldest->second.first_us)) oldest = j;
+    if (oldest == partial_.end()) {
+      ++counters_.fragments_dropped;  // this datagram itself
+      Drop(it, true);
+      return;
+    }
+    Drop(oldest, true);
+  }
+  Partial& part = it->second;
+  if (frag == 0) {
+    part.channel.assign(channel);
+    part.have_channel = true;
+  }
+  part.frags.emplace(frag, std::make_pair(offset, std::vector<uint8_t>(data, data + len)));
+  part.bytes += len;
+  partial_bytes_ += len;
+  if (part.frags.size() < count) return;
+  // Every fragment is here: they must tile the message exactly.
+  std::vector<std::pair<uint32_t, const std::vector<uint8_t>*>> pieces;
+  pieces.reserve(part.frags.size());
+  for (const auto& [number, f] : part.frags) pieces.emplace_back(f.first, &f.second);
+  std::sort(pieces.begin(), pieces.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  uint64_t at = 0;
+  bool tiled = part.have_channel;
+  for (const auto& [off, bytes] : pieces) {
+    if (off != at) tiled = false;
+    at += bytes->size();
+  }
+  if (!tiled || at != part.size) {
+    ++counters_.malformed;
+    Drop(it, false);
+    return;
+  }
+  std::vector<uint8_t> whole;
+  whole.reserve(part.size);
+  for (const auto& [off, bytes] : pieces) whole.insert(whole.end(), bytes->begin(), bytes->end());
+  const std::string ch = std::move(part.channel);
+  partial_bytes_ -= part.bytes;
+  partial_.erase(it);
+  ++counters_.messages;
+  handler(ch, whole.data(), static_cast<int>(whole.size()));
+}
+
+UdpmReceiver::UdpmReceiver(const UdpmAddress& a, const UdpmLimits& limits)
+    : bufs_(kBatch, std::vector<uint8_t>(kDatagram)), from_(kBatch), rx_(limits) {
   const std::string where = a.group + ":" + std::to_string(a.port);
   fd_ = socket(AF_INET, SOCK_DGRAM, 0);
   if (fd_ < 0) throw std::runtime_error("udpm " + where + ": socket: " + std::strerror(errno));
@@ -94,10 +240,24 @@ UdpmReceiver::~UdpmReceiver() {
   if (fd_ >= 0) close(fd_);
 }
 
+const UdpmReceiver::Counters& UdpmReceiver::counters() const {
+  // The kernel's count of datagrams dropped on this socket (a full receive buffer).
+  uint32_t mem[SK_MEMINFO_VARS] = {};
+  socklen_t len = sizeof mem;
+  if (getsockopt(fd_, SOL_SOCKET, SO_MEMINFO, mem, &len) == 0 && len > SK_MEMINFO_DROPS * sizeof(uint32_t))
+    rx_.counters().kernel_drops = mem[SK_MEMINFO_DROPS];
+  return rx_.counters();
+}
+
 int UdpmReceiver::Drain(const Handler& handler, int max_batches) {
-  const int64_t before = counters_.messages;
+  const int64_t before = rx_.counters().messages;
   mmsghdr msgs[kBatch];
   iovec iov[kBatch];
+  const int64_t now = MonotonicUs();
+  if (now >= next_expire_us_) {
+    rx_.Expire(now);
+    next_expire_us_ = now + 100000;
+  }
   // At most max_batches: the caller's timers (the posture tick) run between calls.
   for (int batch = 0; batch < max_batches; ++batch) {
     for (int i = 0; i < kBatch; ++i) {
@@ -111,91 +271,17 @@ int UdpmReceiver::Drain(const Handler& handler, int max_batches) {
     const int n = recvmmsg(fd_, msgs, kBatch, MSG_DONTWAIT, nullptr);
     if (n <= 0) break;  // EAGAIN: nothing more waiting (or an error: the caller polls again)
     for (int i = 0; i < n; ++i) {
-      ++counters_.datagrams;
       if (msgs[i].msg_hdr.msg_flags & MSG_TRUNC) {
-        ++counters_.malformed;
+        ++rx_.counters().datagrams;
+        ++rx_.counters().malformed;
         continue;
       }
-      OnDatagram(bufs_[i].data(), msgs[i].msg_len, from_[i], handler);
+      const uint64_t source = (uint64_t{from_[i].sin_addr.s_addr} << 16) | from_[i].sin_port;
+      rx_.Feed(bufs_[i].data(), msgs[i].msg_len, source, now, handler);
     }
     if (n < kBatch) break;
   }
-  return static_cast<int>(counters_.messages - before);
-}
-
-void UdpmReceiver::OnDatagram(const uint8_t* p, size_t n, const sockaddr_in& from, const Handler& handler) {
-  if (n < 8) {
-    ++counters_.malformed;
-    return;
-  }
-  const uint32_t magic = U32(p), seq = U32(p + 4);
-  if (magic == kShortMagic) {
-    const uint8_t* end = static_cast<const uint8_t*>(std::memchr(p + 8, 0, n - 8));
-    if (!end) {
-      ++counters_.malformed;
-      return;
-    }
-    const std::string channel(reinterpret_cast<const char*>(p + 8), static_cast<size_t>(end - (p + 8)));
-    ++counters_.messages;
-    handler(channel, end + 1, static_cast<int>(p + n - (end + 1)));
-    return;
-  }
-  if (magic != kLongMagic || n < 20) {
-    ++counters_.malformed;
-    return;
-  }
-  const uint32_t size = U32(p + 8), offset = U32(p + 12);
-  const uint16_t frag = U16(p + 16), count = U16(p + 18);
-  if (count == 0 || frag >= count || size > (64u << 20)) {
-    ++counters_.malformed;
-    return;
-  }
-  const auto key = std::make_pair(from.sin_addr.s_addr, from.sin_port);
-  auto it = partial_.find(key);
-  if (it != partial_.end() && it->second.first != seq) {
-    counters_.fragments_dropped += it->second.second.remaining;  // a new message: the old is lost
-    partial_.erase(it);
-    it = partial_.end();
-  }
-  if (it == partial_.end()) {
-    Partial part;
-    part.data.resize(size);
-    part.have.assign(count, false);
-    part.remaining = count;
-    it = partial_.emplace(key, std::make_pair(seq, std::move(part))).first;
-  }
-  Partial& part = it->second.second;
-  if (part.have.size() != count || part.data.size() != size) {
-    ++counters_.malformed;
-    partial_.erase(it);
-    return;
-  }
-  const uint8_t* data = p + 20;
-  size_t len = n - 20;
-  if (frag == 0) {
-    const uint8_t* end = static_cast<const uint8_t*>(std::memchr(data, 0, len));
-    if (!end) {
-      ++counters_.malformed;
-      partial_.erase(it);
-      return;
-    }
-    part.channel.assign(reinterpret_cast<const char*>(data), static_cast<size_t>(end - data));
-    len -= static_cast<size_t>(end + 1 - data);
-    data = end + 1;
-  }
-  if (part.have[frag]) return;  // a duplicate
-  if (static_cast<uint64_t>(offset) + len > size) {
-    ++counters_.malformed;
-    partial_.erase(it);
-    return;
-  }
-  std::memcpy(part.data.data() + offset, data, len);
-  part.have[frag] = true;
-  if (--part.remaining > 0) return;
-  ++counters_.messages;
-  const Partial done = std::move(part);
-  partial_.erase(it);
-  handler(done.channel, done.data.data(), static_cast<int>(done.data.size()));
+  return static_cast<int>(rx_.counters().messages - before);
 }
 
 }  // namespace mocap::io

@@ -22,6 +22,12 @@ namespace mocap::channels {
 
 bool IsValidWearerName(std::string_view wearer);
 
+/// LCM's longest channel name (LCM_MAX_CHANNEL_NAME_LENGTH: lcm_publish refuses a longer one).
+constexpr size_t kMaxLcmChannel = 63;
+/// The one rule for a channel name that every mocap receiver, the recorder and the log reader
+/// apply: 1..63 bytes of printable ASCII. A datagram or log event with another name is malformed.
+bool IsValidLcmChannel(std::string_view channel);
+
 std::string Marg(std::string_view wearer, Segment s, std::string_view prefix = "");
 std::string Raw(std::string_view wearer, Segment s, std::string_view prefix = "");
 std::string SensorHealth(std::string_view wearer, Segment s, std::string_view prefix = "");

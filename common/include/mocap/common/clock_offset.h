@@ -13,9 +13,13 @@ class ClockOffset {
  public:
   explicit ClockOffset(int64_t resync_us = 2000000) : resync_(resync_us) {}
   /// A message stamped `stamp_us`, received at `receive_us`. Returns true when the offset changed.
+  /// A stamp so far off that the difference would overflow is ignored (false).
   bool Update(int64_t receive_us, int64_t stamp_us) {
-    const int64_t d = receive_us - stamp_us;
-    if (std::llabs(d - offset_) <= resync_) return false;
+    int64_t d = 0, change = 0;
+    if (__builtin_sub_overflow(receive_us, stamp_us, &d) || __builtin_sub_overflow(d, offset_, &change) ||
+        d == INT64_MIN || change == INT64_MIN)
+      return false;
+    if (std::llabs(change) <= resync_) return false;
     offset_ = std::llabs(d) > resync_ ? d : 0;
     return true;
   }

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "mocap/common/channels.h"
+
 namespace mocap::io {
 
 struct LogEvent {
@@ -25,7 +27,8 @@ struct LogEvent {
 class LcmLogReader {
  public:
   static constexpr uint32_t kSync = 0xEDA1DA01u;
-  static constexpr int32_t kMaxChannel = 1024;        // bytes; LCM itself allows 63
+  // Channel names: channels::IsValidLcmChannel, the rule the receivers and the recorder apply.
+  static constexpr int32_t kMaxChannel = static_cast<int32_t>(channels::kMaxLcmChannel);
   static constexpr int32_t kMaxData = 256 << 20;      // bytes
 
   /// Throws std::runtime_error("cannot read PATH: reason") when the file cannot be opened.

@@ -6,6 +6,12 @@
 // sequence number, NUL-terminated channel, payload; fragmented ones, "LC03": magic, sequence number,
 // payload size, fragment offset, fragment number, fragment count, then (fragment 0) the channel and
 // the data. Publishing stays with lcm::LCM, so everything else on the network is unchanged.
+//
+// Anyone on the network can send to the group, so reassembly is bounded (UdpmLimits): a message
+// may announce at most max_message_bytes; memory is taken only for fragments that arrived (an
+// announced size costs nothing), at most max_partial_bytes over all messages being reassembled and
+// max_partials of them, one per sender; a partial message older than partial_timeout_us is
+// dropped. Over a cap the oldest partial goes first. Everything dropped is counted.
 #include <netinet/in.h>
 
 #include <cstdint>
@@ -26,41 +32,83 @@ struct UdpmAddress {
 /// receive only). False for another provider; throws std::invalid_argument for a malformed one.
 bool ParseUdpmUrl(const std::string& url, UdpmAddress* out);
 
+struct UdpmLimits {
+  size_t max_message_bytes = 4u << 20;   // largest fragmented message accepted (LCM allows 4 GiB)
+  size_t max_partial_bytes = 16u << 20;  // fragment bytes held for all incomplete messages together
+  int max_partials = 64;                 // incomplete messages held at once (one per sender)
+  int64_t partial_timeout_us = 1000000;  // an incomplete message older than this is dropped
+};
+
+struct UdpmCounters {
+  int64_t datagrams = 0;          // datagrams read
+  int64_t messages = 0;           // complete messages delivered
+  int64_t malformed = 0;          // datagrams that are not LCM's (bad magic, header, channel, sizes)
+  int64_t fragments_dropped = 0;  // fragments that arrived and were discarded (their message never completed)
+  int64_t fragments_duplicate = 0;  // a fragment that had already arrived
+  int64_t messages_incomplete = 0;  // fragmented messages given up (superseded, timed out, evicted)
+  int64_t partials_evicted = 0;   // of those, dropped to stay within max_partials / max_partial_bytes
+  int64_t kernel_drops = 0;       // datagrams the kernel dropped on this socket (receive buffer full)
+};
+
+/// LCM's UDP multicast protocol, reassembly only: pure (no socket, no clock), so tests and the
+/// fuzzers drive it with the datagrams and times they choose.
+class UdpmReassembler {
+ public:
+  explicit UdpmReassembler(const UdpmLimits& limits = {}) : limits_(limits) {}
+  using Handler = std::function<void(const std::string& channel, const uint8_t* data, int size)>;
+  /// One datagram from `source` (any key naming the sender: address and port) received at now_us;
+  /// calls `handler` for a message it completes.
+  void Feed(const uint8_t* p, size_t n, uint64_t source, int64_t now_us, const Handler& handler);
+  /// Drops incomplete messages older than the timeout at now_us.
+  void Expire(int64_t now_us);
+  UdpmCounters& counters() { return counters_; }
+  const UdpmCounters& counters() const { return counters_; }
+  size_t partial_bytes() const { return partial_bytes_; }
+  size_t partials() const { return partial_.size(); }
+
+ private:
+  struct Partial {
+    uint32_t seq = 0;
+    uint32_t size = 0;
+    uint16_t count = 0;
+    int64_t first_us = 0;
+    std::string channel;
+    bool have_channel = false;
+    std::map<uint16_t, std::pair<uint32_t, std::vector<uint8_t>>> frags;  // number -> (offset, bytes)
+    size_t bytes = 0;
+  };
+  void Drop(std::map<uint64_t, Partial>::iterator it, bool evicted);
+  UdpmLimits limits_;
+  std::map<uint64_t, Partial> partial_;  // by sender
+  size_t partial_bytes_ = 0;
+  UdpmCounters counters_;
+};
+
 class UdpmReceiver {
  public:
   /// Joins the group on the port (SO_REUSEADDR, as LCM: every process on the machine receives).
   /// Throws std::runtime_error naming the address on failure.
-  explicit UdpmReceiver(const UdpmAddress& address);
+  explicit UdpmReceiver(const UdpmAddress& address, const UdpmLimits& limits = {});
   ~UdpmReceiver();
   UdpmReceiver(const UdpmReceiver&) = delete;
   UdpmReceiver& operator=(const UdpmReceiver&) = delete;
 
   int fd() const { return fd_; }
-  using Handler = std::function<void(const std::string& channel, const uint8_t* data, int size)>;
+  using Handler = UdpmReassembler::Handler;
   /// Reads the datagrams waiting (at most max_batches x 64), without blocking; calls `handler` for
   /// each complete message. Returns the number of messages delivered.
   int Drain(const Handler& handler, int max_batches = 16);
 
-  struct Counters {
-    int64_t datagrams = 0, messages = 0, malformed = 0, fragments_dropped = 0;
-  };
-  const Counters& counters() const { return counters_; }
+  using Counters = UdpmCounters;
+  /// The counters, kernel_drops read from the socket now (SO_MEMINFO).
+  const Counters& counters() const;
 
  private:
-  void OnDatagram(const uint8_t* p, size_t n, const sockaddr_in& from, const Handler& handler);
-  struct Partial {
-    std::string channel;
-    std::vector<uint8_t> data;
-    std::vector<bool> have;
-    int remaining = 0;
-  };
   int fd_ = -1;
   std::vector<std::vector<uint8_t>> bufs_;
   std::vector<sockaddr_in> from_;
-  // Fragmented messages being reassembled, by sender (address, port) and sequence number; one
-  // per sender (LCM sends a message's fragments back to back: a new one means the old is lost).
-  std::map<std::pair<uint32_t, uint16_t>, std::pair<uint32_t, Partial>> partial_;
-  Counters counters_;
+  mutable UdpmReassembler rx_;
+  int64_t next_expire_us_ = 0;
 };
 
 }  // namespace mocap::io

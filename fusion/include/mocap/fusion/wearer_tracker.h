@@ -18,6 +18,17 @@ struct TrackerParams {
   double stale_timeout = 0.25;    // s without a sample before a segment is held and flagged stale
   double settle_time = 1.0;       // s after a segment's first sample before it counts as tracked
   double max_dt = 0.5;            // s; a longer gap restarts the segment's filter
+  /// Sequence and time window: a sample more than seq_window ahead of the last one, or more than
+  /// time_window s after it, or behind it (not a restart), is out of order and rejected; when
+  /// resync_after such samples in a row follow each other (consecutive seq, < 1 s apart) the
+  /// segment resyncs to them (a sensor clock step, a host clock set): one wild sample cannot
+  /// blind a segment or inflate `lost`.
+  int64_t seq_window = 10000;
+  double time_window = 10;        // s
+  int resync_after = 3;
+  /// A sample whose seq is below this, behind the last one, but later in time, is a restarted
+  /// sensor (its daemon counts from 0 again): accepted at once and counted as a restart.
+  int64_t restart_seq = 1000;
   /// Magnetic declination of the site, rad (east of true north). The filters' north is magnetic
   /// north; their orientations are turned by it about the vertical so that W's x axis is true north.
   double declination = 0;
@@ -25,13 +36,17 @@ struct TrackerParams {
 
 /// One calibrated MARG sample of a segment (SI, sensor frame; mag NaN = none).
 struct SegmentSample {
-  int64_t utime = 0;  // acquisition time, us
-  int64_t seq = 0;
+  int64_t utime = 0;  // acquisition time, us (0..kMaxSampleUtime, else malformed)
+  int64_t seq = 0;    // >= 0, else malformed
   Vec3 gyro, accel, mag;
   bool gyro_saturated = false;  // marg_sample_t.FLAG_GYRO_SATURATED
 };
 
 enum class SampleResult { kAccepted, kDuplicate, kOutOfOrder, kMalformed };
+
+/// The latest sample time a tracker accepts, us (2^53: year 2255 since the Unix epoch). Every
+/// difference of two accepted times then fits easily in an int64.
+constexpr int64_t kMaxSampleUtime = int64_t{1} << 53;
 
 /// Segment states (body_posture_t.SEGMENT_* values).
 enum class SegmentState : int8_t { kUntracked = 0, kTracked = 1, kStale = 2, kInitialising = 3 };
@@ -45,15 +60,20 @@ struct PostureOut {
 };
 
 struct TrackerCounters {
-  int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0, restarts = 0;
+  int64_t received = 0, lost = 0, duplicate = 0, out_of_order = 0, malformed = 0;
+  int64_t restarts = 0;         // filter restarts after a gap longer than max_dt
+  int64_t resyncs = 0;          // segments resynced to a new sequence/time base
+  int64_t sensor_restarts = 0;  // restarted sensors recognised (seq started again)
 };
 
 class WearerTracker {
  public:
   WearerTracker(const BodyDimensions& body, const TrackerParams& params = {});
 
-  /// Feeds one sample of segment s. Non-finite gyro/accel is malformed; a repeated sequence
-  /// number a duplicate; an older one (or an older time) out of order. Sequence gaps count as lost.
+  /// Feeds one sample of segment s. Non-finite gyro/accel, a time outside 0..kMaxSampleUtime or a
+  /// negative seq is malformed; a repeated sequence number a duplicate; an older one (or an older
+  /// time) out of order; see TrackerParams for the window, resync and restart rules. Sequence gaps
+  /// within the window count as lost (a malformed sample's seq is not lost: it arrived).
   SampleResult Add(Segment s, const SegmentSample& x);
 
   /// Eq. 26 for every segment that has a current orientation: the wearer stands in the reference
@@ -94,7 +114,13 @@ class WearerTracker {
     int64_t last_utime = -1;
     int64_t first_utime = -1;
     int64_t samples = 0;
+    int64_t seen_seq = -1;  // highest in-order seq that arrived (accepted or malformed)
+    double dt_avg = 0;      // mean interval between samples, s (restart loss estimate)
+    int64_t cand_seq = -1, cand_utime = -1;  // out-of-window samples that may become the new base
+    int cand_count = 0;
   };
+  enum class Order { kInWindow, kDuplicate, kRestart, kResync, kReject };
+  Order Classify(Seg& g, int64_t seq, int64_t utime);
   std::array<std::optional<Quat>, kSegments> Sensors() const;
 
   BodyModel body_;
