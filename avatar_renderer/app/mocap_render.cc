@@ -301,8 +301,10 @@ int main(int argc, char** argv) {
   FlagParser flags("mocap-render",
                    "Composites every wearer's avatar (postures, root positions, fix status) from an LCM log or live\n"
                    "into PNG snapshots, an MP4 at 25 fps and/or a live window (--window: where a display exists and\n"
-                   "OpenCV highgui was found at build time; q or Esc closes it). Exit: 0 done, 1 I/O error, no\n"
-                   "display or nothing to draw, 2 bad flags.");
+                   "OpenCV highgui was found at build time; q or Esc closes it). A damaged log is rendered up to\n"
+                   "the damage; an event more than 60 s after the one before (a corrupt time) is drawn without\n"
+                   "the frames of the jump. Exit: 0 done, 1 I/O error, no display or nothing to draw, 2 bad\n"
+                   "flags, 3 damaged log (rendered up to the damage, named on stderr with its byte offset).");
   std::string input, url, png, png_dir, mp4, view = "perspective", follow, prefix, size = "1280x720";
   double duration = 10, png_at = -1, fps = 25, speed = 1;
   bool help = false, window = false;
@@ -399,6 +401,7 @@ int main(int argc, char** argv) {
   };
   signal(SIGINT, OnSignal);
   signal(SIGTERM, OnSignal);
+  bool damaged = false;
   if (!input.empty()) {
     std::unique_ptr<io::LcmLogReader> log;
     try {
@@ -410,10 +413,18 @@ int main(int argc, char** argv) {
     const double total = log->size() > 0 ? static_cast<double>(log->size()) : 1;
     auto last_progress = std::chrono::steady_clock::now();
     io::LogEvent ev;
+    long time_jumps = 0;
     while (!g_stop && log->Next(&ev)) {
       if (ev.channel.find("/POSTURE") != std::string::npos && first == 0) {
         first = ev.timestamp;
         next_frame = first;
+      }
+      // A time far ahead (or behind) of the frames is a discontinuity, not hours of frames to draw.
+      if (first != 0 && (ev.timestamp - next_frame > 60000000 || ev.timestamp < next_frame - 60000000)) {
+        if (++time_jumps <= 3)
+          std::fprintf(stderr, "\nmocap-render: event at byte %lld jumps %.1f s in time: not drawn as frames\n",
+                       static_cast<long long>(ev.offset), 1e-6 * static_cast<double>(ev.timestamp - next_frame));
+        continue;
       }
       while (first != 0 && ev.timestamp >= next_frame + frame_us) {
         next_frame += frame_us;
@@ -425,7 +436,10 @@ int main(int argc, char** argv) {
         last_progress = std::chrono::steady_clock::now();
       }
     }
-    if (log->damaged()) std::fprintf(stderr, "\nmocap-render: %s; rendered up to it\n", log->damage().c_str());
+    if (log->damaged()) {
+      std::fprintf(stderr, "\nmocap-render: %s; rendered up to it\n", log->damage().c_str());
+      damaged = true;
+    }
     if (first != 0) emit(next_frame + frame_us);
     Progress(1, frames);
     std::fprintf(stderr, "\n");
@@ -488,5 +502,5 @@ int main(int argc, char** argv) {
   }
   std::fprintf(stderr, "mocap-render: %ld frames%s%s%s%s, %ld malformed messages skipped\n", frames, png.empty() ? "" : ", ",
                png.c_str(), mp4.empty() ? "" : ", ", mp4.c_str(), r.bad_messages);
-  return 0;
+  return damaged ? 3 : 0;
 }

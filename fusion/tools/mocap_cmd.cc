@@ -8,6 +8,8 @@
 #include <memory>
 #include <lcm/lcm-cpp.hpp>
 #include <random>
+#include <set>
+#include <utility>
 
 #include "mocap/common/lcm_decode.h"
 #include "mocap/io/udpm_receiver.h"
@@ -21,12 +23,20 @@ using namespace mocap;
 namespace {
 struct Acks {
   int64_t id = 0;
-  int ok = 0, failed = 0;
+  std::string wearer;  // the target ("" = every wearer)
+  int ok = 0, failed = 0, ignored = 0;
+  std::set<std::pair<std::string, std::string>> seen;  // (node, wearer) answers counted
   void Handle(const lcm::ReceiveBuffer* rb, const std::string&) {
     command_ack_t ack;
     if (!DecodeLcm(&ack, rb->data, rb->data_size)) return;  // not an acknowledgement we can read
     const command_ack_t* a = &ack;
     if (a->command_id != id) return;
+    // An answer for another wearer than the one commanded, or a second answer from the same
+    // process for the same wearer (a repeat, or a forgery), does not count.
+    if ((!wearer.empty() && a->wearer != wearer) || !seen.emplace(a->node, a->wearer).second) {
+      ++ignored;
+      return;
+    }
     (a->ok ? ok : failed)++;
     std::printf("%s %s [%s]: %s\n", a->ok ? "ok" : "FAILED", a->node.c_str(), a->wearer.c_str(), a->message.c_str());
   }
@@ -47,6 +57,8 @@ int main(int argc, char** argv) {
                    "  set-origin-here         positioning: the next good fix becomes the site origin\n"
                    "  mag-set-reset           sensors: magnetometer set/reset pulse\n"
                    "  save-state              save filter state (argument: file)\n"
+                   "An answer counts once per (process, wearer), and only for the wearer commanded; anyone on the\n"
+                   "network who sees the command can still forge an answer: LCM carries no authentication.\n"
                    "Exit: 0 when at least --expect answers said ok within --timeout, 1 otherwise, 2 bad flags.");
   flags.AddString("lcm-url", 'l', &lcm_url, "URL", "LCM URL (default $LCM_DEFAULT_URL)");
   flags.AddString("wearer", 'w', &wearer, "NAME", "target wearer (default: every wearer)");
@@ -87,7 +99,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   Acks acks;
-  acks.id = static_cast<int64_t>(std::random_device{}()) << 16 | std::random_device{}() % 65536;
+  // A random id (62 bits): an answer must name it, so a stale or blind forgery does not count.
+  std::random_device rd;
+  acks.id = static_cast<int64_t>((uint64_t{rd()} << 32 | rd()) >> 2);
+  acks.wearer = wearer;
   // The answers: on udpm:// read from the group with recvmmsg (a busy site's samples would flood
   // LCM's subscription queue and could drop them); else through LCM.
   const std::string ack_channel = channels::CommandAck(prefix);
@@ -125,7 +140,8 @@ int main(int argc, char** argv) {
     if (poll(&p, 1, 50) > 0) rx->Drain(on_datagram, 100000);
   }
   if (acks.ok < expect) {
-    std::fprintf(stderr, "mocap-cmd: %d of %d answers ok within %.1f s\n", acks.ok, expect, timeout);
+    std::fprintf(stderr, "mocap-cmd: %d of %d answers ok within %.1f s (%d ignored: another wearer's or repeated)\n",
+                 acks.ok, expect, timeout, acks.ignored);
     return 1;
   }
   return 0;

@@ -56,8 +56,9 @@ int main(int argc, char** argv) {
                    "Exports postures (body_posture_t on MOCAP/<wearer>/POSTURE) from a recorded LCM log (-i) or\n"
                    "live (-l, for --duration s) to BVH (one wearer: a standard hierarchy Blender imports, Y up,\n"
                    "cm, facing +Z) and CSV (every wearer: per segment the NED quaternion and joint positions).\n"
-                   "A truncated or corrupt log is read up to the damage. Exit: 0 written, 1 no postures or I/O\n"
-                   "error, 2 bad flags.");
+                   "A truncated or corrupt log is read up to the damage, what was before it is written, and the\n"
+                   "exit status says so. Exit: 0 written, 1 no postures or I/O error, 2 bad flags, 3 damaged log\n"
+                   "(written up to the damage, which is named on stderr with its byte offset).");
   flags.AddString("input-file", 'i', &input, "LOG", "LCM log to read (default: live)");
   flags.AddString("lcm-url", 'l', &lcm_url, "URL", "live: LCM URL (default $LCM_DEFAULT_URL)");
   flags.AddDouble("duration", 0, &duration, "live: seconds to record");
@@ -81,6 +82,7 @@ int main(int argc, char** argv) {
   Collector col;
   col.channel = std::regex(channels::PostureRegex(prefix));
   long events = 0;
+  bool damaged = false;
   if (!input.empty()) {
     try {
       io::LcmLogReader log(input);
@@ -89,7 +91,8 @@ int main(int argc, char** argv) {
         ++events;
         if (std::regex_match(ev.channel, col.channel)) col.Add(ev.data.data(), static_cast<int>(ev.data.size()));
       }
-      if (log.damaged()) std::fprintf(stderr, "mocap-export: %s; exported the %ld events before it\n", log.damage().c_str(), events);
+      damaged = log.damaged();
+      if (damaged) std::fprintf(stderr, "mocap-export: %s; exported the %ld events before it\n", log.damage().c_str(), events);
     } catch (const std::exception& e) {
       std::cerr << "mocap-export: " << e.what() << "\n";
       return 1;
@@ -166,5 +169,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mocap-export: %s: %zu frames of %s at %.1f Hz\n", bvh.c_str(), it->second.size(),
                  wearer.c_str(), 1.0 / ft);
   }
-  return 0;
+  return damaged ? 3 : 0;
 }

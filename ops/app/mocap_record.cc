@@ -32,7 +32,9 @@ int main(int argc, char** argv) {
                    "it (each event stamped with its receive time), until SIGINT/SIGTERM or --duration.\n"
                    "It reads the group with recvmmsg (many datagrams per system call), so it keeps up where\n"
                    "lcm-logger drops. It counts what it could not have: datagrams that are not LCM's, and\n"
-                   "fragments of messages never completed. A status line every second (events/s, MB).\n"
+                   "fragments of messages never completed, datagrams the kernel dropped (a full receive\n"
+                   "buffer). Channel names it writes are LCM's (1-63 printable characters), so the log reads\n"
+                   "back with mocap's reader and LCM's. A status line every second (events/s, MB).\n"
                    "Exit: 0 recorded, 1 I/O error or no group, 2 bad flags.");
   flags.SetUsage("mocap-record [options] FILE");
   flags.AddString("lcm-url", 'l', &url, "URL", "udpm:// URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)");
@@ -85,8 +87,11 @@ int main(int argc, char** argv) {
       pollfd p{rx.fd(), POLLIN, 0};
       if (poll(&p, 1, 100) > 0) rx.Drain(write, 1000);
       if (!quiet && now >= next_status) {
-        std::fprintf(stderr, "\rmocap-record: %lld events, %lld/s, %.1f MB", static_cast<long long>(events),
-                     static_cast<long long>(events - last_events), 1e-6 * static_cast<double>(bytes));
+        const auto& c = rx.counters();
+        std::fprintf(stderr, "\rmocap-record: %lld events, %lld/s, %.1f MB, %lld not LCM's, %lld dropped by the kernel",
+                     static_cast<long long>(events), static_cast<long long>(events - last_events),
+                     1e-6 * static_cast<double>(bytes), static_cast<long long>(c.malformed),
+                     static_cast<long long>(c.kernel_drops));
         last_events = events;
         next_status += 1000000;
       }
@@ -94,9 +99,12 @@ int main(int argc, char** argv) {
     rx.Drain(write, 100000);  // what is waiting
     log.Close();
     const auto& c = rx.counters();
-    std::fprintf(stderr, "%smocap-record: %lld events (%.1f MB) in %s; %lld datagrams not LCM's, %lld fragments of "
-                 "incomplete messages\n", quiet ? "" : "\n", static_cast<long long>(events), 1e-6 * static_cast<double>(bytes),
-                 file.c_str(), static_cast<long long>(c.malformed), static_cast<long long>(c.fragments_dropped));
+    std::fprintf(stderr,
+                 "%smocap-record: %lld events (%.1f MB) in %s; %lld datagrams not LCM's, %lld fragments of %lld "
+                 "incomplete messages, %lld datagrams dropped by the kernel (receive buffer full)\n",
+                 quiet ? "" : "\n", static_cast<long long>(events), 1e-6 * static_cast<double>(bytes), file.c_str(),
+                 static_cast<long long>(c.malformed), static_cast<long long>(c.fragments_dropped),
+                 static_cast<long long>(c.messages_incomplete), static_cast<long long>(c.kernel_drops));
   } catch (const std::exception& e) {
     std::cerr << "mocap-record: " << e.what() << "\n";
     return 1;

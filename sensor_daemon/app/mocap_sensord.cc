@@ -20,6 +20,7 @@
 #include "mocap/common/lcm_decode.h"
 #include "mocap/io/udpm_receiver.h"
 #include "mocap/command_t.hpp"
+#include "mocap/node_status_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
 #include "mocap/io/line_reader.h"
@@ -52,19 +53,21 @@ class CommandHandler {
   void Handle(const lcm::ReceiveBuffer* rb, const std::string&) {
     mocap::command_t c;
     if (!DecodeLcm(&c, rb->data, rb->data_size)) {
-      if (counters) {
-        counters->malformed++;
-        counters->Error("malformed message on the command channel");
-      }
+      // Someone else's bytes on the network: counted apart from the sensor's own input (they say
+      // nothing about the sensor), reported in the node status and a throttled log line.
+      ++commands_malformed;
+      if (log) log->Warn("cmd", "undecodable message on the command channel (" + std::to_string(commands_malformed) + " so far)");
       return;
     }
+    ++commands;
     if (c.command == mocap::command_t::CMD_MAG_SET_RESET && (c.wearer.empty() || c.wearer == wearer)) {
       set_reset = true;
       last_id = c.command_id;
     }
   }
   int64_t last_id = 0;
-  Counters* counters = nullptr;  // malformed commands are counted with the malformed input
+  int64_t commands = 0, commands_malformed = 0;
+  io::ThrottledLog* log = nullptr;
 };
 
 constexpr const char* kSummary =
@@ -187,8 +190,9 @@ int main(int argc, char** argv) {
   const std::string ch_marg = channels::Marg(cfg.wearer, seg, cfg.channel_prefix);
   const std::string ch_raw = channels::Raw(cfg.wearer, seg, cfg.channel_prefix);
   const std::string ch_health = channels::SensorHealth(cfg.wearer, seg, cfg.channel_prefix);
+  io::ThrottledLog log("mocap-sensord");
   CommandHandler cmd;
-  cmd.counters = &counters;
+  cmd.log = &log;
   cmd.wearer = cfg.wearer;
   // Commands: on udpm:// read with recvmmsg and filtered by channel here (every daemon receives
   // every packet on the group: through LCM's receive path that cost more than the daemon's own
@@ -257,7 +261,6 @@ int main(int argc, char** argv) {
 
   // Publishing, health and commands.
   Calibrator calib(cal, calibrated, &counters);
-  io::ThrottledLog log("mocap-sensord");
   int64_t seq = 0, last_utime = -1;
   int64_t next_health = MonotonicUs() + static_cast<int64_t>(cfg.health_period * 1e6);
   int64_t period_published = 0;
@@ -308,6 +311,29 @@ int main(int argc, char** argv) {
       log.Warn("health", "state " + std::to_string(h.state) + ", " + std::to_string(h.rate_achieved_hz) +
                              " Hz, dropped " + std::to_string(h.samples_dropped) + ", malformed " +
                              std::to_string(h.malformed_input) + (h.last_error.empty() ? "" : ", " + h.last_error));
+    // The process's own view: what came to it over the network (commands, garbage, kernel drops).
+    mocap::node_status_t n;
+    n.utime = h.utime;
+    n.node = "sensord-" + cfg.sensor_id;
+    n.pid = static_cast<int32_t>(getpid());
+    n.state = h.state;
+    std::vector<std::pair<std::string, int64_t>> nc = {{"samples_published", counters.published},
+                                                       {"commands", cmd.commands},
+                                                       {"commands_malformed", cmd.commands_malformed}};
+    if (cmd_rx) {
+      const io::UdpmCounters& rc = cmd_rx->counters();
+      nc.insert(nc.end(), {{"datagrams", rc.datagrams},
+                           {"datagrams_malformed", rc.malformed},
+                           {"fragments_dropped", rc.fragments_dropped},
+                           {"kernel_drops", rc.kernel_drops}});
+    }
+    for (const auto& [k, v] : nc) {
+      n.counter_names.push_back(k);
+      n.counter_values.push_back(v);
+    }
+    n.num_counters = static_cast<int32_t>(nc.size());
+    n.last_error = "";
+    lcm.publish(channels::NodeStatus(n.node, cfg.channel_prefix), &n);
     reported_malformed = counters.malformed;
     reported_dropped = counters.dropped;
     reported_flips = counters.mag_flips;

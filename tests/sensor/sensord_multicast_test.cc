@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+
+#include <map>
 #include <lcm/lcm-cpp.hpp>
 
 #include <chrono>
@@ -18,6 +20,7 @@
 #include "mocap/io/netns.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_ack_t.hpp"
+#include "mocap/node_status_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/quat.h"
 #include "mocap/marg_sample_t.hpp"
@@ -226,6 +229,8 @@ TEST(PositiondMulticast, SimulatedRtkRootFollowsTheWalkInThePosture) {
 struct AckRx {
   std::vector<mocap::command_ack_t> a;
   std::vector<mocap::sensor_health_t> h;
+  std::vector<mocap::node_status_t> n;
+  void Node(const lcm::ReceiveBuffer*, const std::string&, const mocap::node_status_t* m) { n.push_back(*m); }
   void Ack(const lcm::ReceiveBuffer*, const std::string&, const mocap::command_ack_t* m) { a.push_back(*m); }
   void Health(const lcm::ReceiveBuffer*, const std::string&, const mocap::sensor_health_t* m) { h.push_back(*m); }
 };
@@ -242,6 +247,7 @@ TEST(SensordMulticast, SetResetCommandGetsThroughAFloodAndMalformedCommandsAreCo
   AckRx rx;
   lcm.subscribe("SR/MOCAP/CMD_ACK", &AckRx::Ack, &rx);
   lcm.subscribe("SR/MOCAP/sr/pelvis/HEALTH", &AckRx::Health, &rx)->setQueueCapacity(1000);
+  lcm.subscribe("SR/MOCAP/NODE/sensord-sr-pelvis", &AckRx::Node, &rx)->setQueueCapacity(1000);
   const pid_t sensor = Start({MOCAP_SENSORD_BIN, "--lcm-url", url, "--wearer", "sr", "--segment", "pelvis", "--prefix", "SR/",
                               "--set", "sim.motion=static", "--set", "health_period=0.5", "--duration", "5",
                               "--log-level", "warn"});
@@ -274,5 +280,13 @@ TEST(SensordMulticast, SetResetCommandGetsThroughAFloodAndMalformedCommandsAreCo
   EXPECT_EQ(WaitExit(sensor, 8), 0);
   spin(0.5);
   ASSERT_FALSE(rx.h.empty());
-  EXPECT_EQ(rx.h.back().malformed_input, 10);
+  // Someone else's garbage on the command channel says nothing about the sensor: its health stays
+  // clean, and the process's node status counts it.
+  EXPECT_EQ(rx.h.back().malformed_input, 0);
+  ASSERT_FALSE(rx.n.empty());
+  std::map<std::string, int64_t> counters;
+  for (int i = 0; i < rx.n.back().num_counters; ++i) counters[rx.n.back().counter_names[i]] = rx.n.back().counter_values[i];
+  EXPECT_EQ(counters["commands_malformed"], 10);
+  EXPECT_EQ(counters["commands"], 1);
+  EXPECT_GE(counters["datagrams"] + counters["kernel_drops"], 60011);
 }

@@ -80,8 +80,9 @@ TEST(MocapExport, LogToBvhAndCsvThroughDamage) {
   std::ifstream e(out);
   std::stringstream msg;
   msg << e.rdbuf();
-  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << msg.str();
+  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 3) << msg.str();  // damaged: written up to the damage
   EXPECT_NE(msg.str().find("1 undecodable posture messages skipped"), std::string::npos) << msg.str();
+  EXPECT_NE(msg.str().find("truncated event"), std::string::npos) << msg.str();
   const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(bvh));
   EXPECT_EQ(clip.frames.size(), 50u);  // alice's last event is intact; bob's was cut
   EXPECT_NEAR(clip.frame_time, 0.01, 1e-9);
