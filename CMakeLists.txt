@@ -5,6 +5,24 @@ project(mocap VERSION 0.1.0 LANGUAGES C CXX)
 option(MOCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MOCAP_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
 option(MOCAP_WERROR "Treat warnings in our own code as errors" ON)
+set(MOCAP_SANITIZE "" CACHE STRING "Sanitizers for everything built here, e.g. address,undefined (empty = none)")
+option(MOCAP_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
+
+if(MOCAP_SANITIZE)
+  # -fsanitize=vptr (part of undefined) breaks LCM 1.3.1's own C++ header: a program that only
+  # subscribes over memq:// segfaults with it. Every other check of the list is on; UBSan's
+  # reports abort the process so that a test fails on the first one.
+  add_compile_options(-fsanitize=${MOCAP_SANITIZE} -fno-sanitize=vptr -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${MOCAP_SANITIZE} -fno-sanitize=vptr)
+  # GCC's flow analysis under the sanitizers' instrumentation reports std::function/std::regex
+  # members "maybe uninitialized" (false positives in libstdc++): not an error in this build.
+  add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+endif()
+if(MOCAP_FUZZ)
+  # Coverage for libFuzzer in every library the harnesses link (the harnesses add -fsanitize=fuzzer).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -41,6 +59,9 @@ endif()
 if(MOCAP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(MOCAP_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 include(CMakePackageConfigHelpers)

@@ -32,7 +32,8 @@ function(mocap_lcm_cpp)
     set(h ${outdir}/${ARG_PACKAGE}/${stem}.hpp)
     add_custom_command(OUTPUT ${h}
       COMMAND ${MOCAP_LCM_GEN} --cpp --cpp-std c++11 --cpp-hpath ${outdir} ${abs}
-      DEPENDS ${abs}
+      COMMAND ${CMAKE_COMMAND} -DFILE=${h} -P ${PROJECT_SOURCE_DIR}/cmake/LcmHarden.cmake
+      DEPENDS ${abs} ${PROJECT_SOURCE_DIR}/cmake/LcmHarden.cmake
       COMMENT "lcm-gen ${stem}"
       VERBATIM)
     list(APPEND headers ${h})

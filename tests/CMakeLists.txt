@@ -114,3 +114,17 @@ add_test(NAME FusionMulticast.PlaybackAndReceiverInPrivateNamespace
 set_tests_properties(FusionMulticast.PlaybackAndReceiverInPrivateNamespace PROPERTIES TIMEOUT 120)
 
 mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc DEPS mocap::io)
+
+# The fuzz harnesses as ordinary code: each entry point renamed so that one test runs them all.
+set(_fuzz_libs mocap::lcmtypes mocap::io mocap::positioning mocap::sensor mocap::ops mocap::common)
+set(_fuzz_objs)
+foreach(_h fuzz_lcm_decode fuzz_udpm fuzz_lcm_log fuzz_nmea fuzz_uwb fuzz_marg_line fuzz_csv fuzz_site_config
+           fuzz_calibration fuzz_bvh)
+  add_library(${_h}_harness OBJECT ${PROJECT_SOURCE_DIR}/fuzz/${_h}.cc)
+  target_compile_definitions(${_h}_harness PRIVATE LLVMFuzzerTestOneInput=MocapFuzz_${_h})
+  target_link_libraries(${_h}_harness PRIVATE ${_fuzz_libs})
+  mocap_warnings(${_h}_harness)
+  list(APPEND _fuzz_objs ${_h}_harness)
+endforeach()
+mocap_test(mocap_fuzz_regression_tests SOURCES fuzz/fuzz_regressions_test.cc DEPS ${_fuzz_objs} ${_fuzz_libs})
+target_compile_definitions(mocap_fuzz_regression_tests PRIVATE MOCAP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
