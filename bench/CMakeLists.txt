@@ -7,3 +7,5 @@ mocap_executable(mocap-bench-root SOURCES root_bench.cc DEPS mocap::positioning 
 mocap_executable(mocap-bench-render SOURCES render_bench.cc DEPS mocap::render mocap::fusion mocap_opencv benchmark::benchmark)
 mocap_executable(mocap-bench-ops SOURCES ops_bench.cc DEPS mocap_replay mocap_supervisor mocap::io mocap::lcmtypes Threads::Threads)
 add_dependencies(mocap-bench-ops mocap-fusiond mocap-sensord)
+mocap_executable(mocap-bench-attack SOURCES attack_bench.cc DEPS mocap_supervisor mocap::io mocap::lcmtypes Threads::Threads)
+add_dependencies(mocap-bench-attack mocap-fusiond mocap-sensord mocap-record)

@@ -11,6 +11,12 @@ cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-30}
 BUILD=${2:-build-fuzz}
 WORK=${3:-$BUILD/fuzz-work}
+if ! command -v clang++ >/dev/null || ! ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a >/dev/null 2>&1; then
+  echo "== installing clang and its runtime (apt)"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  $SUDO apt-get update -q >/dev/null
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q clang libclang-rt-14-dev >/dev/null
+fi
 if [ ! -f "$BUILD/CMakeCache.txt" ]; then
   CC=clang CXX=clang++ cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMOCAP_FUZZ=ON \
     -DMOCAP_SANITIZE=address,undefined -DMOCAP_BUILD_TESTS=OFF -DMOCAP_BUILD_BENCHMARKS=OFF -DMOCAP_WERROR=OFF >/dev/null

@@ -128,7 +128,7 @@ TEST(Sensord, SerialThroughAPtyWithGarbageAndAPulledDevice) {
   board.Plug(link);
   const Proc p = Spawn({"--source", "serial", "--device", link, "--calibration", "none", "--rate", "100",
                         "--lcm-url", "file://" + log + "?mode=w", "--set", "health_period=0.5",
-                        "--set", "serial.reopen_max=0.2", "--duration", "7", "--wearer", "pty"},
+                        "--set", "serial.reopen_max=0.2", "--duration", "15", "--wearer", "pty"},
                        "serial");
   ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << "the daemon never opened " << link;
   auto pace = [&](int n) {
@@ -152,7 +152,10 @@ TEST(Sensord, SerialThroughAPtyWithGarbageAndAPulledDevice) {
   board.Plug(link);
   ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << "the daemon never reopened " << link;  // backoff <= 0.2 s
   pace(150);
-  EXPECT_EQ(Wait(p, 15), 0) << Slurp(p.err_path);
+  // The daemon runs 15 s (its own clock): the ~5 s of writes above fit with room for a loaded
+  // machine (under the sanitizers a start-up alone took seconds and a 7 s run ended before the
+  // reopen); it then exits by itself, which flushes its log.
+  EXPECT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);
 
   const Log l = ReadLog(log, "MOCAP/pty/pelvis/MARG", "MOCAP/pty/pelvis/HEALTH");
   // Every valid line written while the port was open arrived, in order, numbered without gaps.
