@@ -29,6 +29,7 @@
 
 #include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
+#include "mocap/common/channels.h"
 #include "mocap/common/clock_offset.h"
 #include "mocap/common/flags.h"
 #include "mocap/io/clock.h"
@@ -80,7 +81,7 @@ class Renderer {
   };
   explicit Renderer(Options o) : o_(std::move(o)) {}
 
-  long bad_messages = 0;
+  long bad_messages = 0, wearers_refused = 0;
 
   void OnEvent(const std::string& channel, const void* data, int len, int64_t utime) {
     const std::string pre = o_.prefix + "MOCAP/";
@@ -89,13 +90,21 @@ class Renderer {
     const size_t slash = rest.find('/');
     if (slash == std::string::npos) return;
     const std::string wearer = rest.substr(0, slash), kind = rest.substr(slash + 1);
+    if (wearer == "NODE" || kind == "CMD_ACK") return;
+    if (!channels::IsValidWearerName(wearer)) {
+      ++bad_messages;
+      return;
+    }
     if (kind == "POSTURE") {
       body_posture_t p{};
-      if (!DecodeLcm(&p, data, len)) {
+      // A posture must name its channel's wearer.
+      if (!DecodeLcm(&p, data, len) || p.wearer != wearer) {
         ++bad_messages;
         return;
       }
-      WearerState& w = Get(wearer);
+      WearerState* wp = Get(wearer);
+      if (!wp) return;
+      WearerState& w = *wp;
       w.posture = p;
       w.have_posture = true;
       if (p.utime > 0) clock_.Update(utime, p.utime);
@@ -107,20 +116,22 @@ class Renderer {
       }
     } else if (kind.size() > 7 && kind.compare(kind.size() - 7, 7, "/HEALTH") == 0) {  // <segment>/HEALTH
       sensor_health_t h{};
-      if (!DecodeLcm(&h, data, len)) {
+      const std::string segment = kind.substr(0, kind.size() - 7);
+      if (!DecodeLcm(&h, data, len) || h.wearer != wearer || !SegmentFromName(segment)) {
         ++bad_messages;
         return;
       }
-      Get(wearer).sensor_state[kind.substr(0, kind.size() - 7)] = {h.state, utime};
+      if (WearerState* w = Get(wearer)) w->sensor_state[segment] = {h.state, utime};
     } else if (kind == "FIX") {
       root_fix_t f{};
-      if (!DecodeLcm(&f, data, len)) {
+      if (!DecodeLcm(&f, data, len) || f.wearer != wearer) {
         ++bad_messages;
         return;
       }
-      WearerState& w = Get(wearer);
-      w.fix_type = f.fix_type;
-      w.fix_utime = utime;
+      WearerState* w = Get(wearer);
+      if (!w) return;
+      w->fix_type = f.fix_type;
+      w->fix_utime = utime;
     }
   }
 
@@ -247,10 +258,19 @@ class Renderer {
   }
 
  private:
-  WearerState& Get(const std::string& name) {
-    auto [it, added] = wearers_.try_emplace(name);
-    if (added) it->second.index = static_cast<int>(wearers_.size()) - 1;
-    return it->second;
+  // At most kMaxWearers are drawn (a flood of names cannot grow the process without bound);
+  // beyond, new names are counted in wearers_refused.
+  static constexpr size_t kMaxWearers = 1000;
+  WearerState* Get(const std::string& name) {
+    auto it = wearers_.find(name);
+    if (it != wearers_.end()) return &it->second;
+    if (wearers_.size() >= kMaxWearers) {
+      ++wearers_refused;
+      return nullptr;
+    }
+    it = wearers_.try_emplace(name).first;
+    it->second.index = static_cast<int>(wearers_.size()) - 1;
+    return &it->second;
   }
   Options o_;
   std::map<std::string, WearerState> wearers_;
@@ -500,7 +520,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mocap-render: cannot write %s\n", png.c_str());
     return 1;
   }
-  std::fprintf(stderr, "mocap-render: %ld frames%s%s%s%s, %ld malformed messages skipped\n", frames, png.empty() ? "" : ", ",
-               png.c_str(), mp4.empty() ? "" : ", ", mp4.c_str(), r.bad_messages);
+  std::fprintf(stderr, "mocap-render: %ld frames%s%s%s%s, %ld malformed messages skipped%s\n", frames,
+               png.empty() ? "" : ", ", png.c_str(), mp4.empty() ? "" : ", ", mp4.c_str(), r.bad_messages,
+               r.wearers_refused ? (", " + std::to_string(r.wearers_refused) + " messages of wearers beyond 1000 ignored").c_str()
+                                 : "");
   return damaged ? 3 : 0;
 }

@@ -34,16 +34,29 @@ void OnSignal(int) { g_stop = true; }
 struct Collector {
   std::map<std::string, std::vector<PostureFrame>> frames;
   long undecodable = 0;
+  long refused = 0;  // postures of wearers beyond kMaxWearers
+  static constexpr size_t kMaxWearers = 1000;
   std::regex channel;
-  void Add(const void* data, int size) {
+  std::string prefix;
+  // `ch` is MOCAP/<wearer>/POSTURE: a posture that names another wearer is malformed.
+  void Add(const std::string& ch, const void* data, int size) {
     body_posture_t p;
-    if (!DecodeLcm(&p, data, size)) {
+    const size_t at = prefix.size() + 6;
+    if (!DecodeLcm(&p, data, size) || ch.compare(at, std::string::npos, p.wearer + "/POSTURE") != 0) {
       ++undecodable;
       return;
     }
-    frames[p.wearer].push_back(ToPostureFrame(p));
+    auto it = frames.find(p.wearer);
+    if (it == frames.end()) {
+      if (frames.size() >= kMaxWearers) {
+        ++refused;
+        return;
+      }
+      it = frames.try_emplace(p.wearer).first;
+    }
+    it->second.push_back(ToPostureFrame(p));
   }
-  void Handle(const lcm::ReceiveBuffer* rb, const std::string&) { Add(rb->data, static_cast<int>(rb->data_size)); }
+  void Handle(const lcm::ReceiveBuffer* rb, const std::string& ch) { Add(ch, rb->data, static_cast<int>(rb->data_size)); }
 };
 
 }  // namespace
@@ -81,6 +94,7 @@ int main(int argc, char** argv) {
   }
   Collector col;
   col.channel = std::regex(channels::PostureRegex(prefix));
+  col.prefix = prefix;
   long events = 0;
   bool damaged = false;
   if (!input.empty()) {
@@ -89,7 +103,7 @@ int main(int argc, char** argv) {
       io::LogEvent ev;
       while (log.Next(&ev)) {
         ++events;
-        if (std::regex_match(ev.channel, col.channel)) col.Add(ev.data.data(), static_cast<int>(ev.data.size()));
+        if (std::regex_match(ev.channel, col.channel)) col.Add(ev.channel, ev.data.data(), static_cast<int>(ev.data.size()));
       }
       damaged = log.damaged();
       if (damaged) std::fprintf(stderr, "mocap-export: %s; exported the %ld events before it\n", log.damage().c_str(), events);
@@ -124,7 +138,7 @@ int main(int argc, char** argv) {
     }
     const io::UdpmReceiver::Handler keep = [&](const std::string& ch, const uint8_t* data, int size) {
       const bool posture = ch.size() > 8 && ch.compare(ch.size() - 8, 8, "/POSTURE") == 0;  // before the regex: cheap
-      if (posture && std::regex_match(ch, col.channel)) col.Add(data, size);
+      if (posture && std::regex_match(ch, col.channel)) col.Add(ch, data, size);
     };
     signal(SIGINT, OnSignal);
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration);
@@ -138,6 +152,9 @@ int main(int argc, char** argv) {
     }
   }
   if (col.undecodable) std::fprintf(stderr, "mocap-export: %ld undecodable posture messages skipped\n", col.undecodable);
+  if (col.refused)
+    std::fprintf(stderr, "mocap-export: %ld postures of wearers beyond the first %zu skipped\n", col.refused,
+                 Collector::kMaxWearers);
   if (col.frames.empty()) {
     std::fprintf(stderr, "mocap-export: no postures found\n");
     return 1;

@@ -69,6 +69,11 @@ TEST(MocapExport, LogToBvhAndCsvThroughDamage) {
           ev.data = junk;
           ev.datalen = 7;
           f.writeEvent(&ev);
+          // bob's posture on mallory's channel: malformed, no wearer 'mallory' or extra bob frame.
+          ev.channel = "MOCAP/mallory/POSTURE";
+          ev.data = buf.data();
+          ev.datalen = static_cast<int32_t>(buf.size());
+          f.writeEvent(&ev);
         }
       }
   }
@@ -81,7 +86,7 @@ TEST(MocapExport, LogToBvhAndCsvThroughDamage) {
   std::stringstream msg;
   msg << e.rdbuf();
   ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 3) << msg.str();  // damaged: written up to the damage
-  EXPECT_NE(msg.str().find("1 undecodable posture messages skipped"), std::string::npos) << msg.str();
+  EXPECT_NE(msg.str().find("2 undecodable posture messages skipped"), std::string::npos) << msg.str();
   EXPECT_NE(msg.str().find("truncated event"), std::string::npos) << msg.str();
   const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(bvh));
   EXPECT_EQ(clip.frames.size(), 50u);  // alice's last event is intact; bob's was cut
