@@ -140,7 +140,8 @@ std::vector<DemoWearer> BuildWearers(int n_wearers, double duration) {
 /// Scores the postures of a log against the wearers' ground truth: each segment at the instant of
 /// its own newest sample (the sensors are not synchronised; fusion does not extrapolate them to a
 /// common instant), while moving; the latency of every posture after the capture.
-void ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, int64_t epoch,
+/// Returns false when the log is damaged (scored up to the damage, which is named on stderr).
+bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, int64_t epoch,
               std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms) {
   std::map<std::string, const DemoWearer*> by_name;
   std::map<std::string, fusion::BodyModel> bodies;  // each wearer's, for the joint error
@@ -185,6 +186,7 @@ void ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
     }
   }
   if (log.damaged()) std::fprintf(stderr, "mocap-demo: %s; scored the postures before it\n", log.damage().c_str());
+  return !log.damaged();
 }
 
 void PrintScores(const std::vector<DemoWearer>& ws, const std::map<std::string, WearerScore>& score) {
@@ -226,7 +228,7 @@ int ScoreOnly(const std::string& log_path, const std::string& out) {
     const std::vector<DemoWearer> ws = BuildWearers(n, duration);
     std::map<std::string, WearerScore> score;
     std::vector<double> latency_ms;
-    ScoreLog(log_path, ws, epoch, &score, &latency_ms);
+    const bool intact = ScoreLog(log_path, ws, epoch, &score, &latency_ms);
     std::printf("== %s against the ground truth of %s\n", log_path.c_str(), out.c_str());
     PrintScores(ws, score);
     std::ofstream j(out + "/score.json");
@@ -238,6 +240,7 @@ int ScoreOnly(const std::string& log_path, const std::string& out) {
         << 100 * s.joint_sum / std::max(1L, s.scored) << "}";
     }
     j << "\n  ]\n}\n";
+    if (!intact) return 3;
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
     return 1;
@@ -262,8 +265,9 @@ int main(int argc, char** argv) {
                    "runs. Afterwards the log is scored against the simulators' ground truth and rendered.\n"
                    "Writes DIR/demo.mp4, DIR/demo.png, DIR/demo_map.png, DIR/summary.json, DIR/demo.lcmlog,\n"
                    "DIR/site.conf (the site, for mocap-launch) and DIR/logs/. Needs root for the namespace.\n"
-                   "Exit: 0 done and every process ended cleanly, 1 a process failed or nothing was received,\n"
-                   "2 bad flags.");
+                   "Exit: 0 done and every process ended cleanly, 1 a process failed, nothing was received or\n"
+                   "the recorded log is damaged, 2 bad flags; --score: 3 when the log is damaged (scored up\n"
+                   "to the damage).");
   flags.AddInt("wearers", 'n', &n_wearers, "number of wearers, 1..50 (default 3)");
   flags.AddDouble("duration", 'd', &duration, "seconds of tracking, 8..3600 (default 20)");
   flags.AddString("out", 'o', &out, "DIR", "output folder (default demo_out)");
@@ -424,8 +428,9 @@ int main(int argc, char** argv) {
   // Score the log.
   std::map<std::string, WearerScore> score;
   std::vector<double> latency_ms;
+  bool log_intact = true;
   try {
-    ScoreLog(log_path, ws, epoch, &score, &latency_ms);
+    log_intact = ScoreLog(log_path, ws, epoch, &score, &latency_ms);
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
     return 1;
@@ -500,5 +505,5 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mocap-demo: fusion received nothing (see %s/logs)\n", out.c_str());
     return 1;
   }
-  return rc_run != 0 || rc_render != 0 ? 1 : 0;
+  return rc_run != 0 || rc_render != 0 || !log_intact ? 1 : 0;
 }
