@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Runs every libFuzzer harness for a bounded time and prints a table (execs, coverage, corpus,
-# findings). Usage: fuzz/run.sh [SECONDS_PER_HARNESS] [BUILD_DIR] [WORK_DIR]
+# Runs every libFuzzer harness (or those named) for a bounded time and prints a table (execs,
+# coverage, corpus, findings). Usage: fuzz/run.sh [SECONDS_PER_HARNESS] [BUILD_DIR] [WORK_DIR] [HARNESS...]
 # Builds BUILD_DIR (default build-fuzz) with clang first if it is not there. Seeds: fuzz/seeds/
 # <harness>/ (made by mocap-fuzz-seeds, plus the heads of the bundled NMEA logs, the example site
 # configurations, a BVH clip cut to three frames) and every input in fuzz/regressions/<harness>/
@@ -11,6 +11,12 @@ cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-30}
 BUILD=${2:-build-fuzz}
 WORK=${3:-$BUILD/fuzz-work}
+shift $(( $# < 3 ? $# : 3 ))
+HARNESSES=("$@")
+if [ ${#HARNESSES[@]} -eq 0 ]; then
+  HARNESSES=(fuzz_lcm_decode fuzz_udpm fuzz_lcm_log fuzz_nmea fuzz_uwb fuzz_marg_line fuzz_csv fuzz_site_config
+             fuzz_calibration fuzz_bvh)
+fi
 if ! command -v clang++ >/dev/null || ! ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a >/dev/null 2>&1; then
   echo "== installing clang and its runtime (apt)"
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
@@ -24,8 +30,7 @@ fi
 cmake --build "$BUILD" --target fuzzers -j"$(nproc)"
 status=0
 printf '%-18s %10s %10s %8s %8s %s\n' harness execs execs/s cov corpus findings
-for fz in fuzz_lcm_decode fuzz_udpm fuzz_lcm_log fuzz_nmea fuzz_uwb fuzz_marg_line fuzz_csv fuzz_site_config \
-          fuzz_calibration fuzz_bvh; do
+for fz in "${HARNESSES[@]}"; do
   corpus="$WORK/$fz/corpus"
   findings="$WORK/$fz/findings"
   mkdir -p "$corpus" "$findings"

@@ -329,7 +329,10 @@ TEST(Positiond, SimulatedRtkReceiverWithAnOutage) {
     EXPECT_DOUBLE_EQ(f.p_local[1], e.p_W.y);
     EXPECT_NEAR(f.sigma_local[0], e.sigma.x, 1e-12);
     EXPECT_LT(std::hypot(e.p_W.x - e.truth_W.x, e.p_W.y - e.truth_W.y), 0.15);
-    EXPECT_NEAR(f.age_s, c.latency_s, 0.05);
+    // Age = publish - validity on the wall clock: at least the receiver's latency, more when the
+    // machine is loaded (not a rate to assert).
+    EXPECT_GE(f.age_s, c.latency_s - 0.01);
+    EXPECT_LT(f.age_s, c.latency_s + 1.0);
   }
   // The outage: no fix valid inside it, and the gap was reported as lost.
   bool lost_inside = false;

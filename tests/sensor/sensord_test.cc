@@ -174,7 +174,7 @@ TEST(Sensord, SerialThroughAPtyWithGarbageAndAPulledDevice) {
   EXPECT_EQ(h.samples_published, board.written());
   EXPECT_GE(h.reopens, 1);
   EXPECT_GT(h.last_gap_us, 800000);
-  EXPECT_LT(h.last_gap_us, 2500000);
+  EXPECT_LT(h.last_gap_us, 16000000);  // the pull (1 s) plus however long the reopen took (<= 15 s above)
   bool saw_reopening = false;
   for (const auto& x : l.health) saw_reopening |= x.state == sensor_health_t::STATE_REOPENING;
   EXPECT_TRUE(saw_reopening);
