@@ -4,15 +4,15 @@
 # past the buffer: a segfault found by fuzz/fuzz_lcm_decode), and an array count below 0 or
 # larger than the bytes left (a resize of gigabytes). The encoding is unchanged; only decode() of
 # messages that no LCM publisher produces now returns -1.
+cmake_policy(SET CMP0007 NEW)
 file(READ "${FILE}" text)
 string(REGEX MATCHALL "if\\(__[A-Za-z0-9_]+ > maxlen - pos\\) return -1;" strings "${text}")
 string(REGEX REPLACE "if\\((__[A-Za-z0-9_]+) > maxlen - pos\\) return -1;"
        "if(\\1 < 1 || \\1 > maxlen - pos) return -1;" text "${text}")
 string(REGEX REPLACE "this->([A-Za-z0-9_]+)\\.resize\\(this->([A-Za-z0-9_]+)\\);"
        "if(this->\\2 < 0 || this->\\2 > maxlen - pos) return -1;\n        this->\\1.resize(this->\\2);" text "${text}")
-string(FIND "${text}" "string" has_string)
 list(LENGTH strings n)
-if(has_string GREATER -1 AND n EQUAL 0 AND text MATCHES "std::string")
+if(n EQUAL 0 AND text MATCHES "\\.assign\\(")
   message(FATAL_ERROR "LcmHarden: no string length check found in ${FILE}: has lcm-gen's output changed?")
 endif()
 file(WRITE "${FILE}" "${text}")

@@ -28,8 +28,10 @@ int Hex(char c) {
 bool Coordinate(std::string_view v, std::string_view hemi, int deg_digits, double* out) {
   if (v.size() < static_cast<size_t>(deg_digits) + 2) return false;
   double deg = 0, min = 0;
-  if (!Num(v.substr(0, deg_digits), &deg) || !Num(v.substr(deg_digits), &min) || min >= 60) return false;
+  if (!Num(v.substr(0, deg_digits), &deg) || !Num(v.substr(deg_digits), &min) || min < 0 || min >= 60 || deg < 0)
+    return false;
   double d = deg + min / 60.0;
+  if (d > (deg_digits == 2 ? 90.0 : 180.0)) return false;  // off the globe (found by fuzz_nmea)
   if (hemi == "S" || hemi == "W") d = -d;
   else if (hemi != "N" && hemi != "E") return false;
   *out = d;
@@ -146,9 +148,9 @@ SentenceResult NmeaParser::Gga(const std::vector<std::string_view>& f, GnssFix* 
     return SentenceResult::kUsed;
   }
   if (!Coordinate(f[2], f[3], 2, &x.latitude_deg) || !Coordinate(f[4], f[5], 3, &x.longitude_deg) ||
-      !Num(f[9], &x.altitude_msl_m))
+      !Num(f[9], &x.altitude_msl_m) || std::fabs(x.altitude_msl_m) > 1e5)
     return SentenceResult::kMalformed;
-  if (!Num(f[11], &x.geoid_separation_m)) x.geoid_separation_m = 0;
+  if (!Num(f[11], &x.geoid_separation_m) || std::fabs(x.geoid_separation_m) > 1000) x.geoid_separation_m = 0;
   x.height_m = x.altitude_msl_m + x.geoid_separation_m;
   if (!Int(f[7], &x.satellites)) x.satellites = -1;
   if (!Num(f[8], &x.hdop)) x.hdop = -1;

@@ -1,5 +1,7 @@
 #include "mocap/sensor/line_protocol.h"
 
+#include <cstdint>
+
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -59,7 +61,7 @@ LineError ParseMargLine(std::string_view line, RawSample* out) {
   if (f.size() != 11) return LineError::kFieldCount;
   RawSample s;
   uint64_t t = 0;
-  if (!ParseInt(f[0], &t)) return LineError::kBadNumber;
+  if (!ParseInt(f[0], &t) || t > static_cast<uint64_t>(INT64_MAX)) return LineError::kBadNumber;
   s.device_time_us = static_cast<int64_t>(t);
   int32_t* dst[9] = {&s.gyro[0], &s.gyro[1], &s.gyro[2], &s.accel[0], &s.accel[1], &s.accel[2],
                      &s.mag[0], &s.mag[1], &s.mag[2]};
@@ -119,8 +121,9 @@ bool ParseRawCsvLine(std::string_view line, RawSample* out, std::string* error) 
   double v[11];
   if (!csv::ParseNumbers(line, 11, v, error)) return false;
   RawSample s;
-  if (!std::isfinite(v[0])) {
-    *error = "t_us is not finite";
+  // A device time that fits an int64 (us; found by fuzz_marg_line: 1.2e20 was cast, undefined).
+  if (!(std::fabs(v[0]) <= 4e18)) {
+    *error = "t_us is not a finite time that fits 64 bits";
     return false;
   }
   s.device_time_us = static_cast<int64_t>(v[0]);
