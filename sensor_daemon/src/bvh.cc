@@ -1,5 +1,7 @@
 #include "mocap/sensor/bvh.h"
 
+#include <cmath>
+
 #include <charconv>
 #include <stdexcept>
 
@@ -31,8 +33,8 @@ class Tokens {
     const char* b = tok.data();
     if (!tok.empty() && tok[0] == '+') ++b;
     const auto r = std::from_chars(b, tok.data() + tok.size(), v);
-    if (r.ec != std::errc() || r.ptr != tok.data() + tok.size())
-      Fail("'" + std::string(tok) + "' is not a number");
+    if (r.ec != std::errc() || r.ptr != tok.data() + tok.size() || !std::isfinite(v))
+      Fail("'" + std::string(tok) + "' is not a finite number");
     return v;
   }
   [[noreturn]] void Fail(const std::string& msg) const {
@@ -74,8 +76,9 @@ void ParseJoint(Tokens& tk, BvhClip& clip, int parent, std::string name, bool en
       o.z = tk.Number();
       clip.joints[self].offset = o;
     } else if (tok == "CHANNELS") {
-      const int n = static_cast<int>(tk.Number());
-      if (n < 0 || n > 6) tk.Fail("bad channel count");
+      const double c = tk.Number();
+      if (!(c >= 0 && c <= 6) || c != std::floor(c)) tk.Fail("bad channel count");  // (2e127 was cast: fuzz_bvh)
+      const int n = static_cast<int>(c);
       clip.joints[self].first_channel = clip.num_channels;
       for (int i = 0; i < n; ++i) clip.joints[self].channels.push_back(ChannelCode(tk.Expect("channel"), tk));
       clip.num_channels += n;
@@ -107,14 +110,17 @@ BvhClip ParseBvh(std::string_view text) {
   if (tk.Expect("MOTION") != "MOTION") tk.Fail("expected MOTION");
   if (tk.Expect("Frames:") != "Frames:") tk.Fail("expected 'Frames:'");
   const double nf = tk.Number();
-  if (nf < 1 || nf > 1e7) tk.Fail("bad frame count");
+  if (nf < 1 || nf > 1e7 || nf != std::floor(nf)) tk.Fail("bad frame count");
   if (tk.Expect("Frame") != "Frame" || tk.Expect("Time:") != "Time:") tk.Fail("expected 'Frame Time:'");
   clip.frame_time = tk.Number();
   if (!(clip.frame_time > 0)) tk.Fail("bad frame time");
-  clip.frames.resize(static_cast<size_t>(nf));
-  for (auto& f : clip.frames) {
-    f.resize(clip.num_channels);
+  // Frame by frame as they come (a header that announces 10^7 frames costs nothing until they
+  // are there): a short file ends with an error naming the line.
+  const size_t frames = static_cast<size_t>(nf);
+  for (size_t k = 0; k < frames; ++k) {
+    std::vector<double> f(clip.num_channels);
     for (double& v : f) v = tk.Number();
+    clip.frames.push_back(std::move(f));
   }
   return clip;
 }
