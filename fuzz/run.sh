@@ -33,6 +33,7 @@ printf '%-18s %10s %10s %8s %8s %s\n' harness execs execs/s cov corpus findings
 for fz in "${HARNESSES[@]}"; do
   corpus="$WORK/$fz/corpus"
   findings="$WORK/$fz/findings"
+  rm -rf "$findings"
   mkdir -p "$corpus" "$findings"
   seeds=("fuzz/seeds/$fz")
   [ -d "fuzz/regressions/$fz" ] && seeds+=("fuzz/regressions/$fz")

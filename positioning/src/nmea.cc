@@ -39,7 +39,7 @@ bool Coordinate(std::string_view v, std::string_view hemi, int deg_digits, doubl
 }
 bool TimeOfDay(std::string_view v, double* s) {
   double t = 0;
-  if (v.size() < 6 || !Num(v, &t)) return false;
+  if (v.size() < 6 || !Num(v, &t) || !(t >= 0 && t < 240000)) return false;  // (9e120 was cast: fuzz_nmea)
   const int hh = static_cast<int>(t / 10000), mm = static_cast<int>(t / 100) % 100;
   const double ss = t - hh * 10000 - mm * 100;
   if (hh > 23 || mm > 59 || ss >= 61) return false;

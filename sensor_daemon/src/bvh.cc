@@ -78,6 +78,8 @@ void ParseJoint(Tokens& tk, BvhClip& clip, int parent, std::string name, bool en
     } else if (tok == "CHANNELS") {
       const double c = tk.Number();
       if (!(c >= 0 && c <= 6) || c != std::floor(c)) tk.Fail("bad channel count");  // (2e127 was cast: fuzz_bvh)
+      // Twice would index the frame past its end (fuzz_bvh: a heap overflow in ForwardKinematics).
+      if (!clip.joints[self].channels.empty()) tk.Fail("CHANNELS given twice for one joint");
       const int n = static_cast<int>(c);
       clip.joints[self].first_channel = clip.num_channels;
       for (int i = 0; i < n; ++i) clip.joints[self].channels.push_back(ChannelCode(tk.Expect("channel"), tk));
