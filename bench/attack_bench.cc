@@ -32,6 +32,7 @@
 
 #include <poll.h>
 
+#include "bench_support.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -45,45 +46,17 @@
 #include "mocap/root_fix_t.hpp"
 
 using namespace mocap;
+using bench::CpuSeconds;
+using bench::Percentile;
+using bench::RssMb;
+using bench::Spawn;
 
 namespace {
 
 const char* kGroup = "239.255.76.67";
 
-double CpuSeconds(pid_t pid) {
-  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (s.empty()) return NAN;
-  std::istringstream in(s.substr(s.rfind(')') + 2));
-  std::string tok;
-  long ut = 0, st = 0;
-  for (int i = 3; i <= 15 && in >> tok; ++i) {
-    if (i == 14) ut = std::stol(tok);
-    if (i == 15) st = std::stol(tok);
-  }
-  return static_cast<double>(ut + st) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
 
-double RssMb(pid_t pid) {
-  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
-  for (std::string line; std::getline(f, line);)
-    if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;
-  return NAN;
-}
 
-pid_t Spawn(const std::vector<std::string>& argv, const std::string& err_file) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    FILE* f = std::fopen(err_file.c_str(), "w");
-    if (f) dup2(fileno(f), 2);
-    std::vector<char*> a;
-    for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-    a.push_back(nullptr);
-    execv(a[0], a.data());
-    _exit(127);
-  }
-  return pid;
-}
 
 // Sends raw datagrams to the group (loopback only: we are in a private namespace), from one of
 // several source ports.
@@ -151,13 +124,12 @@ marg_sample_t Sample(const std::string& wearer, Segment s, int64_t seq, int64_t 
 
 // Runs the attack for `seconds`, bounded in datagrams; returns the datagrams sent.
 int64_t Attack(const std::string& name, Attacker& a, double seconds, const std::atomic<bool>& stop) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  const auto start = std::chrono::steady_clock::now();
+  const auto end = start + std::chrono::duration<double>(seconds);
   std::mt19937 rng(7);
   int64_t i = 0;
-  auto pace = [&](int per_second) {  // sleeps to hold a rate
-    const auto due = end - std::chrono::duration<double>(seconds) +
-                     std::chrono::duration<double>(static_cast<double>(i) / per_second);
-    std::this_thread::sleep_until(due);
+  auto pace = [&](int per_second) {  // sleeps until datagram i is due at that rate
+    std::this_thread::sleep_until(start + std::chrono::duration<double>(static_cast<double>(i) / per_second));
   };
   while (!stop && std::chrono::steady_clock::now() < end) {
     if (name == "frag") {
@@ -232,11 +204,6 @@ struct Row {
   bool root_forged = false;  // ann (no position source) was placed somewhere
 };
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
-}
 
 Row RunOne(const std::string& attack, const std::string& bin, double seconds, int port) {
   Row row;

@@ -28,6 +28,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_support.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/lcm_decode.h"
@@ -40,34 +41,17 @@
 #include "mocap/ops/supervisor.h"
 
 using namespace mocap;
+using bench::CpuSeconds;
+using bench::Machine;
+using bench::Median;
+using bench::Percentile;
+using bench::Spawn;
 
 namespace {
 
 const char* kUrl = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? NAN : v[v.size() / 2];
-}
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
-}
 
-double CpuSeconds(pid_t pid) {
-  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (s.empty()) return NAN;
-  std::istringstream in(s.substr(s.rfind(')') + 2));
-  std::string tok;
-  long ut = 0, st = 0;
-  for (int i = 3; i <= 15 && in >> tok; ++i) {
-    if (i == 14) ut = std::stol(tok);
-    if (i == 15) st = std::stol(tok);
-  }
-  return static_cast<double>(ut + st) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
 
 double SelfCpu() {
   rusage r{};
@@ -75,12 +59,6 @@ double SelfCpu() {
   return r.ru_utime.tv_sec + r.ru_stime.tv_sec + 1e-6 * (r.ru_utime.tv_usec + r.ru_stime.tv_usec);
 }
 
-std::string Machine() {
-  std::ifstream f("/proc/cpuinfo");
-  for (std::string line; std::getline(f, line);)
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2) + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
-  return "unknown CPU";
-}
 
 // ------------------------------------------------------------------------------------------------
 int Replay(double seconds, int repeat) {
@@ -163,19 +141,6 @@ FusionTotals ParseFusionStop(const std::string& text) {
   return t;
 }
 
-pid_t Spawn(const std::vector<std::string>& argv, const std::string& err_file) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    FILE* f = std::fopen(err_file.c_str(), "w");
-    if (f) dup2(fileno(f), 2);
-    std::vector<char*> a;
-    for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-    a.push_back(nullptr);
-    execv(a[0], a.data());
-    _exit(127);
-  }
-  return pid;
-}
 
 int Scale(double seconds, std::vector<int> ns, bool nice_generator, int shards) {
   if (ns.empty()) ns = {10, 50, 100, 200};

@@ -2,6 +2,7 @@
 // subscriber and CPU, at each rate. Runs itself inside a private network namespace (unshare -n with
 // a loopback multicast route; needs root) so that nothing leaves the machine.
 //   mocap-bench-sensord [--seconds S] [RATE...]      (default: 10 s at 100 and 1000 Hz)
+#include "bench_support.h"
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -23,21 +24,11 @@
 #include "mocap/io/netns.h"
 #include "mocap/marg_sample_t.hpp"
 
+using mocap::bench::CpuSeconds;
+
 namespace {
 
 
-double CpuSeconds(pid_t pid) {
-  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  std::istringstream in(s.substr(s.rfind(')') + 2));
-  std::string tok;
-  long utime = 0, stime = 0;
-  for (int i = 3; i <= 15 && in >> tok; ++i) {
-    if (i == 14) utime = std::stol(tok);
-    if (i == 15) stime = std::stol(tok);
-  }
-  return static_cast<double>(utime + stime) / sysconf(_SC_CLK_TCK);
-}
 
 struct Rx {
   std::vector<int64_t> acq, recv, seq;

@@ -2,7 +2,6 @@
 // picks the type, the rest is the encoded message. A message that decodes must encode back to
 // the same bytes (lcm-gen's encoding is canonical) and decode again.
 #include <algorithm>
-#include <cstring>
 #include <vector>
 
 #include "fuzz_support.h"

@@ -90,7 +90,6 @@ class Renderer {
     const size_t slash = rest.find('/');
     if (slash == std::string::npos) return;
     const std::string wearer = rest.substr(0, slash), kind = rest.substr(slash + 1);
-    if (wearer == "NODE" || kind == "CMD_ACK") return;
     if (!channels::IsValidWearerName(wearer)) {
       ++bad_messages;
       return;

@@ -306,7 +306,12 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   if (it != wearers_.end()) return &it->second;
   if (!create) return nullptr;
   if (static_cast<int>(wearers_.size()) >= cfg_.max_wearers) {
-    ExpireWearers();
+    // Full: forget idle wearers first (at most every 100 ms: a flood of new names must not scan
+    // the map per sample).
+    if (last_expire_mono_ < 0 || MonoUtime() - last_expire_mono_ >= 100000) {
+      last_expire_mono_ = MonoUtime();
+      ExpireWearers();
+    }
     if (static_cast<int>(wearers_.size()) >= cfg_.max_wearers) {
       ++wearers_refused_;
       return nullptr;
@@ -380,19 +385,13 @@ void FusionNode::ExpireWearers() {
   const int64_t now = MonoUtime(), timeout = static_cast<int64_t>(cfg_.wearer_timeout * 1e6);
   for (auto it = wearers_.begin(); it != wearers_.end();) {
     const Wearer& w = it->second;
-    const int64_t last = w.last_sample_mono >= 0 ? w.last_sample_mono : w.first_mono;
-    if (w.configured || (last >= 0 && now - last < timeout)) {
+    if (w.configured || (w.last_sample_mono >= 0 && now - w.last_sample_mono < timeout)) {
       ++it;
       continue;
     }
-    const TrackerCounters& c = w.tracker->counters();
-    retired_received_ += c.received;
-    retired_lost_ += c.lost;
-    retired_duplicate_ += c.duplicate;
-    retired_out_of_order_ += c.out_of_order;
-    retired_malformed_ += c.malformed;
-    retired_resyncs_ += c.resyncs;
-    retired_restarts_ += c.sensor_restarts;
+    retired_ += w.tracker->counters();
+    retired_fixes_ += w.fixes;
+    retired_fixes_rejected_ += w.fixes_rejected;
     ++wearers_expired_;
     it = wearers_.erase(it);
   }
@@ -674,25 +673,21 @@ int FusionNode::Run(const std::atomic<bool>& stop) {
 
 FusionNode::Totals FusionNode::totals() const {
   Totals t;
-  t.received = retired_received_;
-  t.lost = retired_lost_;
-  t.duplicate = retired_duplicate_;
-  t.out_of_order = retired_out_of_order_;
-  t.malformed = retired_malformed_;
-  t.seq_resyncs = retired_resyncs_;
-  t.sensor_restarts = retired_restarts_;
+  TrackerCounters c = retired_;
+  t.fixes = retired_fixes_;
+  t.fixes_rejected = retired_fixes_rejected_;
   for (const auto& [name, w] : wearers_) {
-    const auto& c = w.tracker->counters();
-    t.received += c.received;
-    t.lost += c.lost;
-    t.duplicate += c.duplicate;
-    t.out_of_order += c.out_of_order;
-    t.malformed += c.malformed;
-    t.seq_resyncs += c.resyncs;
-    t.sensor_restarts += c.sensor_restarts;
+    c += w.tracker->counters();
     t.fixes += w.fixes;
     t.fixes_rejected += w.fixes_rejected;
   }
+  t.received = c.received;
+  t.lost = c.lost;
+  t.duplicate = c.duplicate;
+  t.out_of_order = c.out_of_order;
+  t.malformed = c.malformed;
+  t.seq_resyncs = c.resyncs;
+  t.sensor_restarts = c.sensor_restarts;
   if (receiver_) t.receiver = receiver_->counters();
   t.malformed += malformed_unknown_ + t.receiver.malformed;
   t.wearers = static_cast<int64_t>(wearers_.size());

@@ -153,8 +153,9 @@ class FusionNode {
   int64_t malformed_unknown_ = 0;  // undecodable messages on channels of no known wearer
   int64_t wearers_refused_ = 0, wearers_expired_ = 0, fixes_mismatched_ = 0, commands_ = 0,
           commands_rate_limited_ = 0;
-  int64_t retired_received_ = 0, retired_lost_ = 0, retired_duplicate_ = 0, retired_out_of_order_ = 0,
-          retired_malformed_ = 0, retired_resyncs_ = 0, retired_restarts_ = 0;  // of expired wearers
+  TrackerCounters retired_;  // of expired wearers, kept in the totals
+  int64_t retired_fixes_ = 0, retired_fixes_rejected_ = 0;
+  int64_t last_expire_mono_ = -1;  // ExpireWearers from Find: at most every 100 ms
   double command_tokens_ = -1;     // token bucket (-1 = full at the first command)
   int64_t command_tokens_mono_ = 0;
   std::vector<int64_t> latency_hist_ = std::vector<int64_t>(5001, 0);  // 10 us bins to 50 ms, then overflow

@@ -22,12 +22,12 @@ WearerTracker::WearerTracker(const BodyDimensions& body, const TrackerParams& pa
 
 WearerTracker::Order WearerTracker::Classify(Seg& g, int64_t seq, int64_t utime) {
   if (g.last_seq < 0) return Order::kInWindow;
-  const int64_t last_seq = std::max(g.last_seq, g.seen_seq);
-  if (seq == last_seq || seq == g.last_seq) return Order::kDuplicate;
-  const int64_t dseq = seq - last_seq, dt = utime - g.last_utime;  // no overflow: both bounded
+  // seen_seq >= last_seq: the newest in-order seq that arrived, accepted or malformed.
+  if (seq == g.seen_seq || seq == g.last_seq) return Order::kDuplicate;
+  const int64_t dseq = seq - g.seen_seq, dt = utime - g.last_utime;  // no overflow: both bounded
   const int64_t window_us = static_cast<int64_t>(params_.time_window * 1e6);
   if (dseq > 0 && dseq <= params_.seq_window && dt > 0 && dt <= window_us) return Order::kInWindow;
-  if (seq < last_seq && seq < params_.restart_seq && dt > 0) return Order::kRestart;
+  if (seq < g.seen_seq && seq < params_.restart_seq && dt > 0) return Order::kRestart;
   // Out of the window: a candidate for a new base, taken when resync_after of them follow each
   // other.
   const bool follows = g.cand_count > 0 && seq > g.cand_seq && seq - g.cand_seq <= 16 && utime > g.cand_utime &&
@@ -59,7 +59,7 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
     // It arrived, in order: its seq is no loss; its values are never integrated.
     ++counters_.malformed;
     if (order == Order::kInWindow && x.seq > g.seen_seq) {
-      if (g.last_seq >= 0) counters_.lost += x.seq - std::max(g.last_seq, g.seen_seq) - 1;
+      if (g.last_seq >= 0) counters_.lost += x.seq - g.seen_seq - 1;
       g.seen_seq = x.seq;
     }
     return SampleResult::kMalformed;
@@ -68,7 +68,7 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
   switch (order) {
     case Order::kInWindow:
       if (g.last_seq >= 0) {
-        counters_.lost += x.seq - std::max(g.last_seq, g.seen_seq) - 1;
+        counters_.lost += x.seq - g.seen_seq - 1;
         dt = 1e-6 * static_cast<double>(x.utime - g.last_utime);
       }
       break;
@@ -145,6 +145,9 @@ void WearerTracker::ResetFilters() {
   for (auto& g : seg_) {
     g.filter.reset();
     g.last_utime = -1;
+    // The next sample starts the sequence again (else the window would reject it as a jump).
+    g.last_seq = g.seen_seq = -1;
+    g.cand_count = 0;
   }
 }
 

@@ -8,6 +8,7 @@
 #include <map>
 
 #include "fusion_node.h"
+#include "fusion/node_test_support.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_ack_t.hpp"
 #include "mocap/command_t.hpp"
@@ -20,11 +21,8 @@
 namespace mocap::fusion {
 namespace {
 
-struct TestClock : NodeClock {
-  int64_t t = 0;
-  int64_t Wall() const override { return 1700000000000000 + t; }
-  int64_t Mono() const override { return 1000000 + t; }
-};
+using test::Hand;
+using test::TestClock;
 
 // Collects the node's output through its sink (what it would publish).
 struct Out {
@@ -56,13 +54,6 @@ struct Out {
     }
   }
 };
-
-template <typename Msg>
-void Hand(FusionNode& node, const std::string& channel, const Msg& m) {
-  std::vector<uint8_t> buf(static_cast<size_t>(m.getEncodedSize()));
-  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
-  node.Deliver(channel, buf.data(), static_cast<int>(buf.size()));
-}
 
 marg_sample_t Sample(const std::string& wearer, Segment s, int64_t seq, int64_t utime) {
   marg_sample_t m;
@@ -167,6 +158,29 @@ TEST(FusionNodeHostile, AStepOfTheSensorsClockResyncsAfterThreeSamples) {
   EXPECT_NE(rig.out.last_posture["ann"].segment_state[static_cast<int>(Segment::kPelvis)],
             body_posture_t::SEGMENT_STALE);
   EXPECT_GE(rig.out.postures["ann"], 195);
+}
+
+TEST(FusionNodeHostile, AfterAResetCommandTheNextSamplesAreTakenAtOnce) {
+  Rig rig;
+  for (int k = 0; k < 50; ++k) {
+    rig.Tick("ann", k);
+    rig.Advance(10000);
+  }
+  command_t c;
+  c.utime = rig.clock.Wall();
+  c.command_id = 1;
+  c.wearer = "ann";
+  c.command = command_t::CMD_RESET_FILTERS;
+  c.argument = "";
+  Hand(*rig.node, channels::Command(), c);
+  for (int k = 50; k < 100; ++k) {
+    rig.Tick("ann", k);
+    rig.Advance(10000);
+  }
+  const FusionNode::Totals t = rig.node->totals();
+  EXPECT_EQ(t.received, 300);
+  EXPECT_EQ(t.out_of_order, 0);
+  EXPECT_EQ(t.seq_resyncs, 0);
 }
 
 TEST(FusionNodeHostile, NonFiniteSampleIsMalformedNotLost) {

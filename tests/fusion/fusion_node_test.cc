@@ -3,6 +3,7 @@
 // command. Driven by a virtual clock (NodeClock): messages are handed to the node with Deliver and
 // its output read from memq://, so the figures are exact whatever the machine's load.
 #include "fusion_node.h"
+#include "fusion/node_test_support.h"
 
 #include <gtest/gtest.h>
 
@@ -30,19 +31,8 @@ struct Sink {
   void Ack(const lcm::ReceiveBuffer*, const std::string&, const command_ack_t* a) { acks.push_back(*a); }
 };
 
-// The node's clock, advanced by the test.
-struct TestClock : NodeClock {
-  int64_t t = 0;
-  int64_t Wall() const override { return 1700000000000000 + t; }
-  int64_t Mono() const override { return 1000000 + t; }
-};
-
-template <typename Msg>
-void Hand(FusionNode& node, const std::string& channel, const Msg& m) {
-  std::vector<uint8_t> buf(static_cast<size_t>(m.getEncodedSize()));
-  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
-  node.Deliver(channel, buf.data(), static_cast<int>(buf.size()));
-}
+using test::Hand;
+using test::TestClock;
 
 // Advances the clock by dt_us in 1 ms steps, running the node's timers and reading its output.
 void RunFor(FusionNode& node, TestClock& clock, lcm::LCM& lcm, int64_t dt_us) {

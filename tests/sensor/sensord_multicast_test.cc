@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "mocap/io/clock.h"
 #include "mocap/io/netns.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_ack_t.hpp"
@@ -52,12 +53,15 @@ void RunAt(double rate, double seconds, int port) {
   // A deep queue: a loaded CI machine may stall this process for more than LCM's default 30 messages.
   lcm.subscribe("MCAST/MOCAP/mc/l_shank/MARG", &Rx::Marg, &rx)->setQueueCapacity(20000);
   lcm.subscribe("MCAST/MOCAP/mc/l_shank/HEALTH", &Rx::Health, &rx);
+  // On a shared epoch the simulated board stamps each sample with its scheduled instant
+  // (epoch + n / rate): the rate is then a property of the stamps, not of the machine's load.
+  const std::string epoch = "sim.epoch=" + std::to_string(mocap::io::NowUtime());
   const pid_t pid = fork();
   if (pid == 0) {
     for (int f = 3; f < 1024; ++f) close(f);
     const std::string r = std::to_string(rate);
     execl(MOCAP_SENSORD_BIN, MOCAP_SENSORD_BIN, "--lcm-url", url.c_str(), "--wearer", "mc", "--segment", "l_shank",
-          "--rate", r.c_str(), "--prefix", "MCAST/", "--log-level", "warn", nullptr);
+          "--rate", r.c_str(), "--prefix", "MCAST/", "--log-level", "warn", "--set", epoch.c_str(), nullptr);
     _exit(127);
   }
   // Receive for `seconds`, then SIGTERM: the daemon must exit 0 and its final health report arrive.
@@ -85,14 +89,13 @@ void RunAt(double rate, double seconds, int port) {
   ASSERT_FALSE(rx.health.empty());
   EXPECT_EQ(rx.health.back().samples_published, static_cast<int64_t>(rx.samples.size()));
   EXPECT_EQ(rx.health.back().samples_dropped, 0);
-  // The configured rate, from the acquisition timestamps (the first and last sample). The daemon
-  // paces on the wall clock, so on a loaded machine (CI, the sanitizer build) a late start and the
-  // catch-up after it move this by several percent (1.138 was seen): only a sanity bound here; the
-  // rate and jitter are measured by mocap-bench-sensord. What is exact is above.
+  // The configured rate, from the acquisition stamps (the first and last sample): exact on the
+  // shared epoch whatever the load (host-clock stamps moved by a late start and its catch-up:
+  // 1.138 was seen). How steady the daemon keeps the wall-clock schedule is mocap-bench-sensord's.
   const double span = 1e-6 * static_cast<double>(rx.samples.back().utime - rx.samples.front().utime);
   const double achieved = (rx.samples.size() - 1) / span;
-  EXPECT_NEAR(achieved / rate, 1.0, 0.3) << achieved << " Hz";
-  // Health at 1 Hz during the run reports the achieved rate.
+  EXPECT_NEAR(achieved / rate, 1.0, 0.001) << achieved << " Hz";
+  // Health during the run reports the samples published per wall-clock period: a sanity bound.
   int reports = 0;
   for (size_t i = 1; i + 1 < rx.health.size(); ++i) {
     EXPECT_NEAR(rx.health[i].rate_achieved_hz / rate, 1.0, 0.3);

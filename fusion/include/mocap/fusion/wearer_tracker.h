@@ -64,6 +64,11 @@ struct TrackerCounters {
   int64_t restarts = 0;         // filter restarts after a gap longer than max_dt
   int64_t resyncs = 0;          // segments resynced to a new sequence/time base
   int64_t sensor_restarts = 0;  // restarted sensors recognised (seq started again)
+  TrackerCounters& operator+=(const TrackerCounters& o) {
+    received += o.received, lost += o.lost, duplicate += o.duplicate, out_of_order += o.out_of_order;
+    malformed += o.malformed, restarts += o.restarts, resyncs += o.resyncs, sensor_restarts += o.sensor_restarts;
+    return *this;
+  }
 };
 
 class WearerTracker {
