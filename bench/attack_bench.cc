@@ -32,6 +32,7 @@
 
 #include <poll.h>
 
+#include "mocap/common/flags.h"
 #include "bench_support.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
@@ -312,32 +313,28 @@ int main(int argc, char** argv) {
       "  commands      5000 commands/s for every wearer\n"
       "  garbage       20000 random datagrams/s (half with LCM's magic)\n"
       "  channels      1000 messages/s on channel names LCM never sends (unprintable, too long)\n"
-      "--bin DIR: the executables to attack (default: beside this one). Exit: 0 done, 1 no namespace.\n";
+      "";
   double seconds = 5;
   std::string bin = ops::SelfDir();
   std::vector<std::string> attacks;
   const std::vector<std::string> all = {"none", "frag", "phantoms", "wild-seq", "fix-mismatch", "commands", "garbage", "channels"};
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << usage;
-      return 0;
+  FlagParser flags("mocap-bench-attack", usage);
+  flags.SetUsage("mocap-bench-attack [--seconds S] [--bin DIR] [ATTACK ...]");
+  flags.AddDouble("seconds", 0, &seconds, "length of each attack, 1..60 s");
+  flags.AddString("bin", 0, &bin, "DIR", "the executables to attack (default: beside this one)");
+  flags.AddExit(exit_code::kOk, "done");
+  flags.AddExit(exit_code::kFailure, "no private network namespace (run as root)");
+  flags.AddExit(exit_code::kUsage, "bad flags");
+  for (const auto& a : flags.ParseOrExit(argc, argv)) {
+    if (std::find(all.begin(), all.end(), a) == all.end()) {
+      std::cerr << "mocap-bench-attack: unknown attack '" << a << "' (see --help)\n";
+      return exit_code::kUsage;
     }
-    if (a == "--seconds" && i + 1 < argc) {
-      char* end = nullptr;
-      seconds = std::strtod(argv[++i], &end);
-      if (*end || !(seconds >= 1 && seconds <= 60)) {
-        std::cerr << "mocap-bench-attack: --seconds: a number in 1..60\n";
-        return 2;
-      }
-    } else if (a == "--bin" && i + 1 < argc) {
-      bin = argv[++i];
-    } else if (std::find(all.begin(), all.end(), a) != all.end()) {
-      attacks.push_back(a);
-    } else {
-      std::cerr << "mocap-bench-attack: unexpected '" << a << "'\n" << usage;
-      return 2;
-    }
+    attacks.push_back(a);
+  }
+  if (!(seconds >= 1 && seconds <= 60)) {
+    std::cerr << "mocap-bench-attack: --seconds: a number in 1..60\n";
+    return exit_code::kUsage;
   }
   if (attacks.empty()) attacks = all;
   std::string why;

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <string>
 
+#include "mocap/common/flags.h"
 #include "mocap/sensor/calibration_procedure.h"
 #include "mocap/sensor/motion.h"
 #include "mocap/sensor/simulator.h"
@@ -29,15 +30,21 @@ double ResidualScale(const TriadCalibration& cal, const Mat3& C) {
 int main(int argc, char** argv) {
   int boards = 10;
   bool paper = false;
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--paper") == 0) paper = true;
-    else if (std::strcmp(argv[i], "-h") == 0 || std::strcmp(argv[i], "--help") == 0) {
-      std::printf("usage: mocap-bench-calibration [BOARDS=10] [--paper]\n"
-                  "Runs the guided calibration over a simulated session for BOARDS low-cost MEMS boards\n"
-                  "(errors drawn per board) and prints the residual errors; --paper uses the paper's\n"
-                  "per-axis fits.\n");
-      return 0;
-    } else boards = std::atoi(argv[i]);
+  mocap::FlagParser flags("mocap-bench-calibration",
+                          "Runs the guided calibration over a simulated session for BOARDS (default 10, at most\n"
+                          "1000) low-cost MEMS boards (errors drawn per board) and prints the residual errors.");
+  flags.SetUsage("mocap-bench-calibration [--paper] [BOARDS]");
+  flags.AddBool("paper", 0, &paper, "use the paper's per-axis fits");
+  flags.AddExit(mocap::exit_code::kOk, "done");
+  flags.AddExit(mocap::exit_code::kUsage, "bad flags");
+  const auto pos = flags.ParseOrExit(argc, argv);
+  try {
+    if (pos.size() > 1) throw mocap::FlagError("at most one BOARDS");
+    if (!pos.empty()) boards = mocap::IntegerOrThrow<int, mocap::FlagError>(pos[0], "BOARDS");
+    if (boards < 1 || boards > 1000) throw mocap::FlagError("BOARDS: 1..1000");
+  } catch (const mocap::FlagError& e) {
+    std::fprintf(stderr, "mocap-bench-calibration: %s\n", e.what());
+    return mocap::exit_code::kUsage;
   }
   const auto session = SegmentedMotion::CalibrationSession();
   std::printf("calibration against the simulator (%s fits), %d boards, %.0f s session at 100 Hz\n",

@@ -10,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "gbench_main.h"
 #include "mocap/fusion/attitude_estimator.h"
 #include "mocap/fusion/gauss_newton_filter.h"
 #include "mocap/io/line_reader.h"
@@ -143,4 +144,9 @@ BENCHMARK(BM_Estimator9D);
 BENCHMARK(BM_Estimator6D);
 BENCHMARK(BM_PaperReduced9D);
 BENCHMARK(BM_PaperFull9D);
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  return mocap::bench::GoogleBenchmarkMain(argc, argv, "mocap-bench-filter",
+                                           "The cost of one update of each attitude filter (Google Benchmark), on a\n"
+                                           "real BROAD trial when ../shared/data/broad (or $MOCAP_BROAD_DIR) is there.",
+                                           [](mocap::FlagParser&) {});
+}

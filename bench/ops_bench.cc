@@ -28,6 +28,7 @@
 #include <thread>
 #include <vector>
 
+#include "mocap/common/flags.h"
 #include "bench_support.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/channels.h"
@@ -335,28 +336,38 @@ int main(int argc, char** argv) {
       "                               the generator runs at nice 10 unless --no-nice)\n"
       "       mocap-bench-ops latency [--seconds S (20)]\n"
       "scale and latency run in a private network namespace (root).\n";
-  if (argc < 2 || std::string(argv[1]) == "-h" || std::string(argv[1]) == "--help") {
-    std::cout << usage;
-    return argc < 2 ? 2 : 0;
-  }
-  const std::string mode = argv[1];
-  double seconds = mode == "replay" ? 60 : mode == "scale" ? 10 : 20;
+  double seconds = -1;
   int repeat = 5;
-  bool nice_generator = true;
+  bool no_nice = false;
   int shards = 1;
+  FlagParser flags("mocap-bench-ops", usage);
+  flags.SetUsage("mocap-bench-ops replay|scale|latency [options] [N ...]");
+  flags.AddDouble("seconds", 0, &seconds, "length of each run, 1..600 s (default: replay 60, scale 10, latency 20)");
+  flags.AddInt("repeat", 0, &repeat, "replay: runs, 1..50");
+  flags.AddBool("no-nice", 0, &no_nice, "scale: run the generator at normal priority");
+  flags.AddInt("shards", 0, &shards, "scale: fusiond processes sharing the wearers, 1..16");
+  flags.AddExit(exit_code::kOk, "done");
+  flags.AddExit(exit_code::kFailure, "a run failed (no namespace, a daemon did not start)");
+  flags.AddExit(exit_code::kUsage, "bad flags");
+  auto pos = flags.ParseOrExit(argc, argv);
   std::vector<int> ns;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--seconds" && i + 1 < argc) seconds = std::atof(argv[++i]);
-    else if (a == "--repeat" && i + 1 < argc) repeat = std::atoi(argv[++i]);
-    else if (a == "--no-nice") nice_generator = false;
-    else if (a == "--shards" && i + 1 < argc) shards = std::atoi(argv[++i]);
-    else if (mode == "scale" && std::atoi(a.c_str()) > 0) ns.push_back(std::atoi(a.c_str()));
-    else {
-      std::cerr << "mocap-bench-ops: unexpected '" << a << "'\n" << usage;
-      return 2;
+  std::string mode;
+  try {
+    if (pos.empty()) throw FlagError("give the mode: replay, scale or latency");
+    mode = pos[0];
+    if (mode != "replay" && mode != "scale" && mode != "latency") throw FlagError("unknown mode '" + mode + "'");
+    for (size_t i = 1; i < pos.size(); ++i) {
+      if (mode != "scale") throw FlagError("unexpected '" + pos[i] + "'");
+      const int n = IntegerOrThrow<int, FlagError>(pos[i], "N");
+      if (n < 1 || n > 1000) throw FlagError("N: 1..1000 wearers");
+      ns.push_back(n);
     }
+  } catch (const FlagError& e) {
+    std::cerr << "mocap-bench-ops: " << e.what() << " (see --help)\n";
+    return exit_code::kUsage;
   }
+  if (seconds < 0) seconds = mode == "replay" ? 60 : mode == "scale" ? 10 : 20;
+  const bool nice_generator = !no_nice;
   if (!(seconds >= 1 && seconds <= 600) || repeat < 1 || repeat > 50 || shards < 1 || shards > 16) {
     std::cerr << "mocap-bench-ops: --seconds 1..600, --repeat 1..50, --shards 1..16\n";
     return 2;

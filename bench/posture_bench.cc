@@ -24,6 +24,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "fusion_node.h"
+#include "mocap/common/flags.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -284,49 +285,51 @@ int main(int argc, char** argv) {
   bool arm = false, verbose = false;
   uint64_t seed = 1;
   std::vector<std::string> clips;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--json" && i + 1 < argc) json = argv[++i];
-    else if (a == "--arm") arm = true;
-    else if (a == "-v" || a == "--verbose") verbose = true;
-    else if (a == "--transition" && i + 1 < argc) kTransition = std::atof(argv[++i]);
-    else if (a == "--no-velocity-aiding") g_velocity_aiding = false;
-    else if ((a == "-p" || a == "--param") && i + 1 < argc) {
-      const std::string kv = argv[++i];
-      try {
-        SetAttitudeParam(&g_attitude, kv.substr(0, kv.find('=')), kv.substr(kv.find('=') + 1));
-        g_attitude.Validate();
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "mocap-posture-bench: %s\n", e.what());
-        return 2;
-      }
-    }
-    else if (a == "--trace" && i + 1 < argc) {
-      const auto seg = SegmentFromName(argv[++i]);
-      if (!seg) {
-        std::fprintf(stderr, "mocap-posture-bench: --trace: unknown segment %s\n", argv[i]);
-        return 2;
-      }
-      g_trace = static_cast<int>(*seg);
-    }
-    else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
-    else if (a == "-h" || a == "--help") {
-      std::printf(
-          "usage: mocap-posture-bench [--json FILE] [--arm] [--seed N] [-v] [--trace SEGMENT] [-p NAME=VALUE] [--transition S] [--no-velocity-aiding] CLIP.bvh...\n"
-          "Simulated wearer per CMU-skeleton clip: 15 sensors with drawn low-cost MEMS errors and random\n"
-          "mountings, each calibrated by the guided procedure, 20 s in the reference pose (captured),\n"
-          "a magnetic disturbance on the legs; fused as mocap-fusiond does. Prints per clip the mean and\n"
-          "worst segment orientation RMSE (deg) and the joint position error (cm); --json writes per clip\n"
-          "segment_rmse_deg and joint_error_cm. --arm: the paper's experiment, three sensors on the\n"
-          "right arm. -v: per-segment RMSE. --trace: one segment's error over time (stderr).\n"
-          "--transition: the move (and speed-up) from the reference pose into the clip, s (default 3).\n"
-          "A simulated DGPS receiver (5 Hz, Doppler velocity 0.05 m/s) on the wearer feeds the velocity aiding\n"
-          "as in mocap-fusiond; --no-velocity-aiding leaves it out.\n");
-      return 0;
-    } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "mocap-posture-bench: unknown flag %s\n", a.c_str());
+  std::string trace;
+  uint64_t seed_flag = 1;
+  FlagParser flags("mocap-posture-bench",
+                   "Simulated wearer per CMU-skeleton clip: 15 sensors with drawn low-cost MEMS errors and random\n"
+                   "mountings, each calibrated by the guided procedure, 20 s in the reference pose (captured),\n"
+                   "a magnetic disturbance on the legs; fused as mocap-fusiond does. Prints per clip the mean and\n"
+                   "worst segment orientation RMSE (deg) and the joint position error (cm). A simulated DGPS\n"
+                   "receiver (5 Hz, Doppler velocity 0.05 m/s) on the wearer feeds the velocity aiding as in\n"
+                   "mocap-fusiond.");
+  flags.SetUsage("mocap-posture-bench [options] CLIP.bvh...");
+  flags.AddString("json", 0, &json, "FILE", "write per clip segment_rmse_deg and joint_error_cm");
+  flags.AddBool("arm", 0, &arm, "the paper's experiment: three sensors on the right arm");
+  flags.AddCustom("seed", 0, "N", "the simulator's seed (default 1)",
+                  [&](const std::string& v) { seed_flag = IntegerOrThrow<uint64_t, FlagError>(v, "--seed"); });
+  flags.AddBool("verbose", 'v', &verbose, "per-segment RMSE");
+  flags.AddString("trace", 0, &trace, "SEGMENT", "one segment's error over time (stderr)");
+  flags.AddKeyValue("param", 'p', "NAME=VALUE", "an attitude filter parameter (repeatable)",
+                    [](const std::string& k, const std::string& v) {
+                      try {
+                        SetAttitudeParam(&g_attitude, k, v);
+                        g_attitude.Validate();
+                      } catch (const std::exception& e) {
+                        throw FlagError(std::string("--param: ") + e.what());
+                      }
+                    });
+  flags.AddDouble("transition", 0, &kTransition, "the move (and speed-up) from the reference pose into the clip, s");
+  bool no_aiding = false;
+  flags.AddBool("no-velocity-aiding", 0, &no_aiding, "leave the velocity aiding out");
+  flags.AddExit(exit_code::kOk, "every clip ran");
+  flags.AddExit(exit_code::kFailure, "a clip failed");
+  flags.AddExit(exit_code::kUsage, "bad flags");
+  clips = flags.ParseOrExit(argc, argv);
+  seed = seed_flag;
+  if (no_aiding) g_velocity_aiding = false;
+  if (!trace.empty()) {
+    const auto seg = SegmentFromName(trace);
+    if (!seg) {
+      std::fprintf(stderr, "mocap-posture-bench: --trace: unknown segment %s\n", trace.c_str());
       return 2;
-    } else clips.push_back(a);
+    }
+    g_trace = static_cast<int>(*seg);
+  }
+  if (!(kTransition >= 0 && kTransition <= 60)) {
+    std::fprintf(stderr, "mocap-posture-bench: --transition: 0..60 s\n");
+    return 2;
   }
   if (clips.empty()) {
     std::fprintf(stderr, "mocap-posture-bench: give at least one BVH clip (see --help)\n");

@@ -11,6 +11,7 @@
 #include <random>
 #include <string>
 
+#include "gbench_main.h"
 #include "mocap/fusion/body_model.h"
 #include "mocap/render/camera.h"
 #include "mocap/render/scene.h"
@@ -89,18 +90,7 @@ void Map(benchmark::State& st) {
 BENCHMARK(Perspective)->Arg(1)->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond);
 BENCHMARK(Map)->Arg(1)->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
-  std::vector<char*> args;
-  for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--png-dir") == 0 && i + 1 < argc) {
-      g_png_dir = argv[++i];
-      continue;
-    }
-    args.push_back(argv[i]);
-  }
-  int n = static_cast<int>(args.size());
-  benchmark::Initialize(&n, args.data());
-  if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 2;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return mocap::bench::GoogleBenchmarkMain(
+      argc, argv, "mocap-bench-render", "The cost of drawing a frame of 1, 10 and 100 wearers (Google Benchmark).",
+      [](mocap::FlagParser& flags) { flags.AddString("png-dir", 0, &g_png_dir, "DIR", "also write each scene drawn as a PNG"); });
 }

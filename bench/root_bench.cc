@@ -12,6 +12,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "mocap/common/flags.h"
 #include "mocap/positioning/fix_simulator.h"
 #include "mocap/positioning/root_filter.h"
 #include "mocap/render/plot.h"
@@ -93,15 +94,18 @@ Result Run(FixSimulatorConfig c) {
 int main(int argc, char** argv) {
   uint64_t seed = 1;
   std::string plot;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
-    else if (!std::strcmp(argv[i], "--plot") && i + 1 < argc) plot = argv[++i];
-    else {
-      std::printf("usage: mocap-bench-root [--seed N] [--plot FILE.png]\n"
-                  "Root position error on the FixSimulator's 300 s walk (1.4 m/s, 30 m circle, stop-and-go),\n"
-                  "horizontal RMS of the newest fix held vs the smoothed root, and a 10 s outage at 150 s.\n");
-      return std::strcmp(argv[i], "-h") && std::strcmp(argv[i], "--help") ? 2 : 0;
-    }
+  mocap::FlagParser flags("mocap-bench-root",
+                          "Root position error on the FixSimulator's 300 s walk (1.4 m/s, 30 m circle, stop-and-go),\n"
+                          "horizontal RMS of the newest fix held vs the smoothed root, and a 10 s outage at 150 s.");
+  flags.AddCustom("seed", 0, "N", "the simulator's seed (default 1)",
+                  [&](const std::string& v) { seed = mocap::IntegerOrThrow<uint64_t, mocap::FlagError>(v, "--seed"); });
+  flags.AddString("plot", 0, &plot, "FILE.png", "draw the error over time");
+  flags.AddExit(mocap::exit_code::kOk, "done");
+  flags.AddExit(mocap::exit_code::kFailure, "the plot could not be written");
+  flags.AddExit(mocap::exit_code::kUsage, "bad flags");
+  if (!flags.ParseOrExit(argc, argv).empty()) {
+    std::fprintf(stderr, "mocap-bench-root: takes no arguments (see --help)\n");
+    return mocap::exit_code::kUsage;
   }
   struct Case {
     std::string name;

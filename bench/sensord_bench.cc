@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "mocap/common/flags.h"
 #include "mocap/io/netns.h"
 #include "mocap/marg_sample_t.hpp"
 
@@ -50,12 +51,24 @@ double Pct(std::vector<double> v, double p) {
 int main(int argc, char** argv) {
   double seconds = 10;
   std::vector<double> rates;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = std::atof(argv[++i]);
-    else if (!std::strcmp(argv[i], "-h") || !std::strcmp(argv[i], "--help")) {
-      std::printf("usage: mocap-bench-sensord [--seconds S] [RATE...]\n");
-      return 0;
-    } else rates.push_back(std::atof(argv[i]));
+  mocap::FlagParser flags("mocap-bench-sensord",
+                          "Runs mocap-sensord (simulated source) at each RATE (Hz, default 100 1000) for --seconds in a\n"
+                          "private network namespace and prints the achieved rate, the jitter and the CPU it took.");
+  flags.SetUsage("mocap-bench-sensord [--seconds S] [RATE ...]");
+  flags.AddDouble("seconds", 0, &seconds, "length of each run, 1..600 s");
+  flags.AddExit(mocap::exit_code::kOk, "done");
+  flags.AddExit(mocap::exit_code::kFailure, "no private network namespace, or the daemon failed");
+  flags.AddExit(mocap::exit_code::kUsage, "bad flags");
+  try {
+    for (const auto& r : flags.ParseOrExit(argc, argv)) {
+      const double hz = mocap::NumberOrThrow<mocap::FlagError>(r, "RATE");
+      if (!(hz >= 1 && hz <= 10000)) throw mocap::FlagError("RATE: 1..10000 Hz");
+      rates.push_back(hz);
+    }
+    if (!(seconds >= 1 && seconds <= 600)) throw mocap::FlagError("--seconds: 1..600");
+  } catch (const mocap::FlagError& e) {
+    std::fprintf(stderr, "mocap-bench-sensord: %s\n", e.what());
+    return mocap::exit_code::kUsage;
   }
   if (rates.empty()) rates = {100, 1000};
   if (!mocap::io::OnlyLoopbackInterfaces()) {

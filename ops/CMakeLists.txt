@@ -7,7 +7,7 @@ target_link_libraries(mocap_supervisor PUBLIC mocap::ops PRIVATE mocap::io)
 mocap_warnings(mocap_supervisor)
 
 mocap_executable(mocap-launch SOURCES app/mocap_launch.cc DEPS mocap_supervisor mocap::io)
-mocap_executable(mocap-record SOURCES app/mocap_record.cc DEPS mocap::io mocap::common)
+mocap_executable(mocap-record SOURCES app/mocap_record.cc DEPS mocap::io mocap::common mocap::lcmtypes)
 mocap_executable(mocap-demo SOURCES app/mocap_demo.cc
   DEPS mocap_supervisor mocap::wearer_sim mocap::fusion mocap::lcmtypes mocap::io)
 

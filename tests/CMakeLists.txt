@@ -119,7 +119,7 @@ add_test(NAME FusionMulticast.PlaybackAndReceiverInPrivateNamespace
   COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_playback_multicast_tests>")
 set_tests_properties(FusionMulticast.PlaybackAndReceiverInPrivateNamespace PROPERTIES TIMEOUT 120)
 
-mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc DEPS mocap::io)
+mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc io/lcm_log_writer_test.cc DEPS mocap::io)
 
 # The fuzz harnesses as ordinary code: each entry point renamed so that one test runs them all.
 set(_fuzz_libs mocap::lcmtypes mocap::io mocap::positioning mocap::sensor mocap::ops mocap::common)
@@ -134,3 +134,19 @@ foreach(_h fuzz_lcm_decode fuzz_udpm fuzz_lcm_log fuzz_nmea fuzz_uwb fuzz_marg_l
 endforeach()
 mocap_test(mocap_fuzz_regression_tests SOURCES fuzz/fuzz_regressions_test.cc DEPS ${_fuzz_objs} ${_fuzz_libs})
 target_compile_definitions(mocap_fuzz_regression_tests PRIVATE MOCAP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
+
+# Every executable's command line (help, version, exit codes, one number parser).
+set(_cli_bins)
+foreach(_b mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter-eval mocap-cmd mocap-export
+           mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
+           mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root
+           mocap-bench-render mocap-bench-ops mocap-bench-attack)
+  list(APPEND _cli_bins "$<TARGET_FILE:${_b}>")
+endforeach()
+string(JOIN "\;" _cli_joined ${_cli_bins})
+mocap_test(mocap_cli_tests SOURCES tools/cli_test.cc)
+target_compile_definitions(mocap_cli_tests PRIVATE "MOCAP_CLI_BINS=\"${_cli_joined}\"" MOCAP_VERSION="${PROJECT_VERSION}")
+add_dependencies(mocap_cli_tests mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter-eval mocap-cmd
+  mocap-export mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
+  mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root
+  mocap-bench-render mocap-bench-ops mocap-bench-attack)

@@ -32,6 +32,8 @@
 #include "mocap/common/channels.h"
 #include "mocap/common/clock_offset.h"
 #include "mocap/common/flags.h"
+#include "mocap/io/progress.h"
+#include "mocap/io/line_reader.h"
 #include "mocap/io/clock.h"
 #include "mocap/io/lcm_log.h"
 #include "mocap/io/udpm_receiver.h"
@@ -308,11 +310,6 @@ bool WindowWorks() {
 }
 #endif
 
-void Progress(double frac, long frames) {
-  const int w = 40, n = static_cast<int>(frac * w);
-  std::fprintf(stderr, "\r[%s%s] %3.0f%%  %ld frames", std::string(static_cast<size_t>(n), '#').c_str(),
-               std::string(static_cast<size_t>(w - n), ' ').c_str(), 100 * frac, frames);
-}
 
 }  // namespace
 
@@ -322,11 +319,14 @@ int main(int argc, char** argv) {
                    "into PNG snapshots, an MP4 at 25 fps and/or a live window (--window: where a display exists and\n"
                    "OpenCV highgui was found at build time; q or Esc closes it). A damaged log is rendered up to\n"
                    "the damage; an event more than 60 s after the one before (a corrupt time) is drawn without\n"
-                   "the frames of the jump. Exit: 0 done, 1 I/O error, no display or nothing to draw, 2 bad\n"
-                   "flags, 3 damaged log (rendered up to the damage, named on stderr with its byte offset).");
+                   "the frames of the jump.");
+  flags.AddExit(exit_code::kOk, "done");
+  flags.AddExit(exit_code::kFailure, "an I/O error, no display, or nothing to draw");
+  flags.AddExit(exit_code::kUsage, "bad flags");
+  flags.AddExit(exit_code::kDamagedInput, "a damaged log (rendered up to the damage, named on stderr with its byte offset)");
   std::string input, url, png, png_dir, mp4, view = "perspective", follow, prefix, size = "1280x720";
   double duration = 10, png_at = -1, fps = 25, speed = 1;
-  bool help = false, window = false;
+  bool window = false;
   flags.AddString("input-file", 'i', &input, "LOG", "LCM log to render (as fast as possible); default: live");
   flags.AddString("lcm-url", 'l', &url, "URL", "live: LCM URL (default $LCM_DEFAULT_URL)");
   flags.AddDouble("duration", 0, &duration, "live: seconds to render (default 10)");
@@ -341,14 +341,9 @@ int main(int argc, char** argv) {
   flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix before MOCAP/");
   flags.AddBool("window", 0, &window, "show the frames in a window (q or Esc closes it)");
   flags.AddDouble("speed", 0, &speed, "with --window, from a log: playback speed, x real time (0 = as fast as possible)");
-  flags.AddBool("help", 'h', &help, "this help");
   Renderer::Options ro;
   try {
-    flags.Parse(argc, argv);
-    if (help) {
-      std::printf("%s", flags.Help().c_str());
-      return 0;
-    }
+    flags.ParseOrExit(argc, argv);
     if (std::sscanf(size.c_str(), "%dx%d", &ro.width, &ro.height) != 2 || ro.width < 64 || ro.height < 64 || ro.width > 7680 || ro.height > 4320)
       throw FlagError("--size: want WxH between 64x64 and 7680x4320, got '" + size + "'");
     if (view != "perspective" && view != "follow" && view != "map") throw FlagError("--view: '" + view + "' is not perspective, follow or map");
@@ -385,7 +380,8 @@ int main(int argc, char** argv) {
   Renderer r(ro);
   cv::VideoWriter video;
   if (!mp4.empty() && !video.open(mp4, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps, cv::Size(ro.width, ro.height))) {
-    std::fprintf(stderr, "mocap-render: cannot open %s for writing\n", mp4.c_str());
+    std::fprintf(stderr, "mocap-render: %s\n",
+                 io::CannotWrite(mp4, "OpenCV's video writer refused it (the extension must be .mp4 or .avi)").c_str());
     return 1;
   }
   if (!png_dir.empty()) mkdir(png_dir.c_str(), 0755);
@@ -430,7 +426,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     const double total = log->size() > 0 ? static_cast<double>(log->size()) : 1;
-    auto last_progress = std::chrono::steady_clock::now();
+    io::Progress bar("mocap-render");
     io::LogEvent ev;
     long time_jumps = 0;
     while (!g_stop && log->Next(&ev)) {
@@ -441,8 +437,8 @@ int main(int argc, char** argv) {
       // A time far ahead (or behind) of the frames is a discontinuity, not hours of frames to draw.
       if (first != 0 && (ev.timestamp - next_frame > 60000000 || ev.timestamp < next_frame - 60000000)) {
         if (++time_jumps <= 3)
-          std::fprintf(stderr, "\nmocap-render: event at byte %lld jumps %.1f s in time: not drawn as frames\n",
-                       static_cast<long long>(ev.offset), 1e-6 * static_cast<double>(ev.timestamp - next_frame));
+          bar.Message("mocap-render: event at byte " + std::to_string(ev.offset) + " jumps " +
+                      std::to_string(1e-6 * static_cast<double>(ev.timestamp - next_frame)) + " s in time: not drawn as frames");
         continue;
       }
       while (first != 0 && ev.timestamp >= next_frame + frame_us) {
@@ -450,18 +446,15 @@ int main(int argc, char** argv) {
         emit(next_frame);
       }
       r.OnEvent(ev.channel, ev.data.data(), static_cast<int>(ev.data.size()), ev.timestamp);
-      if (std::chrono::steady_clock::now() - last_progress > std::chrono::milliseconds(200)) {
-        Progress(static_cast<double>(log->offset()) / total, frames);
-        last_progress = std::chrono::steady_clock::now();
-      }
+      bar.Update(static_cast<double>(log->offset()) / total, std::to_string(frames) + " frames");
     }
     if (log->damaged()) {
-      std::fprintf(stderr, "\nmocap-render: %s; rendered up to it\n", log->damage().c_str());
+      bar.Message("mocap-render: " + log->damage() + "; rendered up to it");
       damaged = true;
     }
     if (first != 0) emit(next_frame + frame_us);
-    Progress(1, frames);
-    std::fprintf(stderr, "\n");
+    bar.Update(static_cast<double>(log->offset()) / total, std::to_string(frames) + " frames");
+    bar.Finish(std::to_string(frames) + " frames");
   } else {
     // udpm://: read the group with recvmmsg (at 100 wearers LCM's receive path would fill a core
     // with samples this process does not draw); other providers through LCM.
@@ -495,6 +488,8 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto end = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(duration));
     auto next = t0;
+    std::fprintf(stderr, "mocap-render: listening on %s for %g s\n", url.c_str(), duration);
+    io::Progress bar("mocap-render live");
     while (!g_stop && std::chrono::steady_clock::now() < end) {
       if (rx) {
         pollfd p{rx->fd(), POLLIN, 0};
@@ -506,17 +501,18 @@ int main(int argc, char** argv) {
         if (first == 0) first = h.last_utime;
         emit(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
         next += std::chrono::microseconds(frame_us);
-        std::fprintf(stderr, "\rlive: %ld frames", frames);
+        bar.Update(std::min(1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / duration),
+                   std::to_string(frames) + " frames");
       }
     }
-    std::fprintf(stderr, "\n");
+    bar.Finish();
   }
   if (frames == 0) {
     std::fprintf(stderr, "mocap-render: no postures to draw\n");
     return 1;
   }
   if (!png.empty() && !cv::imwrite(png, at_frame.empty() ? last : at_frame)) {
-    std::fprintf(stderr, "mocap-render: cannot write %s\n", png.c_str());
+    std::fprintf(stderr, "mocap-render: %s\n", io::CannotWrite(png, "OpenCV cannot encode it (the extension must be .png or .jpg)").c_str());
     return 1;
   }
   std::fprintf(stderr, "mocap-render: %ld frames%s%s%s%s, %ld malformed messages skipped%s\n", frames,

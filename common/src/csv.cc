@@ -1,4 +1,5 @@
 #include "mocap/common/csv.h"
+#include "mocap/common/number.h"
 
 #include <charconv>
 #include <cmath>
@@ -38,9 +39,7 @@ bool ParseNumbers(std::string_view line, int n, double* out, std::string* error)
     const size_t c = line.find(',', start);
     std::string_view f = Trim(line.substr(start, c == std::string_view::npos ? std::string_view::npos : c - start));
     if (i < n) {
-      if (!f.empty() && f.front() == '+') f.remove_prefix(1);
-      const auto r = std::from_chars(f.data(), f.data() + f.size(), out[i]);
-      if (f.empty() || r.ec != std::errc() || r.ptr != f.data() + f.size()) {
+      if (!ParseNumber(f, &out[i], NonFinite::kAccept)) {
         if (error)
           *error = "field " + std::to_string(i + 1) + " '" + std::string(f.substr(0, 32)) + "' is not a number";
         return false;

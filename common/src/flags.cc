@@ -2,49 +2,74 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
+#include <iostream>
 #include <sstream>
+#include <stdexcept>
 
 #include "mocap/common/csv.h"
+#include "mocap/common/number.h"
 
 namespace mocap {
 
-double ParseDoubleOrThrow(const std::string& s, const std::string& what) {
-  double v = 0;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size())
-    throw FlagError(what + ": '" + s + "' is not a number");
-  return v;
-}
+double ParseDoubleOrThrow(const std::string& s, const std::string& what) { return NumberOrThrow<FlagError>(s, what); }
 
 long ParseIntOrThrow(const std::string& s, const std::string& what) {
-  long v = 0;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size())
-    throw FlagError(what + ": '" + s + "' is not an integer");
-  return v;
+  return IntegerOrThrow<long, FlagError>(s, what);
 }
 
+const char* Version() { return MOCAP_VERSION; }
+
 FlagParser::FlagParser(std::string program, std::string summary)
-    : program_(std::move(program)), summary_(std::move(summary)) {}
+    : program_(std::move(program)), summary_(std::move(summary)) {
+  Add({"help", 'h', "", "show this help and exit", "", [this](const std::string&) { help_ = true; }});
+  Add({"version", 'V', "", "show the version and exit", "", [this](const std::string&) { version_ = true; }});
+}
+
+void FlagParser::Add(Flag f) {
+  for (const auto& g : flags_)
+    if (g.long_name == f.long_name || (f.short_name != 0 && g.short_name == f.short_name))
+      throw std::logic_error(program_ + ": flag --" + f.long_name + " defined twice");
+  flags_.push_back(std::move(f));
+}
+
+std::vector<std::string> FlagParser::ParseOrExit(int argc, const char* const* argv) {
+  std::vector<std::string> pos;
+  try {
+    pos = Parse(argc, argv);
+  } catch (const FlagError& e) {
+    std::cerr << program_ << ": " << e.what() << "\n";
+    std::exit(exit_code::kUsage);
+  }
+  if (help_) {
+    std::cout << Help();
+    std::exit(exit_code::kOk);
+  }
+  if (version_) {
+    std::cout << program_ << " " << Version() << "\n";
+    std::exit(exit_code::kOk);
+  }
+  return pos;
+}
 
 void FlagParser::AddString(const std::string& l, char s, std::string* t, const std::string& vn,
                            const std::string& h) {
-  flags_.push_back({l, s, vn, h, *t, [t](const std::string& v) { *t = v; }});
+  Add({l, s, vn, h, *t, [t](const std::string& v) { *t = v; }});
 }
 void FlagParser::AddDouble(const std::string& l, char s, double* t, const std::string& h) {
-  flags_.push_back({l, s, "X", h, csv::FormatDouble(*t),
+  Add({l, s, "X", h, csv::FormatDouble(*t),
                     [t, l](const std::string& v) { *t = ParseDoubleOrThrow(v, "--" + l); }});
 }
 void FlagParser::AddInt(const std::string& l, char s, int* t, const std::string& h) {
-  flags_.push_back({l, s, "N", h, std::to_string(*t),
-                    [t, l](const std::string& v) { *t = static_cast<int>(ParseIntOrThrow(v, "--" + l)); }});
+  Add({l, s, "N", h, std::to_string(*t),
+                    [t, l](const std::string& v) { *t = IntegerOrThrow<int, FlagError>(v, "--" + l); }});
 }
 void FlagParser::AddBool(const std::string& l, char s, bool* t, const std::string& h) {
-  flags_.push_back({l, s, "", h, "", [t](const std::string&) { *t = true; }});
+  Add({l, s, "", h, "", [t](const std::string&) { *t = true; }});
 }
 void FlagParser::AddCustom(const std::string& l, char s, const std::string& vn, const std::string& h,
                            std::function<void(const std::string&)> set) {
-  flags_.push_back({l, s, vn, h, "", std::move(set)});
+  Add({l, s, vn, h, "", std::move(set)});
 }
 
 void FlagParser::AddKeyValue(const std::string& l, char s, const std::string& vn, const std::string& h,
@@ -62,7 +87,7 @@ const FlagParser::Flag* FlagParser::Find(const std::string& l, char s) const {
   return nullptr;
 }
 
-std::vector<std::string> FlagParser::Parse(int argc, const char* const* argv) const {
+std::vector<std::string> FlagParser::Parse(int argc, const char* const* argv) {
   std::vector<std::string> positional;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -110,7 +135,9 @@ std::vector<std::string> FlagParser::Parse(int argc, const char* const* argv) co
 std::string FlagParser::Help() const {
   std::ostringstream o;
   o << "Usage: " << (usage_.empty() ? program_ + " [options]" : usage_) << "\n" << summary_ << "\n\nOptions:\n";
-  for (const auto& f : flags_) {
+  // The program's own flags, then --help and --version (registered first).
+  for (size_t k = 0; k < flags_.size(); ++k) {
+    const Flag& f = flags_[(k + 2) % flags_.size()];
     std::string left = "  ";
     left += f.short_name ? std::string("-") + f.short_name + ", " : "    ";
     left += "--" + f.long_name;
@@ -119,8 +146,13 @@ std::string FlagParser::Help() const {
     if (left.size() < 30) o << std::string(30 - left.size(), ' ');
     else o << "\n" << std::string(30, ' ');
     o << f.help;
-    if (!f.value_name.empty() && !f.default_text.empty()) o << " [default: " << f.default_text << "]";
+    if (!f.value_name.empty() && !f.default_text.empty() && f.help.find("default") == std::string::npos)
+      o << " [default: " << f.default_text << "]";
     o << "\n";
+  }
+  if (!exits_.empty()) {
+    o << "\nExit codes:\n";
+    for (const auto& [code, meaning] : exits_) o << "  " << code << "  " << meaning << "\n";
   }
   if (!epilog_.empty()) o << "\n" << epilog_ << "\n";
   return o.str();

@@ -1,5 +1,7 @@
 #include "mocap/common/key_value.h"
 
+#include "mocap/common/number.h"
+
 #include <cctype>
 #include <charconv>
 #include <stdexcept>
@@ -34,21 +36,9 @@ std::vector<KeyValue> ParseKeyValues(std::string_view text, const std::string& s
   return out;
 }
 
-double ParseDouble(const std::string& v, const std::string& what) {
-  double d = 0;
-  const auto r = std::from_chars(v.data(), v.data() + v.size(), d);
-  if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size())
-    throw std::invalid_argument(what + ": '" + v + "' is not a number");
-  return d;
-}
+double ParseDouble(const std::string& v, const std::string& what) { return NumberOrThrow(v, what); }
 
-long ParseLong(const std::string& v, const std::string& what) {
-  long d = 0;
-  const auto r = std::from_chars(v.data(), v.data() + v.size(), d);
-  if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size())
-    throw std::invalid_argument(what + ": '" + v + "' is not an integer");
-  return d;
-}
+long ParseLong(const std::string& v, const std::string& what) { return IntegerOrThrow<long>(v, what); }
 
 bool ParseBool(const std::string& v, const std::string& what) {
   if (v == "true" || v == "1" || v == "yes" || v == "on") return true;

@@ -10,8 +10,10 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/common/lcm_decode.h"
 #include "mocap/body_posture_t.hpp"
+#include "mocap/segment_orientation_t.hpp"
 #include "mocap/command_ack_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -41,6 +43,9 @@ std::string FusionConfig::KeysHelp() {
          "  publish_on_arrival    publish a wearer's posture as soon as every live segment has a new sample,\n"
          "                        at most once per 0.8 posture period; when no complete set has come for\n"
          "                        1.5 periods (a stalled sensor) the rate_hz tick publishes (default true)\n"
+         "  publish_orientations  with each posture, every live segment's filter output on\n"
+         "                        MOCAP/<wearer>/<segment>/ORIENT (segment_orientation_t: segment and sensor\n"
+         "                        orientation, gyro bias, filter flags) (default false)\n"
          "  capture_after         s after a wearer's first sample: capture the reference pose (-1 = on command\n"
          "                        only: CMD_CAPTURE_REFERENCE_POSE) (default -1)\n"
          "  capture_heading       the wearer's facing direction for that capture, deg from north (default 0)\n"
@@ -78,6 +83,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "height") height = ParseDouble(v, w);
   else if (key == "capture_after") capture_after = ParseDouble(v, w);
   else if (key == "publish_on_arrival") publish_on_arrival = ParseBool(v, w);
+  else if (key == "publish_orientations") publish_orientations = ParseBool(v, w);
   else if (key == "capture_heading") capture_heading_deg = ParseDouble(v, w);
   else if (key == "stale_timeout") stale_timeout = ParseDouble(v, w);
   else if (key == "declination") declination_deg = ParseDouble(v, w);
@@ -121,6 +127,7 @@ void FusionConfig::Validate() const {
   for (const auto& n : wearers)
     if (!channels::IsValidWearerName(n)) bad("wearers", "'" + n + "' is not [A-Za-z0-9_-]{1,32}");
   if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
+  if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
   if (!(height >= 0.5 && height <= 2.5)) bad("height", "must be in [0.5, 2.5] m");
   for (const auto& [n, h] : wearer_height)
     if (!(h >= 0.5 && h <= 2.5)) bad("wearer." + n + ".height", "must be in [0.5, 2.5] m");
@@ -174,6 +181,8 @@ std::string FusionConfig::Dump() const {
   for (const auto& [n, h] : wearer_height) o << "\nwearer." << n << ".height = " << h;
   for (const auto& [n, d] : wearer_dims)
     for (const auto& [what, v] : d) o << "\nwearer." << n << "." << what << " = " << v;
+  o << "\npublish_on_arrival = " << (publish_on_arrival ? "true" : "false")
+    << "\npublish_orientations = " << (publish_orientations ? "true" : "false");
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
     << "\nhealth_period = " << health_period << "\nduration = " << duration
@@ -355,6 +364,7 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   x.gyro_saturated = (m.flags & marg_sample_t::FLAG_GYRO_SATURATED) != 0;
   if (w->tracker->Add(sc.segment, x) != SampleResult::kAccepted) return;
   w->last_sample_mono = MonoUtime();
+  if (w->sensor_ids[static_cast<int>(sc.segment)] != m.sensor_id) w->sensor_ids[static_cast<int>(sc.segment)] = m.sensor_id;
   // The samples' clock: the host's, unless they are far off it (a log played by lcm-logplayer, a
   // host without time sync); then the wearer is judged on the samples' own timeline. Only accepted
   // samples move it (a wild stamp is rejected by the tracker first).
@@ -521,6 +531,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     m.flags = 0;
     m.publish_utime = now;
     Publish(channels::Posture(name, cfg_.channel_prefix), m);
+    if (cfg_.publish_orientations) PublishOrientations(w, p, now);
     // Latency: of postures that carry a sample not published before (a posture the tick repeats
     // for a wearer whose sensors have stopped is not a sample's latency).
     if (p.newest_utime > w.last_latency_utime) {
@@ -534,6 +545,27 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     for (int i = 0; i < kSegments; ++i) w.samples_at_last_posture[i] = w.tracker->segment_samples(static_cast<Segment>(i));
     w.last_publish_mono = MonoUtime();
     if (on_arrival) w.last_arrival_mono = w.last_publish_mono;
+  }
+}
+
+void FusionNode::PublishOrientations(const Wearer& w, const PostureOut& p, int64_t now) {
+  for (int i = 0; i < kSegments; ++i) {
+    const Segment seg = static_cast<Segment>(i);
+    const auto q_sensor = w.tracker->SensorOrientation(seg);
+    if (!q_sensor || p.age_us[i] < 0 || p.state[i] == SegmentState::kUntracked) continue;
+    segment_orientation_t o;
+    o.utime = now - p.age_us[i];
+    o.wearer = w.name;
+    o.segment = static_cast<int8_t>(i);
+    o.sensor_id = w.sensor_ids[i];
+    const Quat& q = p.q_WS[i];
+    o.q_ws[0] = q.w, o.q_ws[1] = q.x, o.q_ws[2] = q.y, o.q_ws[3] = q.z;
+    o.q_wsensor[0] = q_sensor->w, o.q_wsensor[1] = q_sensor->x, o.q_wsensor[2] = q_sensor->y, o.q_wsensor[3] = q_sensor->z;
+    const Vec3 b = w.tracker->GyroBias(seg);
+    o.gyro_bias[0] = b.x, o.gyro_bias[1] = b.y, o.gyro_bias[2] = b.z;
+    o.flags = static_cast<int32_t>(w.tracker->FilterFlags(seg));
+    if (p.state[i] == SegmentState::kStale) o.flags |= segment_orientation_t::FLAG_STALE;
+    Publish(channels::Orientation(w.name, seg, cfg_.channel_prefix), o);
   }
 }
 

@@ -32,6 +32,7 @@ struct FusionConfig {
   /// .foot_drop (override the ratios of the height).
   std::map<std::string, std::map<std::string, double>> wearer_dims;
   BodyDimensions DimensionsOf(const std::string& wearer) const;
+  bool publish_orientations = false;  // also MOCAP/<w>/<seg>/ORIENT (segment_orientation_t) per posture
   bool publish_on_arrival = true;    // publish when all live segments have a new sample (else on the tick)
   double capture_after = -1;         // s after a wearer's first sample: capture the reference pose (-1 = on command only)
   double capture_heading_deg = 0;    // facing direction for that capture, deg from north
@@ -114,6 +115,7 @@ class FusionNode {
     std::vector<float> latency_ms;
     std::array<int64_t, kSegments> samples_at_last_health{};
     std::array<int64_t, kSegments> samples_at_last_posture{};
+    std::array<std::string, kSegments> sensor_ids;  // of the last accepted sample per segment
     int64_t last_publish_mono = 0;
     int64_t last_arrival_mono = 0;  // last posture published on arrival
     int64_t last_latency_utime = 0;  // newest sample time of the last posture whose latency counted
@@ -130,6 +132,7 @@ class FusionNode {
   Wearer* Find(const std::string& name, bool create);
   void PublishPostures(int64_t now_utime);
   void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);
+  void PublishOrientations(const Wearer& w, const PostureOut& p, int64_t now);
   bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
   void PublishNodeStatus(int64_t now_utime);

@@ -24,7 +24,7 @@ void OnSignal(int) { g_stop = true; }
 int main(int argc, char** argv) {
   FusionConfig cfg;
   std::string config_file;
-  bool dump = false, help = false, version = false;
+  bool dump = false ;
   std::vector<std::pair<std::string, std::string>> sets;
   FlagParser flags("mocap-fusiond",
                    "The fusion process: subscribes to the MARG channels of its wearers (all wearers seen, or\n"
@@ -32,8 +32,10 @@ int main(int argc, char** argv) {
                    "model) and publishes MOCAP/<wearer>/POSTURE (body_posture_t) at rate_hz and\n"
                    "MOCAP/<wearer>/HEALTH (wearer_health_t) every health_period s. Commands on MOCAP/CMD:\n"
                    "CMD_CAPTURE_REFERENCE_POSE and CMD_ALIGN_HEADING (argument: facing heading, deg),\n"
-                   "CMD_RESET_FILTERS; answered on MOCAP/CMD_ACK. Configuration: defaults < -c FILE < flags.\n"
-                   "Exit: 0 after SIGINT/SIGTERM or duration, 1 runtime error, 2 configuration error.");
+                   "CMD_RESET_FILTERS; answered on MOCAP/CMD_ACK. Configuration: defaults < -c FILE < flags.");
+  flags.AddExit(exit_code::kOk, "stopped by SIGINT/SIGTERM or after duration");
+  flags.AddExit(exit_code::kFailure, "a runtime error");
+  flags.AddExit(exit_code::kUsage, "bad flags or configuration (the message names the key)");
   flags.AddString("config", 'c', &config_file, "FILE", "configuration file (key = value lines)");
   auto set = [&](const char* key) { return [&sets, key](const std::string& v) { sets.emplace_back(key, v); }; };
   flags.AddCustom("lcm-url", 'l', "URL", "key lcm_url", set("lcm_url"));
@@ -45,19 +47,9 @@ int main(int argc, char** argv) {
   flags.AddKeyValue("set", 0, "KEY=VALUE", "set any configuration key (repeatable)",
                     [&](const std::string& k, const std::string& v) { sets.emplace_back(k, v); });
   flags.AddBool("dump-config", 0, &dump, "print the effective configuration and exit");
-  flags.AddBool("help", 'h', &help, "show this help");
-  flags.AddBool("version", 'V', &version, "show the version");
   flags.SetEpilog("Configuration keys:\n" + FusionConfig::KeysHelp());
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
-    if (version) {
-      std::cout << "mocap-fusiond " << MOCAP_VERSION << "\n";
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (!config_file.empty())
       for (const auto& kv : ParseKeyValues(io::ReadFile(config_file), config_file)) cfg.Set(kv.key, kv.value, kv.where);

@@ -1,4 +1,5 @@
 #include "mocap/fusion/attitude_params_table.h"
+#include "mocap/common/number.h"
 
 #include <charconv>
 #include <stdexcept>
@@ -81,8 +82,7 @@ void SetAttitudeParam(AttitudeParams* p, const std::string& name, const std::str
     return;
   }
   double v = 0;
-  const auto r = std::from_chars(value.data(), value.data() + value.size(), v);
-  if (value.empty() || r.ec != std::errc() || r.ptr != value.data() + value.size())
+  if (!ParseNumber(value, &v))
     throw std::invalid_argument("attitude." + name + ": '" + value + "' is not a number");
   p->*e.d = v;
 }

@@ -120,6 +120,11 @@ uint32_t WearerTracker::FilterFlags(Segment s) const {
   return g.filter ? g.filter->flags() : 0u;
 }
 
+Vec3 WearerTracker::GyroBias(Segment s) const {
+  const Seg& g = seg_[static_cast<int>(s)];
+  return g.filter ? g.filter->bias() : Vec3{0, 0, 0};
+}
+
 std::array<std::optional<Quat>, kSegments> WearerTracker::Sensors() const {
   std::array<std::optional<Quat>, kSegments> q;
   for (int i = 0; i < kSegments; ++i) q[i] = SensorOrientation(static_cast<Segment>(i));

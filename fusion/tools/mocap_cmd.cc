@@ -47,10 +47,9 @@ int main(int argc, char** argv) {
   std::string lcm_url, wearer, argument, prefix;
   double timeout = 2.0;
   int expect = 1;
-  bool help = false;
-  FlagParser flags("mocap-cmd",
+    FlagParser flags("mocap-cmd",
                    "Sends a command on MOCAP/CMD and prints the answers from MOCAP/CMD_ACK.\n"
-                   "Usage: mocap-cmd COMMAND [options], COMMAND one of:\n"
+                   "COMMAND is one of:\n"
                    "  capture-reference-pose  the wearer stands in the reference pose now (argument: facing heading, deg)\n"
                    "  align-heading           the wearer faces the given heading now (argument: deg)\n"
                    "  reset-filters           restart the attitude filters\n"
@@ -58,22 +57,20 @@ int main(int argc, char** argv) {
                    "  mag-set-reset           sensors: magnetometer set/reset pulse\n"
                    "  save-state              save filter state (argument: file)\n"
                    "An answer counts once per (process, wearer), and only for the wearer commanded; anyone on the\n"
-                   "network who sees the command can still forge an answer: LCM carries no authentication.\n"
-                   "Exit: 0 when at least --expect answers said ok within --timeout, 1 otherwise, 2 bad flags.");
+                   "network who sees the command can still forge an answer: LCM carries no authentication.");
+  flags.SetUsage("mocap-cmd COMMAND [options]");
+  flags.AddExit(exit_code::kOk, "at least --expect answers said ok within --timeout");
+  flags.AddExit(exit_code::kFailure, "fewer answers, or a refusal");
+  flags.AddExit(exit_code::kUsage, "bad flags");
   flags.AddString("lcm-url", 'l', &lcm_url, "URL", "LCM URL (default $LCM_DEFAULT_URL)");
   flags.AddString("wearer", 'w', &wearer, "NAME", "target wearer (default: every wearer)");
   flags.AddString("argument", 'a', &argument, "TEXT", "command argument");
   flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix");
   flags.AddDouble("timeout", 't', &timeout, "seconds to wait for answers");
   flags.AddInt("expect", 0, &expect, "answers needed for success");
-  flags.AddBool("help", 'h', &help, "show this help");
   int8_t code = 0;
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (pos.size() != 1) throw FlagError("give exactly one COMMAND (see --help)");
     const std::string c = pos[0];
     code = c == "capture-reference-pose" ? command_t::CMD_CAPTURE_REFERENCE_POSE

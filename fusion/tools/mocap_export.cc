@@ -18,6 +18,7 @@
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
+#include "mocap/io/line_reader.h"
 #include "mocap/fusion/posture_export.h"
 #include "mocap/io/lcm_log.h"
 #include "mocap/io/udpm_receiver.h"
@@ -64,14 +65,16 @@ struct Collector {
 int main(int argc, char** argv) {
   std::string input, lcm_url, wearer, bvh, csv, prefix;
   double duration = 10;
-  bool help = false;
-  FlagParser flags("mocap-export",
+    FlagParser flags("mocap-export",
                    "Exports postures (body_posture_t on MOCAP/<wearer>/POSTURE) from a recorded LCM log (-i) or\n"
                    "live (-l, for --duration s) to BVH (one wearer: a standard hierarchy Blender imports, Y up,\n"
                    "cm, facing +Z) and CSV (every wearer: per segment the NED quaternion and joint positions).\n"
                    "A truncated or corrupt log is read up to the damage, what was before it is written, and the\n"
-                   "exit status says so. Exit: 0 written, 1 no postures or I/O error, 2 bad flags, 3 damaged log\n"
-                   "(written up to the damage, which is named on stderr with its byte offset).");
+                   "exit status says so.");
+  flags.AddExit(exit_code::kOk, "written");
+  flags.AddExit(exit_code::kFailure, "no postures, or an I/O error");
+  flags.AddExit(exit_code::kUsage, "bad flags");
+  flags.AddExit(exit_code::kDamagedInput, "a damaged log (written up to the damage, which is named on stderr with its byte offset)");
   flags.AddString("input-file", 'i', &input, "LOG", "LCM log to read (default: live)");
   flags.AddString("lcm-url", 'l', &lcm_url, "URL", "live: LCM URL (default $LCM_DEFAULT_URL)");
   flags.AddDouble("duration", 0, &duration, "live: seconds to record");
@@ -79,13 +82,8 @@ int main(int argc, char** argv) {
   flags.AddString("bvh", 0, &bvh, "FILE", "BVH output");
   flags.AddString("csv", 0, &csv, "FILE", "CSV output");
   flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix");
-  flags.AddBool("help", 'h', &help, "show this help");
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (bvh.empty() && csv.empty()) throw FlagError("nothing to write: give --bvh FILE and/or --csv FILE");
   } catch (const std::exception& e) {
@@ -160,12 +158,13 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (!csv.empty()) {
-    std::ofstream out(csv);
-    out << PostureCsvHeader();
+    std::string text = PostureCsvHeader();
     for (const auto& [w, fs] : col.frames)
-      for (const auto& f : fs) out << PostureCsvRows(w, f);
-    if (!out) {
-      std::cerr << "mocap-export: cannot write " << csv << "\n";
+      for (const auto& f : fs) text += PostureCsvRows(w, f);
+    try {
+      io::WriteFile(csv, text);
+    } catch (const std::exception& e) {
+      std::cerr << "mocap-export: " << e.what() << "\n";
       return 1;
     }
   }
@@ -177,10 +176,10 @@ int main(int argc, char** argv) {
       return 1;
     }
     const double ft = MedianFrameTime(it->second);
-    std::ofstream out(bvh);
-    out << WriteBvh(it->second, ft);
-    if (!out) {
-      std::cerr << "mocap-export: cannot write " << bvh << "\n";
+    try {
+      io::WriteFile(bvh, WriteBvh(it->second, ft));
+    } catch (const std::exception& e) {
+      std::cerr << "mocap-export: " << e.what() << "\n";
       return 1;
     }
     std::fprintf(stderr, "mocap-export: %s: %zu frames of %s at %.1f Hz\n", bvh.c_str(), it->second.size(),

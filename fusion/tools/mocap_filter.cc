@@ -34,28 +34,21 @@ struct Out {
 
 int main(int argc, char** argv) {
   std::string input = "-", output = "-";
-  bool skip_bad = false, help = false, version = false, quiet = false;
+  bool skip_bad = false , quiet = false;
   fusion::FilterOptions fo;
   FlagParser flags("mocap-filter", kSummary);
+  flags.AddExit(exit_code::kOk, "filtered");
+  flags.AddExit(exit_code::kFailure, "the input could not be read or the output written");
+  flags.AddExit(exit_code::kUsage, "bad flags or filter parameters");
   flags.AddString("input-file", 'i', &input, "FILE", "input CSV (gzip accepted), - = stdin");
   flags.AddString("output-file", 'o', &output, "FILE", "output CSV, - = stdout");
   flags.AddBool("skip-bad", 0, &skip_bad, "skip and count malformed rows instead of failing");
   flags.AddBool("quiet", 'q', &quiet, "no summary on stderr");
   fusion::AddFilterFlags(&flags, &fo);
-  flags.AddBool("help", 'h', &help, "show this help");
-  flags.AddBool("version", 'V', &version, "show the version");
   flags.SetEpilog(fusion::FilterFlagsEpilog());
   std::unique_ptr<fusion::OrientationFilter> filter;
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
-    if (version) {
-      std::cout << "mocap-filter " << MOCAP_VERSION << "\n";
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "' (use -i FILE)");
     filter = fusion::MakeFilter(fo);
   } catch (const std::exception& e) {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -16,7 +17,9 @@
 
 #include "filter_cli.h"
 #include "mocap/common/csv.h"
+#include "mocap/common/number.h"
 #include "mocap/fusion/orientation_error.h"
+#include "mocap/io/progress.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/render/plot.h"
 
@@ -95,35 +98,37 @@ std::vector<std::string> ListTrials(const std::string& dir) {
   return names;
 }
 
-int TrialNumber(const std::string& name) { return std::atoi(name.c_str()); }
+int TrialNumber(const std::string& name) {
+  size_t digits = 0;
+  while (digits < name.size() && digits < 9 && std::isdigit(static_cast<unsigned char>(name[digits]))) ++digits;
+  int n = 0;
+  return ParseInteger(std::string_view(name).substr(0, digits), &n) ? n : 0;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string data = "../shared/data/broad", png = "broad_eval.png", json;
   int threads = 2;
-  bool help = false;
-  fusion::FilterOptions fo;
+    fusion::FilterOptions fo;
   FlagParser flags("mocap-filter-eval",
                    "Scores an attitude filter on BROAD trials (IMU + optical truth) with BROAD's metric:\n"
                    "per trial the RMSE of the total, heading and inclination error over the samples flagged\n"
                    "'movement' (NaN truth ignored), then the mean over trials. Runs every trial 9D and 6D,\n"
                    "prints a table, draws the error over time into a PNG. Positional arguments select\n"
                    "trials by name prefix (e.g. 28 30); none = every trial in --data.");
+  flags.AddExit(exit_code::kOk, "scored");
+  flags.AddExit(exit_code::kFailure, "no trial found, or a trial could not be read");
+  flags.AddExit(exit_code::kUsage, "bad flags");
   flags.AddString("data", 'd', &data, "DIR", "folder with <trial>.csv.gz and <trial>.truth.csv.gz");
   flags.AddString("png", 0, &png, "FILE", "error-over-time picture ('' = none)");
   flags.AddString("json", 0, &json, "FILE", "also write the figures as JSON");
   flags.AddInt("threads", 'j', &threads, "trials evaluated in parallel");
   fusion::AddFilterFlags(&flags, &fo, /*io_flags=*/false);
-  flags.AddBool("help", 'h', &help, "show this help");
   flags.SetEpilog(fusion::FilterFlagsEpilog());
   std::vector<Trial> trials;
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     fusion::MakeFilter(fo);  // validate once
     for (const auto& n : ListTrials(data)) {
       bool want = pos.empty();
@@ -139,6 +144,7 @@ int main(int argc, char** argv) {
   std::atomic<size_t> next{0};
   std::atomic<int> done{0};
   std::mutex mu;
+  io::Progress bar("mocap-filter-eval");
   std::string failure;
   auto worker = [&] {
     for (size_t i; (i = next++) < trials.size();) {
@@ -154,14 +160,15 @@ int main(int argc, char** argv) {
         failure = e.what();
       }
       std::lock_guard<std::mutex> l(mu);
-      std::fprintf(stderr, "\r[%2d/%zu] %-45s", ++done, trials.size(), tr.name.c_str());
-      std::fflush(stderr);
+      ++done;
+      bar.Update(static_cast<double>(done) / static_cast<double>(trials.size()),
+                 std::to_string(done) + "/" + std::to_string(trials.size()) + " " + tr.name);
     }
   };
   std::vector<std::thread> pool;
   for (int i = 0; i < std::max(1, threads); ++i) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
-  std::fprintf(stderr, "\n");
+  bar.Finish();
   if (!failure.empty()) {
     std::cerr << "mocap-filter-eval: " << failure << "\n";
     return 1;
@@ -258,7 +265,7 @@ int main(int argc, char** argv) {
     }
     const cv::Mat img = render::Tile(panels, panels.size() > 1 ? 2 : 1);
     if (!cv::imwrite(png, img)) {
-      std::cerr << "mocap-filter-eval: cannot write " << png << "\n";
+      std::cerr << "mocap-filter-eval: " << io::CannotWrite(png, "OpenCV cannot encode it (want .png)") << "\n";
       return 1;
     }
     std::fprintf(stderr, "wrote %s\n", png.c_str());

@@ -24,11 +24,13 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "mocap/common/lcm_decode.h"
+#include "mocap/common/number.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
 #include "mocap/fusion/body_model.h"
+#include "mocap/io/progress.h"
 #include "mocap/io/clock.h"
 #include "mocap/io/data_dir.h"
 #include "mocap/io/lcm_log.h"
@@ -219,7 +221,11 @@ int ScoreOnly(const std::string& log_path, const std::string& out) {
     const std::string k = std::string("\"") + key + "\": ";
     const size_t at = summary.find(k);
     if (at == std::string::npos) throw std::runtime_error(out + "/summary.json has no " + key);
-    return std::strtod(summary.c_str() + at + k.size(), nullptr);
+    const size_t from = at + k.size(), to = summary.find_first_of(",}\n", from);
+    double v = 0;
+    if (!ParseNumber(std::string_view(summary).substr(from, to == std::string::npos ? std::string::npos : to - from), &v))
+      throw std::runtime_error(out + "/summary.json: " + key + " is not a number");
+    return v;
   };
   try {
     const int n = static_cast<int>(field("wearers"));
@@ -255,7 +261,7 @@ int main(int argc, char** argv) {
   double duration = 20;
   std::string out = "demo_out", bin_dir = ops::SelfDir();
   std::string score_log;
-  bool no_isolate = false, no_render = false, help = false, version = false;
+  bool no_isolate = false, no_render = false ;
   FlagParser flags("mocap-demo",
                    "The end-to-end demo: N simulated wearers (walking and running on circles through an\n"
                    "outdoor site; 15 simulated sensors each with drawn low-cost MEMS errors and a random\n"
@@ -264,10 +270,11 @@ int main(int argc, char** argv) {
                    "Each wearer stands in the reference pose (captured by a command after 3 s), then walks or\n"
                    "runs. Afterwards the log is scored against the simulators' ground truth and rendered.\n"
                    "Writes DIR/demo.mp4, DIR/demo.png, DIR/demo_map.png, DIR/summary.json, DIR/demo.lcmlog,\n"
-                   "DIR/site.conf (the site, for mocap-launch) and DIR/logs/. Needs root for the namespace.\n"
-                   "Exit: 0 done and every process ended cleanly, 1 a process failed, nothing was received or\n"
-                   "the recorded log is damaged, 2 bad flags; --score: 3 when the log is damaged (scored up\n"
-                   "to the damage).");
+                   "DIR/site.conf (the site, for mocap-launch) and DIR/logs/. Needs root for the namespace.");
+  flags.AddExit(exit_code::kOk, "done and every process ended cleanly");
+  flags.AddExit(exit_code::kFailure, "a process failed, nothing was received, or (without --score) the recorded log is damaged");
+  flags.AddExit(exit_code::kUsage, "bad flags");
+  flags.AddExit(exit_code::kDamagedInput, "--score: the log is damaged (scored up to the damage)");
   flags.AddInt("wearers", 'n', &n_wearers, "number of wearers, 1..50 (default 3)");
   flags.AddDouble("duration", 'd', &duration, "seconds of tracking, 8..3600 (default 20)");
   flags.AddString("out", 'o', &out, "DIR", "output folder (default demo_out)");
@@ -277,18 +284,8 @@ int main(int argc, char** argv) {
   flags.AddString("score", 0, &score_log, "LOG",
                   "run nothing: score the postures of LOG (e.g. mocap-replay's postures.lcmlog of DIR/demo.lcmlog)\n"
                   "against the ground truth of the demo in --out DIR (its summary.json); writes DIR/score.json");
-  flags.AddBool("help", 'h', &help, "show this help");
-  flags.AddBool("version", 'V', &version, "show the version");
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
-    if (version) {
-      std::cout << "mocap-demo " << MOCAP_VERSION << "\n";
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (n_wearers < 1 || n_wearers > 50) throw FlagError("--wearers: want 1..50");
     if (!(duration >= 8 && duration <= 3600)) throw FlagError("--duration: want 8..3600 s");
@@ -376,6 +373,7 @@ int main(int argc, char** argv) {
   so.status_period_s = 0;
   so.duration_s = startup + duration;
   int last_shown = -1;
+  io::Progress bar("   mocap-demo", true, stdout);
   so.tick = [&](double t) {
     const double since_epoch = (io::NowUtime() - epoch) * 1e-6;
     if (!captured && since_epoch >= kCaptureAt) {
@@ -395,11 +393,8 @@ int main(int argc, char** argv) {
     if (shown != last_shown) {
       last_shown = shown;
       const double total = startup + duration;
-      const int bar = static_cast<int>(30 * std::min(1.0, t / total));
       const char* phase = since_epoch < 0 ? "starting" : since_epoch < kCaptureAt ? "standing" : since_epoch < kStand ? "captured" : "moving";
-      std::printf("\r   [%s%s] %4.1f/%.0f s  %-8s", std::string(bar, '#').c_str(), std::string(30 - bar, '.').c_str(), t,
-                  total, phase);
-      std::fflush(stdout);
+      bar.Update(std::min(1.0, t / total), phase);
     }
   };
   int rc_run;
@@ -417,7 +412,7 @@ int main(int argc, char** argv) {
   usleep(300000);  // the last reports in flight
   rx_done = true;
   rx_thread.join();
-  std::printf("\n");
+  bar.Finish();
   int restarts = 0;
   for (const auto& s : status) restarts += s.restarts;
   if (rc_run != 0) {

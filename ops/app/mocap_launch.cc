@@ -10,6 +10,7 @@
 
 #include "mocap/common/flags.h"
 #include "mocap/io/clock.h"
+#include "mocap/io/lcm_log.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/ops/site_config.h"
 #include "mocap/ops/supervisor.h"
@@ -24,7 +25,7 @@ void OnSignal(int) { g_stop = true; }
 int main(int argc, char** argv) {
   std::string config, bin_dir = ops::SelfDir(), log_dir, lcm_url, out_dir;
   std::vector<std::string> wearers;
-  bool dry_run = false, check = false, no_fusion = false, render = false, record = false, help = false, version = false,
+  bool dry_run = false, check = false, no_fusion = false, render = false, record = false ,
        quiet = false;
   double duration = 0, status_period = 5, backoff_initial = 0.5, backoff_max = 30, stable = 10, stop_timeout = 5;
   FlagParser flags("mocap-launch",
@@ -34,8 +35,10 @@ int main(int argc, char** argv) {
                    "configuration is checked first (errors name the site file's line and key). Supervises\n"
                    "them: a daemon that dies is restarted with exponential backoff, output is gathered line by\n"
                    "line with the process name, a status table is printed every --status-period s, and\n"
-                   "SIGINT/SIGTERM stop everything cleanly.\n"
-                   "Exit: 0 all stopped cleanly, 1 a daemon failed or died, 2 configuration error.");
+                   "SIGINT/SIGTERM stop everything cleanly.");
+  flags.AddExit(exit_code::kOk, "all stopped cleanly (--check: the site configuration is sound)");
+  flags.AddExit(exit_code::kFailure, "a daemon failed or died");
+  flags.AddExit(exit_code::kUsage, "bad flags or site configuration (--check: what is wrong is listed)");
   flags.AddString("config", 'c', &config, "SITE.conf", "the site configuration (required)");
   flags.AddCustom("wearer", 'w', "NAME", "start only this wearer's daemons (repeatable; fusion serves just them)",
                   [&](const std::string& v) { wearers.push_back(v); });
@@ -55,20 +58,10 @@ int main(int argc, char** argv) {
   flags.AddBool("dry-run", 'n', &dry_run, "print the commands and exit");
   flags.AddBool("check", 0, &check, "check the configuration (with every daemon's own checks) and exit");
   flags.AddBool("quiet", 'q', &quiet, "do not echo the daemons' output (it still goes to --log-dir)");
-  flags.AddBool("help", 'h', &help, "show this help");
-  flags.AddBool("version", 'V', &version, "show the version");
   flags.SetEpilog("The site configuration's keys: see the README, section \"Site configuration\".\n");
   std::vector<ops::ProcessSpec> plan;
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
-    if (version) {
-      std::cout << "mocap-launch " << MOCAP_VERSION << "\n";
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (config.empty()) throw FlagError("--config SITE.conf is required");
     if (!(duration >= 0)) throw FlagError("--duration: must be >= 0");
@@ -102,6 +95,14 @@ int main(int argc, char** argv) {
     std::cout << config << ": OK, " << plan.size() << " processes\n";
     return 0;
   }
+  // The recorder's file is chosen once: an existing recording is never touched (the next free
+  // numbered name), and a restarted recorder appends to the file of this run.
+  for (auto& p : plan)
+    if (p.argv[0].size() >= 12 && p.argv[0].compare(p.argv[0].size() - 12, 12, "mocap-record") == 0) {
+      const std::string f = io::NextFreeLogName(p.argv.back());
+      if (f != p.argv.back()) std::cerr << "mocap-launch: " << p.argv.back() << " exists: recording into " << f << "\n";
+      p.argv.back() = f;
+    }
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
   sigaction(SIGINT, &sa, nullptr);

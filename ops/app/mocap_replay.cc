@@ -13,6 +13,7 @@
 
 #include "mocap/common/flags.h"
 #include "mocap/common/key_value.h"
+#include "mocap/io/progress.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/ops/replay.h"
 #include "mocap/ops/site_config.h"
@@ -36,9 +37,7 @@ const char* kSummary =
     "  replay.json       the counts printed at the end\n"
     "A truncated or corrupt log is processed up to the damage (or past it with --resync), with a\n"
     "message naming the byte offset. Fusion keys as mocap-fusiond's: --site FILE takes them as a\n"
-    "site sets them (declination, the wearers' dimensions, fusion.*), then -c FILE, then --set.\n"
-    "Exit: 0 done, 1 I/O error or no postures, 2 bad flags, configuration or calibration, 3 the\n"
-    "log is damaged: everything before the damage was processed and written.";
+    "site sets them (declination, the wearers' dimensions, fusion.*), then -c FILE, then --set.";
 
 std::string DefaultOut(const std::string& log) {
   std::string base = log;
@@ -48,23 +47,19 @@ std::string DefaultOut(const std::string& log) {
   return base + "_replay";
 }
 
-void ProgressBar(int64_t bytes, int64_t total, std::chrono::steady_clock::time_point t0) {
-  const double f = total > 0 ? static_cast<double>(bytes) / static_cast<double>(total) : 0;
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const int w = 40, filled = static_cast<int>(f * w + 0.5);
-  std::fprintf(stderr, "\rmocap-replay [%.*s%*s] %5.1f%%  %.1f MB  %.1f s", filled,
-               "########################################", w - filled, "", 100 * f, 1e-6 * static_cast<double>(bytes), s);
-  std::fflush(stderr);
-}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   ops::ReplayOptions opt;
   std::string out_dir, config_file, site_file, view, size = "1280x720";
-  bool no_bvh = false, no_csv = false, no_render = false, quiet = false, help = false;
+  bool no_bvh = false, no_csv = false, no_render = false, quiet = false ;
   std::vector<std::pair<std::string, std::string>> sets;
   FlagParser flags("mocap-replay", kSummary);
+  flags.AddExit(exit_code::kOk, "done");
+  flags.AddExit(exit_code::kFailure, "an I/O error, or no postures");
+  flags.AddExit(exit_code::kUsage, "bad flags, configuration or calibration");
+  flags.AddExit(exit_code::kDamagedInput, "the log is damaged: everything before the damage was processed and written");
   flags.SetUsage("mocap-replay [options] LOG");
   flags.AddString("out", 'o', &out_dir, "DIR", "output directory (default: LOG without its extension + _replay)");
   flags.AddString("site", 's', &site_file, "FILE",
@@ -83,15 +78,10 @@ int main(int argc, char** argv) {
   flags.AddString("view", 0, &view, "map|follow|perspective", "render camera (default follow for one wearer, map for more)");
   flags.AddString("size", 0, &size, "WxH", "render size (default 1280x720)");
   flags.AddBool("quiet", 'q', &quiet, "no progress bar");
-  flags.AddBool("help", 'h', &help, "show this help");
   flags.SetEpilog("Fusion configuration keys:\n" + fusion::FusionConfig::KeysHelp());
   std::string log;
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (pos.size() != 1) throw FlagError(pos.empty() ? "give the LOG to replay" : "one LOG only, got '" + pos[1] + "'");
     log = pos[0];
     if (!view.empty() && view != "map" && view != "follow" && view != "perspective")
@@ -129,14 +119,12 @@ int main(int argc, char** argv) {
   }
   opt.posture_log = out_dir + "/postures.lcmlog";
   const auto t0 = std::chrono::steady_clock::now();
-  auto last = t0;
-  if (!quiet)
-    opt.progress = [&](int64_t bytes, int64_t total) {
-      const auto now = std::chrono::steady_clock::now();
-      if (now - last < std::chrono::milliseconds(200) && bytes < total) return;
-      last = now;
-      ProgressBar(bytes, total, t0);
-    };
+  io::Progress bar("mocap-replay", !quiet);
+  opt.progress = [&](int64_t bytes, int64_t total) {
+    char mb[32];
+    std::snprintf(mb, sizeof mb, "%.1f MB", 1e-6 * static_cast<double>(bytes));
+    bar.Update(total > 0 ? static_cast<double>(bytes) / static_cast<double>(total) : -1, mb);
+  };
   ops::ReplayResult r;
   try {
     r = ops::Replay(log, opt);
@@ -148,7 +136,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!quiet) std::fprintf(stderr, "\n");
+  bar.Finish();
   if (!r.damage.empty())
     std::fprintf(stderr, "mocap-replay: %s: %s\n", r.damage.c_str(),
                  opt.resync ? ("went on past it, " + std::to_string(r.damage_skipped_bytes) + " bytes skipped").c_str()
@@ -164,19 +152,16 @@ int main(int argc, char** argv) {
   try {
     if (!no_csv) {
       const std::string f = out_dir + "/postures.csv";
-      std::ofstream csv(f);
-      csv << fusion::PostureCsvHeader();
+      std::string csv = fusion::PostureCsvHeader();
       for (const auto& [w, fs] : r.frames)
-        for (const auto& fr : fs) csv << fusion::PostureCsvRows(w, fr);
-      if (!csv.flush()) throw std::runtime_error("cannot write " + f);
+        for (const auto& fr : fs) csv += fusion::PostureCsvRows(w, fr);
+      io::WriteFile(f, csv);
       written.push_back(f);
     }
     if (!no_bvh)
       for (const auto& [w, fs] : r.frames) {
         const std::string f = out_dir + "/" + w + ".bvh";
-        std::ofstream bvh(f);
-        bvh << fusion::WriteBvh(fs, fusion::MedianFrameTime(fs));
-        if (!bvh.flush()) throw std::runtime_error("cannot write " + f);
+        io::WriteFile(f, fusion::WriteBvh(fs, fusion::MedianFrameTime(fs)));
         written.push_back(f);
       }
   } catch (const std::exception& e) {

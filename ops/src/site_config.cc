@@ -152,8 +152,14 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     const std::string tool = site.logger_tool == "auto" ? (udpm ? "mocap-record" : "lcm-logger") : site.logger_tool;
     if (tool == "mocap-record" && !udpm)
       throw std::invalid_argument("logger.tool: mocap-record records udpm:// only, the site's URL is " + url);
-    if (tool == "mocap-record") p.argv = {bin("mocap-record"), "--lcm-url", url, "--quiet", Join(opt.out_dir, site.logger_file)};
-    else p.argv = {"lcm-logger", "--lcm-url=" + url, "--force", "--quiet", Join(opt.out_dir, site.logger_file)};
+    // Never truncate a recording: mocap-record takes the next free numbered name when the file
+    // exists and appends to its own file when restarted; lcm-logger numbers its files (--increment).
+    if (tool == "mocap-record") {
+      p.argv = {bin("mocap-record"), "--lcm-url", url, "--quiet", Join(opt.out_dir, site.logger_file)};
+      p.restart_args = {"--append"};
+    } else {
+      p.argv = {"lcm-logger", "--lcm-url=" + url, "--increment", "--quiet", Join(opt.out_dir, site.logger_file)};
+    }
     p.stop_stage = 2;
     out.push_back(p);
   }

@@ -128,6 +128,8 @@ void Supervisor::Start(Proc& p, double now) {
     return;
   }
   std::fflush(stdout);
+  std::vector<std::string> argv = p.spec.argv;
+  if (p.starts > 0) argv.insert(argv.end(), p.spec.restart_args.begin(), p.spec.restart_args.end());
   const pid_t pid = fork();
   if (pid < 0) {
     close(fds[0]);
@@ -147,7 +149,7 @@ void Supervisor::Start(Proc& p, double now) {
     signal(SIGTERM, SIG_DFL);
     signal(SIGPIPE, SIG_DFL);
     prctl(PR_SET_PDEATHSIG, SIGTERM);
-    ExecOrExit(p.spec.argv);
+    ExecOrExit(argv);
   }
   close(fds[1]);
   fcntl(fds[0], F_SETFL, O_NONBLOCK);
@@ -159,7 +161,7 @@ void Supervisor::Start(Proc& p, double now) {
   Event("started " + p.spec.name + " (pid " + std::to_string(pid) + ")" +
         (p.restarts ? ", restart " + std::to_string(p.restarts) : std::string()));
   if (p.log) {
-    std::fprintf(p.log, "%s [launch] started pid %d: %s\n", Stamp().c_str(), pid, CommandLine(p.spec.argv).c_str());
+    std::fprintf(p.log, "%s [launch] started pid %d: %s\n", Stamp().c_str(), pid, CommandLine(argv).c_str());
     std::fflush(p.log);
   }
 }
@@ -409,10 +411,36 @@ int RunForeground(const std::vector<std::string>& argv) {
   return ExitCode(st);
 }
 
+namespace {
+// "" when a file can be created at `path` (its folder exists and is writable), else why not.
+std::string WhyNotWritable(const std::string& path) {
+  const size_t slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0) return "folder " + dir + ": " + std::strerror(errno);
+  if (!S_ISDIR(st.st_mode)) return dir + " is not a folder";
+  if (::access(dir.c_str(), W_OK) != 0) return "folder " + dir + ": " + std::strerror(errno);
+  return "";
+}
+}  // namespace
+
 std::string CheckPlan(const std::vector<ProcessSpec>& plan) {
   std::string errors;
   for (const auto& p : plan) {
     const std::string prog = p.argv[0].substr(p.argv[0].rfind('/') + 1);
+    // Output files: the recorder's (its last argument) and the renderer's.
+    std::vector<std::string> outputs;
+    if (prog == "mocap-record" || prog == "lcm-logger") outputs.push_back(p.argv.back());
+    for (size_t i = 1; i + 1 < p.argv.size(); ++i)
+      if (prog == "mocap-render" && (p.argv[i] == "--png" || p.argv[i] == "--mp4")) outputs.push_back(p.argv[i + 1]);
+    for (const auto& f : outputs) {
+      const std::string why = WhyNotWritable(f);
+      if (!why.empty()) {
+        std::string from;
+        for (const auto& [key, where] : p.origin) from += "\n    set by " + where;
+        errors += p.name + ": cannot write " + f + ": " + why + from + "\n";
+      }
+    }
     if (prog != "mocap-sensord" && prog != "mocap-positiond" && prog != "mocap-fusiond") continue;
     std::vector<std::string> argv = p.argv;
     argv.push_back("--dump-config");

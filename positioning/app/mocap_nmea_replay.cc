@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "mocap/common/flags.h"
+#include "mocap/common/number.h"
 #include "mocap/io/line_reader.h"
 
 namespace {
@@ -35,9 +36,8 @@ double EpochTime(const std::string& l) {
   if (c == std::string::npos || l.size() < c + 7) return -1;
   const std::string t = l.substr(c + 1, l.find(',', c + 1) - c - 1);
   if (t.size() < 6) return -1;
-  char* end = nullptr;
-  const double hhmmss = std::strtod(t.c_str(), &end);
-  if (end == t.c_str()) return -1;
+  double hhmmss = 0;
+  if (!mocap::ParseNumber(t, &hhmmss) || !(hhmmss >= 0 && hhmmss < 240000)) return -1;
   const int hh = static_cast<int>(hhmmss / 10000), mm = static_cast<int>(hhmmss / 100) % 100;
   return hh * 3600 + mm * 60 + std::fmod(hhmmss, 100.0);
 }
@@ -46,26 +46,23 @@ double EpochTime(const std::string& l) {
 
 int main(int argc, char** argv) {
   mocap::FlagParser flags("mocap-nmea-replay",
-                          "Serves an NMEA file over TCP on 127.0.0.1, paced by its GGA/RMC times (see --speed).\n"
-                          "Usage: mocap-nmea-replay [options] FILE");
+                          "Serves an NMEA file over TCP on 127.0.0.1, paced by its GGA/RMC times (see --speed).");
+  flags.SetUsage("mocap-nmea-replay [options] FILE");
+  flags.AddExit(mocap::exit_code::kOk, "served every client (--loops) or stopped by SIGINT/SIGTERM/--max-seconds");
+  flags.AddExit(mocap::exit_code::kFailure, "the file or the socket failed");
+  flags.AddExit(mocap::exit_code::kUsage, "bad flags");
   int port = 0, loops = 1;
   double speed = 1, max_seconds = 0, epoch_gap = 1;
   std::string port_file;
-  bool help = false;
-  flags.AddInt("port", 'p', &port, "TCP port to listen on, 0 = any free port (printed) (default 0)");
+    flags.AddInt("port", 'p', &port, "TCP port to listen on, 0 = any free port (printed) (default 0)");
   flags.AddString("port-file", 0, &port_file, "FILE", "also write the port to this file once listening");
   flags.AddDouble("speed", 's', &speed, "pace multiplier, 0 = as fast as possible (default 1)");
   flags.AddDouble("max-gap", 0, &epoch_gap, "longest pause between epochs, s, for recordings with holes (default 1)");
   flags.AddInt("loops", 0, &loops, "play the file this many times per client, 0 = forever (default 1)");
   flags.AddDouble("max-seconds", 0, &max_seconds, "stop after this long, 0 = never (default 0)");
-  flags.AddBool("help", 'h', &help, "this help");
   std::vector<std::string> args;
   try {
-    args = flags.Parse(argc, argv);
-    if (help) {
-      std::printf("%s", flags.Help().c_str());
-      return 0;
-    }
+    args = flags.ParseOrExit(argc, argv);
     if (args.size() != 1) throw mocap::FlagError("want exactly one FILE");
     if (port < 0 || port > 65535) throw mocap::FlagError("--port: must be in 0..65535");
     if (!(speed >= 0)) throw mocap::FlagError("--speed: must be >= 0");

@@ -27,6 +27,7 @@
 #include <thread>
 #include <vector>
 
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
 #include "mocap/common/key_value.h"
@@ -238,6 +239,7 @@ struct Config {
     if (source != "gpsd" && source != "nmea" && source != "uwb" && source != "sim")
       bad("source", "'" + source + "' is not gpsd, nmea, uwb or sim");
     if (!(duration >= 0)) bad("duration", "must be >= 0");
+    if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
     if (!(health_period > 0)) bad("health_period", "must be > 0");
     if (!(lost_timeout > 0)) bad("lost_timeout", "must be > 0");
     if (!(max_clock_offset > 0)) bad("max_clock_offset", "must be > 0");
@@ -771,16 +773,18 @@ constexpr const char* kSummary =
     "One wearer's root position: reads gpsd, NMEA 0183 (serial port, pty or file), a DWM1001-style UWB tag\n"
     "(lec/lep lines) or a simulated DGPS/RTK receiver, puts it in the site frame (NED, GeographicLib\n"
     "LocalCartesian) and publishes root_fix_t on MOCAP/<wearer>/FIX and node_status_t on\n"
-    "MOCAP/NODE/positiond-<wearer>. Keys come from --config FILE, then flags (--set KEY=VALUE sets any key).\n"
-    "Exit: 0 after SIGINT/SIGTERM, duration or the end of a file, 1 runtime error, 2 configuration error.";
+    "MOCAP/NODE/positiond-<wearer>. Keys come from --config FILE, then flags (--set KEY=VALUE sets any key).";
 
 }  // namespace
 
 int main(int argc, char** argv) {
   FlagParser flags("mocap-positiond", kSummary);
+  flags.AddExit(exit_code::kOk, "stopped by SIGINT/SIGTERM, after duration or at the end of a file");
+  flags.AddExit(exit_code::kFailure, "a runtime error");
+  flags.AddExit(exit_code::kUsage, "bad flags or configuration (the message names the key)");
   std::vector<std::pair<std::string, std::string>> sets;
   std::string config_file;
-  bool dump = false, help = false;
+  bool dump = false ;
   auto set = [&](const char* key) { return [&sets, key](const std::string& v) { sets.emplace_back(key, v); }; };
   flags.AddString("config", 'c', &config_file, "FILE", "configuration file (key = value lines)");
   flags.AddCustom("lcm-url", 'l', "URL", "key lcm_url", set("lcm_url"));
@@ -794,15 +798,10 @@ int main(int argc, char** argv) {
   flags.AddKeyValue("set", 0, "KEY=VALUE", "set any configuration key (repeatable)",
                     [&](const std::string& k, const std::string& v) { sets.emplace_back(k, v); });
   flags.AddBool("dump-config", 0, &dump, "print the effective configuration and exit");
-  flags.AddBool("help", 'h', &help, "this help");
   flags.SetEpilog("Configuration keys:\n" + KeysHelp());
   Config cfg;
   try {
-    flags.Parse(argc, argv);
-    if (help) {
-      std::printf("%s", flags.Help().c_str());
-      return 0;
-    }
+    flags.ParseOrExit(argc, argv);
     if (!config_file.empty()) {
       for (const auto& kv : ParseKeyValues(io::ReadFile(config_file), config_file)) cfg.Set(kv.key, kv.value, kv.where);
     }

@@ -1,4 +1,5 @@
 #include "mocap/positioning/nmea.h"
+#include "mocap/common/number.h"
 
 #include <charconv>
 #include <cmath>
@@ -8,16 +9,8 @@
 namespace mocap::positioning {
 namespace {
 
-bool Num(std::string_view f, double* v) {
-  if (f.empty()) return false;
-  const auto r = std::from_chars(f.data(), f.data() + f.size(), *v);
-  return r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(*v);
-}
-bool Int(std::string_view f, int* v) {
-  if (f.empty()) return false;
-  const auto r = std::from_chars(f.data(), f.data() + f.size(), *v);
-  return r.ec == std::errc() && r.ptr == f.data() + f.size();
-}
+bool Num(std::string_view f, double* v) { return ParseNumber(f, v); }
+bool Int(std::string_view f, int* v) { return ParseInteger(f, v); }
 int Hex(char c) {
   if (c >= '0' && c <= '9') return c - '0';
   if (c >= 'A' && c <= 'F') return c - 'A' + 10;

@@ -1,4 +1,5 @@
 #include "mocap/positioning/uwb.h"
+#include "mocap/common/number.h"
 
 #include <cmath>
 #include <cstdlib>
@@ -32,11 +33,7 @@ std::vector<std::string_view> SplitCsv(std::string_view s) {
 }
 
 bool Number(std::string_view s, double* v) {
-  if (s.empty() || s.size() > 32) return false;
-  const std::string t(s);
-  char* end = nullptr;
-  *v = std::strtod(t.c_str(), &end);
-  return end == t.c_str() + t.size() && std::isfinite(*v);
+  return s.size() <= 32 && ParseNumber(s, v);
 }
 
 bool Integer(std::string_view s, int* v) {

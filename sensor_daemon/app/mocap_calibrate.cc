@@ -14,6 +14,7 @@
 #include "mocap/common/lcm_decode.h"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
+#include "mocap/io/progress.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/marg_raw_sample_t.hpp"
 #include "mocap/sensor/calibration_procedure.h"
@@ -30,18 +31,15 @@ void OnSignal(int) { g_stop = true; }
 
 struct Ui {
   bool live = false;
-  bool bar_open = false;
+  io::Progress bar{"  "};
   void Show(const std::vector<ProcedureEvent>& events) {
     for (const auto& e : events) {
       if (e.kind == ProcedureEvent::kProgress) {
-        const int w = 30, n = static_cast<int>(e.progress * w + 0.5);
-        std::fprintf(stderr, "\r  %-34s [%s%s] %3.0f%%", e.text.c_str(), std::string(n, '#').c_str(),
-                     std::string(w - n, '.').c_str(), 100 * e.progress);
-        bar_open = true;
+        bar.SetLabel("  " + e.text);
+        bar.Update(e.progress);
         continue;
       }
-      if (bar_open) std::fprintf(stderr, "\n");
-      bar_open = false;
+      bar.Break();
       const char* tag = e.kind == ProcedureEvent::kPrompt ? ">>" : e.kind == ProcedureEvent::kRedo ? "!! redo:"
                         : e.kind == ProcedureEvent::kFailed ? "!! failed:" : "ok";
       std::printf("%s %s\n", tag, e.text.c_str());
@@ -110,7 +108,7 @@ std::vector<CalStep> ParseSteps(const std::string& list) {
 int main(int argc, char** argv) {
   std::string input, output, lcm_url, wearer = "wearer1", segment = "pelvis", prefix, steps, sensor_id;
   double field = NAN, timeout = 0;
-  bool paper = false, help = false, version = false;
+  bool paper = false ;
   ProcedureOptions opt;
   FlagParser flags("mocap-calibrate",
                    "Guided calibration of one MARG sensor (the paper's procedures and better ones): gyro null\n"
@@ -121,7 +119,10 @@ int main(int argc, char** argv) {
                    "degenerate captures with what to redo, and writes the calibration file with residuals\n"
                    "and a verdict. Input: live from MOCAP/<wearer>/<segment>/RAW (run mocap-sensord with\n"
                    "--publish-raw), or -i FILE, a raw CSV (t_us,gx,gy,gz,ax,ay,az,mx,my,mz,temp, e.g. from\n"
-                   "mocap-sensord --set record_raw=FILE). Exit: 0 done, 1 failed or no data, 2 bad flags.");
+                   "mocap-sensord --set record_raw=FILE).");
+  flags.AddExit(exit_code::kOk, "calibrated and written");
+  flags.AddExit(exit_code::kFailure, "the procedure failed, or no data");
+  flags.AddExit(exit_code::kUsage, "bad flags");
   flags.AddString("input-file", 'i', &input, "FILE", "raw CSV recording of the session (default: live LCM)");
   flags.AddString("output-file", 'o', &output, "FILE", "calibration file to write (default <sensor-id>.cal)");
   flags.AddString("lcm-url", 'l', &lcm_url, "URL", "LCM URL for live input (default $LCM_DEFAULT_URL)");
@@ -140,18 +141,8 @@ int main(int argc, char** argv) {
   flags.AddDouble("mag-time", 0, &opt.mag_time, "free rotation collected, s");
   flags.AddDouble("min-coverage", 0, &opt.min_coverage, "fraction of the 26 field directions required");
   flags.AddDouble("timeout", 0, &timeout, "live: give up after this many seconds (0 = never)");
-  flags.AddBool("help", 'h', &help, "show this help");
-  flags.AddBool("version", 'V', &version, "show the version");
   try {
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
-    if (version) {
-      std::cout << "mocap-calibrate " << MOCAP_VERSION << "\n";
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (!steps.empty()) opt.steps = ParseSteps(steps);
     if (!SegmentFromName(segment)) throw FlagError("--segment: unknown segment '" + segment + "'");
@@ -224,10 +215,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (proc.failed()) return 1;
-  std::ofstream out(output);
-  out << FormatCalibration(proc.result());
-  if (!out) {
-    std::cerr << "mocap-calibrate: cannot write " << output << "\n";
+  try {
+    io::WriteFile(output, FormatCalibration(proc.result()));
+  } catch (const std::exception& e) {
+    std::cerr << "mocap-calibrate: " << e.what() << "\n";
     return 1;
   }
   std::printf("%swrote %s\n", proc.Report().c_str(), output.c_str());

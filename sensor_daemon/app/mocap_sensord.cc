@@ -7,7 +7,9 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <deque>
 #include <fstream>
@@ -77,18 +79,20 @@ constexpr const char* kSummary =
     "  MOCAP/<wearer>/<segment>/RAW     marg_raw_sample_t (with publish_raw = true)\n"
     "  MOCAP/<wearer>/<segment>/HEALTH  sensor_health_t, every health_period s\n"
     "It answers CMD_MAG_SET_RESET on MOCAP/CMD. Configuration: defaults < -c FILE < flags\n"
-    "(--set KEY=VALUE sets any key). Exit: 0 after SIGINT/SIGTERM or duration, 1 runtime error,\n"
-    "2 configuration error (the message names the key).";
+    "(--set KEY=VALUE sets any key).";
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Config cfg;
   std::string config_file, log_level = "info";
-  bool dump = false, help = false, version = false, verbose = false;
+  bool dump = false , verbose = false;
   std::string write_calibration;
   std::vector<std::pair<std::string, std::string>> sets;
   FlagParser flags("mocap-sensord", kSummary);
+  flags.AddExit(exit_code::kOk, "stopped by SIGINT/SIGTERM or after duration");
+  flags.AddExit(exit_code::kFailure, "a runtime error");
+  flags.AddExit(exit_code::kUsage, "bad flags, configuration or calibration (the message names the key)");
   flags.AddString("config", 'c', &config_file, "FILE", "configuration file (key = value lines)");
   auto set = [&](const char* key) { return [&sets, key](const std::string& v) { sets.emplace_back(key, v); }; };
   flags.AddCustom("lcm-url", 'l', "URL", "LCM URL (key lcm_url)", set("lcm_url"));
@@ -112,20 +116,10 @@ int main(int argc, char** argv) {
                   "(mocap-replay recalibrates raw logs with such files)");
   flags.AddString("log-level", 0, &log_level, "LEVEL", "info | warn (warn: no start-up lines)");
   flags.AddBool("verbose", 'v', &verbose, "log every health report");
-  flags.AddBool("help", 'h', &help, "show this help");
-  flags.AddBool("version", 'V', &version, "show the version");
   flags.SetEpilog("Configuration keys:\n" + Config::KeysHelp());
   try {
     // Read -c first so that every other flag overrides the file.
-    const auto pos = flags.Parse(argc, argv);
-    if (help) {
-      std::cout << flags.Help();
-      return 0;
-    }
-    if (version) {
-      std::cout << "mocap-sensord " << MOCAP_VERSION << "\n";
-      return 0;
-    }
+    const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (!config_file.empty()) LoadConfigText(&cfg, io::ReadFile(config_file), config_file);
     for (const auto& [k, v] : sets) cfg.Set(k, v, "flag");
@@ -140,6 +134,15 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (dump) {
+    // The check mocap-launch --check runs: the calibration must load too.
+    try {
+      sensor::CountScale lsb;
+      if (cfg.source == "sim") MakeSimSource(cfg, &lsb);
+      LoadCalibration(cfg, lsb);
+    } catch (const std::exception& e) {
+      std::cerr << "mocap-sensord: " << e.what() << "\n";
+      return 2;
+    }
     std::cout << cfg.Dump();
     return 0;
   }
@@ -161,10 +164,10 @@ int main(int argc, char** argv) {
   }
   if (!write_calibration.empty()) {
     cal.sensor_id = cfg.sensor_id;
-    std::ofstream out(write_calibration);
-    out << sensor::FormatCalibration(cal);
-    if (!out.flush()) {
-      std::cerr << "mocap-sensord: cannot write " << write_calibration << "\n";
+    try {
+      io::WriteFile(write_calibration, sensor::FormatCalibration(cal));
+    } catch (const std::exception& e) {
+      std::cerr << "mocap-sensord: " << e.what() << "\n";
       return 1;
     }
     std::cerr << "mocap-sensord: wrote " << write_calibration << " (calibration " << cfg.calibration << " of "
@@ -176,7 +179,7 @@ int main(int argc, char** argv) {
   if (!cfg.record_raw.empty()) {
     record = std::fopen(cfg.record_raw.c_str(), "w");
     if (!record) {
-      std::cerr << "mocap-sensord: record_raw: cannot write " << cfg.record_raw << "\n";
+      std::cerr << "mocap-sensord: record_raw: cannot write " << cfg.record_raw << ": " << std::strerror(errno) << "\n";
       return 2;
     }
     std::fprintf(record, "%s\n", sensor::kRawCsvHeader);

@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/common/channels.h"
 #include "mocap/common/key_value.h"
 #include "mocap/io/line_reader.h"
@@ -136,6 +137,7 @@ void Config::Validate() const {
   auto bad = [](const std::string& key, const std::string& why) { throw std::invalid_argument(key + ": " + why); };
   if (!channels::IsValidWearerName(wearer)) bad("wearer", "'" + wearer + "' is not [A-Za-z0-9_-]{1,32}");
   if (!SegmentFromName(segment)) bad("segment", "unknown segment '" + segment + "'");
+  if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
   if (source != "sim" && source != "serial" && source != "replay") bad("source", "'" + source + "' is not sim, serial or replay");
   if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
   if (queue_size < 10 || queue_size > 100000) bad("queue_size", "must be in 10..100000");

@@ -1,4 +1,5 @@
 #include "mocap/sensor/bvh.h"
+#include "mocap/common/number.h"
 
 #include <cmath>
 
@@ -30,10 +31,7 @@ class Tokens {
   double Number() {
     const std::string_view tok = Expect("a number");
     double v = 0;
-    const char* b = tok.data();
-    if (!tok.empty() && tok[0] == '+') ++b;
-    const auto r = std::from_chars(b, tok.data() + tok.size(), v);
-    if (r.ec != std::errc() || r.ptr != tok.data() + tok.size() || !std::isfinite(v))
+    if (!ParseNumber(tok, &v))
       Fail("'" + std::string(tok) + "' is not a finite number");
     return v;
   }

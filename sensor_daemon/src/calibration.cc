@@ -1,4 +1,5 @@
 #include "mocap/sensor/calibration.h"
+#include "mocap/common/number.h"
 
 #include "mocap/common/key_value.h"
 
@@ -28,8 +29,7 @@ std::vector<double> Numbers(std::string_view v, size_t n, const std::string& whe
     size_t e = 0;
     while (e < v.size() && !std::isspace(static_cast<unsigned char>(v[e]))) ++e;
     double d = 0;
-    const auto r = std::from_chars(v.data(), v.data() + e, d);
-    if (r.ec != std::errc() || r.ptr != v.data() + e)
+    if (!ParseNumber(v.substr(0, e), &d))
       throw std::invalid_argument(where + ": '" + std::string(v.substr(0, e)) + "' is not a number");
     out.push_back(d);
     v.remove_prefix(e);
@@ -46,7 +46,8 @@ std::string Fmt(double v) {
   char b[40];
   for (int digits = 10; digits <= 17; ++digits) {
     std::snprintf(b, sizeof b, "%.*g", digits, v);
-    if (std::strtod(b, nullptr) == v) break;
+    double back = 0;
+    if (ParseNumber(b, &back, NonFinite::kAccept) && back == v) break;
   }
   return b;
 }

@@ -1,4 +1,5 @@
 #include "mocap/sensor/line_protocol.h"
+#include "mocap/common/number.h"
 
 #include <cstdint>
 
@@ -32,12 +33,6 @@ unsigned Checksum(std::string_view body) {
 }
 
 namespace {
-template <class T>
-bool ParseInt(std::string_view f, T* v) {
-  if (f.empty()) return false;
-  const auto r = std::from_chars(f.data(), f.data() + f.size(), *v);
-  return r.ec == std::errc() && r.ptr == f.data() + f.size();
-}
 int HexDigit(char c) {
   if (c >= '0' && c <= '9') return c - '0';
   if (c >= 'A' && c <= 'F') return c - 'A' + 10;
@@ -61,7 +56,7 @@ LineError ParseMargLine(std::string_view line, RawSample* out) {
   if (f.size() != 11) return LineError::kFieldCount;
   RawSample s;
   uint64_t t = 0;
-  if (!ParseInt(f[0], &t) || t > static_cast<uint64_t>(INT64_MAX)) return LineError::kBadNumber;
+  if (!ParseInteger(f[0], &t) || t > static_cast<uint64_t>(INT64_MAX)) return LineError::kBadNumber;
   s.device_time_us = static_cast<int64_t>(t);
   int32_t* dst[9] = {&s.gyro[0], &s.gyro[1], &s.gyro[2], &s.accel[0], &s.accel[1], &s.accel[2],
                      &s.mag[0], &s.mag[1], &s.mag[2]};
@@ -72,7 +67,7 @@ LineError ParseMargLine(std::string_view line, RawSample* out) {
       continue;
     }
     long v = 0;
-    if (!ParseInt(f[1 + i], &v)) return LineError::kBadNumber;
+    if (!ParseInteger(f[1 + i], &v)) return LineError::kBadNumber;
     if (v < kCountMin || v > kCountMax) return LineError::kOutOfRange;
     *dst[i] = static_cast<int32_t>(v);
   }
@@ -81,9 +76,7 @@ LineError ParseMargLine(std::string_view line, RawSample* out) {
     s.temperature = NAN;
   } else {
     double temp = 0;
-    const auto r = std::from_chars(f[10].data(), f[10].data() + f[10].size(), temp);
-    if (r.ec != std::errc() || r.ptr != f[10].data() + f[10].size() || !std::isfinite(temp))
-      return LineError::kBadNumber;
+    if (!ParseNumber(f[10], &temp)) return LineError::kBadNumber;
     s.temperature = static_cast<float>(temp);
   }
   auto sat = [](const int32_t* c) {

@@ -62,9 +62,7 @@ TEST(Playback, LcmLogplayerIntoLiveFusionGivesTheOfflinePostures) {
   });
   const test::Proc fus = test::Spawn(MOCAP_FUSIOND_BIN, {"--lcm-url", url, "--duration", "10"}, dir + "/fusiond.err");
   // Until fusiond is listening (its start-up line), then played at the recorded pace (6 s).
-  for (int i = 0; i < 100 && test::Slurp(dir + "/fusiond.err").find("wearers at") == std::string::npos; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_TRUE(test::WaitForText(dir + "/fusiond.err", "wearers at", 30)) << test::Slurp(dir + "/fusiond.err");
   std::string out;
   ASSERT_EQ(ops::RunCapture({"lcm-logplayer", "-l", url, log}, &out, 30), 0) << out;
   EXPECT_EQ(test::Wait(fus, 20), 0);
@@ -180,8 +178,9 @@ TEST(MocapRecord, RecordsAFloodLosslesslyAndStopsCleanly) {
   const std::string dir = mkdtemp(tmpl);
   const std::string url = "udpm://239.255.76.67:7773?ttl=0";
   const std::string file = dir + "/rec.lcmlog";
-  const test::Proc rec = test::Spawn(MOCAP_RECORD_BIN, {"--lcm-url", url, "--quiet", file}, dir + "/rec.err");
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Only the test's channels (the recorder's own MOCAP/NODE/record status is recorded too).
+  const test::Proc rec = test::Spawn(MOCAP_RECORD_BIN, {"--lcm-url", url, "--quiet", "--prefix", "R/", file}, dir + "/rec.err");
+  ASSERT_TRUE(test::WaitForText(dir + "/rec.err", "recording", 30)) << test::Slurp(dir + "/rec.err");
   lcm::LCM pub(url);
   ASSERT_TRUE(pub.good());
   std::vector<std::pair<std::string, std::vector<uint8_t>>> sent;
@@ -233,7 +232,7 @@ TEST(MocapRenderLive, DrawsAPlayedBackLogInColour) {
   const std::string url = "udpm://239.255.76.67:7775?ttl=0";
   const test::Proc render = test::Spawn(MOCAP_RENDER_BIN, {"-l", url, "--duration", "3", "--png", dir + "/live.png",
                                                            "--size", "640x360", "--view", "follow"}, dir + "/render.err");
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_TRUE(test::WaitForText(dir + "/render.err", "listening on", 30)) << test::Slurp(dir + "/render.err");
   std::string out;
   ASSERT_EQ(ops::RunCapture({"lcm-logplayer", "-l", url, "-s", "2", ro.posture_log}, &out, 30), 0) << out;
   ASSERT_EQ(test::Wait(render, 10), 0) << test::Slurp(dir + "/render.err");

@@ -88,4 +88,15 @@ inline std::string Slurp(const std::string& path) {
   return s.str();
 }
 
+/// Waits until the file at `path` (a child's stderr) contains `text`: a process's own word that it
+/// is ready, instead of a start-up sleep. False after timeout_s.
+inline bool WaitForText(const std::string& path, const std::string& text, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (Slurp(path).find(text) == std::string::npos) {
+    if (std::chrono::steady_clock::now() >= end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
 }  // namespace mocap::test

@@ -1,6 +1,9 @@
 #include "mocap/io/lcm_log.h"
 
+#include <fcntl.h>
 #include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -173,37 +176,138 @@ bool LcmLogReader::Resync() {
   return false;
 }
 
-LcmLogWriter::LcmLogWriter(const std::string& path) : path_(path), buf_(1 << 20) {
-  f_ = std::fopen(path.c_str(), "wb");
-  if (!f_) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
-  std::setvbuf(f_, buf_.data(), _IOFBF, buf_.size());
+namespace {
+bool NonEmptyFile(const std::string& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 && (!S_ISREG(st.st_mode) || st.st_size > 0);
+}
+}  // namespace
+
+std::string NextFreeLogName(const std::string& path) {
+  if (!NonEmptyFile(path)) return path;
+  const size_t slash = path.find_last_of('/');
+  const size_t dot = path.find_last_of('.');
+  const bool has_ext = dot != std::string::npos && dot > (slash == std::string::npos ? 0 : slash + 1);
+  const std::string stem = has_ext ? path.substr(0, dot) : path, ext = has_ext ? path.substr(dot) : "";
+  for (int n = 1; n < 100000; ++n) {
+    const std::string p = stem + "." + std::to_string(n) + ext;
+    if (!NonEmptyFile(p)) return p;
+  }
+  throw std::runtime_error("cannot write " + path + ": 100000 numbered files exist");
+}
+
+LcmLogWriter::LcmLogWriter(const std::string& path, LogOpen mode, size_t max_buffer)
+    : path_(mode == LogOpen::kNew ? NextFreeLogName(path) : path), max_buffer_(std::max<size_t>(max_buffer, 1 << 16)) {
+  if (mode == LogOpen::kAppend && NonEmptyFile(path_)) {
+    // The end of the last whole event; a torn event after it (a killed writer) is cut off.
+    int64_t good_end = 0, last_num = -1, events = 0;
+    {
+      LcmLogReader r(path_);
+      LogEvent ev;
+      for (;;) {
+        while (r.Next(&ev, [](const std::string&) { return false; })) {
+          good_end = r.offset();
+          last_num = ev.eventnum;
+          ++events;
+        }
+        if (!r.damaged() || !r.Resync()) break;
+      }
+    }
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_CLOEXEC);
+    if (fd_ < 0) throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+    const int64_t size = ::lseek(fd_, 0, SEEK_END);
+    if (size > good_end) {
+      if (::ftruncate(fd_, good_end) != 0) {
+        const int e = errno;
+        ::close(fd_);
+        throw std::runtime_error("cannot write " + path_ + ": cutting its torn end: " + std::strerror(e));
+      }
+      torn_cut_ = size - good_end;
+    }
+    ::lseek(fd_, good_end, SEEK_SET);
+    committed_ = start_size_ = good_end;
+    next_ = last_num + 1;
+    appended_after_ = events;
+  } else {
+    const int flags = O_WRONLY | O_CREAT | O_CLOEXEC | (mode == LogOpen::kTruncate ? O_TRUNC : 0);
+    fd_ = ::open(path_.c_str(), flags, 0644);
+    if (fd_ < 0) throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+    if (mode != LogOpen::kTruncate) {
+      committed_ = start_size_ = ::lseek(fd_, 0, SEEK_END);  // kAppend to an empty file, kNew
+    }
+  }
+  buf_.reserve(1 << 20);
 }
 
 LcmLogWriter::~LcmLogWriter() {
-  if (f_) std::fclose(f_);
+  if (fd_ >= 0) {
+    Flush();
+    ::close(fd_);
+  }
 }
 
 void LcmLogWriter::Write(const std::string& channel, int64_t timestamp, const void* data, size_t size) {
   // Never write what the reader would refuse.
   if (!channels::IsValidLcmChannel(channel))
     throw std::invalid_argument(path_ + ": channel name '" + channel.substr(0, 80) + "' is not 1-63 printable characters");
+  if (size > static_cast<size_t>(LcmLogReader::kMaxData))
+    throw std::invalid_argument(path_ + ": an event of " + std::to_string(size) + " bytes is more than a log holds");
+  const size_t n = kHeader + channel.size() + size;
+  if (buf_.size() + n > max_buffer_ && !error_.empty()) {
+    ++dropped_events_;  // the disk refuses and the buffer is full: this event is lost, and counted
+    return;
+  }
   unsigned char h[kHeader];
   PutU32(h, LcmLogReader::kSync);
   PutI64(h + 4, next_++);
   PutI64(h + 12, timestamp);
   PutU32(h + 20, static_cast<uint32_t>(channel.size()));
   PutU32(h + 24, static_cast<uint32_t>(size));
-  if (std::fwrite(h, 1, kHeader, f_) != kHeader || std::fwrite(channel.data(), 1, channel.size(), f_) != channel.size() ||
-      (size && std::fwrite(data, 1, size, f_) != size))
-    failed_ = true;
+  buf_.insert(buf_.end(), reinterpret_cast<const char*>(h), reinterpret_cast<const char*>(h) + kHeader);
+  buf_.insert(buf_.end(), channel.begin(), channel.end());
+  if (size) buf_.insert(buf_.end(), static_cast<const char*>(data), static_cast<const char*>(data) + size);
+  ++buf_events_;
+  if (buf_.size() >= (1 << 20) && error_.empty()) Flush();
+}
+
+bool LcmLogWriter::Flush() {
+  if (fd_ < 0) return false;
+  size_t done = 0;
+  while (done < buf_.size()) {
+    const ssize_t k = ::write(fd_, buf_.data() + done, buf_.size() - done);
+    if (k > 0) {
+      done += static_cast<size_t>(k);
+      continue;
+    }
+    if (k < 0 && errno == EINTR) continue;
+    const int e = k < 0 ? errno : ENOSPC;
+    // Cut the file back to the last whole event: what was written of this buffer goes again later.
+    if (::ftruncate(fd_, committed_) != 0 || ::lseek(fd_, committed_, SEEK_SET) != committed_) {
+      error_ = std::string(std::strerror(e)) + "; and the file could not be cut back: " + std::strerror(errno);
+    } else {
+      error_ = std::strerror(e);
+    }
+    ++write_errors_;
+    return false;
+  }
+  committed_ += static_cast<int64_t>(buf_.size());
+  written_events_ += static_cast<int64_t>(buf_events_);
+  buf_.clear();
+  buf_events_ = 0;
+  error_.clear();
+  return true;
 }
 
 void LcmLogWriter::Close() {
-  if (!f_) return;
-  const bool ok = std::fflush(f_) == 0 && !failed_;
-  std::fclose(f_);
-  f_ = nullptr;
-  if (!ok) throw std::runtime_error("cannot write " + path_ + ": " + std::strerror(errno));
+  if (fd_ < 0) return;
+  const bool ok = Flush();
+  const int64_t lost = dropped_events_ + static_cast<int64_t>(buf_events_);
+  const std::string why = error_;
+  const bool closed = ::close(fd_) == 0;
+  fd_ = -1;
+  if (!ok || lost > 0 || !closed)
+    throw std::runtime_error("cannot write " + path_ + ": " + (why.empty() ? std::strerror(errno) : why) + " (" +
+                             std::to_string(lost) + " events not written)");
 }
 
 }  // namespace mocap::io

@@ -5,7 +5,10 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <cstdio>
 
 namespace mocap::io {
 
@@ -80,6 +83,22 @@ std::string ReadFile(const std::string& path) {
     all += '\n';
   }
   return all;
+}
+
+void WriteFile(const std::string& path, const std::string& text) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+  const bool wrote = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0;
+  const int err = errno;
+  const bool closed = std::fclose(f) == 0;
+  if (!wrote || !closed) throw std::runtime_error("cannot write " + path + ": " + std::strerror(wrote ? errno : err));
+}
+
+std::string CannotWrite(const std::string& path, const std::string& fallback) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return "cannot write " + path + ": " + std::strerror(errno);
+  ::close(fd);
+  return "cannot write " + path + ": " + fallback;
 }
 
 }  // namespace mocap::io

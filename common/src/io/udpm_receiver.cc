@@ -1,4 +1,5 @@
 #include "mocap/io/udpm_receiver.h"
+#include "mocap/common/number.h"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -32,6 +33,37 @@ uint16_t U16(const uint8_t* p) { return static_cast<uint16_t>((p[0] << 8) | p[1]
 
 }  // namespace
 
+void ValidateLcmUrl(const std::string& url) {
+  auto starts = [&](const char* p) { return url.compare(0, std::strlen(p), p) == 0; };
+  if (starts("udpm://")) {
+    UdpmAddress a;
+    ParseUdpmUrl(url, &a);
+    const size_t ttl = url.find("ttl=");
+    if (ttl != std::string::npos) {
+      int v = -1;
+      const size_t end = url.find('&', ttl);
+      if (!ParseInteger(std::string_view(url).substr(ttl + 4, end == std::string::npos ? std::string::npos : end - ttl - 4), &v) ||
+          v < 0 || v > 255)
+        throw std::invalid_argument("lcm_url: bad ttl in '" + url + "' (0..255)");
+    }
+    return;
+  }
+  if (starts("memq://")) return;
+  if (starts("file://")) {
+    if (url.size() == 7 || url[7] == '?') throw std::invalid_argument("lcm_url: file:// needs a path, got '" + url + "'");
+    return;
+  }
+  if (starts("tcpq://")) {
+    const size_t colon = url.find(':', 7);
+    int port = 0;
+    if (colon == std::string::npos || !ParseInteger(std::string_view(url).substr(colon + 1, url.find('?') == std::string::npos ? std::string::npos : url.find('?') - colon - 1), &port) || port < 1 || port > 65535)
+      throw std::invalid_argument("lcm_url: tcpq:// wants HOST:PORT (1..65535), got '" + url + "'");
+    return;
+  }
+  throw std::invalid_argument("lcm_url: '" + url.substr(0, 80) +
+                              "' is not an LCM URL (udpm://GROUP:PORT?ttl=N, memq://, file://PATH, tcpq://HOST:PORT)");
+}
+
 bool ParseUdpmUrl(const std::string& url, UdpmAddress* out) {
   const std::string scheme = "udpm://";
   if (url.compare(0, scheme.size(), scheme) != 0) return false;
@@ -47,9 +79,8 @@ bool ParseUdpmUrl(const std::string& url, UdpmAddress* out) {
     const size_t colon = rest.find(':');
     a.group = rest.substr(0, colon);
     if (colon != std::string::npos) {
-      char* end = nullptr;
-      const long port = std::strtol(rest.c_str() + colon + 1, &end, 10);
-      if (*end || port < 1 || port > 65535) throw std::invalid_argument("lcm_url: bad port in '" + url + "'");
+      long port = 0;
+      if (!ParseInteger(std::string_view(rest).substr(colon + 1), &port) || port < 1 || port > 65535) throw std::invalid_argument("lcm_url: bad port in '" + url + "'");
       a.port = static_cast<int>(port);
     }
   }
@@ -62,9 +93,8 @@ bool ParseUdpmUrl(const std::string& url, UdpmAddress* out) {
     const std::string kv = opts.substr(at, amp - at);
     const size_t eq = kv.find('=');
     if (kv.substr(0, eq) == "recv_buf_size" && eq != std::string::npos) {
-      char* end = nullptr;
-      const long v = std::strtol(kv.c_str() + eq + 1, &end, 10);
-      if (*end || v < 0) throw std::invalid_argument("lcm_url: bad recv_buf_size in '" + url + "'");
+      long v = 0;
+      if (!ParseInteger(std::string_view(kv).substr(eq + 1), &v) || v < 0 || v > (1L << 30)) throw std::invalid_argument("lcm_url: bad recv_buf_size in '" + url + "'");
       a.recv_buf_size = static_cast<int>(v);
     }
     at = amp + 1;

@@ -69,26 +69,63 @@ class LcmLogReader {
   std::vector<char> buf_;
 };
 
-/// Writes events with the given timestamps and consecutive event numbers from 0 (so the same
-/// events give the same file, byte for byte).
+/// How LcmLogWriter opens its file.
+enum class LogOpen {
+  kTruncate,  // create or replace (the outputs of replay and export)
+  kNew,       // create; an existing non-empty file is never touched: FILE becomes FILE.1, .2, ...
+              // (before the extension: site.lcmlog -> site.1.lcmlog); path() names the one used
+  kAppend,    // go on after the last whole event of an existing file (a torn event at its end, from a
+              // writer that was killed, is cut off); event numbers continue; create when absent
+};
+
+/// Writes events with the given timestamps and consecutive event numbers (from 0, or after the
+/// last of an appended file), so the same events give the same file byte for byte.
+///
+/// The disk may refuse (full, gone): Write never throws for that. Events are buffered and written
+/// whole with write(2) when Flush is called (the recorder does on a bounded interval) or the
+/// buffer passes 1 MiB; a failed or short write is cut back to the last whole event (the file
+/// always reads back cleanly), the bytes stay buffered and are retried at the next Flush; past
+/// `max_buffer` bytes held, new events are dropped and counted. error() says why at once.
 class LcmLogWriter {
  public:
-  /// Throws std::runtime_error naming the path when it cannot be created.
-  explicit LcmLogWriter(const std::string& path);
+  /// Throws std::runtime_error("cannot write PATH: reason") when the file cannot be opened.
+  explicit LcmLogWriter(const std::string& path, LogOpen mode = LogOpen::kTruncate, size_t max_buffer = 64 << 20);
   ~LcmLogWriter();
   LcmLogWriter(const LcmLogWriter&) = delete;
   LcmLogWriter& operator=(const LcmLogWriter&) = delete;
+  /// Throws std::invalid_argument for a channel name LCM's readers refuse; never for the disk.
   void Write(const std::string& channel, int64_t timestamp, const void* data, size_t size);
-  /// Flushes and closes; throws std::runtime_error when a write failed.
+  /// Writes what is buffered. False when the disk refused (error() says why; retried later).
+  bool Flush();
+  /// Flushes and closes; throws std::runtime_error when anything was not written.
   void Close();
-  int64_t events() const { return next_; }
+
+  const std::string& path() const { return path_; }
+  int64_t events() const { return next_; }              // event number of the next event
+  int64_t events_written() const { return written_events_; }  // on disk (this writer's)
+  int64_t bytes_written() const { return committed_ - start_size_; }
+  int64_t events_dropped() const { return dropped_events_; }  // buffer full while the disk refused
+  int64_t write_errors() const { return write_errors_; }      // failed Flush calls
+  size_t buffered_bytes() const { return buf_.size(); }
+  /// The reason of the last failed write, "" once a Flush succeeds again.
+  const std::string& error() const { return error_; }
+  /// kAppend: the events found in the file before (0 otherwise); the bytes cut off its torn end.
+  int64_t appended_after() const { return appended_after_; }
+  int64_t torn_bytes_cut() const { return torn_cut_; }
 
  private:
   std::string path_;
-  std::FILE* f_ = nullptr;
-  int64_t next_ = 0;
-  bool failed_ = false;
+  int fd_ = -1;
+  size_t max_buffer_;
   std::vector<char> buf_;
+  size_t buf_events_ = 0;
+  int64_t next_ = 0, committed_ = 0, start_size_ = 0, written_events_ = 0;
+  int64_t dropped_events_ = 0, write_errors_ = 0, appended_after_ = 0, torn_cut_ = 0;
+  std::string error_;
 };
+
+/// The file kNew would write for `path`: path itself when absent or empty, else the first free
+/// numbered name (site.lcmlog -> site.1.lcmlog, site.2.lcmlog, ...).
+std::string NextFreeLogName(const std::string& path);
 
 }  // namespace mocap::io

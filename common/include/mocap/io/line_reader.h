@@ -32,4 +32,12 @@ class LineReader {
 /// Whole file as a string (plain or gzip). Throws std::runtime_error.
 std::string ReadFile(const std::string& path);
 
+/// Writes `text` to `path` (replacing it) and checks every step, the close included. Throws
+/// std::runtime_error("cannot write PATH: <reason>").
+void WriteFile(const std::string& path, const std::string& text);
+
+/// "cannot write PATH: <reason>" for a writer that does not say why (OpenCV's imwrite and
+/// VideoWriter): the reason the file system gives for opening PATH, else `fallback`.
+std::string CannotWrite(const std::string& path, const std::string& fallback);
+
 }  // namespace mocap::io

@@ -32,6 +32,11 @@ struct UdpmAddress {
 /// receive only). False for another provider; throws std::invalid_argument for a malformed one.
 bool ParseUdpmUrl(const std::string& url, UdpmAddress* out);
 
+/// Throws std::invalid_argument("lcm_url: ...") unless `url` is one LCM can open: udpm:// (parsed
+/// as above, ttl 0..255), memq://, file://PATH or tcpq://HOST:PORT. Every daemon checks its
+/// lcm_url with it, so `mocap-launch --check` rejects a URL the daemons would fail to open.
+void ValidateLcmUrl(const std::string& url);
+
 struct UdpmLimits {
   size_t max_message_bytes = 4u << 20;   // largest fragmented message accepted (LCM allows 4 GiB)
   size_t max_partial_bytes = 16u << 20;  // fragment bytes held for all incomplete messages together

@@ -106,6 +106,8 @@ class WearerTracker {
   const BodyModel& body() const { return body_; }
   /// The last update's AttitudeFlags of a segment's filter (0 if it has none).
   uint32_t FilterFlags(Segment s) const;
+  /// A segment filter's gyro bias estimate, sensor frame, rad/s (zero if it has none).
+  Vec3 GyroBias(Segment s) const;
   /// A segment's state at time now_us (what Posture reports, without computing the pose).
   SegmentState StateOf(Segment s, int64_t now_us) const;
   /// Samples received per segment since construction.

@@ -77,6 +77,9 @@ struct ProcessSpec {
   /// Stop order: stage 0 first (sensors, positioning), then 1 (fusion, renderer: they see the
   /// sources' last messages), then 2 (the logger: it records everything, final reports included).
   int stop_stage = 0;
+  /// Added to argv when the process is restarted (the recorder: --append, so that a restarted
+  /// recorder goes on with the same file instead of starting another).
+  std::vector<std::string> restart_args;
 };
 
 struct PlanOptions {
