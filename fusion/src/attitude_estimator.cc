@@ -72,6 +72,8 @@ void CholeskySolve(double* S, int n, double* B, int m) {
 
 void AttitudeParams::Validate() const {
   Require(tau_acc >= 0.05 && tau_acc <= 60, "tau_acc", "in [0.05, 60] s", tau_acc);
+  Require(max_gyr >= 100 && max_gyr <= 100000, "max_gyr", "in [100, 100000] deg/s", max_gyr);
+  Require(max_acc >= 20 && max_acc <= 10000, "max_acc", "in [20, 10000] m/s^2", max_acc);
   Require(acc_adapt_gyr >= 0, "acc_adapt_gyr", ">= 0 deg/s", acc_adapt_gyr);
   Require(acc_adapt_acc >= 0, "acc_adapt_acc", ">= 0 m/s^2", acc_adapt_acc);
   Require(acc_adapt_tau > 0, "acc_adapt_tau", "> 0 s", acc_adapt_tau);
@@ -113,6 +115,7 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
   bias_clip_ = params_.bias_clip * kDeg;
   scale_var_init_ = params_.scale_sigma_init * params_.scale_sigma_init;
   acc_adapt_gyr_ = params_.acc_adapt_gyr * kDeg;
+  max_gyr_ = params_.max_gyr * kDeg;
   acc_adapt_acc_ = params_.acc_adapt_acc;
   rest_th_gyr2_ = params_.rest_th_gyr * params_.rest_th_gyr * d2;
   rest_th_acc2_ = params_.rest_th_acc * params_.rest_th_acc;
@@ -462,7 +465,14 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     flags_ = kFlagSkipped;
     return;
   }
-  const bool use_mag = IsFinite(mag) && Dot(mag, mag) > 0;
+  if (std::max({std::fabs(gyr.x), std::fabs(gyr.y), std::fabs(gyr.z)}) > max_gyr_ ||
+      std::max({std::fabs(acc.x), std::fabs(acc.y), std::fabs(acc.z)}) > params_.max_acc) {
+    ++s_.skipped;
+    flags_ = kFlagSkipped | kFlagOutOfRange;
+    return;
+  }
+  const double mn2 = Dot(mag, mag);
+  const bool use_mag = IsFinite(mag) && mn2 > 0 && std::isfinite(mn2);
   if (!s_.initialised) {
     Initialise(acc, mag, use_mag);
     return;

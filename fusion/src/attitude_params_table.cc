@@ -17,6 +17,8 @@ struct Entry {
 
 const std::vector<Entry>& Table() {
   static const std::vector<Entry> t = {
+      {{"max_gyr", "deg/s", "a gyro component beyond this rejects the sample (out of range)"}, &AttitudeParams::max_gyr},
+      {{"max_acc", "m/s^2", "an accelerometer component beyond this rejects the sample (out of range)"}, &AttitudeParams::max_acc},
       {{"tau_acc", "s", "low-pass time constant of the specific force in the gyro frame"}, &AttitudeParams::tau_acc},
       {{"acc_adapt_gyr", "deg/s", "rotation rate that halves the tilt time constant (0 = off)"}, &AttitudeParams::acc_adapt_gyr},
       {{"acc_adapt_acc", "m/s^2", "linear acceleration that doubles the tilt time constant (0 = off)"}, &AttitudeParams::acc_adapt_acc},

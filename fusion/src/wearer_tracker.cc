@@ -1,4 +1,5 @@
 #include "mocap/fusion/wearer_tracker.h"
+#include "mocap/common/limits.h"
 
 #include <algorithm>
 #include <cmath>
@@ -44,7 +45,10 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
     ++counters_.malformed;
     return SampleResult::kMalformed;
   }
-  const bool values_ok = IsFinite(x.gyro) && IsFinite(x.accel) && Norm(x.accel) > 0;
+  // Beyond any worn sensor's range (mocap::limits) is as malformed as NaN: never integrated.
+  auto within = [](Vec3 v, double lim) { return std::fabs(v.x) <= lim && std::fabs(v.y) <= lim && std::fabs(v.z) <= lim; };
+  const bool values_ok = IsFinite(x.gyro) && IsFinite(x.accel) && Norm(x.accel) > 0 &&
+                         within(x.gyro, limits::kMaxGyroRadS) && within(x.accel, limits::kMaxAccelMs2);
   const int64_t prev_cand_utime = g.cand_utime;
   const Order order = Classify(g, x.seq, x.utime);
   if (order == Order::kDuplicate) {

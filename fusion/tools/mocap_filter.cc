@@ -7,6 +7,7 @@
 #include <string>
 
 #include "filter_cli.h"
+#include "mocap/common/limits.h"
 #include "mocap/common/csv.h"
 #include "mocap/io/line_reader.h"
 
@@ -77,7 +78,7 @@ int main(int argc, char** argv) {
     const int ncols = static_cast<int>(csv::Split(line).size());
     std::fputs("t,qw,qx,qy,qz\n", out.f);
     std::vector<double> v(ncols);
-    long rows = 0, bad = 0;
+    long rows = 0, bad = 0, out_of_range = 0;
     double t_prev = NAN;
     std::string err;
     char buf[256];
@@ -96,8 +97,15 @@ int main(int argc, char** argv) {
       Vec3 m{v[idx[7]], v[idx[8]], v[idx[9]]};
       if (fo.six_d) m = {NAN, NAN, NAN};
       const double dt = std::isfinite(t_prev) ? t - t_prev : 0.0;
-      filter->Update(g, a, m, dt);
-      if (!(dt < 0)) t_prev = t;
+      // Beyond any worn sensor's range (mocap::limits): not integrated, the orientation is held
+      // for this row and the next sample integrates over the gap.
+      auto beyond = [](Vec3 v, double lim) { return !(std::fabs(v.x) <= lim && std::fabs(v.y) <= lim && std::fabs(v.z) <= lim); };
+      if (beyond(g, limits::kMaxGyroRadS) || beyond(a, limits::kMaxAccelMs2)) {
+        ++out_of_range;
+      } else {
+        filter->Update(g, a, m, dt);
+        if (!(dt < 0)) t_prev = t;
+      }
       const Quat q = filter->Orientation();
       const int n = std::snprintf(buf, sizeof buf, "%s,%.9g,%.9g,%.9g,%.9g\n",
                                   csv::FormatDouble(t, 12).c_str(), q.w, q.x, q.y, q.z);
@@ -110,6 +118,11 @@ int main(int argc, char** argv) {
       if (bad) std::fprintf(stderr, ", %ld malformed rows skipped", bad);
       std::fprintf(stderr, "\n");
     }
+    if (out_of_range)
+      std::fprintf(stderr,
+                   "mocap-filter: warning: %ld samples out of range (a gyro component beyond %.0f rad/s or an "
+                   "accelerometer component beyond %.0f m/s^2) were not integrated (orientation held)\n",
+                   out_of_range, limits::kMaxGyroRadS, limits::kMaxAccelMs2);
   } catch (const std::exception& e) {
     std::cerr << "mocap-filter: " << e.what() << "\n";
     return 1;

@@ -356,6 +356,7 @@ int main(int argc, char** argv) {
       if (last_utime >= 0) intervals.push_back(static_cast<double>(a.utime - last_utime));
       last_utime = a.utime;
       const Calibrator::Out o = calib.Apply(a, dt);
+      if (!o.valid) continue;  // counted as malformed by the calibrator
       if (o.flip_detected_now && cfg.mag_auto_set_reset) {
         want_set_reset = true;
         calib.ResetFlip();

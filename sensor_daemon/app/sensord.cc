@@ -16,6 +16,7 @@
 
 #include "mocap/io/udpm_receiver.h"
 #include "mocap/common/channels.h"
+#include "mocap/common/limits.h"
 #include "mocap/common/key_value.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/io/serial.h"
@@ -503,11 +504,17 @@ sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale&
   } catch (const std::exception& e) {
     throw std::runtime_error(std::string("calibration: ") + e.what());
   }
+  sensor::Calibration c;
   try {
-    return sensor::ParseCalibration(text, how);
+    c = sensor::ParseCalibration(text, how);
   } catch (const std::exception& e) {
     throw std::runtime_error(std::string("calibration: ") + e.what());
   }
+  // Another sensor's calibration would be applied silently to this one's counts.
+  if (!c.sensor_id.empty() && c.sensor_id != cfg.sensor_id)
+    throw std::runtime_error("calibration: " + how + " is the calibration of sensor '" + c.sensor_id +
+                             "', this is sensor_id '" + cfg.sensor_id + "'");
+  return c;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -528,6 +535,16 @@ Calibrator::Out Calibrator::Apply(const Acquired& a, double dt) {
   if (!calibrated_) o.flags |= 32;
   if (a.gap_before) o.flags |= 64;
   if (o.flags & 7) counters_->saturated++;
+  // A calibrated sample beyond any worn sensor's range (mocap::limits) or not finite is damaged
+  // (a corrupt line that parsed, a bad calibration): counted as malformed, never published.
+  auto within = [](Vec3 v, double lim) { return std::fabs(v.x) <= lim && std::fabs(v.y) <= lim && std::fabs(v.z) <= lim; };
+  if (!within(o.gyro, limits::kMaxGyroRadS) || !within(o.accel, limits::kMaxAccelMs2) ||
+      (mag && !within(o.mag, limits::kMaxMagUt))) {
+    o.valid = false;
+    counters_->malformed++;
+    counters_->Error("sample out of range (|gyro| > 4000 deg/s, |accel| > 400 m/s^2 or |mag| > 5000 uT, or not a number): not published");
+    return o;
+  }
   if (mag) {
     const bool was = flipped_;
     flipped_ = flip_.Update(o.accel, o.mag, dt);

@@ -152,6 +152,7 @@ class Calibrator {
     Vec3 gyro, accel, mag;
     int32_t flags = 0;
     bool flip_detected_now = false;  // rising edge of the flip detector
+    bool valid = true;               // false: out of range or not finite (counted malformed, not published)
   };
   Out Apply(const Acquired& a, double dt);
   void ResetFlip() { flip_.Reset(); flipped_ = false; }

@@ -105,17 +105,27 @@ Calibration ParseCalibration(std::string_view text, const std::string& src) {
     const std::string_view val = kv.value;
     const std::string kw = kv.where + ": " + key;
     if (!seen.insert(key).second) throw std::invalid_argument(kw + " given twice");
+    // Plausible values only: a calibration from any real sensor is far inside these bounds; a
+    // file with 1e308 or a 200 deg dip is damaged and would make every sample garbage.
     auto triad = [&](TriadCalibration& t, const std::string& prefix) -> bool {
+      const double max_offset = prefix == "gyro" ? 1.0 : prefix == "accel" ? 20.0 : 5000.0;  // rad/s, m/s^2, uT
+      const char* unit = prefix == "gyro" ? " rad/s" : prefix == "accel" ? " m/s^2" : " uT";
       if (key == prefix + ".lsb") {
         t.lsb = Numbers(val, 1, kw)[0];
-        if (!(t.lsb > 0)) throw std::invalid_argument(kw + " must be > 0");
+        if (!(t.lsb > 0 && t.lsb <= 100)) throw std::invalid_argument(kw + " must be in (0, 100]");
       } else if (key == prefix + ".offset") {
         const auto v = Numbers(val, 3, kw);
+        for (double x : v)
+          if (!(std::fabs(x) <= max_offset))
+            throw std::invalid_argument(kw + ": " + Fmt(x) + " is beyond any sensor's offset (|offset| <= " +
+                                        Fmt(max_offset) + unit + ")");
         t.offset = {v[0], v[1], v[2]};
       } else if (key == prefix + ".matrix") {
         const auto v = Numbers(val, 9, kw);
+        for (double x : v)
+          if (!(std::fabs(x) <= 10)) throw std::invalid_argument(kw + ": entry " + Fmt(x) + " is not a correction (|entry| <= 10)");
         for (int i = 0; i < 9; ++i) t.matrix.m[i / 3][i % 3] = v[i];
-        if (std::fabs(Determinant(t.matrix)) < 1e-6) throw std::invalid_argument(kw + " is singular");
+        if (std::fabs(Determinant(t.matrix)) < 1e-3) throw std::invalid_argument(kw + " is singular (|det| < 0.001)");
       } else {
         return false;
       }
@@ -131,8 +141,10 @@ Calibration ParseCalibration(std::string_view text, const std::string& src) {
       c.mag_present = val == "true";
     } else if (key == "field.strength_uT") {
       c.field_strength_uT = Numbers(val, 1, kw)[0];
+      if (!(c.field_strength_uT >= 1 && c.field_strength_uT <= 1000)) throw std::invalid_argument(kw + " must be in 1..1000 uT");
     } else if (key == "field.dip_deg") {
       c.field_dip_deg = Numbers(val, 1, kw)[0];
+      if (!(c.field_dip_deg >= -90 && c.field_dip_deg <= 90)) throw std::invalid_argument(kw + " must be in -90..90 deg");
     } else if (key.rfind("quality.", 0) == 0) {
       c.quality[key.substr(8)] = std::string(val);
     } else if (!triad(c.gyro, "gyro") && !triad(c.accel, "accel") && !triad(c.mag, "mag")) {

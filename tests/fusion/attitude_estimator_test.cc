@@ -414,6 +414,41 @@ TEST(AttitudeEstimator, BadSamplesAreSkippedAndFlagged) {
   EXPECT_TRUE(f.flags() & kFlag6D);
 }
 
+// One absurd value (a corrupt line that parsed) is rejected, not integrated: the run with it
+// equals the run without it (the next sample integrates over the gap).
+TEST(AttitudeEstimator, OutOfRangeSamplesAreRejectedNotIntegrated) {
+  const auto tr = testing::ConstantRate(FromEulerZYX({0.2, 0.1, 0.3}), {1, 0, 1}, 0.5);
+  const auto s = testing::Generate(tr, 0, 10, 100, MemsNoise(3));
+  AttitudeEstimator clean, hit;
+  for (size_t i = 0; i < s.size(); ++i) {
+    const double dt = i ? s[i].t - s[i - 1].t : 0.0;
+    clean.Update(s[i].gyr, s[i].acc, s[i].mag, dt);
+  }
+  double t_prev = NAN;
+  int rejected = 0;
+  for (size_t i = 0; i < s.size(); ++i) {
+    Vec3 g = s[i].gyr, a = s[i].acc, m = s[i].mag;
+    if (i == 300) g.y = 1e200;
+    if (i == 500) a.x = 1e6;
+    if (i == 700) g.z = -80;  // 4580 deg/s
+    if (i == 800) m = {1e200, 1e200, 1e200};  // overflows: 6D for that sample, not a skip
+    hit.Update(g, a, m, std::isfinite(t_prev) ? s[i].t - t_prev : 0.0);
+    if (hit.flags() & kFlagOutOfRange) {
+      EXPECT_TRUE(hit.flags() & kFlagSkipped);
+      ++rejected;
+    } else {
+      t_prev = s[i].t;
+    }
+    if (i == 800) {
+      EXPECT_TRUE(hit.flags() & kFlag6D);
+    }
+    ASSERT_TRUE(std::isfinite(hit.OrientationNed().w)) << i;
+  }
+  EXPECT_EQ(rejected, 3);
+  EXPECT_LT(AngleDeg(hit.OrientationNed(), clean.OrientationNed()), 0.05);
+  EXPECT_LT(AngleDeg(hit.OrientationNed(), tr.q(s.back().t)), 1.0);
+}
+
 TEST(AttitudeEstimator, InvalidParametersAreRejectedByName) {
   AttitudeParams p;
   p.tau_acc = -1;

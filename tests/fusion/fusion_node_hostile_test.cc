@@ -95,6 +95,32 @@ struct Rig {
   }
 };
 
+// A sample beyond any worn sensor's range (a corrupt sender) is malformed: counted, not fused, not
+// lost; the postures stay finite.
+TEST(FusionNodeHostile, OutOfRangeSamplesAreMalformedAndNeverFused) {
+  Rig rig;
+  const std::string ch = channels::Marg("ann", Segment::kPelvis);
+  for (int k = 0; k < 200; ++k) {
+    if (k == 50 || k == 60) {
+      marg_sample_t m = Sample("ann", Segment::kPelvis, k, rig.clock.Wall());
+      if (k == 50) m.gyro[1] = 1e200;
+      else m.accel[0] = 1e6;
+      Hand(*rig.node, ch, m);
+      for (Segment s : {Segment::kLeftThigh, Segment::kRightThigh})
+        Hand(*rig.node, channels::Marg("ann", s), Sample("ann", s, k, rig.clock.Wall()));
+    } else {
+      rig.Tick("ann", k);
+    }
+    rig.Advance(10000);
+  }
+  const FusionNode::Totals t = rig.node->totals();
+  EXPECT_EQ(t.malformed, 2);
+  EXPECT_EQ(t.received, 598);  // accepted samples
+  EXPECT_EQ(t.lost, 0);
+  const auto& p = rig.out.last_posture["ann"];
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(std::isfinite(p.q_ws[static_cast<int>(Segment::kPelvis)][k]));
+}
+
 TEST(FusionNodeHostile, OneWildSequenceNumberOrTimeNeitherBlindsASegmentNorInflatesLost) {
   Rig rig;
   const std::string ch = channels::Marg("ann", Segment::kPelvis);

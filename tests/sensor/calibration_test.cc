@@ -215,6 +215,21 @@ TEST(CalibrationFile, RoundTripsAndNamesTheBadKey) {
   sing.replace(sing.find("gyro.matrix = "), std::string("gyro.matrix = 1 0 0  0 1 0  0 0 1").size(),
                "gyro.matrix = 0 0 0  0 1 0  0 0 1");
   EXPECT_NE(err(sing).find("singular"), std::string::npos) << err(sing);
+  // Damaged numbers: NaN, inf, 1e308 matrices, an impossible dip or offset, named by line and key.
+  auto with = [&](const std::string& key, const std::string& value) {
+    std::string t = ok;
+    const size_t at = t.find("\n" + key + " = ") + 1;
+    t.replace(at, t.find('\n', at) - at, key + " = " + value);
+    return err(t);
+  };
+  EXPECT_NE(with("gyro.matrix", "nan 0 0  0 1 0  0 0 1").find("gyro.matrix: 'nan' is not a number"), std::string::npos);
+  EXPECT_NE(with("accel.offset", "inf 0 0").find("accel.offset: 'inf' is not a number"), std::string::npos);
+  EXPECT_NE(with("mag.matrix", "1e308 0 0  0 1 0  0 0 1").find("mag.matrix: entry 1e+308 is not a correction"), std::string::npos)
+      << with("mag.matrix", "1e308 0 0  0 1 0  0 0 1");
+  EXPECT_NE(with("gyro.offset", "5 0 0").find("beyond any sensor's offset"), std::string::npos);
+  EXPECT_NE(with("field.dip_deg", "200").find("field.dip_deg must be in -90..90"), std::string::npos);
+  EXPECT_NE(with("field.strength_uT", "-3").find("field.strength_uT must be in 1..1000"), std::string::npos);
+  EXPECT_NE(with("gyro.lsb", "1e300").find("gyro.lsb must be in (0, 100]"), std::string::npos);
 }
 
 TEST(LineProtocol, RoundTripAndEveryKindOfGarbage) {

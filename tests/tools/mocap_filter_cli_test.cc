@@ -96,6 +96,39 @@ TEST(MocapFilterCli, OneUnitQuaternionRowPerInputRowAndAccurate) {
   }
 }
 
+// A corrupt sample of 1e200 (gyro) or 1e6 m/s^2 (accelerometer) is not integrated: no NaN, the
+// same orientation as without it, and a warning that says how many.
+TEST(MocapFilterCli, AbsurdValuesAreRejectedWithAWarning) {
+  std::string csv = MakeCsv(false);
+  std::istringstream in(csv);
+  std::string out_text, line;
+  for (int i = 0; std::getline(in, line); ++i) {
+    if (i == 400 || i == 900) {
+      auto fields = line;
+      const size_t c1 = fields.find(','), c2 = fields.find(',', c1 + 1);
+      fields = fields.substr(0, c1 + 1) + (i == 400 ? "1e200" : "3") + fields.substr(c2);
+      if (i == 900) {  // accelerometer x = 1e6
+        const size_t a1 = line.find(',', line.find(',', line.find(',', line.find(',') + 1) + 1) + 1);
+        const size_t a2 = line.find(',', a1 + 1);
+        fields = line.substr(0, a1 + 1) + "1e6" + line.substr(a2);
+      }
+      line = fields;
+    }
+    out_text += line + "\n";
+  }
+  const Result r = RunCli("-i " + Write("absurd.csv", out_text));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("2 samples out of range"), std::string::npos) << r.err;
+  const auto rows = ParseOutput(r.out);
+  ASSERT_EQ(rows.size(), 2001u);
+  const auto tr = mocap::testing::ConstantRate(mocap::FromEulerZYX({0.2, 0.1, 0.3}), {1, 0, 1}, 0.5);
+  for (const auto& v : rows) {
+    const Quat q{v[1], v[2], v[3], v[4]};
+    ASSERT_TRUE(std::isfinite(q.w)) << "t=" << v[0];
+    EXPECT_LT(mocap::testing::AngleDeg(q, tr.q(v[0])), 0.5) << "t=" << v[0];
+  }
+}
+
 TEST(MocapFilterCli, GzipStdinAndFileGiveTheSameOutput) {
   const std::string csv = MakeCsv(false);
   const std::string plain = Write("p.csv", csv);

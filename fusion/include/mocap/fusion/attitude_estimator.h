@@ -40,6 +40,13 @@ struct AttitudeParams {
   /// Frame of Orientation(). Default NED.
   EarthFrame frame = EarthFrame::kNed;
 
+  // --- Input plausibility --------------------------------------------------------------------
+  /// A sample with a gyro component beyond this (deg/s) or an accelerometer component beyond
+  /// max_acc (m/s^2) is rejected (kFlagOutOfRange | kFlagSkipped), never integrated. Defaults:
+  /// mocap::limits (4000 deg/s, 400 m/s^2).
+  double max_gyr = 4000.0;
+  double max_acc = 400.0;
+
   // --- Inclination -------------------------------------------------------------------------
   /// Time constant of the low-pass of the specific force in the gyro frame, s. Larger rejects
   /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 2 s.
@@ -204,6 +211,7 @@ enum AttitudeFlags : uint32_t {
   kFlag6D = 8,
   kFlagInitialising = 16,
   kFlagSkipped = 64,
+  kFlagOutOfRange = 128,  // the skipped sample was beyond max_gyr / max_acc
 };
 
 class AttitudeEstimator {
@@ -213,7 +221,9 @@ class AttitudeEstimator {
 
   /// One sample: gyr rad/s, acc m/s^2 (specific force), mag any consistent unit (NaN = none, 6D),
   /// all in the body (sensor) frame; dt s since the previous sample (ignored on the first).
-  /// Non-finite gyro/acc, a zero accelerometer or dt <= 0 skip the sample (flags() has kFlagSkipped).
+  /// Non-finite gyro/acc, a zero accelerometer or dt <= 0 skip the sample (flags() has kFlagSkipped);
+  /// a gyro or accelerometer beyond max_gyr / max_acc too (and kFlagOutOfRange). A magnetometer
+  /// that is not finite (or overflows) is ignored for that sample (6D).
   void Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt);
 
   /// q_FB: body-to-earth orientation in params().frame.
@@ -262,7 +272,7 @@ class AttitudeEstimator {
   Vec3 lin_acc_N_{0, 0, 0};
   // Derived once from params_ (units converted).
   double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_, scale_var_init_;
-  double acc_adapt_gyr_, acc_adapt_acc_;
+  double acc_adapt_gyr_, acc_adapt_acc_, max_gyr_;
   double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_;
 };
 

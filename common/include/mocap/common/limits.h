@@ -1,0 +1,12 @@
+#pragma once
+// Physical plausibility of a MARG sample (pure constants). No MEMS sensor worn on a body measures
+// beyond these; a sample that does is damaged (a corrupt line, a bad calibration) and is rejected
+// and counted, never integrated: one gyro value of 1e200 would otherwise make the filter NaN, one
+// accelerometer value of 1e6 m/s^2 tip it over for seconds.
+namespace mocap::limits {
+
+inline constexpr double kMaxGyroRadS = 70.0;  // 4000 deg/s (the widest gyro ranges are 2000-4000 deg/s)
+inline constexpr double kMaxAccelMs2 = 400.0;  // ~40 g (the widest worn accelerometers: 16-32 g)
+inline constexpr double kMaxMagUt = 5000.0;    // 50 gauss (magnetometer ranges: 1300-4900 uT)
+
+}  // namespace mocap::limits
