@@ -32,6 +32,7 @@
 #include "mocap/common/channels.h"
 #include "mocap/common/clock_offset.h"
 #include "mocap/common/flags.h"
+#include "mocap/common/limits.h"
 #include "mocap/io/progress.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/io/clock.h"
@@ -83,6 +84,18 @@ class Renderer {
   };
   explicit Renderer(Options o) : o_(std::move(o)) {}
 
+  // Every coordinate finite-or-NaN (NaN: untracked / no root) and on the site (mocap::limits):
+  // a posture 1e17 m away is damaged, and drawing it would make every view degenerate.
+  static bool Plausible(const body_posture_t& p) {
+    auto ok = [](double v) { return std::isnan(v) || std::fabs(v) <= limits::kMaxLocalCoordinateM; };
+    for (int k = 0; k < 3; ++k)
+      if (!ok(p.p_w_root[k])) return false;
+    for (int s = 0; s < render::kSegments; ++s)
+      for (int k = 0; k < 3; ++k)
+        if (!ok(p.p_w_inboard[s][k]) || !ok(p.p_w_outboard[s][k])) return false;
+    return true;
+  }
+
   long bad_messages = 0, wearers_refused = 0;
 
   void OnEvent(const std::string& channel, const void* data, int len, int64_t utime) {
@@ -99,7 +112,7 @@ class Renderer {
     if (kind == "POSTURE") {
       body_posture_t p{};
       // A posture must name its channel's wearer.
-      if (!DecodeLcm(&p, data, len) || p.wearer != wearer) {
+      if (!DecodeLcm(&p, data, len) || p.wearer != wearer || !Plausible(p)) {
         ++bad_messages;
         return;
       }
@@ -253,10 +266,21 @@ class Renderer {
     }
     so.grid_centre = target;
     so.grid_extent = std::max(15.0, 2 * d);
-    const auto cam = render::PerspectiveCamera::LookAt(eye, target, o_.width, o_.height, 50);
-    render::DrawPerspective(&img, cam, avatars, so);
+    try {
+      const auto cam = render::PerspectiveCamera::LookAt(eye, target, o_.width, o_.height, 50);
+      render::DrawPerspective(&img, cam, avatars, so);
+    } catch (const std::invalid_argument&) {
+      // No perspective of this frame (wearers so far apart that the camera degenerates): the map.
+      ++camera_fallbacks;
+      const std::string v = o_.view;
+      o_.view = "map";
+      img = Draw(now_utime);
+      o_.view = v;
+    }
     return img;
   }
+
+  long camera_fallbacks = 0;
 
  private:
   // At most kMaxWearers are drawn (a flood of names cannot grow the process without bound);

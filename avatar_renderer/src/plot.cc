@@ -49,12 +49,17 @@ cv::Mat PlotSeries(const std::vector<Series>& series, const PlotOptions& o, int 
                   cv::Point(static_cast<int>(X(std::min(b, x1))), T + ph), cv::Scalar(238, 238, 238), cv::FILLED);
   // Grid and ticks.
   const double xs = NiceStep(x1 - x0, 8), ys = NiceStep(y1 - y0, 6);
-  for (double x = std::ceil(x0 / xs) * xs; x <= x1 + 1e-9 * xs; x += xs) {
+  // Counted (at most 100 lines): far from zero x += xs may not change x.
+  for (int i = 0; i < 100; ++i) {
+    const double x = std::ceil(x0 / xs) * xs + i * xs;
+    if (!(x <= x1 + 1e-9 * xs)) break;
     const int px = static_cast<int>(std::lround(X(x)));
     cv::line(img, {px, T}, {px, T + ph}, cv::Scalar(215, 215, 215), 1);
     cv::putText(img, Num(x), {px - 10, T + ph + 14}, font, 0.38, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);
   }
-  for (double y = std::ceil(y0 / ys) * ys; y <= y1 + 1e-9 * ys; y += ys) {
+  for (int i = 0; i < 100; ++i) {
+    const double y = std::ceil(y0 / ys) * ys + i * ys;
+    if (!(y <= y1 + 1e-9 * ys)) break;
     const int py = static_cast<int>(std::lround(Y(y)));
     cv::line(img, {L, py}, {L + pw, py}, cv::Scalar(215, 215, 215), 1);
     cv::putText(img, Num(y), {4, py + 4}, font, 0.38, cv::Scalar(60, 60, 60), 1, cv::LINE_AA);

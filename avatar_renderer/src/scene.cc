@@ -298,11 +298,17 @@ int DrawMap(cv::Mat* img, const MapView& v, const std::vector<Avatar>& avatars, 
   const Pixel c0 = v.Project({0, 0, 0});
   const double n_top = (c0.v - 0) * mpp, e_left = (0 - c0.u) * mpp;  // north of the top edge, east of the left edge
   const double n_bottom = n_top - v.height() * mpp, e_right = e_left + v.width() * mpp;
-  for (double n = std::floor(n_bottom / step) * step; n <= n_top && (n_top - n_bottom) / step < 500; n += step) {
+  // Counted, not accumulated: far from the origin n += step may not change n at all.
+  const double n0 = std::floor(n_bottom / step) * step, e0 = std::floor(e_left / step) * step;
+  for (int i = 0; i <= 500 && (n_top - n_bottom) / step < 500; ++i) {
+    const double n = n0 + i * step;
+    if (!(n <= n_top)) break;
     const Pixel a = v.Project({n, e_left, 0}), b = v.Project({n, e_right, 0});
     cv::line(*img, P(a), P(b), {205, 212, 200}, 1);
   }
-  for (double e = std::floor(e_left / step) * step; e <= e_right && (e_right - e_left) / step < 500; e += step) {
+  for (int i = 0; i <= 500 && (e_right - e_left) / step < 500; ++i) {
+    const double e = e0 + i * step;
+    if (!(e <= e_right)) break;
     const Pixel a = v.Project({n_top, e, 0}), b = v.Project({n_bottom, e, 0});
     cv::line(*img, P(a), P(b), {205, 212, 200}, 1);
   }

@@ -49,8 +49,10 @@ std::string Stamp() {
   std::snprintf(b, sizeof b, "%02d:%02d:%02d.%03ld", t.tm_hour, t.tm_min, t.tm_sec, ts.tv_nsec / 1000000);
   return b;
 }
-// In a forked child: run argv (searched in PATH), or say why not and exit 127.
-[[noreturn]] void ExecOrExit(const std::vector<std::string>& args) {
+// In a forked child: run argv (searched in PATH), or say why not and exit 127. The child dies with
+// its parent (a killed mocap-replay must not leave its renderer writing an MP4 for ever).
+[[noreturn]] void ExecOrExit(const std::vector<std::string>& args, pid_t parent = 0) {
+  if (prctl(PR_SET_PDEATHSIG, SIGTERM) != 0 || (parent != 0 && getppid() != parent)) _exit(127);
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -130,6 +132,7 @@ void Supervisor::Start(Proc& p, double now) {
   std::fflush(stdout);
   std::vector<std::string> argv = p.spec.argv;
   if (p.starts > 0) argv.insert(argv.end(), p.spec.restart_args.begin(), p.spec.restart_args.end());
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) {
     close(fds[0]);
@@ -149,7 +152,7 @@ void Supervisor::Start(Proc& p, double now) {
     signal(SIGTERM, SIG_DFL);
     signal(SIGPIPE, SIG_DFL);
     prctl(PR_SET_PDEATHSIG, SIGTERM);
-    ExecOrExit(argv);
+    ExecOrExit(argv, parent);
   }
   close(fds[1]);
   fcntl(fds[0], F_SETFL, O_NONBLOCK);
@@ -373,12 +376,13 @@ int RunCapture(const std::vector<std::string>& argv, std::string* out, double ti
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) return 127;
   std::fflush(stdout);
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) return 127;
   if (pid == 0) {
     dup2(fds[1], 1);
     dup2(fds[1], 2);
-    ExecOrExit(argv);
+    ExecOrExit(argv, parent);
   }
   close(fds[1]);
   const int64_t end = MonoUs() + static_cast<int64_t>(timeout_s * 1e6);
@@ -403,9 +407,10 @@ int RunCapture(const std::vector<std::string>& argv, std::string* out, double ti
 
 int RunForeground(const std::vector<std::string>& argv) {
   std::fflush(stdout);
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) return 127;
-  if (pid == 0) ExecOrExit(argv);
+  if (pid == 0) ExecOrExit(argv, parent);
   int st = 0;
   waitpid(pid, &st, 0);
   return ExitCode(st);

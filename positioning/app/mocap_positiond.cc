@@ -58,8 +58,11 @@ void OnSignal(int) { g_stop = true; }
 using io::MonotonicUs;
 using io::NowUtime;
 
+// Sleeps in slices of at most 50 ms and returns early on SIGINT/SIGTERM: no pause outlives a stop.
 void SleepUs(int64_t us) {
-  if (us > 0) std::this_thread::sleep_for(std::chrono::microseconds(us));
+  const int64_t end = MonotonicUs() + std::max<int64_t>(0, us);
+  for (int64_t left; !g_stop && (left = end - MonotonicUs()) > 0;)
+    std::this_thread::sleep_for(std::chrono::microseconds(std::min<int64_t>(left, 50000)));
 }
 
 using Log = io::ThrottledLog;
@@ -85,7 +88,8 @@ const KeyDoc kKeys[] = {
     {"antenna.lever_arm", "'X Y Z': antenna position in that segment's frame from its inboard end, m (default 0 0 0)"},
     {"nmea.device", "NMEA source: serial device, pty or regular file (gzip accepted) (default /dev/ttyUSB0)"},
     {"nmea.baud", "serial baud: 4800 9600 19200 38400 57600 115200 230400 460800 921600 (default 9600)"},
-    {"nmea.pace", "regular file: 'realtime' (paced by the GGA times) or 'fast' (default realtime)"},
+    {"nmea.pace", "regular file: 'realtime' (paced by the GGA times; a time that goes back or jumps more than 2 s\n"
+                  "                        ahead restarts the pacing there) or 'fast' (default realtime)"},
     {"nmea.loop", "regular file: start again at the end (default false)"},
     {"serial.reopen_max", "longest backoff between reopen attempts of a serial device or gpsd, s (default 2)"},
     {"gpsd.host", "gpsd host (default 127.0.0.1)"},
@@ -526,7 +530,8 @@ void RunNmea(const Config& c, Publisher* pub, Counters* counters, Log* log, int6
   NmeaParser parser;
   NmeaParser::Counters reported{};
   const bool pace = src.is_file() && c.nmea_pace == "realtime";
-  double first_tod = -1;
+  double first_tod = -1, last_tod = -1;
+  constexpr double kMaxPaceGapS = 2.0;
   int64_t pace_start = 0;
   std::string line;
   while (!Deadline(c, start)) {
@@ -545,11 +550,17 @@ void RunNmea(const Config& c, Publisher* pub, Counters* counters, Log* log, int6
       }
       if (have) {
         if (pace) {  // a recording: keep the receiver's epoch spacing
-          if (first_tod < 0 || g.time_of_day_s < first_tod) {
+          // A time that goes back, or jumps ahead by more than kMaxPaceGapS (a recording with a
+          // hole, midnight, a corrupt time), restarts the pacing there instead of sleeping the gap.
+          const double gap = g.time_of_day_s - last_tod;
+          if (first_tod < 0 || !(gap >= 0 && gap <= kMaxPaceGapS)) {
+            if (first_tod >= 0) log->Warn("time_jump", "NMEA time jumps " + std::to_string(gap) + " s: paced from here");
             first_tod = g.time_of_day_s;
             pace_start = MonotonicUs();
           }
-          SleepUs(pace_start + static_cast<int64_t>((g.time_of_day_s - first_tod) * 1e6) - MonotonicUs());
+          last_tod = g.time_of_day_s;
+          const int64_t due = pace_start + static_cast<int64_t>((g.time_of_day_s - first_tod) * 1e6);
+          while (!Deadline(c, start) && MonotonicUs() < due) SleepUs(std::min<int64_t>(due - MonotonicUs(), 50000));
         }
         Fix f;
         f.utime = src.is_file() ? 0 : (g.utc_us > 0 ? g.utc_us : 0);

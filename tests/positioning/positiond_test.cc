@@ -204,6 +204,39 @@ TEST(Positiond, NmeaFileDgpsWithGst) {
   EXPECT_EQ(l.Counter("fixes_published"), static_cast<int64_t>(expect.size()));
 }
 
+// A recording whose time jumps 00:00:01 -> 23:59:59 (and back) paced in real time: the jump restarts
+// the pacing instead of a day's sleep; --duration and SIGTERM end the daemon while it paces.
+TEST(Positiond, NmeaFileWithATimeJumpIsPacedAndStops) {
+  auto gga = [](const std::string& hhmmss) {
+    const std::string body = "GPGGA," + hhmmss + ".00,5200.0000,N,00422.0000,E,1,08,1.0,10.0,M,47.0,M,,";
+    unsigned char c = 0;
+    for (char ch : body) c ^= static_cast<unsigned char>(ch);
+    char cs[8];
+    std::snprintf(cs, sizeof cs, "*%02X", c);
+    return "$" + body + cs + "\r\n";
+  };
+  const std::string file = TempDir() + "/jump.nmea";
+  {
+    std::ofstream f(file);
+    f << gga("000000") << gga("000001") << gga("235959") << gga("235959") << gga("000002") << gga("000003");
+    for (int s = 4; s < 50; ++s) f << gga("0000" + std::string(s < 10 ? "0" : "") + std::to_string(s));
+  }
+  {
+    const std::string log = TempDir() + "/jump_a.log";
+    const Proc p = Spawn(MOCAP_POSITIOND_BIN, Args(log, "jmp", {"--source", "nmea", "--device", file, "--duration", "4"}), "jump_a");
+    ASSERT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);  // was: asleep until 23:59:59 came round
+    EXPECT_NE(Slurp(p.err_path).find("time jumps"), std::string::npos) << Slurp(p.err_path);
+    EXPECT_GE(ReadLog(log, "jmp").fixes.size(), 4u);
+  }
+  {
+    const std::string log = TempDir() + "/jump_b.log";
+    const Proc p = Spawn(MOCAP_POSITIOND_BIN, Args(log, "jmp", {"--source", "nmea", "--device", file}), "jump_b");
+    std::this_thread::sleep_for(1500ms);
+    kill(p.pid, SIGTERM);
+    ASSERT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);
+  }
+}
+
 // A receiver on a serial port: the Haicom walk (no fix first, then autonomous fixes) through a pty,
 // with garbage and broken sentences, then the cable pulled for 1.5 s and plugged back in.
 TEST(Positiond, NmeaSerialThroughAPtyWithGarbageAndAPulledCable) {

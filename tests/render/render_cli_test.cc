@@ -119,6 +119,51 @@ std::string MakeLog(double seconds, bool ann_sensor_sick = false) {
   return path;
 }
 
+// A posture 1e17 m away (damaged) beside a normal wearer: skipped and counted, in every view; the
+// map's grid loop and the perspective camera used to hang or abort on it.
+TEST(MocapRender, APostureOffTheSiteIsSkippedNotAHang) {
+  const std::string path = TempDir() + "/far.log";
+  {
+    lcm::LogFile log(path, "w");
+    fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
+    fusion::SegmentArray q;
+    q.fill(Quat{});
+    const int64_t t0 = 1797000000000000;
+    for (int k = 0; k < 100; ++k) {
+      for (int w = 0; w < 2; ++w) {
+        const Vec3 root = w ? Vec3{1e17, -3e16, -0.95} : Vec3{0.01 * k, 0, -0.95};
+        const fusion::Joints j = m.Forward(q, root);
+        body_posture_t p{};
+        p.utime = p.publish_utime = t0 + k * 10000;
+        p.wearer = w ? "far" : "ann";
+        for (int s = 0; s < 15; ++s)
+          for (int i = 0; i < 3; ++i) {
+            p.p_w_inboard[s][i] = j.inboard[static_cast<size_t>(s)][i];
+            p.p_w_outboard[s][i] = j.outboard[static_cast<size_t>(s)][i];
+            p.q_ws[s][0] = 1;
+            p.segment_state[s] = body_posture_t::SEGMENT_TRACKED;
+          }
+        for (int i = 0; i < 3; ++i) p.p_w_root[i] = root[i];
+        std::vector<uint8_t> buf(static_cast<size_t>(p.getEncodedSize()));
+        p.encode(buf.data(), 0, static_cast<int>(buf.size()));
+        Write(&log, "MOCAP/" + p.wearer + "/POSTURE", buf.data(), static_cast<int>(buf.size()), p.utime);
+      }
+    }
+  }
+  for (const char* view : {"map", "perspective", "follow"}) {
+    SCOPED_TRACE(view);
+    const std::string png = TempDir() + "/far_" + view + ".png";
+    const std::string cmd = "timeout 60 " + std::string(MOCAP_RENDER_BIN) + " -i " + path + " --view " + view +
+                            " --follow far --png " + png + " --size 320x180 2>" + TempDir() + "/far.txt";
+    const int st = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(st)) << Slurp(TempDir() + "/far.txt");
+    EXPECT_EQ(WEXITSTATUS(st), 0) << Slurp(TempDir() + "/far.txt");
+    EXPECT_NE(Slurp(TempDir() + "/far.txt").find("100 malformed messages skipped"), std::string::npos)
+        << Slurp(TempDir() + "/far.txt");
+    EXPECT_FALSE(cv::imread(png).empty());
+  }
+}
+
 TEST(MocapRender, LogToPngAndMp4) {
   const std::string log = MakeLog(2.0), png = TempDir() + "/snap.png", mp4 = TempDir() + "/video.mp4";
   ASSERT_EQ(RunRender("-i " + log + " --png " + png + " --png-at 1 --mp4 " + mp4 + " --size 640x360"), 0);

@@ -9,4 +9,8 @@ inline constexpr double kMaxGyroRadS = 70.0;  // 4000 deg/s (the widest gyro ran
 inline constexpr double kMaxAccelMs2 = 400.0;  // ~40 g (the widest worn accelerometers: 16-32 g)
 inline constexpr double kMaxMagUt = 5000.0;    // 50 gauss (magnetometer ranges: 1300-4900 uT)
 
+/// A position in a site's local frame (m from its origin) beyond this is not on the site: the
+/// widest outdoor site is kilometres across; 1000 km still keeps double's precision (1e-10 m).
+inline constexpr double kMaxLocalCoordinateM = 1e6;
+
 }  // namespace mocap::limits
