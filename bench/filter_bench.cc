@@ -3,6 +3,8 @@
 // realistic noise; cycled, so branches behave as on real data.
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -144,6 +146,29 @@ BENCHMARK(BM_Estimator9D);
 BENCHMARK(BM_Estimator6D);
 BENCHMARK(BM_PaperReduced9D);
 BENCHMARK(BM_PaperFull9D);
+// The shared line reader on one line of N MiB (then a short one): linear in N (each byte is
+// searched for '\n' once); the reader refuses lines over 16 MiB, so 16 is the largest.
+void BM_LineReaderLongLine(benchmark::State& st) {
+  const size_t n = static_cast<size_t>(st.range(0)) << 20;
+  char tmpl[] = "/tmp/mocap_bench_line_XXXXXX";
+  const int fd = mkstemp(tmpl);
+  {
+    const std::string line(n - 1, 'x');
+    if (write(fd, line.data(), line.size()) != static_cast<ssize_t>(line.size()) || write(fd, "\nend\n", 5) != 5) std::abort();
+    close(fd);
+  }
+  for (auto _ : st) {
+    mocap::io::LineReader r(tmpl);
+    std::string l;
+    size_t total = 0;
+    while (r.Next(&l)) total += l.size();
+    benchmark::DoNotOptimize(total);
+  }
+  st.SetBytesProcessed(static_cast<int64_t>(st.iterations()) * static_cast<int64_t>(n));
+  unlink(tmpl);
+}
+BENCHMARK(BM_LineReaderLongLine)->Arg(1)->Arg(4)->Arg(15)->Unit(benchmark::kMillisecond);
+
 int main(int argc, char** argv) {
   return mocap::bench::GoogleBenchmarkMain(argc, argv, "mocap-bench-filter",
                                            "The cost of one update of each attitude filter (Google Benchmark), on a\n"

@@ -119,7 +119,7 @@ add_test(NAME FusionMulticast.PlaybackAndReceiverInPrivateNamespace
   COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_playback_multicast_tests>")
 set_tests_properties(FusionMulticast.PlaybackAndReceiverInPrivateNamespace PROPERTIES TIMEOUT 120)
 
-mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc io/lcm_log_writer_test.cc DEPS mocap::io)
+mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc io/lcm_log_writer_test.cc io/line_reader_test.cc DEPS mocap::io)
 
 # The fuzz harnesses as ordinary code: each entry point renamed so that one test runs them all.
 set(_fuzz_libs mocap::lcmtypes mocap::io mocap::positioning mocap::sensor mocap::ops mocap::common)

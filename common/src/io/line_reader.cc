@@ -2,6 +2,7 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -12,7 +13,7 @@
 
 namespace mocap::io {
 
-LineReader::LineReader(const std::string& path) : path_(path) {
+LineReader::LineReader(const std::string& path, size_t max_line) : path_(path), max_line_(max_line) {
   gzFile f = path == "-" ? gzdopen(dup(STDIN_FILENO), "rb") : gzopen(path.c_str(), "rb");
   if (!f) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
   gzbuffer(f, 1 << 17);
@@ -27,11 +28,14 @@ bool LineReader::Fill() {
   if (eof_) return false;
   if (pos_ > 0) {
     buf_.erase(0, pos_);
+    scanned_ -= pos_;
     pos_ = 0;
   }
+  // Reads grow with the pending line (at most 8 MiB at a time): few calls for a long line.
+  const size_t chunk = std::clamp<size_t>(buf_.size(), 1 << 16, 8u << 20);
   const size_t old = buf_.size();
-  buf_.resize(old + (1 << 16));
-  const int n = gzread(static_cast<gzFile>(gz_), &buf_[old], 1 << 16);
+  buf_.resize(old + chunk);
+  const int n = gzread(static_cast<gzFile>(gz_), &buf_[old], static_cast<unsigned>(chunk));
   if (n < 0) {
     int err = 0;
     const char* msg = gzerror(static_cast<gzFile>(gz_), &err);
@@ -52,16 +56,33 @@ bool LineReader::Fill() {
 
 bool LineReader::Next(std::string* line) {
   while (true) {
-    const size_t nl = buf_.find('\n', pos_);
+    if (at_start_ && buf_.size() - pos_ >= 3) {
+      if (buf_.compare(pos_, 3, "\xEF\xBB\xBF") == 0) pos_ += 3;  // UTF-8 byte-order mark
+      at_start_ = false;
+    }
+    const size_t nl = at_start_ ? std::string::npos : buf_.find('\n', std::max(pos_, scanned_));
     if (nl != std::string::npos) {
+      if (nl - pos_ > max_line_)
+        throw std::runtime_error(path_ + ":" + std::to_string(line_number_ + 1) + ": line longer than " +
+                                 std::to_string(max_line_ >> 20) + " MiB");
       size_t end = nl;
       if (end > pos_ && buf_[end - 1] == '\r') --end;
       line->assign(buf_, pos_, end - pos_);
       pos_ = nl + 1;
+      scanned_ = pos_;
       ++line_number_;
       return true;
     }
+    scanned_ = buf_.size();
+    if (buf_.size() - pos_ > max_line_)
+      throw std::runtime_error(path_ + ":" + std::to_string(line_number_ + 1) + ": line longer than " +
+                               std::to_string(max_line_ >> 20) + " MiB");
     if (!Fill()) {
+      if (at_start_) {  // a file of fewer than 3 bytes: no mark; search it again
+        at_start_ = false;
+        scanned_ = pos_;
+        continue;
+      }
       if (pos_ < buf_.size()) {  // last line without '\n'
         size_t end = buf_.size();
         if (buf_[end - 1] == '\r') --end;

@@ -1,5 +1,8 @@
 #pragma once
 // Reads text lines from a file or stdin ("-"), plain or gzip (detected from the data), through zlib.
+// Linear in the input whatever the line lengths; a line longer than max_line bytes is an error
+// naming its number (no text format of mocap has lines of more than a few kB); a UTF-8 byte-order
+// mark at the start of the file is skipped (spreadsheet exports write one).
 #include <cstdint>
 #include <string>
 
@@ -8,7 +11,8 @@ namespace mocap::io {
 class LineReader {
  public:
   /// Throws std::runtime_error with the path if it cannot be opened.
-  explicit LineReader(const std::string& path);
+  static constexpr size_t kDefaultMaxLine = 16u << 20;
+  explicit LineReader(const std::string& path, size_t max_line = kDefaultMaxLine);
   ~LineReader();
   LineReader(const LineReader&) = delete;
   LineReader& operator=(const LineReader&) = delete;
@@ -22,6 +26,9 @@ class LineReader {
  private:
   bool Fill();
   std::string path_;
+  size_t max_line_;
+  size_t scanned_ = 0;  // buf_[pos_, scanned_) holds no '\n' (each byte is searched once)
+  bool at_start_ = true;
   void* gz_ = nullptr;
   std::string buf_;
   size_t pos_ = 0;
