@@ -4,14 +4,18 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <sstream>
 #include <stdexcept>
 
-#include "mocap/io/udpm_receiver.h"
 #include "mocap/common/lcm_decode.h"
+#include "mocap/common/number.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/segment_orientation_t.hpp"
 #include "mocap/command_ack_t.hpp"
@@ -48,6 +52,16 @@ std::string FusionConfig::KeysHelp() {
          "                        orientation, gyro bias, filter flags) (default false)\n"
          "  capture_after         s after a wearer's first sample: capture the reference pose (-1 = on command\n"
          "                        only: CMD_CAPTURE_REFERENCE_POSE) (default -1)\n"
+         "  capture_max_rate      a reference pose is captured only while every segment turns slower than this,\n"
+         "                        deg/s; a command is refused and says which segment moves, capture_after waits\n"
+         "                        for stillness (default 20)\n"
+         "  state_file            where the node keeps what a restart must not lose: each wearer's captured\n"
+         "                        alignment, its sensors' gyro biases and its counters; restored at start for\n"
+         "                        every wearer saved (capture_after does not capture them again); written every\n"
+         "                        state_period s, after every capture or alignment and at the stop ('' = none)\n"
+         "                        (default '')\n"
+         "  state_period          s between saves of state_file (default 5)\n"
+         "  state_max_age         s; a state file older than this is not restored (default 600)\n"
          "  capture_heading       the wearer's facing direction for that capture, deg from north (default 0)\n"
          "  declination           the site's magnetic declination, deg east of true north (default 0)\n"
          "  stale_timeout         s without a sample before a segment is held and flagged stale (default 0.25)\n"
@@ -82,6 +96,10 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   } else if (key == "rate_hz") rate_hz = ParseDouble(v, w);
   else if (key == "height") height = ParseDouble(v, w);
   else if (key == "capture_after") capture_after = ParseDouble(v, w);
+  else if (key == "capture_max_rate") capture_max_rate_deg = ParseDouble(v, w);
+  else if (key == "state_file") state_file = v;
+  else if (key == "state_period") state_period = ParseDouble(v, w);
+  else if (key == "state_max_age") state_max_age = ParseDouble(v, w);
   else if (key == "publish_on_arrival") publish_on_arrival = ParseBool(v, w);
   else if (key == "publish_orientations") publish_orientations = ParseBool(v, w);
   else if (key == "capture_heading") capture_heading_deg = ParseDouble(v, w);
@@ -139,6 +157,9 @@ void FusionConfig::Validate() const {
     }
   }
   if (!(stale_timeout > 0)) bad("stale_timeout", "must be > 0");
+  if (!(capture_max_rate_deg > 0 && capture_max_rate_deg <= 1000)) bad("capture_max_rate", "must be in (0, 1000] deg/s");
+  if (!(state_period >= 0.1 && state_period <= 3600)) bad("state_period", "must be in 0.1..3600 s");
+  if (!(state_max_age > 0)) bad("state_max_age", "must be > 0 s");
   if (!(health_period > 0)) bad("health_period", "must be > 0");
   if (!(duration >= 0)) bad("duration", "must be >= 0");
   if (!(max_wearers >= 1 && max_wearers <= 100000)) bad("max_wearers", "must be in 1..100000");
@@ -183,6 +204,8 @@ std::string FusionConfig::Dump() const {
     for (const auto& [what, v] : d) o << "\nwearer." << n << "." << what << " = " << v;
   o << "\npublish_on_arrival = " << (publish_on_arrival ? "true" : "false")
     << "\npublish_orientations = " << (publish_orientations ? "true" : "false");
+  o << "\ncapture_max_rate = " << capture_max_rate_deg << "\nstate_file = " << state_file
+    << "\nstate_period = " << state_period << "\nstate_max_age = " << state_max_age;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
     << "\nhealth_period = " << health_period << "\nduration = " << duration
@@ -207,6 +230,7 @@ FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeCl
       mocap_prefix_(cfg.channel_prefix + "MOCAP/"),
       command_channel_(channels::Command(cfg.channel_prefix)) {
   if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
+  LoadState();
   for (const auto& w : cfg_.wearers) Find(w, true)->configured = true;
   io::UdpmAddress addr;
   if (!external && cfg_.fast_receive && io::ParseUdpmUrl(cfg_.lcm_url, &addr)) {
@@ -333,6 +357,13 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   tp.stale_timeout = cfg_.stale_timeout;
   tp.declination = cfg_.declination_deg * M_PI / 180.0;
   w.tracker = std::make_unique<WearerTracker>(cfg_.DimensionsOf(name), tp);
+  const auto saved = restore_.find(name);
+  if (saved != restore_.end()) {  // a restart: the alignment, biases and counters of before
+    w.tracker->Restore(saved->second);
+    w.auto_captured = saved->second.captured;
+    restore_.erase(saved);
+    ++wearers_restored_;
+  }
   return &wearers_.emplace(name, std::move(w)).first->second;
 }
 
@@ -452,7 +483,8 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     ack.wearer = name;
     ack.ok = true;
     double heading = 0;
-    if (!c.argument.empty()) {
+    if (!c.argument.empty() &&
+        (c.command == command_t::CMD_CAPTURE_REFERENCE_POSE || c.command == command_t::CMD_ALIGN_HEADING)) {
       try {
         heading = ParseDouble(c.argument, "heading") * M_PI / 180.0;
       } catch (const std::exception& e) {
@@ -462,14 +494,43 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     }
     if (ack.ok) {
       switch (c.command) {
-        case command_t::CMD_CAPTURE_REFERENCE_POSE:
+        case command_t::CMD_CAPTURE_REFERENCE_POSE: {
+          const std::string moving = w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0);
+          if (!moving.empty()) {
+            ++captures_refused_;
+            ack.ok = false;
+            ack.message = "refused: the wearer is moving (" + moving +
+                          "); stand still in the reference pose and capture again";
+            break;
+          }
           ack.message = "reference pose captured for " + std::to_string(w.tracker->CaptureReferencePose(heading)) +
                         " segments";
+          w.auto_captured = true;
+          next_state_ = 0;  // saved at the next tick
           break;
+        }
         case command_t::CMD_ALIGN_HEADING:
           w.tracker->AlignHeading(heading);
           ack.message = "heading aligned";
+          next_state_ = 0;
           break;
+        case command_t::CMD_SAVE_STATE: {
+          // Only to the configured file: a network command must not choose a path to write.
+          std::string why;
+          if (!c.argument.empty()) {
+            ack.ok = false;
+            ack.message = "refused: the state is saved to the configured state_file only (no argument)";
+          } else if (cfg_.state_file.empty()) {
+            ack.ok = false;
+            ack.message = "no state_file configured";
+          } else if (!SaveState(&why)) {
+            ack.ok = false;
+            ack.message = why;
+          } else {
+            ack.message = "state saved to " + cfg_.state_file;
+          }
+          break;
+        }
         case command_t::CMD_RESET_FILTERS:
           w.tracker->ResetFilters();
           ack.message = "filters reset";
@@ -501,8 +562,15 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
   {
     if (cfg_.capture_after >= 0 && !w.auto_captured &&
         MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
-      w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0);
-      w.auto_captured = true;
+      // Only while the wearer stands still; else at the first posture when it does.
+      if (w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0).empty()) {
+        w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0);
+        w.auto_captured = true;
+        next_state_ = 0;
+      } else if (!w.capture_waiting) {
+        w.capture_waiting = true;
+        ++captures_refused_;
+      }
     }
     if (cfg_.velocity_aiding) w.tracker->SetLinearAcceleration(w.root_acc.At(now));  // zero once stale
     double root_sigma[3];
@@ -615,7 +683,8 @@ void FusionNode::PublishNodeStatus(int64_t wall) {
   n.utime = wall;
   n.node = "fusiond";
   n.pid = sink_ ? 0 : static_cast<int32_t>(getpid());  // offline: deterministic output
-  const bool trouble = t.receiver.kernel_drops > 0 || t.wearers_refused > 0 || t.receiver.partials_evicted > 0;
+  const bool trouble = t.receiver.kernel_drops > 0 || t.wearers_refused > 0 || t.receiver.partials_evicted > 0 ||
+                       !state_error_.empty();
   n.state = trouble ? sensor_health_t::STATE_DEGRADED : sensor_health_t::STATE_OK;
   const std::pair<const char*, int64_t> counters[] = {
       {"samples_received", t.received},
@@ -641,12 +710,17 @@ void FusionNode::PublishNodeStatus(int64_t wall) {
       {"messages_incomplete", t.receiver.messages_incomplete},
       {"partials_evicted", t.receiver.partials_evicted},
       {"kernel_drops", t.receiver.kernel_drops},
+      {"captures_refused", captures_refused_},
+      {"wearers_restored", wearers_restored_},
+      {"state_saves", state_saves_},
+      {"state_save_errors", state_save_errors_},
   };
   for (const auto& [name, value] : counters) {
     n.counter_names.push_back(name);
     n.counter_values.push_back(value);
   }
   n.num_counters = static_cast<int32_t>(n.counter_names.size());
+  n.last_error = state_error_;
   Publish(channels::NodeStatus("fusiond", cfg_.channel_prefix), n);
 }
 
@@ -662,6 +736,11 @@ void FusionNode::Advance() {
     PublishPostures(WallUtime());
     next_tick_ += period;
     if (now - next_tick_ > 10 * period) next_tick_ = now + period;  // fell far behind: resync
+  }
+  if (!cfg_.state_file.empty() && now >= next_state_) {
+    std::string why;
+    SaveState(&why);
+    next_state_ = now + static_cast<int64_t>(cfg_.state_period * 1e6);
   }
   if (now >= next_health_) {
     ExpireWearers();
@@ -698,9 +777,159 @@ int FusionNode::Run(const std::atomic<bool>& stop) {
     if (cfg_.duration > 0 && MonoUtime() - start >= static_cast<int64_t>(cfg_.duration * 1e6)) break;
     Spin(0.1);
   }
+  if (!cfg_.state_file.empty()) {
+    std::string why;
+    if (!SaveState(&why)) std::fprintf(stderr, "mocap-fusiond: %s\n", why.c_str());
+  }
   PublishHealth(WallUtime());
   PublishNodeStatus(WallUtime());
   return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// State file: "key = value" lines (see FusionConfig::KeysHelp, state_file).
+//   format = mocap-fusiond-state-1
+//   saved_utime = 1797000000000000
+//   wearer.ann.captured = true
+//   wearer.ann.heading = 0.5                  (rad)
+//   wearer.ann.offset.pelvis = w x y z        (sensor-to-segment, the captured alignment)
+//   wearer.ann.bias.pelvis = bx by bz sigma   (rad/s, the filter's gyro bias and its 1-sigma per axis)
+//   wearer.ann.counters = received lost duplicate out_of_order malformed restarts resyncs sensor_restarts
+
+namespace {
+std::string Num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+std::vector<double> Numbers(const std::string& v, size_t n, const std::string& what) {
+  std::istringstream in(v);
+  std::vector<double> out;
+  for (std::string t; in >> t;) out.push_back(NumberOrThrow(t, what));
+  if (out.size() != n) throw std::invalid_argument(what + ": want " + std::to_string(n) + " numbers");
+  return out;
+}
+}  // namespace
+
+bool FusionNode::SaveState(std::string* why) {
+  std::ostringstream o;
+  o << "# mocap-fusiond state: restored at start (state_file)\nformat = mocap-fusiond-state-1\nsaved_utime = "
+    << WallUtime() << "\n";
+  auto put = [&](const std::string& name, const TrackerSnapshot& s) {
+    const std::string w = "wearer." + name + ".";
+    o << w << "captured = " << (s.captured ? "true" : "false") << "\n" << w << "heading = " << Num(s.heading) << "\n";
+    for (int i = 0; i < kSegments; ++i) {
+      const std::string seg(SegmentName(static_cast<Segment>(i)));
+      if (s.captured && s.offsets[i])
+        o << w << "offset." << seg << " = " << Num(s.offsets[i]->w) << " " << Num(s.offsets[i]->x) << " "
+          << Num(s.offsets[i]->y) << " " << Num(s.offsets[i]->z) << "\n";
+      if (s.bias[i])
+        o << w << "bias." << seg << " = " << Num(s.bias[i]->bias.x) << " " << Num(s.bias[i]->bias.y) << " "
+          << Num(s.bias[i]->bias.z) << " " << Num(s.bias[i]->sigma) << "\n";
+    }
+    const TrackerCounters& c = s.counters;
+    o << w << "counters = " << c.received << " " << c.lost << " " << c.duplicate << " " << c.out_of_order << " "
+      << c.malformed << " " << c.restarts << " " << c.resyncs << " " << c.sensor_restarts << "\n";
+  };
+  for (const auto& [name, w] : wearers_) put(name, w.tracker->Snapshot());
+  for (const auto& [name, s] : restore_) put(name, s);  // saved before, not back yet: kept
+  const std::string tmp = cfg_.state_file + ".tmp";
+  try {
+    io::WriteFile(tmp, o.str());
+    if (std::rename(tmp.c_str(), cfg_.state_file.c_str()) != 0)
+      throw std::runtime_error("cannot write " + cfg_.state_file + ": " + std::strerror(errno));
+  } catch (const std::exception& e) {
+    ++state_save_errors_;
+    state_error_ = e.what();
+    *why = e.what();
+    return false;
+  }
+  ++state_saves_;
+  state_error_.clear();
+  return true;
+}
+
+void FusionNode::LoadState() {
+  if (cfg_.state_file.empty()) return;
+  std::string text;
+  try {
+    text = io::ReadFile(cfg_.state_file);
+  } catch (const std::exception&) {
+    return;  // none yet: a first start
+  }
+  // A damaged state file is reported and ignored: the node starts as without one.
+  try {
+    std::map<std::string, TrackerSnapshot> got;
+    int64_t saved = -1;
+    bool format = false;
+    for (const auto& kv : ParseKeyValues(text, cfg_.state_file)) {
+      const std::string what = kv.where + ": " + kv.key;
+      if (kv.key == "format") {
+        if (kv.value != "mocap-fusiond-state-1") throw std::invalid_argument(what + ": unknown format '" + kv.value + "'");
+        format = true;
+        continue;
+      }
+      if (kv.key == "saved_utime") {
+        saved = IntegerOrThrow<int64_t>(kv.value, what);
+        continue;
+      }
+      // wearer.<name>.<field>[.<segment>]
+      const size_t a = kv.key.find('.'), b = kv.key.find('.', a + 1);
+      if (kv.key.compare(0, a, "wearer") != 0 || b == std::string::npos) throw std::invalid_argument(what + ": unknown key");
+      const std::string name = kv.key.substr(a + 1, b - a - 1), field = kv.key.substr(b + 1);
+      if (!channels::IsValidWearerName(name)) throw std::invalid_argument(what + ": bad wearer name");
+      TrackerSnapshot& s = got[name];
+      const size_t dot = field.find('.');
+      const std::string head = field.substr(0, dot), seg_name = dot == std::string::npos ? "" : field.substr(dot + 1);
+      if (head == "captured") {
+        s.captured = ParseBool(kv.value, what);
+      } else if (head == "heading") {
+        s.heading = NumberOrThrow(kv.value, what);
+      } else if (head == "counters") {
+        const auto v = Numbers(kv.value, 8, what);
+        for (double x : v)
+          if (!(x >= 0 && x <= 9e15)) throw std::invalid_argument(what + ": counters must be in 0..9e15");
+        TrackerCounters& c = s.counters;
+        c.received = static_cast<int64_t>(v[0]), c.lost = static_cast<int64_t>(v[1]), c.duplicate = static_cast<int64_t>(v[2]);
+        c.out_of_order = static_cast<int64_t>(v[3]), c.malformed = static_cast<int64_t>(v[4]);
+        c.restarts = static_cast<int64_t>(v[5]), c.resyncs = static_cast<int64_t>(v[6]);
+        c.sensor_restarts = static_cast<int64_t>(v[7]);
+      } else if (head == "offset" || head == "bias") {
+        const auto seg = SegmentFromName(seg_name);
+        if (!seg) throw std::invalid_argument(what + ": unknown segment '" + seg_name + "'");
+        const auto v = Numbers(kv.value, 4, what);
+        const int i = static_cast<int>(*seg);
+        if (head == "offset") {
+          const Quat q{v[0], v[1], v[2], v[3]};
+          if (!(std::fabs(Norm(q) - 1) < 1e-6)) throw std::invalid_argument(what + ": not a unit quaternion");
+          s.offsets[i] = q;
+        } else {
+          if (!(std::fabs(v[0]) < 1 && std::fabs(v[1]) < 1 && std::fabs(v[2]) < 1 && v[3] >= 0 && v[3] < 1))
+            throw std::invalid_argument(what + ": not a gyro bias (rad/s)");
+          s.bias[i] = TrackerSnapshot::Bias{{v[0], v[1], v[2]}, v[3]};
+        }
+      } else {
+        throw std::invalid_argument(what + ": unknown key");
+      }
+    }
+    if (!format) throw std::invalid_argument(cfg_.state_file + ": no format line");
+    if (saved < 0) throw std::invalid_argument(cfg_.state_file + ": no saved_utime");
+    const double age = 1e-6 * static_cast<double>(WallUtime() - saved);
+    if (!(age <= cfg_.state_max_age)) {
+      std::fprintf(stderr, "mocap-fusiond: %s is %.0f s old (state_max_age %.0f s): not restored\n",
+                   cfg_.state_file.c_str(), age, cfg_.state_max_age);
+      return;
+    }
+    for (auto& [name, s] : got)
+      if (static_cast<int>(restore_.size()) < cfg_.max_wearers) restore_[name] = s;
+    std::fprintf(stderr, "mocap-fusiond: %s: restoring %zu wearers saved %.1f s ago\n", cfg_.state_file.c_str(),
+                 restore_.size(), age);
+  } catch (const std::exception& e) {
+    restore_.clear();
+    ++state_save_errors_;
+    state_error_ = std::string("state file not restored: ") + e.what();
+    std::fprintf(stderr, "mocap-fusiond: %s\n", state_error_.c_str());
+  }
 }
 
 FusionNode::Totals FusionNode::totals() const {

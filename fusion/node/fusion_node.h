@@ -48,6 +48,11 @@ struct FusionConfig {
   double max_commands_per_s = 20;    // commands carried out per second (burst: 2 s worth); more are counted, ignored
   io::UdpmLimits receive;            // receive.max_message_bytes, .max_partial_bytes, .max_partials, .partial_timeout
   AttitudeParams attitude;           // attitude.<param> keys
+  // What a restart keeps (the captured alignment, each filter's gyro bias, the counters).
+  std::string state_file;            // "" = nothing kept
+  double state_period = 5;           // s between saves (also after every capture / alignment, and at the stop)
+  double state_max_age = 600;        // s; an older state file is not restored (the sensors may have moved)
+  double capture_max_rate_deg = 20;  // a capture is refused while a segment turns faster (deg/s)
 
   void Set(const std::string& key, const std::string& value, const std::string& where);
   void Validate() const;
@@ -100,6 +105,11 @@ class FusionNode {
     double latency_p50_ms = NAN, latency_p99_ms = NAN;
   };
   Totals totals() const;
+  /// Writes the state file now (atomically: a temporary file renamed). False, and `why`, on failure.
+  bool SaveState(std::string* why);
+  /// Wearers restored from the state file at start (when they first appeared), captures refused.
+  int64_t wearers_restored() const { return wearers_restored_; }
+  int64_t captures_refused() const { return captures_refused_; }
 
  private:
   struct Wearer {
@@ -110,6 +120,7 @@ class FusionNode {
     int64_t last_sample_mono = -1;  // last accepted sample (expiry)
     bool configured = false;        // named in cfg.wearers: never expires
     bool auto_captured = false;
+    bool capture_waiting = false;   // capture_after came while the wearer moved (counted once)
     int64_t seq = 0;
     int64_t postures_in_period = 0;
     std::vector<float> latency_ms;
@@ -163,6 +174,11 @@ class FusionNode {
   int64_t command_tokens_mono_ = 0;
   std::vector<int64_t> latency_hist_ = std::vector<int64_t>(5001, 0);  // 10 us bins to 50 ms, then overflow
   int64_t postures_ = 0;
+  void LoadState();
+  std::map<std::string, TrackerSnapshot> restore_;  // from the state file, until the wearer appears
+  int64_t wearers_restored_ = 0, captures_refused_ = 0, state_saves_ = 0, state_save_errors_ = 0;
+  int64_t next_state_ = 0;
+  std::string state_error_;
   NodeClock real_clock_;
   const NodeClock* clock_;
   const std::string mocap_prefix_;     // channel_prefix + "MOCAP/"

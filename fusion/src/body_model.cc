@@ -126,6 +126,14 @@ void SensorAlignment::Capture(const std::array<std::optional<Quat>, kSegments>& 
   captured_ = true;
 }
 
+void SensorAlignment::Restore(const std::array<std::optional<Quat>, kSegments>& offsets, double heading) {
+  offset_ = offsets;
+  for (auto& o : offset_)
+    if (o) o = Normalized(*o);
+  heading_ = heading;
+  captured_ = true;
+}
+
 void SensorAlignment::AlignHeading(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading) {
   for (int i = 0; i < kSegments; ++i) {
     if (!offset_[i] || !q_sensor[i]) continue;

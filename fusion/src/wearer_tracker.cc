@@ -96,14 +96,21 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
     // First sample, or back after a long silence: start the filter again from this sample.
     if (g.filter) ++counters_.restarts;
     g.filter = std::make_unique<AttitudeEstimator>(params_.attitude);
+    if (g.restore_bias) {  // a restarted process: the bias this sensor had
+      g.filter->SetBias(g.restore_bias->bias, g.restore_bias->sigma);
+      g.restore_bias.reset();
+    }
     g.first_utime = x.utime;
     dt = 0;
+    g.motion = 0;
   }
   if (dt > 0 && order == Order::kInWindow && x.seq == g.last_seq + 1)
     g.dt_avg = g.dt_avg > 0 ? 0.99 * g.dt_avg + 0.01 * dt : dt;
   if (x.gyro_saturated) g.filter->MarkGyroSaturated();
   g.filter->SetLinearAcceleration(lin_acc_filter_);
   g.filter->Update(x.gyro, x.accel, x.mag, dt);
+  const double rate = Norm(x.gyro - g.filter->bias());
+  g.motion = std::max(rate, g.motion * (dt > 0 ? std::exp(-dt / 0.5) : 1.0));
   g.last_seq = x.seq;
   g.seen_seq = x.seq;
   g.last_utime = x.utime;
@@ -149,6 +156,44 @@ int WearerTracker::CaptureReferencePose(double heading) {
 }
 
 void WearerTracker::AlignHeading(double heading) { alignment_.AlignHeading(Sensors(), heading); }
+
+std::string WearerTracker::Moving(double max_rate) const {
+  std::string why;
+  for (int i = 0; i < kSegments; ++i) {
+    const Seg& g = seg_[i];
+    if (!g.filter || g.motion <= max_rate) continue;
+    char b[96];
+    std::snprintf(b, sizeof b, "%s%s turning at %.0f deg/s", why.empty() ? "" : ", ",
+                  std::string(SegmentName(static_cast<Segment>(i))).c_str(), g.motion * 180 / M_PI);
+    why += b;
+  }
+  return why;
+}
+
+TrackerSnapshot WearerTracker::Snapshot() const {
+  TrackerSnapshot s;
+  s.captured = alignment_.captured();
+  s.heading = alignment_.heading();
+  s.offsets = alignment_.offsets();
+  for (int i = 0; i < kSegments; ++i) {
+    const Seg& g = seg_[i];
+    if (g.filter) s.bias[i] = TrackerSnapshot::Bias{g.filter->bias(), g.filter->bias_sigma() / std::sqrt(3.0)};  // per axis
+    else if (g.restore_bias) s.bias[i] = g.restore_bias;
+  }
+  s.counters = counters_;
+  return s;
+}
+
+void WearerTracker::Restore(const TrackerSnapshot& s) {
+  if (s.captured) alignment_.Restore(s.offsets, s.heading);
+  counters_ = s.counters;
+  for (int i = 0; i < kSegments; ++i) {
+    Seg& g = seg_[i];
+    if (!s.bias[i]) continue;
+    if (g.filter) g.filter->SetBias(s.bias[i]->bias, s.bias[i]->sigma);
+    else g.restore_bias = s.bias[i];
+  }
+}
 
 void WearerTracker::ResetFilters() {
   for (auto& g : seg_) {

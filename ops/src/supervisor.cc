@@ -436,8 +436,12 @@ std::string CheckPlan(const std::vector<ProcessSpec>& plan) {
     // Output files: the recorder's (its last argument) and the renderer's.
     std::vector<std::string> outputs;
     if (prog == "mocap-record" || prog == "lcm-logger") outputs.push_back(p.argv.back());
-    for (size_t i = 1; i + 1 < p.argv.size(); ++i)
+    for (size_t i = 1; i + 1 < p.argv.size(); ++i) {
       if (prog == "mocap-render" && (p.argv[i] == "--png" || p.argv[i] == "--mp4")) outputs.push_back(p.argv[i + 1]);
+      if (prog == "mocap-fusiond" && p.argv[i] == "--set" && p.argv[i + 1].rfind("state_file=", 0) == 0 &&
+          p.argv[i + 1].size() > 11)
+        outputs.push_back(p.argv[i + 1].substr(11));
+    }
     for (const auto& f : outputs) {
       const std::string why = WhyNotWritable(f);
       if (!why.empty()) {

@@ -4,11 +4,13 @@
 // its output read from memq://, so the figures are exact whatever the machine's load.
 #include "fusion_node.h"
 #include "fusion/node_test_support.h"
+#include "support/process.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <map>
+#include <fstream>
 #include <random>
 
 #include "mocap/body_posture_t.hpp"
@@ -211,6 +213,142 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   EXPECT_NEAR(bob_at_150.p_w_root[2], -1.0, 0.05);
   EXPECT_NEAR(bob_at_150.p_w_inboard[0][0], bob_at_150.p_w_root[0], 1e-9);  // the body is placed there
   EXPECT_EQ(sink.health["bob"].back().root_state, body_posture_t::ROOT_EXTRAPOLATED);
+}
+
+// A sample of a sensor whose segment has orientation q_seg (W: magnetic north = x), turning at
+// `gyro` (sensor frame).
+marg_sample_t SampleInPose(const Sensor& s, int64_t seq, int64_t utime, Quat q_seg, Vec3 gyro = {0, 0, 0}) {
+  marg_sample_t m = Sample(s, seq, utime);
+  const Quat q = q_seg * s.mount;
+  const Vec3 a = RotateInverse(q, {0, 0, -9.81}), b = RotateInverse(q, {20, 0, 45});
+  for (int i = 0; i < 3; ++i) {
+    m.gyro[i] = gyro[i];
+    m.accel[i] = a[i];
+    m.mag[i] = b[i];
+  }
+  return m;
+}
+
+double SegmentAngleDeg(const body_posture_t& p, Segment s, Quat ref) {
+  const int i = static_cast<int>(s);
+  const Quat q{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]};
+  return Angle(Conj(ref) * q) * 180 / M_PI;
+}
+
+// A restarted fusiond keeps the captured alignment (and the biases and counters) from its state
+// file: after the restart the wearer holds the forearm raised, and the posture shows it raised;
+// capture_after does not capture again. Without the state file the restart captures the raised
+// arm as the reference pose and the posture shows it down: the test can fail.
+TEST(FusionNode, ARestartKeepsTheAlignmentFromTheStateFile) {
+  char tmpl[] = "/tmp/mocap_state_XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  std::vector<Sensor> sensors;
+  for (Segment seg : {Segment::kRightUpperArm, Segment::kRightForearm, Segment::kRightHand})
+    sensors.push_back({"alice", seg, Normalized(Quat{n(rng), n(rng), n(rng), n(rng)})});
+  const Quat raised = FromEulerZYX({0, 80 * M_PI / 180, 0});
+  auto run = [&](FusionConfig cfg, int64_t t0, int steps, bool forearm_raised, body_posture_t* last,
+                 wearer_health_t* health, FusionNode::Totals* totals) {
+    lcm::LCM lcm("memq://");
+    TestClock clock;
+    clock.t = t0;
+    FusionNode node(cfg, &lcm, &clock);
+    Sink sink;
+    lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
+    lcm.subscribe("MOCAP/[^/]+/HEALTH", &Sink::Health, &sink);
+    for (int step = 0; step < steps; ++step) {
+      for (auto& s : sensors) {
+        const Quat q = forearm_raised && s.seg == Segment::kRightForearm ? raised : Quat{};
+        Hand(node, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock.Wall(), q));
+      }
+      RunFor(node, clock, lcm, 10000);
+    }
+    RunFor(node, clock, lcm, 1000000);  // a health report
+    node.Finish();
+    std::string why;
+    if (!cfg.state_file.empty()) {
+      EXPECT_TRUE(node.SaveState(&why)) << why;
+    }
+    *last = sink.postures["alice"].back();
+    *health = sink.health["alice"].back();
+    *totals = node.totals();
+    return node.wearers_restored();
+  };
+  FusionConfig cfg;
+  cfg.capture_after = 1;
+  cfg.state_file = dir + "/fusiond.state";
+  body_posture_t p;
+  wearer_health_t h;
+  FusionNode::Totals t;
+  EXPECT_EQ(run(cfg, 0, 300, false, &p, &h, &t), 0);  // standing: captured at 1 s
+  EXPECT_LT(SegmentAngleDeg(p, Segment::kRightForearm, Quat{}), 1.0);
+  EXPECT_EQ(h.samples_received, 900);
+  const std::string saved = mocap::test::Slurp(cfg.state_file);
+  EXPECT_NE(saved.find("wearer.alice.captured = true"), std::string::npos) << saved;
+  EXPECT_NE(saved.find("wearer.alice.offset.r_forearm = "), std::string::npos) << saved;
+  // Restarted 2 s later with the forearm raised.
+  sensors[0].seq = sensors[1].seq = sensors[2].seq = 0;  // the sensor daemons restarted too
+  EXPECT_EQ(run(cfg, 5000000, 300, true, &p, &h, &t), 1);
+  EXPECT_LT(SegmentAngleDeg(p, Segment::kRightForearm, raised), 2.0);
+  EXPECT_LT(SegmentAngleDeg(p, Segment::kRightUpperArm, Quat{}), 1.0);
+  EXPECT_EQ(h.samples_received, 1800);  // the counters go on
+  // The control: no state file, the same restart captures the raised arm as the reference.
+  FusionConfig none = cfg;
+  none.state_file = "";
+  EXPECT_EQ(run(none, 20000000, 300, true, &p, &h, &t), 0);
+  EXPECT_LT(SegmentAngleDeg(p, Segment::kRightForearm, Quat{}), 1.0);
+  EXPECT_EQ(h.samples_received, 900);
+  // A damaged or too old state file is reported and not restored.
+  std::ofstream(cfg.state_file) << "format = mocap-fusiond-state-1\nsaved_utime = 1700000000000000\n"
+                                   "wearer.alice.offset.r_forearm = 1 1 1 1\n";
+  EXPECT_EQ(run(cfg, 40000000, 200, true, &p, &h, &t), 0);
+  FusionConfig old = cfg;
+  old.state_max_age = 10;
+  EXPECT_EQ(run(old, 60000000, 200, true, &p, &h, &t), 0);  // the file saved just above, 17 s before
+}
+
+// A reference pose is never captured while the wearer moves: the command is refused and says which
+// segment turns; capture_after waits until the wearer stands still.
+TEST(FusionNode, NoCaptureWhileTheWearerMoves) {
+  lcm::LCM lcm("memq://");
+  FusionConfig cfg;
+  cfg.capture_after = 0.5;
+  TestClock clock;
+  FusionNode node(cfg, &lcm, &clock);
+  Sink sink;
+  lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
+  lcm.subscribe("MOCAP/CMD_ACK", &Sink::Ack, &sink);
+  std::vector<Sensor> sensors = {{"bob", Segment::kPelvis, Quat{}}, {"bob", Segment::kRightForearm, Quat{}}};
+  const Quat pose = FromEulerZYX({0, 0, 30 * M_PI / 180});
+  for (int step = 0; step < 400; ++step) {
+    // The forearm turns about the vertical at 1.5 rad/s for 2 s, then the wearer stands still.
+    const bool turning = step < 200;
+    const Quat arm_q = FromEulerZYX({1.5 * 0.01 * std::min(step, 200), 0, 0}) * pose;
+    for (auto& s : sensors) {
+      const bool arm = s.seg == Segment::kRightForearm;
+      const Vec3 w = arm && turning ? RotateInverse(arm_q, {0, 0, 1.5}) : Vec3{};
+      Hand(node, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock.Wall(), arm ? arm_q : Quat{}, w));
+    }
+    if (step == 150) {
+      command_t c;
+      c.utime = clock.Wall();
+      c.command_id = 7;
+      c.wearer = "bob";
+      c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
+      Hand(node, channels::Command(), c);
+    }
+    RunFor(node, clock, lcm, 10000);
+    if (step == 190) {  // not captured yet: the forearm shows its pose relative to the sensor frame
+      EXPECT_FALSE(sink.postures["bob"].empty());
+    }
+  }
+  ASSERT_EQ(sink.acks.size(), 1u);
+  EXPECT_FALSE(sink.acks[0].ok);
+  EXPECT_NE(sink.acks[0].message.find("r_forearm turning at 86 deg/s"), std::string::npos) << sink.acks[0].message;
+  EXPECT_EQ(node.captures_refused(), 2);  // the command and capture_after's wait
+  // Captured once still (capture_after): the pose became the reference.
+  EXPECT_LT(SegmentAngleDeg(sink.postures["bob"].back(), Segment::kRightForearm, Quat{}), 1.0);
 }
 
 }  // namespace

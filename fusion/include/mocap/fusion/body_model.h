@@ -92,6 +92,11 @@ class SensorAlignment {
   /// q_offset of a segment (identity when it has none).
   Quat offset(Segment s) const { return offset_[static_cast<int>(s)].value_or(Quat::Identity()); }
   double heading() const { return heading_; }
+  /// The offsets as captured (std::nullopt: no sensor then), for persisting.
+  const std::array<std::optional<Quat>, kSegments>& offsets() const { return offset_; }
+  /// A captured alignment saved earlier (the offsets are body-fixed: they hold across filter
+  /// restarts and process restarts while the sensors stay strapped on).
+  void Restore(const std::array<std::optional<Quat>, kSegments>& offsets, double heading_rad);
 
   /// Segment orientations from the current sensor orientations: q_sensor * q_offset for tracked
   /// segments whose sensor is given, the documented rule for the rest.

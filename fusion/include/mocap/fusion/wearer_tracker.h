@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "mocap/fusion/attitude_estimator.h"
 #include "mocap/fusion/body_model.h"
@@ -71,6 +72,21 @@ struct TrackerCounters {
   }
 };
 
+/// What a restarted process must keep of a wearer (fusiond's state_file): the captured
+/// alignment, each filter's gyro bias (slow to learn; the orientation itself is re-initialised from
+/// the first samples, the wearer having moved meanwhile), the counters.
+struct TrackerSnapshot {
+  bool captured = false;
+  double heading = 0;
+  std::array<std::optional<Quat>, kSegments> offsets;
+  struct Bias {
+    Vec3 bias;
+    double sigma = 0;
+  };
+  std::array<std::optional<Bias>, kSegments> bias;
+  TrackerCounters counters;
+};
+
 class WearerTracker {
  public:
   WearerTracker(const BodyDimensions& body, const TrackerParams& params = {});
@@ -88,6 +104,13 @@ class WearerTracker {
   void AlignHeading(double heading_rad);
   /// Restart every segment's filter.
   void ResetFilters();
+  /// "" when every tracked segment is still (its bias-corrected rotation rate has stayed below
+  /// max_rate_rad_s over the last ~0.5 s), else which segment moves and how fast: a reference pose
+  /// captured while the wearer moves is wrong for the whole session.
+  std::string Moving(double max_rate_rad_s) const;
+  TrackerSnapshot Snapshot() const;
+  /// Restores a snapshot: the alignment and counters now, each bias when its segment's filter starts.
+  void Restore(const TrackerSnapshot& s);
   /// Velocity aiding: the wearer's low-frequency linear acceleration, W (true NED), m/s^2, e.g.
   /// from its GNSS velocity (positioning::RootAcceleration). Every segment's filter subtracts it
   /// from its specific force (AttitudeEstimator::SetLinearAcceleration) until it is changed;
@@ -125,6 +148,8 @@ class WearerTracker {
     double dt_avg = 0;      // mean interval between samples, s (restart loss estimate)
     int64_t cand_seq = -1, cand_utime = -1;  // out-of-window samples that may become the new base
     int cand_count = 0;
+    double motion = 0;  // peak-held bias-corrected rotation rate, rad/s (decays with tau 0.5 s)
+    std::optional<TrackerSnapshot::Bias> restore_bias;  // applied when the filter starts
   };
   enum class Order { kInWindow, kDuplicate, kRestart, kResync, kReject };
   Order Classify(Seg& g, int64_t seq, int64_t utime);
