@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <memory>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -12,6 +13,7 @@
 #include "mocap/io/clock.h"
 #include "mocap/io/lcm_log.h"
 #include "mocap/io/line_reader.h"
+#include "mocap/io/udpm_receiver.h"
 #include "mocap/ops/site_config.h"
 #include "mocap/ops/supervisor.h"
 
@@ -27,7 +29,9 @@ int main(int argc, char** argv) {
   std::vector<std::string> wearers;
   bool dry_run = false, check = false, no_fusion = false, render = false, record = false ,
        quiet = false;
-  double duration = 0, status_period = 5, backoff_initial = 0.5, backoff_max = 30, stable = 10, stop_timeout = 5;
+  double duration = 0, status_period = 5, backoff_initial = 0.5, backoff_max = 30, stable = 10, stop_timeout = 5,
+         watchdog = 10;
+  std::string site_url;
   FlagParser flags("mocap-launch",
                    "Starts the daemons of a site from its configuration: one mocap-sensord per sensor, a\n"
                    "mocap-positiond per wearer with a positioning source, mocap-fusiond for the wearers, and\n"
@@ -55,6 +59,9 @@ int main(int argc, char** argv) {
   flags.AddDouble("restart-max", 0, &backoff_max, "longest restart delay, s (default 30)");
   flags.AddDouble("stable", 0, &stable, "a run this long (s) resets the backoff (default 10)");
   flags.AddDouble("stop-timeout", 0, &stop_timeout, "s to wait after SIGTERM before SIGKILL (default 5)");
+  flags.AddDouble("watchdog", 0, &watchdog,
+                  "s: a daemon silent this long on its health channel (stopped, wedged) is killed and restarted;\n"
+                  "the launcher listens on the site's udpm:// group (0 = off) (default 10)");
   flags.AddBool("dry-run", 'n', &dry_run, "print the commands and exit");
   flags.AddBool("check", 0, &check, "check the configuration (with every daemon's own checks) and exit");
   flags.AddBool("quiet", 'q', &quiet, "do not echo the daemons' output (it still goes to --log-dir)");
@@ -67,6 +74,8 @@ int main(int argc, char** argv) {
     if (!(duration >= 0)) throw FlagError("--duration: must be >= 0");
     if (!(backoff_initial > 0) || !(backoff_max >= backoff_initial)) throw FlagError("--restart-initial/--restart-max: want 0 < initial <= max");
     const ops::SiteConfig site = ops::ParseSiteConfig(io::ReadFile(config), config);
+    site_url = lcm_url.empty() ? site.lcm_url : lcm_url;
+    if (!(watchdog == 0 || (watchdog >= 2 && watchdog <= 3600))) throw FlagError("--watchdog: 0 or 2..3600 s");
     ops::PlanOptions po;
     po.bin_dir = bin_dir;
     po.only_wearers = wearers;
@@ -118,7 +127,23 @@ int main(int argc, char** argv) {
     so.echo = !quiet;
     so.duration_s = duration;
     so.stop_timeout_s = stop_timeout;
+    // The watchdog hears the daemons on the site's group (udpm:// only: other providers are not
+    // watched). Bounded like every receiver: the reassembler's limits, a drain per tick.
+    std::unique_ptr<io::UdpmReceiver> rx;
+    io::UdpmAddress addr;
+    if (watchdog > 0 && io::ParseUdpmUrl(site_url, &addr)) {
+      if (addr.recv_buf_size == 0) addr.recv_buf_size = 8 << 20;
+      rx = std::make_unique<io::UdpmReceiver>(addr);
+      so.watchdog_s = watchdog;
+    } else if (watchdog > 0) {
+      std::cerr << "mocap-launch: " << site_url << " is not udpm://: no watchdog\n";
+    }
+    ops::Supervisor* sup_ptr = nullptr;
+    so.tick = [&](double) {
+      if (rx && sup_ptr) rx->Drain([&](const std::string& ch, const uint8_t*, int) { sup_ptr->Heard(ch); }, 100000);
+    };
     ops::Supervisor sup(plan, so);
+    sup_ptr = &sup;
     const int rc = sup.Run(g_stop);
     std::cout << ops::Supervisor::FormatTable(sup.status());
     return rc;

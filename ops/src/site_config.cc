@@ -157,6 +157,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     if (tool == "mocap-record") {
       p.argv = {bin("mocap-record"), "--lcm-url", url, "--quiet", Join(opt.out_dir, site.logger_file)};
       p.restart_args = {"--append"};
+      p.health_channel = channels::NodeStatus("record");
     } else {
       p.argv = {"lcm-logger", "--lcm-url=" + url, "--increment", "--quiet", Join(opt.out_dir, site.logger_file)};
     }
@@ -189,6 +190,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
         add_sim(&p, w);
       }
       for (const auto& x : s.sets) add_set(&p, x.key, x.value, x.where);
+      p.health_channel = channels::SensorHealth(w.name, *SegmentFromName(s.segment), site.channel_prefix);
       out.push_back(p);
     }
   }
@@ -204,6 +206,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
       add_sim(&p, w);
     }
     for (const auto& x : w.positioning_sets) add_set(&p, x.key, x.value, x.where);
+    p.health_channel = channels::NodeStatus("positiond-" + w.name, site.channel_prefix);
     out.push_back(p);
   }
   if (site.fusion && opt.fusion) {
@@ -221,6 +224,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
       if (selected(w))
         for (const auto& x : w.body_sets) add_set(&p, x.key, x.value, x.where);
     for (const auto& x : site.fusion_sets) add_set(&p, x.key, x.value, x.where);
+    p.health_channel = channels::NodeStatus("fusiond", site.channel_prefix);
     out.push_back(p);
   }
   if (site.render || opt.render) {

@@ -32,6 +32,9 @@ struct Supervisor::Proc {
   int last_code = -1;
   bool clean = true;  // every end so far was clean
   FILE* log = nullptr;
+  double heard = -1;  // last Heard on health_channel (supervisor seconds)
+  int watchdog_kills = 0;
+  bool watchdog_killed = false;  // this run was ended by the watchdog
 };
 
 namespace {
@@ -160,6 +163,8 @@ void Supervisor::Start(Proc& p, double now) {
   p.pid = pid;
   p.state = "running";
   p.started = now;
+  p.heard = -1;
+  p.watchdog_killed = false;
   if (p.starts++ > 0) ++p.restarts;
   Event("started " + p.spec.name + " (pid " + std::to_string(pid) + ")" +
         (p.restarts ? ", restart " + std::to_string(p.restarts) : std::string()));
@@ -278,6 +283,9 @@ std::vector<ProcessStatus> Supervisor::status() const {
     s.uptime_s = p->pid > 0 ? now - p->started : 0;
     s.last_exit = p->last_exit;
     s.last_code = p->last_code;
+    s.watchdog_kills = p->watchdog_kills;
+    if (opt_.watchdog_s > 0 && !p->spec.health_channel.empty() && p->pid > 0)
+      s.silent_s = now - std::max(p->started, p->heard);
     out.push_back(s);
   }
   return out;
@@ -286,15 +294,40 @@ std::vector<ProcessStatus> Supervisor::status() const {
 std::string Supervisor::FormatTable(const std::vector<ProcessStatus>& st) {
   std::ostringstream o;
   char b[256];
-  std::snprintf(b, sizeof b, "%-24s %8s %-8s %8s %9s  %s\n", "PROCESS", "PID", "STATE", "RESTARTS", "UPTIME_S", "LAST EXIT");
+  std::snprintf(b, sizeof b, "%-24s %8s %-8s %8s %9s %8s %8s  %s\n", "PROCESS", "PID", "STATE", "RESTARTS", "UPTIME_S",
+                "SILENT_S", "WATCHDOG", "LAST EXIT");
   o << b;
   for (const auto& s : st) {
-    std::snprintf(b, sizeof b, "%-24s %8s %-8s %8d %9.0f  %s\n", s.name.c_str(),
-                  s.pid > 0 ? std::to_string(s.pid).c_str() : "-", s.state.c_str(), s.restarts, s.uptime_s,
-                  s.last_exit.empty() ? "-" : s.last_exit.c_str());
+    char silent[16] = "-";
+    if (s.silent_s >= 0) std::snprintf(silent, sizeof silent, "%.1f", s.silent_s);
+    std::snprintf(b, sizeof b, "%-24s %8s %-8s %8d %9.0f %8s %8d  %s\n", s.name.c_str(),
+                  s.pid > 0 ? std::to_string(s.pid).c_str() : "-", s.state.c_str(), s.restarts, s.uptime_s, silent,
+                  s.watchdog_kills, s.last_exit.empty() ? "-" : s.last_exit.c_str());
     o << b;
   }
   return o.str();
+}
+
+void Supervisor::Heard(const std::string& channel) {
+  const double now = Now();
+  for (auto* p : procs_)
+    if (p->pid > 0 && p->spec.health_channel == channel) p->heard = now;
+}
+
+void Supervisor::Watchdog(double now) {
+  if (opt_.watchdog_s <= 0 || stopping_) return;
+  for (auto* p : procs_) {
+    if (p->pid <= 0 || p->state != "running" || p->spec.health_channel.empty() || p->watchdog_killed) continue;
+    const double silent = now - std::max(p->started, p->heard);
+    if (silent < opt_.watchdog_s) continue;
+    // SIGKILL: a stopped (SIGSTOP) or wedged process would not act on SIGTERM.
+    Event("watchdog: " + p->spec.name + " (pid " + std::to_string(p->pid) + ") silent on " + p->spec.health_channel +
+          " for " + std::to_string(static_cast<int>(silent)) + " s (stopped or wedged): killed, will be restarted");
+    kill(p->pid, SIGCONT);
+    kill(p->pid, SIGKILL);
+    p->watchdog_killed = true;
+    ++p->watchdog_kills;
+  }
 }
 
 void Supervisor::StopAll() {
@@ -364,6 +397,7 @@ int Supervisor::Run(const std::atomic<bool>& stop) {
       opt_.tick(Now());
       next_tick = Now() + 0.1;
     }
+    Watchdog(Now());
   }
   StopAll();
   bool clean = true;

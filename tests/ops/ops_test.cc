@@ -187,6 +187,51 @@ TEST(Supervisor, RestartsAKilledProcessGathersOutputAndStopsCleanly) {
   EXPECT_NE(ops::Supervisor::FormatTable(st).find("worker/a"), std::string::npos);
 }
 
+// The watchdog: a process that stops talking on its health channel (SIGSTOP here: a stopped
+// daemon neither dies nor answers) is killed and restarted; one that is heard is left alone.
+TEST(Supervisor, WatchdogRestartsAStoppedDaemonAndLeavesAHeardOneAlone) {
+  std::vector<ops::ProcessSpec> specs(3);
+  specs[0].name = "stopped";
+  specs[0].argv = {"sleep", "60"};
+  specs[0].health_channel = "MOCAP/NODE/stopped";
+  specs[1].name = "talking";
+  specs[1].argv = {"sleep", "60"};
+  specs[1].health_channel = "MOCAP/NODE/talking";
+  specs[2].name = "unwatched";
+  specs[2].argv = {"sleep", "60"};  // no health channel: never killed by the watchdog
+  ops::SupervisorOptions so;
+  so.echo = false;
+  so.status_period_s = 0;
+  so.duration_s = 4;
+  so.backoff_initial_s = 0.2;
+  so.watchdog_s = 1.0;
+  ops::Supervisor* self = nullptr;
+  pid_t first_pid = -1;
+  so.tick = [&](double t) {
+    const auto st = self->status();
+    self->Heard("MOCAP/NODE/talking");
+    if (first_pid < 0 && st[0].pid > 0) {
+      first_pid = st[0].pid;
+      self->Heard("MOCAP/NODE/stopped");  // heard once, then stopped
+      kill(first_pid, SIGSTOP);
+    }
+    (void)t;
+  };
+  ops::Supervisor sup(specs, so);
+  self = &sup;
+  std::atomic<bool> stop{false};
+  sup.Run(stop);
+  const auto st = sup.status();
+  EXPECT_GE(st[0].watchdog_kills, 1);
+  EXPECT_GE(st[0].restarts, 1);
+  EXPECT_EQ(st[1].watchdog_kills, 0);
+  EXPECT_EQ(st[1].restarts, 0);
+  EXPECT_EQ(st[2].watchdog_kills, 0);
+  EXPECT_EQ(st[2].restarts, 0);
+  EXPECT_NE(ops::Supervisor::FormatTable(st).find("WATCHDOG"), std::string::npos);
+  EXPECT_NE(kill(first_pid, 0), 0);  // the stopped one is gone, not left behind
+}
+
 TEST(Supervisor, CleanRunReturnsZero) {
   std::vector<ops::ProcessSpec> specs(2);
   specs[0].name = "x";

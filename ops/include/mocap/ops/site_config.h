@@ -80,6 +80,9 @@ struct ProcessSpec {
   /// Added to argv when the process is restarted (the recorder: --append, so that a restarted
   /// recorder goes on with the same file instead of starting another).
   std::vector<std::string> restart_args;
+  /// A channel the process publishes on at least every second (its health or node status): the
+  /// supervisor's watchdog (SupervisorOptions::watchdog_s). "" = not watched.
+  std::string health_channel;
 };
 
 struct PlanOptions {

@@ -25,8 +25,12 @@ struct SupervisorOptions {
   bool echo = true;            // children's lines on stdout
   double duration_s = 0;       // 0 = until stop
   double stop_timeout_s = 5;
-  /// Called about every 100 ms with the seconds since the start (progress, commands).
+  /// Called about every 100 ms with the seconds since the start (progress, commands, Heard).
   std::function<void(double)> tick;
+  /// The watchdog: a running process with a ProcessSpec::health_channel that has not been Heard
+  /// on it for this long (stopped by SIGSTOP, wedged in a loop, its network gone) is killed
+  /// (SIGKILL) and restarted like any process that died. 0 = off.
+  double watchdog_s = 0;
 };
 
 struct ProcessStatus {
@@ -37,6 +41,8 @@ struct ProcessStatus {
   double uptime_s = 0;
   std::string last_exit;  // "exit 0", "signal 9", ...
   int last_code = -1;     // exit code of the last run (-1: killed by a signal or never ended)
+  int watchdog_kills = 0;  // runs ended by the watchdog
+  double silent_s = -1;    // since its health channel was last heard (-1: no watchdog)
 };
 
 class Supervisor {
@@ -47,6 +53,8 @@ class Supervisor {
   /// stops all. Returns 0 when every process ended cleanly (exit 0 or by our SIGTERM), else 1.
   int Run(const std::atomic<bool>& stop);
   std::vector<ProcessStatus> status() const;
+  /// A message arrived on `channel`: the process whose health_channel it is lives.
+  void Heard(const std::string& channel);
   static std::string FormatTable(const std::vector<ProcessStatus>& st);
 
  private:
@@ -58,6 +66,7 @@ class Supervisor {
   void Line(Proc& p, const std::string& line);
   void Event(const std::string& msg);
   void StopAll();
+  void Watchdog(double now);
   double Now() const;
 
   std::vector<Proc*> procs_;
