@@ -11,13 +11,22 @@ mocap_executable(mocap-record SOURCES app/mocap_record.cc DEPS mocap::io mocap::
 mocap_executable(mocap-demo SOURCES app/mocap_demo.cc
   DEPS mocap_supervisor mocap::wearer_sim mocap::fusion mocap::lcmtypes mocap::io)
 
-# systemd template units, with the installed executables' paths (cmake --install puts them in
-# <prefix>/lib/systemd/system; set MOCAP_SYSTEMD_UNIT_DIR to change that). ExecStart names the
-# configured prefix: configure with -DCMAKE_INSTALL_PREFIX=... rather than cmake --install --prefix.
+# systemd template units (cmake --install puts them in <prefix>/lib/systemd/system; set
+# MOCAP_SYSTEMD_UNIT_DIR to change that). ExecStart names the executables where this install puts
+# them: the units are written at install time from the prefix of the install (cmake --install
+# --prefix P, or the configured one), so any prefix works; DESTDIR stages them unchanged.
 set(MOCAP_SYSTEMD_UNIT_DIR "lib/systemd/system" CACHE STRING "where the systemd units are installed (relative: under the prefix)")
 foreach(unit mocap-sensord@ mocap-positiond@ mocap-fusiond@ mocap-launch@)
-  configure_file(systemd/${unit}.service.in ${CMAKE_CURRENT_BINARY_DIR}/systemd/${unit}.service @ONLY)
-  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/systemd/${unit}.service DESTINATION ${MOCAP_SYSTEMD_UNIT_DIR})
+  set(_in ${CMAKE_CURRENT_SOURCE_DIR}/systemd/${unit}.service.in)
+  set(_out ${CMAKE_CURRENT_BINARY_DIR}/systemd-install/${unit}.service)
+  install(CODE "
+    if(IS_ABSOLUTE \"${CMAKE_INSTALL_BINDIR}\")
+      set(MOCAP_BINDIR \"${CMAKE_INSTALL_BINDIR}\")
+    else()
+      set(MOCAP_BINDIR \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}\")
+    endif()
+    configure_file(\"${_in}\" \"${_out}\" @ONLY)")
+  install(FILES ${_out} DESTINATION ${MOCAP_SYSTEMD_UNIT_DIR})
 endforeach()
 install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mocap/examples)
 

@@ -150,3 +150,12 @@ add_dependencies(mocap_cli_tests mocap-sensord mocap-calibrate mocap-fusiond moc
   mocap-export mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
   mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root
   mocap-bench-render mocap-bench-ops mocap-bench-attack)
+
+# The installed tree: cmake --install into a temporary prefix and with DESTDIR, an external
+# find_package(mocap) consumer of every exported library, the systemd units verified and rated.
+# (Not in a sanitizer build: its static libraries need the sanitizer runtime in the consumer.)
+if(NOT MOCAP_SANITIZE)
+  add_test(NAME Install.PrefixDestdirConsumerAndUnits
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/check.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(Install.PrefixDestdirConsumerAndUnits PROPERTIES TIMEOUT 600)
+endif()

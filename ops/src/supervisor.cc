@@ -74,6 +74,9 @@ std::string FileName(const std::string& name) {
 
 Supervisor::Supervisor(std::vector<ProcessSpec> specs, SupervisorOptions opt) : opt_(std::move(opt)) {
   if (!opt_.log_dir.empty()) {
+    // Every missing level (mkdir -p): /var/log/mocap/site on a fresh machine.
+    for (size_t at = opt_.log_dir.find('/', 1); at != std::string::npos; at = opt_.log_dir.find('/', at + 1))
+      mkdir(opt_.log_dir.substr(0, at).c_str(), 0755);
     mkdir(opt_.log_dir.c_str(), 0755);
     event_log_ = std::fopen((opt_.log_dir + "/launch.log").c_str(), "a");
     if (!event_log_) throw std::runtime_error("cannot write " + opt_.log_dir + "/launch.log: " + std::strerror(errno));

@@ -268,40 +268,4 @@ TEST(MocapLaunch, DryRunCheckAndConfigErrors) {
   EXPECT_NE(out.find("missing.conf"), std::string::npos) << out;
 }
 
-// cmake --install puts the systemd template units where systemd looks (<prefix>/lib/systemd/system)
-// with ExecStart naming the installed executables; systemd itself finds nothing wrong in them.
-TEST(Systemd, InstalledTemplateUnitsNameTheInstalledExecutables) {
-  const std::string dest = TempDir() + "/destdir";
-  std::string out;
-  ASSERT_EQ(ops::RunCapture({"sh", "-c", "DESTDIR='" + dest + "' cmake --install '" + MOCAP_BUILD_DIR + "'"}, &out, 120), 0)
-      << out;
-  const std::string unit_dir = dest + MOCAP_INSTALL_PREFIX + "/lib/systemd/system";
-  const std::string units = TempDir() + "/units";
-  mkdir(units.c_str(), 0755);
-  for (const char* name : {"mocap-sensord@", "mocap-positiond@", "mocap-fusiond@", "mocap-launch@"}) {
-    const std::string text = io::ReadFile(unit_dir + "/" + name + ".service");
-    const size_t at = text.find("ExecStart=");
-    ASSERT_NE(at, std::string::npos) << name;
-    const std::string exec = text.substr(at + 10, text.find(' ', at) - at - 10);
-    EXPECT_EQ(exec.rfind(std::string(MOCAP_INSTALL_PREFIX) + "/bin/mocap-", 0), 0u) << exec;
-    EXPECT_EQ(access((dest + exec).c_str(), X_OK), 0) << dest + exec << " is not installed";
-    EXPECT_NE(text.find("%i"), std::string::npos) << name << ": a template unit uses its instance";
-    EXPECT_NE(text.find("Restart=on-failure"), std::string::npos) << name;
-    EXPECT_NE(text.find("WantedBy=multi-user.target"), std::string::npos) << name;
-    // An instance for systemd-analyze, pointing at the DESTDIR copy of the executable.
-    std::string inst = text;
-    inst.replace(at + 10, exec.size(), dest + exec);
-    std::ofstream(units + "/" + name + "test.service") << inst;
-  }
-  if (access("/usr/bin/systemd-analyze", X_OK) != 0) {
-    std::printf("systemd-analyze not installed: unit syntax not verified by systemd\n");
-    return;
-  }
-  for (const char* name : {"mocap-sensord@", "mocap-positiond@", "mocap-fusiond@", "mocap-launch@"}) {
-    const std::string f = units + "/" + name + "test.service";
-    out.clear();
-    const int rc = ops::RunCapture({"systemd-analyze", "verify", "--man=no", f}, &out, 30);
-    EXPECT_EQ(rc, 0) << out;
-    EXPECT_EQ(out.find(name), std::string::npos) << "systemd-analyze complains about " << name << ":\n" << out;
-  }
-}
+// The installed tree (any prefix, DESTDIR, find_package(mocap), the systemd units): tests/install/check.sh.
