@@ -19,6 +19,7 @@
 #include "mocap/common/channels.h"
 #include "mocap/marg_sample_t.hpp"
 #include "mocap/root_fix_t.hpp"
+#include "mocap/segment_orientation_t.hpp"
 #include "mocap/wearer_health_t.hpp"
 
 namespace mocap::fusion {
@@ -349,6 +350,52 @@ TEST(FusionNode, NoCaptureWhileTheWearerMoves) {
   EXPECT_EQ(node.captures_refused(), 2);  // the command and capture_after's wait
   // Captured once still (capture_after): the pose became the reference.
   EXPECT_LT(SegmentAngleDeg(sink.postures["bob"].back(), Segment::kRightForearm, Quat{}), 1.0);
+}
+
+// publish_orientations: with every posture, each live segment's filter output on
+// MOCAP/<w>/<seg>/ORIENT, stamped with its own newest sample.
+TEST(FusionNode, PublishesEachSegmentsOrientationWhenAsked) {
+  lcm::LCM lcm("memq://");
+  FusionConfig cfg;
+  cfg.publish_orientations = true;
+  TestClock clock;
+  FusionNode node(cfg, &lcm, &clock);
+  struct Orients {
+    std::vector<segment_orientation_t> got;
+    void On(const lcm::ReceiveBuffer*, const std::string& ch, const segment_orientation_t* o) {
+      EXPECT_EQ(ch, channels::Orientation(o->wearer, static_cast<Segment>(o->segment)));
+      got.push_back(*o);
+    }
+  } rx;
+  lcm.subscribe("MOCAP/[^/]+/[^/]+/ORIENT", &Orients::On, &rx);
+  std::vector<Sensor> sensors = {{"alice", Segment::kPelvis, Quat{}}, {"alice", Segment::kHead, Quat{}}};
+  int64_t last_utime = 0;
+  for (int step = 0; step < 100; ++step) {
+    last_utime = clock.Wall();
+    for (auto& s : sensors) Hand(node, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, last_utime, Quat{}));
+    RunFor(node, clock, lcm, 10000);
+  }
+  std::map<int, int> per_segment;
+  for (const auto& o : rx.got) {
+    ++per_segment[o.segment];
+    EXPECT_EQ(o.sensor_id, "alice-" + std::string(SegmentName(static_cast<Segment>(o.segment))));
+    EXPECT_NEAR(std::hypot(std::hypot(o.q_ws[0], o.q_ws[1]), std::hypot(o.q_ws[2], o.q_ws[3])), 1.0, 1e-9);
+    EXPECT_LE(o.utime, last_utime);
+  }
+  EXPECT_EQ(per_segment.size(), 2u);
+  EXPECT_GE(per_segment[static_cast<int>(Segment::kPelvis)], 95);
+  EXPECT_GE(rx.got.back().utime, last_utime - 20000);  // the newest sample a posture had
+  // Off by default: nothing on ORIENT.
+  FusionConfig off;
+  lcm::LCM lcm2("memq://");
+  FusionNode quiet(off, &lcm2, &clock);
+  Orients none;
+  lcm2.subscribe("MOCAP/[^/]+/[^/]+/ORIENT", &Orients::On, &none);
+  for (int step = 0; step < 20; ++step) {
+    for (auto& s : sensors) Hand(quiet, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock.Wall(), Quat{}));
+    RunFor(quiet, clock, lcm2, 10000);
+  }
+  EXPECT_TRUE(none.got.empty());
 }
 
 }  // namespace

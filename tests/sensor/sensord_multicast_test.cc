@@ -2,6 +2,7 @@
 // namespace with a loopback multicast route (tests/CMakeLists.txt: unshare -n ...), so nothing can
 // leave the machine; it refuses to run anywhere else.
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -58,6 +59,7 @@ void RunAt(double rate, double seconds, int port) {
   const std::string epoch = "sim.epoch=" + std::to_string(mocap::io::NowUtime());
   const pid_t pid = fork();
   if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);  // dies with the test, whatever ends it
     for (int f = 3; f < 1024; ++f) close(f);
     const std::string r = std::to_string(rate);
     execl(MOCAP_SENSORD_BIN, MOCAP_SENSORD_BIN, "--lcm-url", url.c_str(), "--wearer", "mc", "--segment", "l_shank",
@@ -119,6 +121,7 @@ TEST(SensordMulticast, PublishesAtTheConfiguredRate1kHz) {
 pid_t Start(const std::vector<std::string>& args) {
   const pid_t pid = fork();
   if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);  // dies with the test, whatever ends it
     for (int f = 3; f < 1024; ++f) close(f);
     std::vector<char*> av;
     for (const auto& a : args) av.push_back(const_cast<char*>(a.c_str()));

@@ -4,6 +4,7 @@
 #include <dirent.h>
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -29,6 +30,8 @@ inline Proc Spawn(const std::string& bin, const std::vector<std::string>& args, 
   p.err_path = err_path;
   p.pid = fork();
   if (p.pid == 0) {
+    // Dies with the test: a test that fails or times out (ctest kills it) leaves no daemon behind.
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
     const int fd = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     dup2(fd, 2);
     dup2(fd, 1);
