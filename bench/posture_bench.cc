@@ -25,6 +25,7 @@
 
 #include "fusion_node.h"
 #include "mocap/common/flags.h"
+#include "mocap/io/progress.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -340,10 +341,13 @@ int main(int argc, char** argv) {
   std::printf("%-14s %8s | %14s %14s | %12s %12s\n", "clip", "dur s", "seg RMSE mean", "seg RMSE max", "joint cm", "joint max cm");
   std::string js = "{\n  \"clips\": [\n";
   int failures = 0;
+  io::Progress bar("mocap-posture-bench");
   for (size_t c = 0; c < clips.size(); ++c) {
     try {
-      std::fprintf(stderr, "[%zu/%zu] %s\n", c + 1, clips.size(), clips[c].c_str());
+      bar.Update(static_cast<double>(c) / static_cast<double>(clips.size()),
+                 std::to_string(c + 1) + "/" + std::to_string(clips.size()) + " " + clips[c]);
       const ClipResult r = RunClip(clips[c], arm, seed);
+      bar.Break();
       std::printf("%-14s %8.2f | %14.3f %14.3f | %12.3f %12.3f\n", r.name.c_str(), r.duration, r.mean_rmse,
                   r.worst_rmse, r.joint_cm, r.joint_max_cm);
       if (verbose) {
