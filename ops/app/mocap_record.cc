@@ -118,7 +118,8 @@ int main(int argc, char** argv) {
         tlog.Info("cannot write " + log.path() + ": " + log.error() + " (holding " +
                   std::to_string(log.buffered_bytes() >> 10) + " KiB, retrying every " + csv::FormatDouble(flush_interval) + " s)");
       } else {
-        tlog.Warn("write", "cannot write " + log.path() + ": " + log.error() + "; " +
+        tlog.Warn("write", "cannot write " + log.path() + ": " + log.error() + "; holding " +
+                               std::to_string(log.buffered_bytes() >> 10) + " KiB, " +
                                std::to_string(log.events_dropped()) + " events dropped so far");
       }
     };
