@@ -145,7 +145,7 @@ foreach(_b mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter
 endforeach()
 string(JOIN "\;" _cli_joined ${_cli_bins})
 mocap_test(mocap_cli_tests SOURCES tools/cli_test.cc)
-target_compile_definitions(mocap_cli_tests PRIVATE "MOCAP_CLI_BINS=\"${_cli_joined}\"" MOCAP_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(mocap_cli_tests PRIVATE "MOCAP_CLI_BINS=\"${_cli_joined}\"" MOCAP_VERSION="${PROJECT_VERSION}" MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(mocap_cli_tests mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter-eval mocap-cmd
   mocap-export mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
   mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root

@@ -145,7 +145,11 @@ std::string FlagParser::Help() const {
     o << left;
     if (left.size() < 30) o << std::string(30 - left.size(), ' ');
     else o << "\n" << std::string(30, ' ');
-    o << f.help;
+    // A help text of several lines: each continuation line under the first.
+    for (char ch : f.help) {
+      o << ch;
+      if (ch == '\n') o << std::string(30, ' ');
+    }
     if (!f.value_name.empty() && !f.default_text.empty() && f.help.find("default") == std::string::npos)
       o << " [default: " << f.default_text << "]";
     o << "\n";

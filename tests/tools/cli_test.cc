@@ -115,4 +115,31 @@ TEST(Cli, UnknownFlagsAndMalformedNumbersAreExit2NamingTheFlag) {
   }
 }
 
+// The help shown in the READMEs is the executables' own (scripts/update-help-docs.py rewrites it).
+TEST(Cli, HelpBlocksInTheReadmesAreTheExecutablesOwn) {
+  const auto bins = Bins();
+  int blocks = 0;
+  for (const char* md : {"README.md", "ops/README.md", "fusion/README.md", "sensor_daemon/README.md",
+                         "positioning/README.md", "avatar_renderer/README.md", "lcmtypes/README.md", "fuzz/README.md"}) {
+    std::ifstream f(std::string(MOCAP_SOURCE_DIR) + "/" + md);
+    if (!f) continue;
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string text = ss.str();
+    for (size_t at = text.find("```\nUsage: mocap-"); at != std::string::npos; at = text.find("```\nUsage: mocap-", at + 1)) {
+      const size_t start = at + 4, end = text.find("```", start);
+      const std::string block = text.substr(start, end - start);
+      const std::string prog = block.substr(7, block.find_first_of(" \n", 7) - 7);
+      std::string path;
+      for (const auto& b : bins)
+        if (Name(b) == prog) path = b;
+      ASSERT_FALSE(path.empty()) << md << ": " << prog;
+      EXPECT_EQ(block, Exec(path, "--help").out) << md << ": the help of " << prog
+                                                 << " differs: run scripts/update-help-docs.py";
+      ++blocks;
+    }
+  }
+  EXPECT_GE(blocks, 4);
+}
+
 }  // namespace
