@@ -135,21 +135,25 @@ endforeach()
 mocap_test(mocap_fuzz_regression_tests SOURCES fuzz/fuzz_regressions_test.cc DEPS ${_fuzz_objs} ${_fuzz_libs})
 target_compile_definitions(mocap_fuzz_regression_tests PRIVATE MOCAP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
 
-# Every executable's command line (help, version, exit codes, one number parser).
+# Every executable's command line (help, version, exit codes, one number parser), the benches'
+# too when they are built.
 set(_cli_bins)
+set(_cli_targets)
 foreach(_b mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter-eval mocap-cmd mocap-export
            mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
            mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root
            mocap-bench-render mocap-bench-ops mocap-bench-attack)
-  list(APPEND _cli_bins "$<TARGET_FILE:${_b}>")
+  if(TARGET ${_b})
+    list(APPEND _cli_bins "$<TARGET_FILE:${_b}>")
+    list(APPEND _cli_targets ${_b})
+  endif()
 endforeach()
+list(LENGTH _cli_targets _cli_count)
 string(JOIN "\;" _cli_joined ${_cli_bins})
 mocap_test(mocap_cli_tests SOURCES tools/cli_test.cc)
-target_compile_definitions(mocap_cli_tests PRIVATE "MOCAP_CLI_BINS=\"${_cli_joined}\"" MOCAP_VERSION="${PROJECT_VERSION}" MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(mocap_cli_tests mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter-eval mocap-cmd
-  mocap-export mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
-  mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root
-  mocap-bench-render mocap-bench-ops mocap-bench-attack)
+target_compile_definitions(mocap_cli_tests PRIVATE "MOCAP_CLI_BINS=\"${_cli_joined}\"" MOCAP_CLI_COUNT=${_cli_count}
+  MOCAP_VERSION="${PROJECT_VERSION}" MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(mocap_cli_tests ${_cli_targets})
 
 # The installed tree: cmake --install into a temporary prefix and with DESTDIR, an external
 # find_package(mocap) consumer of every exported library, the systemd units verified and rated.

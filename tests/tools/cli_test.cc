@@ -53,7 +53,8 @@ size_t Count(const std::string& s, const std::string& what) {
 
 TEST(Cli, EveryExecutableHasHelpVersionAndExitCodes) {
   const auto bins = Bins();
-  ASSERT_GE(bins.size(), 21u);
+  ASSERT_EQ(bins.size(), static_cast<size_t>(MOCAP_CLI_COUNT));
+  ASSERT_GE(bins.size(), 14u);  // the benches are optional (MOCAP_BUILD_BENCHMARKS)
   for (const auto& b : bins) {
     SCOPED_TRACE(b);
     const Result h = Exec(b, "--help");
@@ -107,7 +108,7 @@ TEST(Cli, UnknownFlagsAndMalformedNumbersAreExit2NamingTheFlag) {
     std::string path;
     for (const auto& b : bins)
       if (Name(b) == c.bin) path = b;
-    ASSERT_FALSE(path.empty()) << c.bin;
+    if (path.empty()) continue;  // a bench not built (MOCAP_BUILD_BENCHMARKS=OFF)
     SCOPED_TRACE(std::string(c.bin) + " " + c.args);
     const Result r = Exec(path, c.args);
     EXPECT_EQ(r.code, 2) << r.err;
