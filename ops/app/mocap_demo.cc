@@ -14,6 +14,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <set>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -362,6 +363,18 @@ int main(int argc, char** argv) {
     }
   } rx{&mu, &published, &fusion_rx};
   lcm.subscribe("MOCAP/.*/HEALTH", &Rx::Handle, &rx)->setQueueCapacity(100000);
+  // The node status channels heard: the sources start once fusion and the recorder listen
+  // (ProcessSpec::start_after_heard), handed to the supervisor on its tick.
+  struct NodeRx {
+    std::mutex* mu;
+    std::set<std::string> heard;
+    void Handle(const lcm::ReceiveBuffer*, const std::string& ch) {
+      std::lock_guard<std::mutex> l(*mu);
+      heard.insert(ch);
+    }
+  } node_rx{&mu, {}};
+  lcm.subscribe("MOCAP/NODE/.*", &NodeRx::Handle, &node_rx);
+  ops::Supervisor* sup_ptr = nullptr;
   std::atomic<bool> rx_done{false};
   std::thread rx_thread([&] {
     while (!rx_done) lcm.handleTimeout(50);
@@ -375,6 +388,14 @@ int main(int argc, char** argv) {
   int last_shown = -1;
   io::Progress bar("   mocap-demo", true, stdout);
   so.tick = [&](double t) {
+    if (sup_ptr) {
+      std::set<std::string> heard;
+      {
+        std::lock_guard<std::mutex> l(mu);
+        heard = node_rx.heard;
+      }
+      for (const auto& ch : heard) sup_ptr->Heard(ch);
+    }
     const double since_epoch = (io::NowUtime() - epoch) * 1e-6;
     if (!captured && since_epoch >= kCaptureAt) {
       // Every wearer stands in the reference pose facing its start heading: capture (Eq. 26).
@@ -401,6 +422,7 @@ int main(int argc, char** argv) {
   std::vector<ops::ProcessStatus> status;
   try {
     ops::Supervisor sup(plan, so);
+    sup_ptr = &sup;
     rc_run = sup.Run(g_stop);
     status = sup.status();
   } catch (const std::exception& e) {

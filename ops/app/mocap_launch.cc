@@ -131,12 +131,13 @@ int main(int argc, char** argv) {
     // watched). Bounded like every receiver: the reassembler's limits, a drain per tick.
     std::unique_ptr<io::UdpmReceiver> rx;
     io::UdpmAddress addr;
-    if (watchdog > 0 && io::ParseUdpmUrl(site_url, &addr)) {
+    if (io::ParseUdpmUrl(site_url, &addr)) {
       if (addr.recv_buf_size == 0) addr.recv_buf_size = 8 << 20;
       rx = std::make_unique<io::UdpmReceiver>(addr);
       so.watchdog_s = watchdog;
-    } else if (watchdog > 0) {
-      std::cerr << "mocap-launch: " << site_url << " is not udpm://: no watchdog\n";
+    } else {
+      if (watchdog > 0) std::cerr << "mocap-launch: " << site_url << " is not udpm://: no watchdog\n";
+      for (auto& p : plan) p.start_after_heard.clear();  // nothing to hear them with
     }
     ops::Supervisor* sup_ptr = nullptr;
     so.tick = [&](double) {

@@ -241,6 +241,15 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     }
     out.push_back(p);
   }
+  // The sources start once their consumers listen: the local fusiond and the recorder (each
+  // publishes its MOCAP/NODE status from its first second), so that no sample is published to
+  // nobody at start-up (mocap-launch and mocap-demo hear them; other providers than udpm://: no gate).
+  std::vector<std::string> consumers;
+  for (const auto& p : out)
+    if (p.name == "fusiond" || (p.name == "logger" && p.argv[0].find("mocap-record") != std::string::npos))
+      consumers.push_back(p.health_channel);
+  for (auto& p : out)
+    if (p.name != "fusiond" && p.name != "logger" && p.name != "render") p.start_after_heard = consumers;
   return out;
 }
 

@@ -313,8 +313,25 @@ std::string Supervisor::FormatTable(const std::vector<ProcessStatus>& st) {
 
 void Supervisor::Heard(const std::string& channel) {
   const double now = Now();
-  for (auto* p : procs_)
+  for (auto* p : procs_) {
     if (p->pid > 0 && p->spec.health_channel == channel) p->heard = now;
+    const auto& w = p->spec.start_after_heard;
+    if (std::find(w.begin(), w.end(), channel) != w.end() &&
+        std::find(heard_.begin(), heard_.end(), channel) == heard_.end())
+      heard_.push_back(channel);
+  }
+}
+
+bool Supervisor::Gated(const Proc& p, double now) {
+  if (p.starts > 0 || p.spec.start_after_heard.empty()) return false;
+  std::string missing;
+  for (const auto& c : p.spec.start_after_heard)
+    if (std::find(heard_.begin(), heard_.end(), c) == heard_.end()) missing += (missing.empty() ? "" : ", ") + c;
+  if (missing.empty()) return false;
+  if (now < opt_.start_gate_timeout_s) return true;
+  Event(p.spec.name + ": started without having heard " + missing + " (" +
+        std::to_string(static_cast<int>(opt_.start_gate_timeout_s)) + " s)");
+  return false;
 }
 
 void Supervisor::Watchdog(double now) {
@@ -370,7 +387,8 @@ void Supervisor::StopAll() {
 
 int Supervisor::Run(const std::atomic<bool>& stop) {
   t0_us_ = MonoUs();
-  for (auto* p : procs_) Start(*p, 0);
+  for (auto* p : procs_)
+    if (!Gated(*p, 0)) Start(*p, 0);
   double next_status = opt_.status_period_s;
   double next_tick = 0;
   while (!stop) {
@@ -380,7 +398,7 @@ int Supervisor::Run(const std::atomic<bool>& stop) {
     Reap(Now());
     bool all_over = true;
     for (auto* p : procs_) {
-      if (p->state == "backoff" && Now() >= p->next_start) Start(*p, Now());
+      if (p->state == "backoff" && Now() >= p->next_start && !Gated(*p, Now())) Start(*p, Now());
       if (p->state == "running" || p->state == "backoff") all_over = false;
     }
     if (all_over) break;

@@ -232,6 +232,47 @@ TEST(Supervisor, WatchdogRestartsAStoppedDaemonAndLeavesAHeardOneAlone) {
   EXPECT_NE(kill(first_pid, 0), 0);  // the stopped one is gone, not left behind
 }
 
+// A source starts only once its consumers are heard (start_after_heard), or at the gate's timeout.
+TEST(Supervisor, SourcesStartOnceTheirConsumersAreHeard) {
+  std::vector<ops::ProcessSpec> specs(3);
+  specs[0].name = "consumer";
+  specs[0].argv = {"sleep", "60"};
+  specs[1].name = "source";
+  specs[1].argv = {"sleep", "60"};
+  specs[1].start_after_heard = {"MOCAP/NODE/consumer"};
+  specs[2].name = "orphan";
+  specs[2].argv = {"sleep", "60"};
+  specs[2].start_after_heard = {"MOCAP/NODE/never"};
+  ops::SupervisorOptions so;
+  so.echo = false;
+  so.status_period_s = 0;
+  so.duration_s = 2.5;
+  so.start_gate_timeout_s = 1.5;
+  ops::Supervisor* self = nullptr;
+  std::vector<std::pair<double, std::vector<pid_t>>> seen;
+  so.tick = [&](double t) {
+    const auto st = self->status();
+    seen.push_back({t, {st[0].pid, st[1].pid, st[2].pid}});
+    if (t >= 0.5) self->Heard("MOCAP/NODE/consumer");
+  };
+  ops::Supervisor sup(specs, so);
+  self = &sup;
+  std::atomic<bool> stop{false};
+  sup.Run(stop);
+  bool source_before_heard = false, source_after = false, orphan_before_timeout = false, orphan_after = false;
+  for (const auto& [t, pids] : seen) {
+    EXPECT_GT(pids[0], 0);  // the consumer at once
+    if (t < 0.5 && pids[1] > 0) source_before_heard = true;
+    if (t > 1.0 && pids[1] > 0) source_after = true;
+    if (t < 1.4 && pids[2] > 0) orphan_before_timeout = true;
+    if (t > 2.0 && pids[2] > 0) orphan_after = true;
+  }
+  EXPECT_FALSE(source_before_heard);
+  EXPECT_TRUE(source_after);
+  EXPECT_FALSE(orphan_before_timeout);
+  EXPECT_TRUE(orphan_after);
+}
+
 TEST(Supervisor, CleanRunReturnsZero) {
   std::vector<ops::ProcessSpec> specs(2);
   specs[0].name = "x";

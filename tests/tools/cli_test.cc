@@ -3,6 +3,7 @@
 // named, never a crash. The executables are the build's own (MOCAP_CLI_BINS).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -27,7 +28,10 @@ struct Result {
 };
 
 Result Exec(const std::string& bin, const std::string& args) {
-  const std::string o = ::testing::TempDir() + "/cli_out", e = ::testing::TempDir() + "/cli_err";
+  // Files of this process's own (ctest runs the Cli tests side by side).
+  static int n = 0;
+  const std::string stem = ::testing::TempDir() + "/cli_" + std::to_string(getpid()) + "_" + std::to_string(n++);
+  const std::string o = stem + ".out", e = stem + ".err";
   const std::string cmd = "timeout 20 " + bin + " " + args + " >" + o + " 2>" + e + " </dev/null";
   const int st = std::system(cmd.c_str());
   Result r;
@@ -40,6 +44,8 @@ Result Exec(const std::string& bin, const std::string& args) {
   };
   r.out = slurp(o);
   r.err = slurp(e);
+  std::remove(o.c_str());
+  std::remove(e.c_str());
   return r;
 }
 

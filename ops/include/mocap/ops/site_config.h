@@ -83,6 +83,10 @@ struct ProcessSpec {
   /// A channel the process publishes on at least every second (its health or node status): the
   /// supervisor's watchdog (SupervisorOptions::watchdog_s). "" = not watched.
   std::string health_channel;
+  /// Started only once these channels have been Heard (the processes it feeds are listening: the
+  /// samples a sensor publishes before fusion and the recorder listen would be lost), or after
+  /// SupervisorOptions::start_gate_timeout_s. Empty = at once.
+  std::vector<std::string> start_after_heard;
 };
 
 struct PlanOptions {

@@ -31,6 +31,9 @@ struct SupervisorOptions {
   /// on it for this long (stopped by SIGSTOP, wedged in a loop, its network gone) is killed
   /// (SIGKILL) and restarted like any process that died. 0 = off.
   double watchdog_s = 0;
+  /// Longest wait for a process's ProcessSpec::start_after_heard channels; then it starts anyway
+  /// (and the launch log says which channel was never heard).
+  double start_gate_timeout_s = 30;
 };
 
 struct ProcessStatus {
@@ -53,7 +56,8 @@ class Supervisor {
   /// stops all. Returns 0 when every process ended cleanly (exit 0 or by our SIGTERM), else 1.
   int Run(const std::atomic<bool>& stop);
   std::vector<ProcessStatus> status() const;
-  /// A message arrived on `channel`: the process whose health_channel it is lives.
+  /// A message arrived on `channel`: the process whose health_channel it is lives; processes
+  /// waiting for it (start_after_heard) may start.
   void Heard(const std::string& channel);
   static std::string FormatTable(const std::vector<ProcessStatus>& st);
 
@@ -69,7 +73,9 @@ class Supervisor {
   void Watchdog(double now);
   double Now() const;
 
+  bool Gated(const Proc& p, double now);
   std::vector<Proc*> procs_;
+  std::vector<std::string> heard_;  // channels heard that some process waits for
   SupervisorOptions opt_;
   int64_t t0_us_ = 0;
   FILE* event_log_ = nullptr;
