@@ -10,6 +10,7 @@ mocap_library(sensor SOURCES
   src/line_protocol.cc
   src/calibration_procedure.cc
   src/mag_flip_detector.cc
+  src/device_clock.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 
