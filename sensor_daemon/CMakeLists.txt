@@ -11,6 +11,7 @@ mocap_library(sensor SOURCES
   src/calibration_procedure.cc
   src/mag_flip_detector.cc
   src/device_clock.cc
+  src/xsens_export.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 

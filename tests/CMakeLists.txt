@@ -39,7 +39,7 @@ mocap_test(mocap_tools_tests SOURCES tools/mocap_filter_cli_test.cc DEPS mocap::
 target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_FILE:mocap-filter>")
 add_dependencies(mocap_tools_tests mocap-filter)
 
-mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc sensor/device_clock_test.cc
+mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc sensor/device_clock_test.cc sensor/xsens_export_test.cc
   sensor/simulated_wearer_test.cc
   DEPS mocap::sensor mocap::wearer_sim mocap::io)
 target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
@@ -126,7 +126,7 @@ mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc io/lcm_log_writer_
 set(_fuzz_libs mocap::lcmtypes mocap::io mocap::positioning mocap::sensor mocap::ops mocap::common)
 set(_fuzz_objs)
 foreach(_h fuzz_lcm_decode fuzz_udpm fuzz_lcm_log fuzz_nmea fuzz_uwb fuzz_marg_line fuzz_csv fuzz_site_config
-           fuzz_calibration fuzz_bvh)
+           fuzz_calibration fuzz_bvh fuzz_xsens)
   add_library(${_h}_harness OBJECT ${PROJECT_SOURCE_DIR}/fuzz/${_h}.cc)
   target_compile_definitions(${_h}_harness PRIVATE LLVMFuzzerTestOneInput=MocapFuzz_${_h})
   target_link_libraries(${_h}_harness PRIVATE ${_fuzz_libs})

@@ -22,7 +22,8 @@
   X(fuzz_csv)              \
   X(fuzz_site_config)      \
   X(fuzz_calibration)      \
-  X(fuzz_bvh)
+  X(fuzz_bvh)              \
+  X(fuzz_xsens)
 
 #define DECLARE(h) extern "C" int MocapFuzz_##h(const uint8_t* data, size_t size);
 MOCAP_HARNESSES(DECLARE)
