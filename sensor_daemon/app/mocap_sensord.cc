@@ -158,6 +158,7 @@ int main(int argc, char** argv) {
     calibrated = cfg.calibration != "none";
     if (cfg.source == "serial") source = MakeSerialSource(cfg, &counters);
     if (cfg.source == "replay") source = MakeReplaySource(cfg, &counters);
+    if (cfg.source == "xsens") source = MakeXsensSource(cfg, &counters);
   } catch (const std::exception& e) {
     std::cerr << "mocap-sensord: " << e.what() << "\n";
     return 2;
@@ -362,11 +363,11 @@ int main(int argc, char** argv) {
         calib.ResetFlip();
         log.Warn("flip", "magnetometer polarity flip detected: set/reset pulse sent");
       }
-      if (record) std::fprintf(record, "%s\n", sensor::FormatRawCsvLine(a.raw).c_str());
+      if (record && !a.si) std::fprintf(record, "%s\n", sensor::FormatRawCsvLine(a.raw).c_str());
       FillMarg(a, o, seq, &m);
       if (cfg.source == "sim") m.flags |= mocap::marg_sample_t::FLAG_SIMULATED;
       lcm.publish(ch_marg, &m);
-      if (cfg.publish_raw) {
+      if (cfg.publish_raw && !a.si) {
         FillRaw(a, seq, &r);
         lcm.publish(ch_raw, &r);
       }

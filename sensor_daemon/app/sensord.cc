@@ -22,6 +22,7 @@
 #include "mocap/io/serial.h"
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/line_protocol.h"
+#include "mocap/sensor/xsens_export.h"
 
 namespace mocap::sensord {
 
@@ -38,7 +39,7 @@ const KeyDoc kKeys[] = {
     {"sensor_id", "unique sensor id (default <wearer>-<segment>)"},
     {"wearer", "wearer name, [A-Za-z0-9_-]{1,32} (default wearer1)"},
     {"segment", "segment the sensor is on: pelvis chest head l_upper_arm l_forearm l_hand r_upper_arm r_forearm r_hand l_thigh l_shank l_foot r_thigh r_shank r_foot (default pelvis)"},
-    {"source", "sim | serial | replay (default sim)"},
+    {"source", "sim | serial | replay | xsens (default sim)"},
     {"calibration", "calibration file, 'none' (nominal scale, FLAG_UNCALIBRATED), 'sim-truth' (the simulator's exact inverse), 'auto' (sim-truth for sim, otherwise required) (default auto)"},
     {"rate_hz", "sample rate, Hz, 1..1000 (default 100)"},
     {"lcm_url", "LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)"},
@@ -54,7 +55,9 @@ const KeyDoc kKeys[] = {
     {"serial.reopen_max", "longest backoff between reopen attempts, s (default 2)"},
     {"replay.file", "raw CSV recording (t_us,gx,gy,gz,ax,ay,az,mx,my,mz,temp; gzip accepted)"},
     {"replay.fast", "replay as fast as possible instead of paced by the recorded time (default false)"},
-    {"replay.loop", "start again at the end (default false)"},
+    {"replay.loop", "start again at the end (default false; also for xsens)"},
+    {"xsens.file", "source = xsens: an Xsens MT Manager text export of this sensor (any MT Manager version, tab/comma/semicolon/space); paced by its sample times unless replay.fast; factory calibrated (calibration auto = factory)"},
+    {"xsens.mag_scale", "uT per unit of the export's normalised magnetometer (default 50)"},
     {"sim.seed", "simulator seed: noise and the board's drawn errors (default 1)"},
     {"sim.motion", "static | tilt_table | calibration | bvh | wearer (a whole simulated wearer, sim.gait etc. below) (default bvh)"},
     {"sim.mount", "wearer: the sensor's orientation on its segment: random (drawn from sim.seed) | identity | 'w x y z' (default random)"},
@@ -100,6 +103,8 @@ void Config::Set(const std::string& key, const std::string& v, const std::string
   else if (key == "replay.file") replay_file = v;
   else if (key == "replay.fast") replay_fast = ParseBool(v, w);
   else if (key == "replay.loop") replay_loop = ParseBool(v, w);
+  else if (key == "xsens.file") xsens_file = v;
+  else if (key == "xsens.mag_scale") xsens_mag_scale = ParseDouble(v, w);
   else if (key == "sim.seed") sim_seed = static_cast<uint64_t>(ParseLong(v, w));
   else if (key == "sim.motion") sim_motion = v;
   else if (key == "sim.mount") sim_mount = v;
@@ -139,7 +144,12 @@ void Config::Validate() const {
   if (!channels::IsValidWearerName(wearer)) bad("wearer", "'" + wearer + "' is not [A-Za-z0-9_-]{1,32}");
   if (!SegmentFromName(segment)) bad("segment", "unknown segment '" + segment + "'");
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
-  if (source != "sim" && source != "serial" && source != "replay") bad("source", "'" + source + "' is not sim, serial or replay");
+  if (source != "sim" && source != "serial" && source != "replay" && source != "xsens")
+    bad("source", "'" + source + "' is not sim, serial, replay or xsens");
+  if (source == "xsens" && xsens_file.empty()) bad("xsens.file", "required for source = xsens");
+  if (source == "xsens" && (publish_raw || !record_raw.empty()))
+    bad(publish_raw ? "publish_raw" : "record_raw", "source = xsens delivers calibrated samples, no raw counts");
+  if (!(xsens_mag_scale > 0 && xsens_mag_scale <= 10000)) bad("xsens.mag_scale", "must be in (0, 10000] uT");
   if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
   if (queue_size < 10 || queue_size > 100000) bad("queue_size", "must be in 10..100000");
   if (!(duration >= 0)) bad("duration", "must be >= 0");
@@ -167,7 +177,8 @@ std::string Config::Dump() const {
     << "\nmag_auto_set_reset = " << (mag_auto_set_reset ? "true" : "false") << "\nserial.device = " << serial_device
     << "\nserial.baud = " << serial_baud << "\nserial.reopen_max = " << serial_reopen_max
     << "\nreplay.file = " << replay_file << "\nreplay.fast = " << (replay_fast ? "true" : "false")
-    << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nsim.seed = " << sim_seed
+    << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nxsens.file = " << xsens_file
+    << "\nxsens.mag_scale = " << xsens_mag_scale << "\nsim.seed = " << sim_seed
     << "\nsim.motion = " << sim_motion << "\nsim.bvh_file = " << sim_bvh_file << "\nsim.bvh_joint = " << sim_bvh_joint
     << "\nsim.errors = " << sim_errors << "\nsim.field_strength = " << sim_field_strength
     << "\nsim.field_dip = " << sim_field_dip << "\nsim.field_declination = " << sim_field_declination
@@ -474,13 +485,82 @@ std::unique_ptr<Source> MakeSimSource(const Config& cfg, sensor::CountScale* lsb
 std::unique_ptr<Source> MakeSerialSource(const Config& cfg, Counters* c) { return std::make_unique<SerialSource>(cfg, c); }
 std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* c) { return std::make_unique<ReplaySource>(cfg, c); }
 
+// An Xsens export: parsed whole at start (a trial's file is a few MB), then handed out paced by
+// its sample times (or as fast as possible). Rows the parser found malformed and lost packets are
+// counted; a lost packet marks the next sample's gap.
+class XsensSource final : public Source {
+ public:
+  XsensSource(const Config& c, Counters* counters)
+      : file_(c.xsens_file), fast_(c.replay_fast), loop_(c.replay_loop), scale_(c.xsens_mag_scale), counters_(counters) {
+    x_ = sensor::ParseXsensExport(io::ReadFile(file_), file_);
+    if (x_.samples.empty()) throw std::runtime_error("xsens.file: " + file_ + " has no valid sample");
+    counters_->malformed += x_.rows_malformed;
+    counters_->dropped += x_.packets_lost;
+    if (x_.rows_malformed) counters_->Error(file_ + ": " + std::to_string(x_.rows_malformed) + " malformed rows skipped");
+  }
+  std::string Describe() const override { return "xsens:" + file_ + " (" + x_.device_id + ")"; }
+  bool has_magnetometer() const override { return x_.has_mag; }
+  bool Read(Acquired* out, bool* eof) override {
+    *eof = false;
+    if (next_ >= x_.samples.size()) {
+      if (!loop_) {
+        *eof = true;
+        return false;
+      }
+      next_ = 0;
+      t0_device_ = -1;
+    }
+    const sensor::XsensSample& s = x_.samples[next_];
+    if (!fast_) {
+      if (t0_device_ < 0) {
+        t0_device_ = s.t_us;
+        t0_mono_ = MonotonicUs();
+      }
+      const int64_t due = t0_mono_ + (s.t_us - t0_device_);
+      if (due - MonotonicUs() > 100000) {  // at most ~100 ms per call (the caller's contract)
+        timespec ts{0, 100000000};
+        nanosleep(&ts, nullptr);
+        return false;
+      }
+      timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+    }
+    out->si = true;
+    out->gyro_si = s.gyro;
+    out->accel_si = s.accel;
+    out->mag_si = s.mag * scale_;
+    out->raw = sensor::RawSample{};
+    out->raw.device_time_us = s.t_us;
+    out->raw.flags = IsFinite(s.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
+    out->utime = NowUtime();
+    out->gap_before = next_ > 0 && s.packet > x_.samples[next_ - 1].packet + 1;
+    ++next_;
+    return true;
+  }
+
+ private:
+  std::string file_;
+  bool fast_, loop_;
+  double scale_;
+  Counters* counters_;
+  sensor::XsensExport x_;
+  size_t next_ = 0;
+  int64_t t0_device_ = -1, t0_mono_ = 0;
+};
+
+std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* c) { return std::make_unique<XsensSource>(cfg, c); }
+
 sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale& sim_lsb) {
   std::string how = cfg.calibration;
+  const bool factory_source = cfg.source == "xsens";
+  if (how == "auto" && factory_source) return sensor::Calibration::Factory(cfg.sensor_id);
   if (how == "auto") {
     if (cfg.source == "sim") how = "sim-truth";
     else throw std::runtime_error("calibration: required for source = " + cfg.source + " (a file, or 'none')");
   }
-  if (how == "none") return sensor::Calibration::Nominal(sim_lsb, cfg.sensor_id);
+  if (how == "none") return factory_source ? sensor::Calibration::Factory(cfg.sensor_id)
+                                           : sensor::Calibration::Nominal(sim_lsb, cfg.sensor_id);
   if (how == "sim-truth") {
     // The exact inverse of the simulated board's scale, misalignment and iron, and its offsets.
     const sensor::ErrorModel e = SimErrors(cfg);
@@ -510,6 +590,11 @@ sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale&
   } catch (const std::exception& e) {
     throw std::runtime_error(std::string("calibration: ") + e.what());
   }
+  // Counts and SI samples need their own kind of calibration.
+  if (factory_source != (c.source == "factory"))
+    throw std::runtime_error("calibration: " + how + " is a '" + c.source + "' calibration; source = " + cfg.source +
+                             (factory_source ? " is factory calibrated: use one with source = factory"
+                                             : " delivers counts: use a six-position calibration (mocap-calibrate)"));
   // Another sensor's calibration would be applied silently to this one's counts.
   if (!c.sensor_id.empty() && c.sensor_id != cfg.sensor_id)
     throw std::runtime_error("calibration: " + how + " is the calibration of sensor '" + c.sensor_id +
@@ -525,10 +610,16 @@ Calibrator::Calibrator(const sensor::Calibration& cal, bool calibrated, Counters
 
 Calibrator::Out Calibrator::Apply(const Acquired& a, double dt) {
   Out o;
-  o.gyro = cal_.gyro.Apply(a.raw.gyro);
-  o.accel = cal_.accel.Apply(a.raw.accel);
   const bool mag = !(a.raw.flags & sensor::kRawMagAbsent) && cal_.mag_present;
-  o.mag = mag ? cal_.mag.Apply(a.raw.mag) : Vec3{NAN, NAN, NAN};
+  if (a.si) {  // factory calibrated: the corrections only (identity unless the file has a fit)
+    o.gyro = cal_.gyro.matrix * (a.gyro_si - cal_.gyro.offset);
+    o.accel = cal_.accel.matrix * (a.accel_si - cal_.accel.offset);
+    o.mag = mag ? cal_.mag.matrix * (a.mag_si - cal_.mag.offset) : Vec3{NAN, NAN, NAN};
+  } else {
+    o.gyro = cal_.gyro.Apply(a.raw.gyro);
+    o.accel = cal_.accel.Apply(a.raw.accel);
+    o.mag = mag ? cal_.mag.Apply(a.raw.mag) : Vec3{NAN, NAN, NAN};
+  }
   o.flags = static_cast<int32_t>(a.raw.flags & (sensor::kRawGyroSaturated | sensor::kRawAccelSaturated |
                                                sensor::kRawMagSaturated));
   if (!mag) o.flags |= 8;  // FLAG_MAG_INVALID

@@ -46,6 +46,8 @@ struct Config {
   double serial_reopen_max = 2.0;   // s, longest backoff between reopen attempts
   // replay
   std::string replay_file;
+  std::string xsens_file;           // source = xsens
+  double xsens_mag_scale = 50;      // uT per the export's normalised magnetometer unit
   bool replay_fast = false;         // false: paced by the recorded device time
   bool replay_loop = false;
   // sim
@@ -79,6 +81,10 @@ struct Acquired {
   sensor::RawSample raw;
   int64_t utime = 0;     // host acquisition time, us since the epoch
   bool gap_before = false;
+  /// A factory-calibrated device (Xsens, x-IMU3): SI units here (rad/s, m/s^2, uT); of raw only
+  /// device_time_us and flags (kRawMagAbsent) are used.
+  bool si = false;
+  Vec3 gyro_si, accel_si, mag_si;
 };
 
 /// Counters shared between the acquisition and the publishing side.
@@ -138,6 +144,9 @@ class SimSampler {
 std::unique_ptr<Source> MakeSimSource(const Config& cfg, sensor::CountScale* lsb);
 std::unique_ptr<Source> MakeSerialSource(const Config& cfg, Counters* counters);
 std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* counters);
+/// An Xsens MT Manager text export of one sensor (xsens.file), paced by its sample times unless
+/// replay.fast; factory calibrated (SI samples).
+std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* counters);
 
 /// The calibration to apply (file, nominal or the simulator's exact inverse). Throws
 /// std::runtime_error with the file name on a missing or invalid file.

@@ -77,11 +77,19 @@ Calibration Calibration::Nominal(const CountScale& lsb, const std::string& id) {
   return c;
 }
 
+Calibration Calibration::Factory(const std::string& id) {
+  Calibration c;
+  c.sensor_id = id;
+  c.source = "factory";
+  return c;
+}
+
 std::string FormatCalibration(const Calibration& c) {
   std::ostringstream o;
   o << "# mocap sensor calibration. calibrated = matrix * (counts * lsb - offset)\n";
   o << "format = mocap-calibration-1\n";
   o << "sensor_id = " << c.sensor_id << "\n";
+  if (c.source != "six-position") o << "source = " << c.source << "\n";
   auto triad = [&](const char* name, const TriadCalibration& t, const char* unit) {
     o << name << ".lsb = " << Fmt(t.lsb) << "    # " << unit << " per count\n";
     o << name << ".offset = " << Fmt(t.offset) << "    # " << unit << "\n";
@@ -136,6 +144,10 @@ Calibration ParseCalibration(std::string_view text, const std::string& src) {
         throw std::invalid_argument(kw + ": unknown format '" + std::string(val) + "'");
     } else if (key == "sensor_id") {
       c.sensor_id = std::string(val);
+    } else if (key == "source") {
+      if (val != "six-position" && val != "factory")
+        throw std::invalid_argument(kw + ": '" + std::string(val) + "' is not six-position or factory");
+      c.source = std::string(val);
     } else if (key == "mag.present") {
       if (val != "true" && val != "false") throw std::invalid_argument(kw + " must be true or false");
       c.mag_present = val == "true";
@@ -151,9 +163,11 @@ Calibration ParseCalibration(std::string_view text, const std::string& src) {
       throw std::invalid_argument(kw + ": unknown key");
     }
   }
+  // A factory-calibrated device has no count scale: its lsb keys may be left out.
+  const bool factory = c.source == "factory";
   for (const char* k : {"format", "gyro.lsb", "accel.lsb"})
-    if (!seen.count(k)) throw std::invalid_argument(src + ": missing key " + k);
-  if (c.mag_present && !seen.count("mag.lsb")) throw std::invalid_argument(src + ": missing key mag.lsb");
+    if (!seen.count(k) && !(factory && std::string(k) != "format")) throw std::invalid_argument(src + ": missing key " + k);
+  if (c.mag_present && !factory && !seen.count("mag.lsb")) throw std::invalid_argument(src + ": missing key mag.lsb");
   return c;
 }
 

@@ -21,7 +21,10 @@
 #include <thread>
 #include <vector>
 
+#include "mocap/io/line_reader.h"
 #include "mocap/marg_sample_t.hpp"
+#include "mocap/sensor/calibration.h"
+#include "mocap/sensor/xsens_export.h"
 #include "mocap/sensor/line_protocol.h"
 #include "mocap/sensor/motion.h"
 #include "mocap/sensor/simulator.h"
@@ -204,6 +207,48 @@ TEST(Sensord, ReplaysARawRecordingAsFastAsPossible) {
   EXPECT_EQ(l.health.back().samples_published, 500);
   // Nominal scale: at rest the z specific force reads about -g.
   EXPECT_NEAR(l.samples[10].accel[2], -9.81, 0.8);
+}
+
+// An Xsens MT Manager export of a real MTw, replayed as fast as possible: every valid row one sample,
+// factory calibrated (the export's SI values, the normalised magnetometer x xsens.mag_scale); a
+// calibration file with source = factory applies its magnetometer fit on top; a six-position
+// (counts) calibration is refused for it.
+TEST(Sensord, ReplaysAnXsensExportFactoryCalibrated) {
+  const std::string file = std::string(MOCAP_TEST_DATA_DIR) + "/xsens/MT_01200454_000-000_00B40DE4.txt";
+  const sensor::XsensExport x = sensor::ParseXsensExport(io::ReadFile(file), file);
+  ASSERT_GE(x.samples.size(), 3u);
+  const std::string log = TempDir() + "/xsens.log";
+  const Proc p = Spawn({"--source", "xsens", "--set", "xsens.file=" + file, "--set", "replay.fast=true", "--lcm-url",
+                        "file://" + log + "?mode=w", "--wearer", "xs", "--segment", "r_thigh"},
+                       "xsens");
+  ASSERT_EQ(Wait(p, 20), 0) << Slurp(p.err_path);
+  const Log l = ReadLog(log, "MOCAP/xs/r_thigh/MARG", "MOCAP/xs/r_thigh/HEALTH");
+  ASSERT_EQ(l.samples.size(), x.samples.size());
+  for (size_t i = 0; i < x.samples.size(); ++i) {
+    EXPECT_DOUBLE_EQ(l.samples[i].gyro[0], x.samples[i].gyro.x);
+    EXPECT_DOUBLE_EQ(l.samples[i].accel[2], x.samples[i].accel.z);
+    EXPECT_NEAR(l.samples[i].mag[1], 50 * x.samples[i].mag.y, 1e-9);
+    EXPECT_EQ(l.samples[i].flags & mocap::marg_sample_t::FLAG_UNCALIBRATED, 0);
+  }
+  // A factory calibration file with a hard-iron offset.
+  const std::string cal = TempDir() + "/xs.cal";
+  std::ofstream(cal) << "format = mocap-calibration-1\nsensor_id = xs-r_thigh\nsource = factory\nmag.offset = 10 0 0\n";
+  const std::string log2 = TempDir() + "/xsens2.log";
+  const Proc q = Spawn({"--source", "xsens", "--set", "xsens.file=" + file, "--set", "replay.fast=true", "--calibration",
+                        cal, "--lcm-url", "file://" + log2 + "?mode=w", "--wearer", "xs", "--segment", "r_thigh"},
+                       "xsens2");
+  ASSERT_EQ(Wait(q, 20), 0) << Slurp(q.err_path);
+  const Log l2 = ReadLog(log2, "MOCAP/xs/r_thigh/MARG", "MOCAP/xs/r_thigh/HEALTH");
+  ASSERT_EQ(l2.samples.size(), x.samples.size());
+  EXPECT_NEAR(l2.samples[0].mag[0], 50 * x.samples[0].mag.x - 10, 1e-9);
+  // Counts calibration for a factory-calibrated source: a configuration error naming it.
+  const std::string six = TempDir() + "/six.cal";
+  std::ofstream(six) << sensor::FormatCalibration(sensor::Calibration::Nominal(sensor::CountScale{}, "xs-r_thigh"));
+  const Proc r = Spawn({"--source", "xsens", "--set", "xsens.file=" + file, "--calibration", six, "--wearer", "xs",
+                        "--segment", "r_thigh", "--lcm-url", "file://" + TempDir() + "/x3.log?mode=w"},
+                       "xsens3");
+  EXPECT_EQ(Wait(r, 20), 2);
+  EXPECT_NE(Slurp(r.err_path).find("use one with source = factory"), std::string::npos) << Slurp(r.err_path);
 }
 
 TEST(Sensord, CalibratedSimulatedSamplesAreInSiUnits) {

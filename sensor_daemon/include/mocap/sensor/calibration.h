@@ -34,6 +34,11 @@ struct TriadCalibration {
 
 struct Calibration {
   std::string sensor_id;
+  /// "six-position" (the guided calibration of a board's counts, mocap-calibrate) or "factory" (a
+  /// device that delivers calibrated SI units itself, e.g. Xsens, x-IMU3: the triads' lsb are
+  /// unused, their offset and matrix are corrections on top, identity by default; the
+  /// magnetometer's hard/soft-iron fit stays available).
+  std::string source = "six-position";
   TriadCalibration gyro, accel, mag;
   bool mag_present = true;
   double field_strength_uT = NAN;  // session reference, NaN if not measured
@@ -42,6 +47,8 @@ struct Calibration {
 
   /// Identity calibration with the nominal count scale.
   static Calibration Nominal(const CountScale& lsb, const std::string& sensor_id = "");
+  /// Identity corrections for a factory-calibrated device (source = factory).
+  static Calibration Factory(const std::string& sensor_id = "");
 };
 
 /// Text of the file.
