@@ -12,6 +12,7 @@ mocap_library(sensor SOURCES
   src/mag_flip_detector.cc
   src/device_clock.cc
   src/xsens_export.cc
+  src/xio_recording.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 

@@ -159,6 +159,7 @@ int main(int argc, char** argv) {
     if (cfg.source == "serial") source = MakeSerialSource(cfg, &counters);
     if (cfg.source == "replay") source = MakeReplaySource(cfg, &counters);
     if (cfg.source == "xsens") source = MakeXsensSource(cfg, &counters);
+    if (cfg.source == "xio") source = MakeXioSource(cfg, &counters);
   } catch (const std::exception& e) {
     std::cerr << "mocap-sensord: " << e.what() << "\n";
     return 2;

@@ -22,6 +22,7 @@
 #include "mocap/io/serial.h"
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/line_protocol.h"
+#include "mocap/sensor/xio_recording.h"
 #include "mocap/sensor/xsens_export.h"
 
 namespace mocap::sensord {
@@ -39,7 +40,7 @@ const KeyDoc kKeys[] = {
     {"sensor_id", "unique sensor id (default <wearer>-<segment>)"},
     {"wearer", "wearer name, [A-Za-z0-9_-]{1,32} (default wearer1)"},
     {"segment", "segment the sensor is on: pelvis chest head l_upper_arm l_forearm l_hand r_upper_arm r_forearm r_hand l_thigh l_shank l_foot r_thigh r_shank r_foot (default pelvis)"},
-    {"source", "sim | serial | replay | xsens (default sim)"},
+    {"source", "sim | serial | replay | xsens | xio (default sim)"},
     {"calibration", "calibration file, 'none' (nominal scale, FLAG_UNCALIBRATED), 'sim-truth' (the simulator's exact inverse), 'auto' (sim-truth for sim, otherwise required) (default auto)"},
     {"rate_hz", "sample rate, Hz, 1..1000 (default 100)"},
     {"lcm_url", "LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)"},
@@ -58,6 +59,8 @@ const KeyDoc kKeys[] = {
     {"replay.loop", "start again at the end (default false; also for xsens)"},
     {"xsens.file", "source = xsens: an Xsens MT Manager text export of this sensor (any MT Manager version, tab/comma/semicolon/space); paced by its sample times unless replay.fast; factory calibrated (calibration auto = factory)"},
     {"xsens.mag_scale", "uT per unit of the export's normalised magnetometer (default 50)"},
+    {"xio.folder", "source = xio: an x-IMU3 GUI recording folder of this device (Inertial.csv, Magnetometer.csv, Quaternion.csv, plain or .gz); the 20 Hz magnetometer interpolated to the inertial samples; paced by the device times unless replay.fast; factory calibrated"},
+    {"xio.mag_scale", "uT per x-IMU3 magnetometer a.u. (default 50)"},
     {"sim.seed", "simulator seed: noise and the board's drawn errors (default 1)"},
     {"sim.motion", "static | tilt_table | calibration | bvh | wearer (a whole simulated wearer, sim.gait etc. below) (default bvh)"},
     {"sim.mount", "wearer: the sensor's orientation on its segment: random (drawn from sim.seed) | identity | 'w x y z' (default random)"},
@@ -105,6 +108,8 @@ void Config::Set(const std::string& key, const std::string& v, const std::string
   else if (key == "replay.loop") replay_loop = ParseBool(v, w);
   else if (key == "xsens.file") xsens_file = v;
   else if (key == "xsens.mag_scale") xsens_mag_scale = ParseDouble(v, w);
+  else if (key == "xio.folder") xio_folder = v;
+  else if (key == "xio.mag_scale") xio_mag_scale = ParseDouble(v, w);
   else if (key == "sim.seed") sim_seed = static_cast<uint64_t>(ParseLong(v, w));
   else if (key == "sim.motion") sim_motion = v;
   else if (key == "sim.mount") sim_mount = v;
@@ -144,10 +149,12 @@ void Config::Validate() const {
   if (!channels::IsValidWearerName(wearer)) bad("wearer", "'" + wearer + "' is not [A-Za-z0-9_-]{1,32}");
   if (!SegmentFromName(segment)) bad("segment", "unknown segment '" + segment + "'");
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
-  if (source != "sim" && source != "serial" && source != "replay" && source != "xsens")
-    bad("source", "'" + source + "' is not sim, serial, replay or xsens");
+  if (source != "sim" && source != "serial" && source != "replay" && source != "xsens" && source != "xio")
+    bad("source", "'" + source + "' is not sim, serial, replay, xsens or xio");
+  if (source == "xio" && xio_folder.empty()) bad("xio.folder", "required for source = xio");
+  if (!(xio_mag_scale > 0 && xio_mag_scale <= 10000)) bad("xio.mag_scale", "must be in (0, 10000] uT");
   if (source == "xsens" && xsens_file.empty()) bad("xsens.file", "required for source = xsens");
-  if (source == "xsens" && (publish_raw || !record_raw.empty()))
+  if ((source == "xsens" || source == "xio") && (publish_raw || !record_raw.empty()))
     bad(publish_raw ? "publish_raw" : "record_raw", "source = xsens delivers calibrated samples, no raw counts");
   if (!(xsens_mag_scale > 0 && xsens_mag_scale <= 10000)) bad("xsens.mag_scale", "must be in (0, 10000] uT");
   if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
@@ -178,7 +185,8 @@ std::string Config::Dump() const {
     << "\nserial.baud = " << serial_baud << "\nserial.reopen_max = " << serial_reopen_max
     << "\nreplay.file = " << replay_file << "\nreplay.fast = " << (replay_fast ? "true" : "false")
     << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nxsens.file = " << xsens_file
-    << "\nxsens.mag_scale = " << xsens_mag_scale << "\nsim.seed = " << sim_seed
+    << "\nxsens.mag_scale = " << xsens_mag_scale << "\nxio.folder = " << xio_folder
+    << "\nxio.mag_scale = " << xio_mag_scale << "\nsim.seed = " << sim_seed
     << "\nsim.motion = " << sim_motion << "\nsim.bvh_file = " << sim_bvh_file << "\nsim.bvh_joint = " << sim_bvh_joint
     << "\nsim.errors = " << sim_errors << "\nsim.field_strength = " << sim_field_strength
     << "\nsim.field_dip = " << sim_field_dip << "\nsim.field_declination = " << sim_field_declination
@@ -551,9 +559,83 @@ class XsensSource final : public Source {
 
 std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* c) { return std::make_unique<XsensSource>(cfg, c); }
 
+// An x-IMU3 GUI folder: parsed whole at start, handed out like an Xsens export.
+class XioSource final : public Source {
+ public:
+  XioSource(const Config& c, Counters* counters)
+      : folder_(c.xio_folder), fast_(c.replay_fast), loop_(c.replay_loop), scale_(c.xio_mag_scale), counters_(counters) {
+    auto read = [&](const char* name, bool required) {
+      for (const std::string ext : {".csv", ".csv.gz"}) {
+        try {
+          return io::ReadFile(folder_ + "/" + name + ext);
+        } catch (const std::exception&) {
+        }
+      }
+      if (required) throw std::runtime_error("xio.folder: " + folder_ + " has no " + name + ".csv");
+      return std::string();
+    };
+    x_ = sensor::ParseXioRecording(read("Inertial", true), read("Magnetometer", false), read("Quaternion", false), folder_);
+    if (x_.samples.empty()) throw std::runtime_error("xio.folder: " + folder_ + " has no valid sample");
+    counters_->malformed += x_.rows_malformed;
+  }
+  std::string Describe() const override { return "xio:" + folder_; }
+  bool has_magnetometer() const override { return x_.mag_samples > 0; }
+  bool Read(Acquired* out, bool* eof) override {
+    *eof = false;
+    if (next_ >= x_.samples.size()) {
+      if (!loop_) {
+        *eof = true;
+        return false;
+      }
+      next_ = 0;
+      t0_device_ = -1;
+    }
+    const sensor::XioSample& s = x_.samples[next_];
+    if (!fast_) {
+      if (t0_device_ < 0) {
+        t0_device_ = s.t_us;
+        t0_mono_ = MonotonicUs();
+      }
+      const int64_t due = t0_mono_ + (s.t_us - t0_device_);
+      if (due - MonotonicUs() > 100000) {
+        timespec ts{0, 100000000};
+        nanosleep(&ts, nullptr);
+        return false;
+      }
+      timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+    }
+    out->si = true;
+    out->gyro_si = s.gyro;
+    out->accel_si = s.accel;
+    out->mag_si = s.mag * scale_;
+    out->raw = sensor::RawSample{};
+    out->raw.device_time_us = s.t_us;
+    out->raw.flags = IsFinite(s.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
+    out->utime = NowUtime();
+    // A gap in the device's stream (the recording lost samples): marked on the next sample.
+    out->gap_before = next_ > 0 && x_.inertial_rate_hz > 0 &&
+                      static_cast<double>(s.t_us - x_.samples[next_ - 1].t_us) > 1.5e6 / x_.inertial_rate_hz;
+    ++next_;
+    return true;
+  }
+
+ private:
+  std::string folder_;
+  bool fast_, loop_;
+  double scale_;
+  Counters* counters_;
+  sensor::XioRecording x_;
+  size_t next_ = 0;
+  int64_t t0_device_ = -1, t0_mono_ = 0;
+};
+
+std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* c) { return std::make_unique<XioSource>(cfg, c); }
+
 sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale& sim_lsb) {
   std::string how = cfg.calibration;
-  const bool factory_source = cfg.source == "xsens";
+  const bool factory_source = cfg.source == "xsens" || cfg.source == "xio";
   if (how == "auto" && factory_source) return sensor::Calibration::Factory(cfg.sensor_id);
   if (how == "auto") {
     if (cfg.source == "sim") how = "sim-truth";

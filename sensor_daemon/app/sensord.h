@@ -47,6 +47,8 @@ struct Config {
   // replay
   std::string replay_file;
   std::string xsens_file;           // source = xsens
+  std::string xio_folder;           // source = xio: an x-IMU3 GUI device folder
+  double xio_mag_scale = 50;        // uT per x-IMU3 magnetometer a.u.
   double xsens_mag_scale = 50;      // uT per the export's normalised magnetometer unit
   bool replay_fast = false;         // false: paced by the recorded device time
   bool replay_loop = false;
@@ -147,6 +149,10 @@ std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* counters);
 /// An Xsens MT Manager text export of one sensor (xsens.file), paced by its sample times unless
 /// replay.fast; factory calibrated (SI samples).
 std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* counters);
+/// An x-IMU3 GUI recording folder of one device (xio.folder: Inertial.csv, Magnetometer.csv,
+/// Quaternion.csv, plain or .gz), the magnetometer interpolated to the inertial samples; paced by
+/// the device times unless replay.fast; factory calibrated.
+std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* counters);
 
 /// The calibration to apply (file, nominal or the simulator's exact inverse). Throws
 /// std::runtime_error with the file name on a missing or invalid file.
