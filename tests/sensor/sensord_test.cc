@@ -24,6 +24,7 @@
 #include "mocap/io/line_reader.h"
 #include "mocap/marg_sample_t.hpp"
 #include "mocap/sensor/calibration.h"
+#include "mocap/sensor/xio_recording.h"
 #include "mocap/sensor/xsens_export.h"
 #include "mocap/sensor/line_protocol.h"
 #include "mocap/sensor/motion.h"
@@ -249,6 +250,32 @@ TEST(Sensord, ReplaysAnXsensExportFactoryCalibrated) {
                        "xsens3");
   EXPECT_EQ(Wait(r, 20), 2);
   EXPECT_NE(Slurp(r.err_path).find("use one with source = factory"), std::string::npos) << Slurp(r.err_path);
+}
+
+// A device folder of the real x-IMU3 recording replayed as fast as possible: every inertial sample
+// one MARG sample in SI units, the 20 Hz magnetometer interpolated (x xio.mag_scale).
+TEST(Sensord, ReplaysAnXimu3RecordingFolder) {
+  const std::string dir = std::string(MOCAP_TEST_DATA_DIR) + "/xio_lower_body/pelvis 64F0EDBF (UDP)";
+  const sensor::XioRecording x = sensor::ParseXioRecording(io::ReadFile(dir + "/Inertial.csv.gz"),
+                                                           io::ReadFile(dir + "/Magnetometer.csv.gz"), "", dir);
+  const std::string log = TempDir() + "/xio.log";
+  const Proc p = Spawn({"--source", "xio", "--set", "xio.folder=" + dir, "--set", "replay.fast=true", "--lcm-url",
+                        "file://" + log + "?mode=w", "--wearer", "xio", "--segment", "pelvis"},
+                       "xio");
+  ASSERT_EQ(Wait(p, 20), 0) << Slurp(p.err_path);
+  const Log l = ReadLog(log, "MOCAP/xio/pelvis/MARG", "MOCAP/xio/pelvis/HEALTH");
+  ASSERT_EQ(l.samples.size(), 900u);
+  ASSERT_EQ(x.samples.size(), 900u);
+  for (size_t i = 0; i < 900; i += 37) {
+    EXPECT_DOUBLE_EQ(l.samples[i].gyro[2], x.samples[i].gyro.z);
+    EXPECT_DOUBLE_EQ(l.samples[i].accel[0], x.samples[i].accel.x);
+    if (std::isfinite(x.samples[i].mag.x)) {
+      EXPECT_NEAR(l.samples[i].mag[0], 50 * x.samples[i].mag.x, 1e-9);
+    }
+  }
+  EXPECT_NEAR(std::sqrt(l.samples[5].accel[0] * l.samples[5].accel[0] + l.samples[5].accel[1] * l.samples[5].accel[1] +
+                        l.samples[5].accel[2] * l.samples[5].accel[2]),
+              9.81, 0.1);
 }
 
 TEST(Sensord, CalibratedSimulatedSamplesAreInSiUnits) {
