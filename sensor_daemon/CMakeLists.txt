@@ -13,6 +13,7 @@ mocap_library(sensor SOURCES
   src/device_clock.cc
   src/xsens_export.cc
   src/xio_recording.cc
+  src/ximu3_protocol.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 
