@@ -160,6 +160,7 @@ int main(int argc, char** argv) {
     if (cfg.source == "replay") source = MakeReplaySource(cfg, &counters);
     if (cfg.source == "xsens") source = MakeXsensSource(cfg, &counters);
     if (cfg.source == "xio") source = MakeXioSource(cfg, &counters);
+    if (cfg.source == "ximu3") source = MakeXimu3Source(cfg, &counters);
   } catch (const std::exception& e) {
     std::cerr << "mocap-sensord: " << e.what() << "\n";
     return 2;

@@ -1,6 +1,10 @@
 #include "sensord.h"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <poll.h>
 #include <unistd.h>
 
@@ -8,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <deque>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -17,12 +22,15 @@
 #include "mocap/io/udpm_receiver.h"
 #include "mocap/common/channels.h"
 #include "mocap/common/limits.h"
+#include "mocap/common/number.h"
 #include "mocap/common/key_value.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/io/serial.h"
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/line_protocol.h"
+#include "mocap/sensor/device_clock.h"
 #include "mocap/sensor/xio_recording.h"
+#include "mocap/sensor/ximu3_protocol.h"
 #include "mocap/sensor/xsens_export.h"
 
 namespace mocap::sensord {
@@ -40,7 +48,7 @@ const KeyDoc kKeys[] = {
     {"sensor_id", "unique sensor id (default <wearer>-<segment>)"},
     {"wearer", "wearer name, [A-Za-z0-9_-]{1,32} (default wearer1)"},
     {"segment", "segment the sensor is on: pelvis chest head l_upper_arm l_forearm l_hand r_upper_arm r_forearm r_hand l_thigh l_shank l_foot r_thigh r_shank r_foot (default pelvis)"},
-    {"source", "sim | serial | replay | xsens | xio (default sim)"},
+    {"source", "sim | serial | replay | xsens | xio | ximu3 (default sim)"},
     {"calibration", "calibration file, 'none' (nominal scale, FLAG_UNCALIBRATED), 'sim-truth' (the simulator's exact inverse), 'auto' (sim-truth for sim, otherwise required) (default auto)"},
     {"rate_hz", "sample rate, Hz, 1..1000 (default 100)"},
     {"lcm_url", "LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)"},
@@ -60,7 +68,10 @@ const KeyDoc kKeys[] = {
     {"xsens.file", "source = xsens: an Xsens MT Manager text export of this sensor (any MT Manager version, tab/comma/semicolon/space); paced by its sample times unless replay.fast; factory calibrated (calibration auto = factory)"},
     {"xsens.mag_scale", "uT per unit of the export's normalised magnetometer (default 50)"},
     {"xio.folder", "source = xio: an x-IMU3 GUI recording folder of this device (Inertial.csv, Magnetometer.csv, Quaternion.csv, plain or .gz); the 20 Hz magnetometer interpolated to the inertial samples; paced by the device times unless replay.fast; factory calibrated"},
-    {"xio.mag_scale", "uT per x-IMU3 magnetometer a.u. (default 50)"},
+    {"xio.mag_scale", "uT per x-IMU3 magnetometer a.u. (default 50; also for source = ximu3)"},
+    {"ximu3.transport", "source = ximu3 (a live x-IMU3's data messages, ASCII or binary): serial (serial.device, e.g. /dev/ttyACM0; reopened when pulled) | udp (ximu3.udp_port) | tcp (ximu3.tcp; reconnected) (default serial)"},
+    {"ximu3.udp_port", "udp: the local port the x-IMU3 sends its data messages to, 1..65535"},
+    {"ximu3.tcp", "tcp: HOST:PORT of the x-IMU3 (its TCP server, e.g. 192.168.1.1:7000)"},
     {"sim.seed", "simulator seed: noise and the board's drawn errors (default 1)"},
     {"sim.motion", "static | tilt_table | calibration | bvh | wearer (a whole simulated wearer, sim.gait etc. below) (default bvh)"},
     {"sim.mount", "wearer: the sensor's orientation on its segment: random (drawn from sim.seed) | identity | 'w x y z' (default random)"},
@@ -110,6 +121,9 @@ void Config::Set(const std::string& key, const std::string& v, const std::string
   else if (key == "xsens.mag_scale") xsens_mag_scale = ParseDouble(v, w);
   else if (key == "xio.folder") xio_folder = v;
   else if (key == "xio.mag_scale") xio_mag_scale = ParseDouble(v, w);
+  else if (key == "ximu3.transport") ximu3_transport = v;
+  else if (key == "ximu3.udp_port") ximu3_udp_port = static_cast<int>(ParseLong(v, w));
+  else if (key == "ximu3.tcp") ximu3_tcp = v;
   else if (key == "sim.seed") sim_seed = static_cast<uint64_t>(ParseLong(v, w));
   else if (key == "sim.motion") sim_motion = v;
   else if (key == "sim.mount") sim_mount = v;
@@ -149,12 +163,24 @@ void Config::Validate() const {
   if (!channels::IsValidWearerName(wearer)) bad("wearer", "'" + wearer + "' is not [A-Za-z0-9_-]{1,32}");
   if (!SegmentFromName(segment)) bad("segment", "unknown segment '" + segment + "'");
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
-  if (source != "sim" && source != "serial" && source != "replay" && source != "xsens" && source != "xio")
-    bad("source", "'" + source + "' is not sim, serial, replay, xsens or xio");
+  if (source != "sim" && source != "serial" && source != "replay" && source != "xsens" && source != "xio" &&
+      source != "ximu3")
+    bad("source", "'" + source + "' is not sim, serial, replay, xsens, xio or ximu3");
+  if (ximu3_transport != "serial" && ximu3_transport != "udp" && ximu3_transport != "tcp")
+    bad("ximu3.transport", "'" + ximu3_transport + "' is not serial, udp or tcp");
+  if (source == "ximu3" && ximu3_transport == "udp" && !(ximu3_udp_port >= 1 && ximu3_udp_port <= 65535))
+    bad("ximu3.udp_port", "required for ximu3.transport = udp, 1..65535");
+  if (source == "ximu3" && ximu3_transport == "tcp") {
+    const size_t colon = ximu3_tcp.rfind(':');
+    long port = 0;
+    if (colon == std::string::npos || colon == 0 || !ParseInteger(std::string_view(ximu3_tcp).substr(colon + 1), &port) ||
+        port < 1 || port > 65535)
+      bad("ximu3.tcp", "want HOST:PORT, got '" + ximu3_tcp + "'");
+  }
   if (source == "xio" && xio_folder.empty()) bad("xio.folder", "required for source = xio");
   if (!(xio_mag_scale > 0 && xio_mag_scale <= 10000)) bad("xio.mag_scale", "must be in (0, 10000] uT");
   if (source == "xsens" && xsens_file.empty()) bad("xsens.file", "required for source = xsens");
-  if ((source == "xsens" || source == "xio") && (publish_raw || !record_raw.empty()))
+  if ((source == "xsens" || source == "xio" || source == "ximu3") && (publish_raw || !record_raw.empty()))
     bad(publish_raw ? "publish_raw" : "record_raw", "source = xsens delivers calibrated samples, no raw counts");
   if (!(xsens_mag_scale > 0 && xsens_mag_scale <= 10000)) bad("xsens.mag_scale", "must be in (0, 10000] uT");
   if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
@@ -186,7 +212,8 @@ std::string Config::Dump() const {
     << "\nreplay.file = " << replay_file << "\nreplay.fast = " << (replay_fast ? "true" : "false")
     << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nxsens.file = " << xsens_file
     << "\nxsens.mag_scale = " << xsens_mag_scale << "\nxio.folder = " << xio_folder
-    << "\nxio.mag_scale = " << xio_mag_scale << "\nsim.seed = " << sim_seed
+    << "\nxio.mag_scale = " << xio_mag_scale << "\nximu3.transport = " << ximu3_transport
+    << "\nximu3.udp_port = " << ximu3_udp_port << "\nximu3.tcp = " << ximu3_tcp << "\nsim.seed = " << sim_seed
     << "\nsim.motion = " << sim_motion << "\nsim.bvh_file = " << sim_bvh_file << "\nsim.bvh_joint = " << sim_bvh_joint
     << "\nsim.errors = " << sim_errors << "\nsim.field_strength = " << sim_field_strength
     << "\nsim.field_dip = " << sim_field_dip << "\nsim.field_declination = " << sim_field_declination
@@ -633,9 +660,189 @@ class XioSource final : public Source {
 
 std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* c) { return std::make_unique<XioSource>(cfg, c); }
 
+// A live x-IMU3: bytes from USB serial, UDP or TCP into the decoder; the device's timestamps mapped
+// to host time (DeviceClock), the magnetometer's own, slower stream resampled to the inertial
+// samples (MagResampler, live: a sample waits at most 60 ms for the next field). Reopened or
+// reconnected with backoff when the device goes away (serial, tcp).
+class Ximu3Source final : public Source {
+ public:
+  Ximu3Source(const Config& c, Counters* counters)
+      : transport_(c.ximu3_transport), device_(c.serial_device), baud_(c.serial_baud), udp_port_(c.ximu3_udp_port),
+        tcp_(c.ximu3_tcp), reopen_max_(c.serial_reopen_max), scale_(c.xio_mag_scale), counters_(counters) {
+    if (!Open()) reopening_ = true;  // not fatal: reopened with backoff
+  }
+  ~Ximu3Source() override {
+    if (fd_ >= 0) close(fd_);
+  }
+  std::string Describe() const override {
+    return "ximu3:" + transport_ + ":" + (transport_ == "serial" ? device_ : transport_ == "udp" ? std::to_string(udp_port_) : tcp_);
+  }
+  bool reopening() const override { return reopening_; }
+  bool Read(Acquired* out, bool* eof) override {
+    *eof = false;
+    while (ready_.empty()) {
+      if (fd_ < 0) {
+        const int64_t now = MonotonicUs();
+        if (now < next_try_) {
+          usleep(static_cast<useconds_t>(std::min<int64_t>(next_try_ - now, 100000)));
+          return false;
+        }
+        if (!Open()) {
+          backoff_ = std::min(backoff_ * 2, reopen_max_);
+          next_try_ = MonotonicUs() + static_cast<int64_t>(backoff_ * 1e6);
+          return false;
+        }
+        counters_->reopens++;
+        reopening_ = false;
+        backoff_ = 0.1;
+        gap_pending_ = true;
+      }
+      pollfd p{fd_, POLLIN, 0};
+      const int r = poll(&p, 1, 100);
+      if (r <= 0) {
+        // Quiet: what waited for a field that did not come is completed (or gets none).
+        if (newest_device_ >= 0) Complete(res_.Take(newest_device_ + 200000));
+        return false;
+      }
+      uint8_t buf[4096];
+      const ssize_t n = read(fd_, buf, sizeof buf);
+      if (n <= 0) {
+        if (n < 0 && (errno == EAGAIN || errno == EINTR)) return false;
+        Lost(n == 0 ? "closed by the device" : std::strerror(errno));
+        return false;
+      }
+      const int64_t host = NowUtime();
+      const int64_t bad_before = dec_.counters().malformed;
+      for (const auto& m : dec_.Feed(buf, static_cast<size_t>(n))) {
+        if (m.kind == sensor::Ximu3Message::kInertial) {
+          clock_.Update(m.t_us, host);
+          if (newest_device_ >= 0 && dt_avg_ > 0 && m.t_us - newest_device_ > 1.5 * dt_avg_) {
+            const long missing = std::lround(static_cast<double>(m.t_us - newest_device_) / dt_avg_) - 1;
+            if (missing > 0 && missing < 100000) counters_->dropped += missing;
+            gap_pending_ = true;
+          }
+          if (newest_device_ >= 0 && m.t_us > newest_device_) {
+            const double dt = static_cast<double>(m.t_us - newest_device_);
+            dt_avg_ = dt_avg_ > 0 ? 0.95 * dt_avg_ + 0.05 * std::min(dt, 3 * dt_avg_) : dt;
+          }
+          if (m.t_us <= newest_device_) {  // a time that went back (a device reset): a new stream
+            res_ = sensor::MagResampler{};
+            dt_avg_ = 0;
+          }
+          newest_device_ = m.t_us;
+          res_.AddInertial(m.t_us, m.a * (M_PI / 180.0), m.b * 9.80665);
+          gaps_.push_back(gap_pending_);
+          gap_pending_ = false;
+        } else if (m.kind == sensor::Ximu3Message::kMagnetometer) {
+          res_.AddMag(m.t_us, m.a * scale_);
+          has_mag_ = true;
+        }
+      }
+      const int64_t bad = dec_.counters().malformed - bad_before;
+      if (bad > 0) {
+        counters_->malformed += bad;
+        counters_->Error("x-IMU3: " + std::to_string(dec_.counters().malformed) + " malformed messages so far");
+      }
+      if (newest_device_ >= 0) Complete(res_.Take(newest_device_));
+    }
+    *out = ready_.front();
+    ready_.pop_front();
+    return true;
+  }
+  bool has_magnetometer() const override { return has_mag_; }
+
+ private:
+  void Complete(const std::vector<sensor::MagResampler::Out>& done) {
+    for (const auto& o : done) {
+      Acquired a;
+      a.si = true;
+      a.gyro_si = o.gyro;
+      a.accel_si = o.accel;
+      a.mag_si = o.mag;
+      a.raw.device_time_us = o.t_us;
+      a.raw.flags = IsFinite(o.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
+      // Host time from the device's clock; never before the previous sample's (the estimate
+      // moves as its window fills).
+      a.utime = std::max(clock_.ToHost(o.t_us), last_utime_ + 1);
+      last_utime_ = a.utime;
+      a.gap_before = !gaps_.empty() && gaps_.front();
+      if (!gaps_.empty()) gaps_.pop_front();
+      ready_.push_back(a);
+    }
+    while (ready_.size() > 100000) ready_.pop_front();  // bounded (the caller drains it)
+  }
+  bool Open() {
+    std::string error;
+    int fd = -1;
+    if (transport_ == "serial") {
+      fd = io::OpenRawSerial(device_, baud_, &error);
+    } else if (transport_ == "udp") {
+      fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+      sockaddr_in a{};
+      a.sin_family = AF_INET;
+      a.sin_port = htons(static_cast<uint16_t>(udp_port_));
+      a.sin_addr.s_addr = htonl(INADDR_ANY);
+      if (fd < 0 || bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+        error = "udp port " + std::to_string(udp_port_) + ": " + std::strerror(errno);
+        if (fd >= 0) close(fd);
+        fd = -1;
+      }
+    } else {
+      const size_t colon = tcp_.rfind(':');
+      addrinfo hints{}, *res = nullptr;
+      hints.ai_family = AF_INET;
+      hints.ai_socktype = SOCK_STREAM;
+      const int g = getaddrinfo(tcp_.substr(0, colon).c_str(), tcp_.substr(colon + 1).c_str(), &hints, &res);
+      if (g != 0) {
+        error = "tcp " + tcp_ + ": " + gai_strerror(g);
+      } else {
+        fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        if (fd < 0 || connect(fd, res->ai_addr, res->ai_addrlen) != 0) {
+          error = "tcp " + tcp_ + ": " + std::strerror(errno);
+          if (fd >= 0) close(fd);
+          fd = -1;
+        }
+        freeaddrinfo(res);
+      }
+    }
+    if (fd < 0) {
+      counters_->Error(error);
+      return false;
+    }
+    fd_ = fd;
+    dec_ = sensor::Ximu3Decoder{};
+    return true;
+  }
+  void Lost(const std::string& why) {
+    counters_->Error("x-IMU3 " + Describe() + ": " + why + "; reopening");
+    if (newest_device_ >= 0) Complete(res_.Take(newest_device_, true));  // what was waiting for a field
+    close(fd_);
+    fd_ = -1;
+    reopening_ = true;
+    backoff_ = 0.1;
+    next_try_ = MonotonicUs() + 100000;
+  }
+  std::string transport_, device_;
+  int baud_, udp_port_;
+  std::string tcp_;
+  double reopen_max_, scale_;
+  Counters* counters_;
+  int fd_ = -1;
+  bool reopening_ = false, gap_pending_ = false, has_mag_ = true;
+  double backoff_ = 0.1, dt_avg_ = 0;
+  int64_t next_try_ = 0, newest_device_ = -1, last_utime_ = 0;
+  sensor::Ximu3Decoder dec_;
+  sensor::DeviceClock clock_;
+  sensor::MagResampler res_;
+  std::deque<bool> gaps_;
+  std::deque<Acquired> ready_;
+};
+
+std::unique_ptr<Source> MakeXimu3Source(const Config& cfg, Counters* c) { return std::make_unique<Ximu3Source>(cfg, c); }
+
 sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale& sim_lsb) {
   std::string how = cfg.calibration;
-  const bool factory_source = cfg.source == "xsens" || cfg.source == "xio";
+  const bool factory_source = cfg.source == "xsens" || cfg.source == "xio" || cfg.source == "ximu3";
   if (how == "auto" && factory_source) return sensor::Calibration::Factory(cfg.sensor_id);
   if (how == "auto") {
     if (cfg.source == "sim") how = "sim-truth";

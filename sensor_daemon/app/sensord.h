@@ -48,6 +48,9 @@ struct Config {
   std::string replay_file;
   std::string xsens_file;           // source = xsens
   std::string xio_folder;           // source = xio: an x-IMU3 GUI device folder
+  std::string ximu3_transport = "serial";  // source = ximu3: serial (serial.device) | udp | tcp
+  int ximu3_udp_port = 0;           // udp: the port the device sends to
+  std::string ximu3_tcp;            // tcp: HOST:PORT of the device
   double xio_mag_scale = 50;        // uT per x-IMU3 magnetometer a.u.
   double xsens_mag_scale = 50;      // uT per the export's normalised magnetometer unit
   bool replay_fast = false;         // false: paced by the recorded device time
@@ -153,6 +156,9 @@ std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* counters);
 /// Quaternion.csv, plain or .gz), the magnetometer interpolated to the inertial samples; paced by
 /// the device times unless replay.fast; factory calibrated.
 std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* counters);
+/// A live x-IMU3 (its ASCII or binary data messages) over USB serial, UDP or TCP; device time to host
+/// time by DeviceClock, the magnetometer resampled live (MagResampler); factory calibrated.
+std::unique_ptr<Source> MakeXimu3Source(const Config& cfg, Counters* counters);
 
 /// The calibration to apply (file, nominal or the simulator's exact inverse). Throws
 /// std::runtime_error with the file name on a missing or invalid file.

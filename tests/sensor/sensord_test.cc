@@ -1,7 +1,10 @@
 // mocap-sensord as a real process: serial input through a pty (garbage, a pulled device), replay of
 // a raw recording, configuration errors. The daemon publishes into an LCM log (file:// provider),
 // which the test reads back.
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <pty.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -25,6 +28,8 @@
 #include "mocap/marg_sample_t.hpp"
 #include "mocap/sensor/calibration.h"
 #include "mocap/sensor/xio_recording.h"
+#include "mocap/sensor/ximu3_protocol.h"
+#include "mocap/common/csv.h"
 #include "mocap/sensor/xsens_export.h"
 #include "mocap/sensor/line_protocol.h"
 #include "mocap/sensor/motion.h"
@@ -276,6 +281,158 @@ TEST(Sensord, ReplaysAnXimu3RecordingFolder) {
   EXPECT_NEAR(std::sqrt(l.samples[5].accel[0] * l.samples[5].accel[0] + l.samples[5].accel[1] * l.samples[5].accel[1] +
                         l.samples[5].accel[2] * l.samples[5].accel[2]),
               9.81, 0.1);
+}
+
+// The real recording's left foot as a live x-IMU3 sends it: binary inertial messages and ASCII
+// magnetometer messages (its own 20 Hz timestamps) with garbage between, over a pty (USB serial)
+// and over UDP: every inertial message one published sample, in SI units, the magnetometer
+// resampled, host times increasing.
+std::string Ximu3Stream(size_t* inertial, std::vector<sensor::XioSample>* samples) {
+  const std::string dir = std::string(MOCAP_TEST_DATA_DIR) + "/xio_lower_body/Left Foot 64F0EBCE (UDP)";
+  const std::string ins = io::ReadFile(dir + "/Inertial.csv.gz"), mag = io::ReadFile(dir + "/Magnetometer.csv.gz");
+  const sensor::XioRecording r = sensor::ParseXioRecording(ins, "", "", dir);
+  *samples = r.samples;
+  // The magnetometer rows themselves (time, a.u.).
+  std::vector<std::pair<int64_t, Vec3>> mags;
+  {
+    std::istringstream in(mag);
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      double v[4];
+      std::string err;
+      if (mocap::csv::ParseNumbers(line, 4, v, &err)) mags.push_back({static_cast<int64_t>(v[0]), {v[1], v[2], v[3]}});
+    }
+  }
+  std::string out;
+  size_t k = 0;
+  for (size_t i = 0; i < r.samples.size(); ++i) {
+    while (k < mags.size() && mags[k].first <= r.samples[i].t_us) {
+      sensor::Ximu3Message m{};
+      m.kind = sensor::Ximu3Message::kMagnetometer;
+      m.t_us = mags[k].first;
+      m.a = mags[k].second;
+      out += sensor::EncodeXimu3Ascii(m);
+      ++k;
+    }
+    sensor::Ximu3Message m{};
+    m.kind = sensor::Ximu3Message::kInertial;
+    m.t_us = r.samples[i].t_us;
+    m.a = r.samples[i].gyro * (180 / M_PI);
+    m.b = r.samples[i].accel / 9.80665;
+    out += sensor::EncodeXimu3Binary(m);
+    if (i % 200 == 7) out += "noise on the line\n";
+  }
+  *inertial = r.samples.size();
+  return out;
+}
+
+void CheckXimu3Log(const Log& l, size_t inertial, const std::vector<sensor::XioSample>& truth) {
+  ASSERT_EQ(l.samples.size(), inertial);
+  size_t with_mag = 0;
+  for (size_t i = 0; i < inertial; ++i) {
+    EXPECT_NEAR(l.samples[i].gyro[1], truth[i].gyro.y, 1e-4 * std::max(1.0, std::fabs(truth[i].gyro.y)));
+    EXPECT_NEAR(l.samples[i].accel[2], truth[i].accel.z, 1e-4);
+    if (i > 0) {
+      EXPECT_GT(l.samples[i].utime, l.samples[i - 1].utime) << i;
+    }
+    with_mag += std::isfinite(l.samples[i].mag[0]);
+  }
+  EXPECT_GE(with_mag, inertial - 3);
+  ASSERT_FALSE(l.health.empty());
+  EXPECT_EQ(l.health.back().malformed_input, 0);  // the noise lines are other messages, not malformed
+}
+
+TEST(Sensord, ReadsALiveXimu3OverSerialAndUdp) {
+  size_t inertial = 0;
+  std::vector<sensor::XioSample> truth;
+  const std::string bytes = Ximu3Stream(&inertial, &truth);
+  {  // USB serial: a pty
+    int master = -1, slave = -1;
+    char name[128];
+    ASSERT_EQ(openpty(&master, &slave, name, nullptr, nullptr), 0);
+    termios t{};
+    tcgetattr(slave, &t);
+    cfmakeraw(&t);
+    tcsetattr(slave, TCSANOW, &t);
+    const std::string link = TempDir() + "/ximu3_tty";
+    unlink(link.c_str());
+    ASSERT_EQ(symlink(name, link.c_str()), 0);
+    const std::string log = TempDir() + "/ximu3_serial.log";
+    const Proc p = Spawn({"--source", "ximu3", "--set", "serial.device=" + link, "--duration", "4", "--lcm-url",
+                          "file://" + log + "?mode=w", "--wearer", "xi", "--segment", "l_foot"},
+                         "ximu3_serial");
+    ASSERT_TRUE(test::WaitUntilOpen(p.pid, link, 15)) << Slurp(p.err_path);
+    for (size_t at = 0; at < bytes.size();) {
+      const ssize_t n = write(master, bytes.data() + at, std::min<size_t>(4096, bytes.size() - at));
+      ASSERT_GT(n, 0);
+      at += static_cast<size_t>(n);
+    }
+    EXPECT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);
+    close(master);
+    close(slave);
+    CheckXimu3Log(ReadLog(log, "MOCAP/xi/l_foot/MARG", "MOCAP/xi/l_foot/HEALTH"), inertial, truth);
+  }
+  {  // UDP: datagrams of a few messages each, to the port the daemon listens on
+    const int port = 20000 + static_cast<int>(getpid() % 20000);
+    const std::string log = TempDir() + "/ximu3_udp.log";
+    const Proc p = Spawn({"--source", "ximu3", "--set", "ximu3.transport=udp", "--set",
+                          "ximu3.udp_port=" + std::to_string(port), "--duration", "4", "--lcm-url",
+                          "file://" + log + "?mode=w", "--wearer", "xi", "--segment", "l_foot"},
+                         "ximu3_udp");
+    // Wait until a socket is bound to the port (/proc/net/udp lists it), then send.
+    char hex[8];
+    std::snprintf(hex, sizeof hex, ":%04X ", port);
+    bool bound = false;
+    for (int i = 0; i < 1500 && !bound; ++i) {
+      bound = Slurp("/proc/net/udp").find(hex) != std::string::npos;
+      if (!bound) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ASSERT_TRUE(bound) << Slurp(p.err_path);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    const int s = socket(AF_INET, SOCK_DGRAM, 0);
+    size_t at = 0;
+    while (at < bytes.size()) {  // a datagram ends after a line feed, ~300 bytes each
+      size_t end = bytes.find('\n', std::min(bytes.size() - 1, at + 300));
+      end = end == std::string::npos ? bytes.size() : end + 1;
+      ASSERT_EQ(sendto(s, bytes.data() + at, end - at, 0, reinterpret_cast<sockaddr*>(&a), sizeof a),
+                static_cast<ssize_t>(end - at));
+      at = end;
+      if (at % 8 == 0) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    close(s);
+    EXPECT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);
+    CheckXimu3Log(ReadLog(log, "MOCAP/xi/l_foot/MARG", "MOCAP/xi/l_foot/HEALTH"), inertial, truth);
+  }
+  {  // TCP: the device is the server; it closes after the recording (the daemon then retries)
+    const int srv = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(bind(srv, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(listen(srv, 1), 0);
+    socklen_t len = sizeof a;
+    getsockname(srv, reinterpret_cast<sockaddr*>(&a), &len);
+    const std::string log = TempDir() + "/ximu3_tcp.log";
+    const Proc p = Spawn({"--source", "ximu3", "--set", "ximu3.transport=tcp", "--set",
+                          "ximu3.tcp=127.0.0.1:" + std::to_string(ntohs(a.sin_port)), "--duration", "4", "--lcm-url",
+                          "file://" + log + "?mode=w", "--wearer", "xi", "--segment", "l_foot"},
+                         "ximu3_tcp");
+    const int c = accept(srv, nullptr, nullptr);
+    ASSERT_GE(c, 0);
+    for (size_t at = 0; at < bytes.size();) {
+      const ssize_t n = write(c, bytes.data() + at, std::min<size_t>(1000, bytes.size() - at));
+      ASSERT_GT(n, 0);
+      at += static_cast<size_t>(n);
+    }
+    close(c);
+    close(srv);
+    EXPECT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);
+    CheckXimu3Log(ReadLog(log, "MOCAP/xi/l_foot/MARG", "MOCAP/xi/l_foot/HEALTH"), inertial, truth);
+  }
 }
 
 TEST(Sensord, CalibratedSimulatedSamplesAreInSiUnits) {
