@@ -14,6 +14,7 @@ mocap_library(sensor SOURCES
   src/xsens_export.cc
   src/xio_recording.cc
   src/ximu3_protocol.cc
+  src/iio.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 

@@ -40,7 +40,7 @@ mocap_test(mocap_tools_tests SOURCES tools/mocap_filter_cli_test.cc DEPS mocap::
 target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_FILE:mocap-filter>")
 add_dependencies(mocap_tools_tests mocap-filter)
 
-mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc sensor/device_clock_test.cc sensor/xsens_export_test.cc sensor/xio_recording_test.cc sensor/ximu3_protocol_test.cc
+mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc sensor/device_clock_test.cc sensor/xsens_export_test.cc sensor/xio_recording_test.cc sensor/ximu3_protocol_test.cc sensor/iio_test.cc
   sensor/simulated_wearer_test.cc
   DEPS mocap::sensor mocap::wearer_sim mocap::io)
 target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
