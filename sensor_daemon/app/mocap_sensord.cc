@@ -154,6 +154,7 @@ int main(int argc, char** argv) {
   try {
     sensor::CountScale lsb;
     if (cfg.source == "sim") source = MakeSimSource(cfg, &lsb);
+    if (cfg.source == "iio") source = MakeIioSource(cfg, &counters, &lsb);
     cal = LoadCalibration(cfg, lsb);
     calibrated = cfg.calibration != "none";
     if (cfg.source == "serial") source = MakeSerialSource(cfg, &counters);

@@ -1,6 +1,7 @@
 #include "sensord.h"
 
 #include <arpa/inet.h>
+#include <dirent.h>
 #include <fcntl.h>
 #include <netdb.h>
 #include <netinet/in.h>
@@ -8,6 +9,7 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -21,6 +23,7 @@
 
 #include "mocap/io/udpm_receiver.h"
 #include "mocap/common/channels.h"
+#include "mocap/common/csv.h"
 #include "mocap/common/limits.h"
 #include "mocap/common/number.h"
 #include "mocap/common/key_value.h"
@@ -29,6 +32,7 @@
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/line_protocol.h"
 #include "mocap/sensor/device_clock.h"
+#include "mocap/sensor/iio.h"
 #include "mocap/sensor/xio_recording.h"
 #include "mocap/sensor/ximu3_protocol.h"
 #include "mocap/sensor/xsens_export.h"
@@ -48,7 +52,7 @@ const KeyDoc kKeys[] = {
     {"sensor_id", "unique sensor id (default <wearer>-<segment>)"},
     {"wearer", "wearer name, [A-Za-z0-9_-]{1,32} (default wearer1)"},
     {"segment", "segment the sensor is on: pelvis chest head l_upper_arm l_forearm l_hand r_upper_arm r_forearm r_hand l_thigh l_shank l_foot r_thigh r_shank r_foot (default pelvis)"},
-    {"source", "sim | serial | replay | xsens | xio | ximu3 (default sim)"},
+    {"source", "sim | serial | replay | xsens | xio | ximu3 | iio (default sim)"},
     {"calibration", "calibration file, 'none' (nominal scale, FLAG_UNCALIBRATED), 'sim-truth' (the simulator's exact inverse), 'auto' (sim-truth for sim, otherwise required) (default auto)"},
     {"rate_hz", "sample rate, Hz, 1..1000 (default 100)"},
     {"lcm_url", "LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)"},
@@ -72,6 +76,11 @@ const KeyDoc kKeys[] = {
     {"ximu3.transport", "source = ximu3 (a live x-IMU3's data messages, ASCII or binary): serial (serial.device, e.g. /dev/ttyACM0; reopened when pulled) | udp (ximu3.udp_port) | tcp (ximu3.tcp; reconnected) (default serial)"},
     {"ximu3.udp_port", "udp: the local port the x-IMU3 sends its data messages to, 1..65535"},
     {"ximu3.tcp", "tcp: HOST:PORT of the x-IMU3 (its TCP server, e.g. 192.168.1.1:7000)"},
+    {"iio.device", "source = iio (a Linux IIO IMU: MPU-9250/ICM-20948, LSM9DS1, BMI160/BMI270, BNO055, ...): the device with in_accel_* and in_anglvel_* (default iio:device0)"},
+    {"iio.magn_device", "the device with in_magn_* ('' = iio.device when it has them, else none) (default '')"},
+    {"iio.sampling_frequency", "Hz written to each device's sampling_frequency (0 = leave it) (default 0)"},
+    {"iio.trigger", "written to each device's trigger/current_trigger ('' = leave it) (default '')"},
+    {"iio.root", "prefix of /sys/bus/iio/devices and /dev ('' = the machine's; tests: a tree in a temporary folder) (default '')"},
     {"sim.seed", "simulator seed: noise and the board's drawn errors (default 1)"},
     {"sim.motion", "static | tilt_table | calibration | bvh | wearer (a whole simulated wearer, sim.gait etc. below) (default bvh)"},
     {"sim.mount", "wearer: the sensor's orientation on its segment: random (drawn from sim.seed) | identity | 'w x y z' (default random)"},
@@ -124,6 +133,11 @@ void Config::Set(const std::string& key, const std::string& v, const std::string
   else if (key == "ximu3.transport") ximu3_transport = v;
   else if (key == "ximu3.udp_port") ximu3_udp_port = static_cast<int>(ParseLong(v, w));
   else if (key == "ximu3.tcp") ximu3_tcp = v;
+  else if (key == "iio.root") iio_root = v;
+  else if (key == "iio.device") iio_device = v;
+  else if (key == "iio.magn_device") iio_magn_device = v;
+  else if (key == "iio.sampling_frequency") iio_sampling_frequency = ParseDouble(v, w);
+  else if (key == "iio.trigger") iio_trigger = v;
   else if (key == "sim.seed") sim_seed = static_cast<uint64_t>(ParseLong(v, w));
   else if (key == "sim.motion") sim_motion = v;
   else if (key == "sim.mount") sim_mount = v;
@@ -164,8 +178,11 @@ void Config::Validate() const {
   if (!SegmentFromName(segment)) bad("segment", "unknown segment '" + segment + "'");
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
   if (source != "sim" && source != "serial" && source != "replay" && source != "xsens" && source != "xio" &&
-      source != "ximu3")
-    bad("source", "'" + source + "' is not sim, serial, replay, xsens, xio or ximu3");
+      source != "ximu3" && source != "iio")
+    bad("source", "'" + source + "' is not sim, serial, replay, xsens, xio, ximu3 or iio");
+  if (!(iio_sampling_frequency >= 0 && iio_sampling_frequency <= 10000)) bad("iio.sampling_frequency", "must be in 0..10000 Hz");
+  for (const auto& [k, d] : {std::pair<const char*, const std::string*>{"iio.device", &iio_device}, {"iio.magn_device", &iio_magn_device}})
+    if (d->find('/') != std::string::npos || d->find("..") != std::string::npos) bad(k, "a device name such as iio:device0, got '" + *d + "'");
   if (ximu3_transport != "serial" && ximu3_transport != "udp" && ximu3_transport != "tcp")
     bad("ximu3.transport", "'" + ximu3_transport + "' is not serial, udp or tcp");
   if (source == "ximu3" && ximu3_transport == "udp" && !(ximu3_udp_port >= 1 && ximu3_udp_port <= 65535))
@@ -213,7 +230,10 @@ std::string Config::Dump() const {
     << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nxsens.file = " << xsens_file
     << "\nxsens.mag_scale = " << xsens_mag_scale << "\nxio.folder = " << xio_folder
     << "\nxio.mag_scale = " << xio_mag_scale << "\nximu3.transport = " << ximu3_transport
-    << "\nximu3.udp_port = " << ximu3_udp_port << "\nximu3.tcp = " << ximu3_tcp << "\nsim.seed = " << sim_seed
+    << "\nximu3.udp_port = " << ximu3_udp_port << "\nximu3.tcp = " << ximu3_tcp << "\niio.root = " << iio_root
+    << "\niio.device = " << iio_device << "\niio.magn_device = " << iio_magn_device
+    << "\niio.sampling_frequency = " << iio_sampling_frequency << "\niio.trigger = " << iio_trigger
+    << "\nsim.seed = " << sim_seed
     << "\nsim.motion = " << sim_motion << "\nsim.bvh_file = " << sim_bvh_file << "\nsim.bvh_joint = " << sim_bvh_joint
     << "\nsim.errors = " << sim_errors << "\nsim.field_strength = " << sim_field_strength
     << "\nsim.field_dip = " << sim_field_dip << "\nsim.field_declination = " << sim_field_declination
@@ -839,6 +859,238 @@ class Ximu3Source final : public Source {
 };
 
 std::unique_ptr<Source> MakeXimu3Source(const Config& cfg, Counters* c) { return std::make_unique<Ximu3Source>(cfg, c); }
+
+// ---------------------------------------------------------------------------------------------
+// Linux IIO: the driver's buffered capture. Each device's scan elements are enabled (accel x,y,z
+// and anglvel x,y,z, or magn x,y,z, and the timestamp), the buffer switched on, and its character
+// device read scan by scan; raw counts out, the driver's scales as the nominal calibration.
+
+namespace {
+
+std::string ReadSysfs(const std::string& path) {
+  std::string v = io::ReadFile(path);
+  while (!v.empty() && (v.back() == '\n' || v.back() == ' ')) v.pop_back();
+  return v;
+}
+
+void WriteSysfs(const std::string& path, const std::string& value, Counters* counters) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f || std::fputs(value.c_str(), f) < 0 || std::fclose(f) != 0) {
+    if (f) std::fclose(f);
+    counters->Error("iio: cannot write " + path + ": " + std::strerror(errno));
+  }
+}
+
+struct IioDevice {
+  std::string sys, dev;  // its sysfs folder and character device
+  std::vector<sensor::IioChannel> channels;
+  size_t scan_bytes = 0;
+  int axis[3] = {-1, -1, -1};  // channel numbers of x, y, z
+  int timestamp = -1;
+  double scale = 1;            // of the axes (the driver's, in its unit)
+  int fd = -1;
+  std::string buf;
+};
+
+// Enables x, y, z of every kind (accel, anglvel, magn) and the timestamp; reads every enabled
+// channel's index, type, scale and offset; axis[] are the first kind's.
+IioDevice SetUpIio(const Config& c, const std::string& name, const std::vector<std::string>& kinds, Counters* counters) {
+  const std::string& kind = kinds.front();
+  IioDevice d;
+  d.sys = c.iio_root + "/sys/bus/iio/devices/" + name;
+  d.dev = c.iio_root + "/dev/" + name;
+  const std::string se = d.sys + "/scan_elements/";
+  const std::string key = kind == "magn" ? "iio.magn_device" : "iio.device";
+  if (access((se + "in_" + kind + "_x_en").c_str(), F_OK) != 0)
+    throw std::runtime_error(key + ": " + d.sys + " has no scan element in_" + kind + "_x (" + std::strerror(errno) + ")");
+  if (c.iio_sampling_frequency > 0) WriteSysfs(d.sys + "/sampling_frequency", csv::FormatDouble(c.iio_sampling_frequency), counters);
+  if (!c.iio_trigger.empty()) WriteSysfs(d.sys + "/trigger/current_trigger", c.iio_trigger, counters);
+  WriteSysfs(d.sys + "/buffer/enable", "0", counters);
+  const std::vector<std::string> want = {"in_" + kind + "_x", "in_" + kind + "_y", "in_" + kind + "_z"};
+  for (const auto& k : kinds)
+    for (const char* axis : {"_x", "_y", "_z"})
+      if (access((se + "in_" + k + axis + "_en").c_str(), F_OK) == 0) WriteSysfs(se + "in_" + k + axis + "_en", "1", counters);
+  if (access((se + "in_timestamp_en").c_str(), F_OK) == 0) WriteSysfs(se + "in_timestamp_en", "1", counters);
+  // Every enabled channel is in the scan, ours or not.
+  DIR* dir = opendir(se.c_str());
+  if (!dir) throw std::runtime_error(key + ": " + se + ": " + std::strerror(errno));
+  std::vector<std::string> enabled;
+  while (dirent* e = readdir(dir)) {
+    const std::string n = e->d_name;
+    if (n.size() > 3 && n.compare(n.size() - 3, 3, "_en") == 0 && ReadSysfs(se + n) == "1") enabled.push_back(n.substr(0, n.size() - 3));
+  }
+  closedir(dir);
+  for (const auto& n : enabled) {
+    sensor::IioChannel ch;
+    ch.name = n;
+    const std::string type = ReadSysfs(se + n + "_type");
+    if (!sensor::ParseIioType(type, &ch.type)) throw std::runtime_error(key + ": " + se + n + "_type: '" + type + "' is not a scan type");
+    ch.index = static_cast<int>(ParseLong(ReadSysfs(se + n + "_index"), se + n + "_index"));
+    // <name>_scale, else the type's shared one (in_accel_scale); the same for _offset.
+    const std::string type_name = n.substr(0, n.rfind('_'));
+    for (const auto& [suffix, target] : {std::pair<const char*, double*>{"_scale", &ch.scale}, {"_offset", &ch.offset}})
+      for (const std::string& f : {d.sys + "/" + n + suffix, d.sys + "/" + type_name + suffix})
+        if (access(f.c_str(), F_OK) == 0) {
+          *target = ParseDouble(ReadSysfs(f), f);
+          break;
+        }
+    d.channels.push_back(ch);
+  }
+  d.scan_bytes = sensor::ComputeIioLayout(&d.channels);
+  for (size_t i = 0; i < d.channels.size(); ++i) {
+    const std::string& n = d.channels[i].name;
+    for (int a = 0; a < 3; ++a)
+      if (n == want[static_cast<size_t>(a)]) d.axis[a] = static_cast<int>(i);
+    if (n == "in_timestamp") d.timestamp = static_cast<int>(i);
+  }
+  for (int a = 0; a < 3; ++a)
+    if (d.axis[a] < 0) throw std::runtime_error(key + ": " + want[static_cast<size_t>(a)] + " could not be enabled in " + se);
+  d.scale = d.channels[static_cast<size_t>(d.axis[0])].scale;
+  WriteSysfs(d.sys + "/buffer/length", "256", counters);
+  WriteSysfs(d.sys + "/buffer/enable", "1", counters);
+  return d;
+}
+
+}  // namespace
+
+class IioSource final : public Source {
+ public:
+  IioSource(const Config& c, Counters* counters, sensor::CountScale* lsb) : counters_(counters) {
+    std::string magn = c.iio_magn_device;
+    if (magn.empty() && access((c.iio_root + "/sys/bus/iio/devices/" + c.iio_device + "/scan_elements/in_magn_x_en").c_str(), F_OK) == 0)
+      magn = c.iio_device;
+    same_dev_mag_ = magn == c.iio_device;
+    // The accelerometer's device carries the gyro (and perhaps the magnetometer): one scan.
+    inertial_ = same_dev_mag_ ? SetUpIio(c, c.iio_device, {"accel", "anglvel", "magn"}, counters)
+                              : SetUpIio(c, c.iio_device, {"accel", "anglvel"}, counters);
+    if (!magn.empty() && !same_dev_mag_) {
+      mag_ = SetUpIio(c, magn, {"magn"}, counters);
+      has_mag_dev_ = true;
+    }
+    // The gyro channels are in the inertial device's scan too (found by name).
+    for (size_t i = 0; i < inertial_.channels.size(); ++i) {
+      const std::string& n = inertial_.channels[i].name;
+      for (int a = 0; a < 3; ++a) {
+        if (n == std::string("in_anglvel_") + "xyz"[a]) gyro_axis_[a] = static_cast<int>(i);
+        if (n == std::string("in_magn_") + "xyz"[a]) magn_axis_[a] = static_cast<int>(i);
+      }
+    }
+    for (int a = 0; a < 3; ++a)
+      if (gyro_axis_[a] < 0) throw std::runtime_error("iio.device: in_anglvel_" + std::string(1, "xyz"[a]) + " is not in the scan");
+    lsb->accel = inertial_.scale;
+    lsb->gyro = inertial_.channels[static_cast<size_t>(gyro_axis_[0])].scale;
+    lsb->mag = 100 * (has_mag_dev_ ? mag_.scale : same_dev_mag_ ? inertial_.channels[static_cast<size_t>(magn_axis_[0])].scale : 0.0015);
+    Open(&inertial_);
+    if (has_mag_dev_) Open(&mag_);
+  }
+  ~IioSource() override {
+    for (IioDevice* d : {&inertial_, &mag_})
+      if (d->fd >= 0) close(d->fd);
+  }
+  std::string Describe() const override { return "iio:" + inertial_.dev + (has_mag_dev_ ? "+" + mag_.dev : ""); }
+  bool has_magnetometer() const override { return has_mag_dev_ || same_dev_mag_; }
+  bool reopening() const override { return inertial_.fd < 0; }
+  bool Read(Acquired* out, bool* eof) override {
+    *eof = false;
+    if (!ready_.empty()) return Pop(out);
+    if (inertial_.fd < 0) {  // gone: reopened at most every 100 ms
+      if (MonotonicUs() < next_try_ || !Open(&inertial_)) {
+        usleep(100000);
+        return false;
+      }
+      counters_->reopens++;
+    }
+    if (has_mag_dev_ && mag_.fd < 0 && MonotonicUs() >= next_try_) Open(&mag_);
+    pollfd p[2] = {{inertial_.fd, POLLIN, 0}, {mag_.fd, POLLIN, 0}};
+    const int n = poll(p, has_mag_dev_ && mag_.fd >= 0 ? 2 : 1, 100);
+    if (n <= 0) return false;
+    if (has_mag_dev_ && mag_.fd >= 0 && (p[1].revents & (POLLIN | POLLHUP))) Drain(&mag_, true);
+    if (p[0].revents & (POLLIN | POLLHUP)) Drain(&inertial_, false);
+    return ready_.empty() ? false : Pop(out);
+  }
+
+ private:
+  bool Open(IioDevice* d) {
+    d->fd = open(d->dev.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (d->fd < 0) {
+      counters_->Error("iio: " + d->dev + ": " + std::strerror(errno));
+      return false;
+    }
+    d->buf.clear();
+    return true;
+  }
+  bool Pop(Acquired* out) {
+    *out = ready_.front();
+    ready_.pop_front();
+    return true;
+  }
+  void Drain(IioDevice* d, bool is_mag) {
+    char b[8192];
+    const ssize_t n = read(d->fd, b, sizeof b);
+    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {  // the device went away (a FIFO: its writer)
+      counters_->Error("iio: " + d->dev + ": " + (n == 0 ? std::string("end of data") : std::strerror(errno)) + "; reopening");
+      close(d->fd);
+      d->fd = -1;
+      gap_pending_ = true;
+      next_try_ = MonotonicUs() + 100000;
+      return;
+    }
+    if (n < 0) return;
+    d->buf.append(b, static_cast<size_t>(n));
+    size_t at = 0;
+    for (; at + d->scan_bytes <= d->buf.size(); at += d->scan_bytes) {
+      const auto* scan = reinterpret_cast<const uint8_t*>(d->buf.data() + at);
+      const int64_t t_us = d->timestamp >= 0 ? sensor::DecodeIioRaw(d->channels[static_cast<size_t>(d->timestamp)], scan) / 1000 : NowUtime();
+      if (is_mag) {
+        int32_t m[3];
+        for (int a = 0; a < 3; ++a) m[a] = Count(sensor::DecodeIioRaw(d->channels[static_cast<size_t>(d->axis[a])], scan));
+        last_mag_ = {m[0], m[1], m[2]};
+        last_mag_t_ = t_us;
+        have_mag_ = true;
+        continue;
+      }
+      Acquired s;
+      s.raw.device_time_us = t_us;
+      for (int a = 0; a < 3; ++a) {
+        s.raw.accel[a] = Count(sensor::DecodeIioRaw(d->channels[static_cast<size_t>(d->axis[a])], scan));
+        s.raw.gyro[a] = Count(sensor::DecodeIioRaw(d->channels[static_cast<size_t>(gyro_axis_[a])], scan));
+      }
+      if (same_dev_mag_ && magn_axis_[0] >= 0) {
+        for (int a = 0; a < 3; ++a) s.raw.mag[a] = Count(sensor::DecodeIioRaw(d->channels[static_cast<size_t>(magn_axis_[a])], scan));
+      } else if (has_mag_dev_ && have_mag_ && std::llabs(t_us - last_mag_t_) <= 250000) {
+        // The newest field (magnetometers update slower); older than 250 ms it is not used.
+        for (int a = 0; a < 3; ++a) s.raw.mag[a] = last_mag_[static_cast<size_t>(a)];
+      } else {
+        s.raw.flags |= sensor::kRawMagAbsent;
+      }
+      s.utime = clock_.Update(t_us, NowUtime());
+      s.gap_before = gap_pending_;
+      gap_pending_ = false;
+      ready_.push_back(s);
+    }
+    d->buf.erase(0, at);
+    while (ready_.size() > 100000) ready_.pop_front();
+  }
+  int32_t Count(int64_t v) {
+    if (v > INT32_MAX || v < INT32_MIN) {
+      counters_->malformed++;
+      return v > 0 ? INT32_MAX : INT32_MIN;
+    }
+    return static_cast<int32_t>(v);
+  }
+  Counters* counters_;
+  IioDevice inertial_, mag_;
+  int gyro_axis_[3] = {-1, -1, -1}, magn_axis_[3] = {-1, -1, -1};
+  bool has_mag_dev_ = false, same_dev_mag_ = false, have_mag_ = false, gap_pending_ = false;
+  int64_t next_try_ = 0, last_mag_t_ = 0;
+  std::array<int32_t, 3> last_mag_{};
+  sensor::DeviceClock clock_;
+  std::deque<Acquired> ready_;
+};
+
+std::unique_ptr<Source> MakeIioSource(const Config& cfg, Counters* c, sensor::CountScale* lsb) {
+  return std::make_unique<IioSource>(cfg, c, lsb);
+}
 
 sensor::Calibration LoadCalibration(const Config& cfg, const sensor::CountScale& sim_lsb) {
   std::string how = cfg.calibration;

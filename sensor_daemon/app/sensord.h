@@ -51,6 +51,11 @@ struct Config {
   std::string ximu3_transport = "serial";  // source = ximu3: serial (serial.device) | udp | tcp
   int ximu3_udp_port = 0;           // udp: the port the device sends to
   std::string ximu3_tcp;            // tcp: HOST:PORT of the device
+  std::string iio_root;             // source = iio: prefix of /sys and /dev ("" = the machine's)
+  std::string iio_device = "iio:device0";  // the accelerometer + gyro device
+  std::string iio_magn_device;      // the magnetometer's device ("" = the same one, if it has one)
+  double iio_sampling_frequency = 0;  // written to the devices' sampling_frequency (0 = leave it)
+  std::string iio_trigger;          // written to trigger/current_trigger ("" = leave it)
   double xio_mag_scale = 50;        // uT per x-IMU3 magnetometer a.u.
   double xsens_mag_scale = 50;      // uT per the export's normalised magnetometer unit
   bool replay_fast = false;         // false: paced by the recorded device time
@@ -159,6 +164,12 @@ std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* counters);
 /// A live x-IMU3 (its ASCII or binary data messages) over USB serial, UDP or TCP; device time to host
 /// time by DeviceClock, the magnetometer resampled live (MagResampler); factory calibrated.
 std::unique_ptr<Source> MakeXimu3Source(const Config& cfg, Counters* counters);
+/// A Linux IIO IMU (buffered capture: scan_elements, /dev/iio:deviceN), accelerometer and gyro on
+/// one device, the magnetometer on the same or another; under iio.root (tests: a tree in a
+/// temporary folder with a FIFO as the character device). Samples are the driver's raw counts;
+/// *lsb gets the driver's scales (rad/s, m/s^2, uT per count): the nominal calibration, and what a
+/// six-position calibration (mocap-calibrate) refines. Throws naming the key or file.
+std::unique_ptr<Source> MakeIioSource(const Config& cfg, Counters* counters, sensor::CountScale* lsb);
 
 /// The calibration to apply (file, nominal or the simulator's exact inverse). Throws
 /// std::runtime_error with the file name on a missing or invalid file.

@@ -17,6 +17,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -432,6 +433,124 @@ TEST(Sensord, ReadsALiveXimu3OverSerialAndUdp) {
     close(srv);
     EXPECT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);
     CheckXimu3Log(ReadLog(log, "MOCAP/xi/l_foot/MARG", "MOCAP/xi/l_foot/HEALTH"), inertial, truth);
+  }
+}
+
+// A Linux IIO IMU: the sysfs tree a driver exposes (an accelerometer + gyro device with a
+// timestamp, a separate magnetometer device), built in a temporary folder, its character devices
+// FIFOs fed with scans in the driver's byte layout. The daemon enables the scan elements and the
+// buffers, reads scan by scan, and publishes the counts at the driver's scales.
+void WriteFile(const std::string& path, const std::string& text) { std::ofstream(path) << text << "\n"; }
+
+TEST(Sensord, ReadsALinuxIioImuFromItsSysfsTreeAndCharacterDevices) {
+  const std::string root = TempDir() + "/iio_root";
+  const std::string sys = root + "/sys/bus/iio/devices";
+  std::string out;
+  ASSERT_EQ(std::system(("rm -rf '" + root + "' && mkdir -p '" + sys + "/iio:device0/scan_elements' '" + sys +
+                         "/iio:device0/buffer' '" + sys + "/iio:device1/scan_elements' '" + sys + "/iio:device1/buffer' '" +
+                         root + "/dev'").c_str()),
+            0);
+  // device0: in_accel_x,y,z (le:s16), in_anglvel_x,y,z (be:s16: the chip's order), timestamp (le:s64).
+  const std::string d0 = sys + "/iio:device0", d1 = sys + "/iio:device1";
+  WriteFile(d0 + "/name", "mpu9250");
+  WriteFile(d0 + "/in_accel_scale", "0.000598");
+  WriteFile(d0 + "/in_anglvel_scale", "0.000133090");
+  WriteFile(d0 + "/sampling_frequency", "50");
+  const char* axes[] = {"x", "y", "z"};
+  int index = 0;
+  for (const char* kind : {"accel", "anglvel"})
+    for (const char* a : axes) {
+      const std::string n = d0 + "/scan_elements/in_" + kind + "_" + a;
+      WriteFile(n + "_en", "0");
+      WriteFile(n + "_index", std::to_string(index++));
+      WriteFile(n + "_type", std::string(kind) == "accel" ? "le:s16/16>>0" : "be:s16/16>>0");
+    }
+  WriteFile(d0 + "/scan_elements/in_temp_en", "0");  // not ours: stays disabled
+  WriteFile(d0 + "/scan_elements/in_temp_index", "6");
+  WriteFile(d0 + "/scan_elements/in_temp_type", "le:s16/16>>0");
+  for (const std::string& d : {d0, d1}) {
+    WriteFile(d + "/scan_elements/in_timestamp_en", "0");
+    WriteFile(d + "/scan_elements/in_timestamp_index", d == d0 ? "7" : "3");
+    WriteFile(d + "/scan_elements/in_timestamp_type", "le:s64/64>>0");
+    WriteFile(d + "/buffer/enable", "0");
+    WriteFile(d + "/buffer/length", "2");
+  }
+  WriteFile(d1 + "/name", "ak8963");
+  WriteFile(d1 + "/in_magn_scale", "0.0015");  // Gauss per count
+  for (int i = 0; i < 3; ++i) {
+    const std::string n = d1 + "/scan_elements/in_magn_" + axes[i];
+    WriteFile(n + "_en", "0");
+    WriteFile(n + "_index", std::to_string(i));
+    WriteFile(n + "_type", "le:s16/16>>0");
+  }
+  for (const char* dev : {"iio:device0", "iio:device1"}) ASSERT_EQ(mkfifo((root + "/dev/" + dev).c_str(), 0600), 0);
+  const std::string log = TempDir() + "/iio.log";
+  const Proc p = Spawn({"--source", "iio", "--set", "iio.root=" + root, "--set", "iio.magn_device=iio:device1",
+                        "--set", "iio.sampling_frequency=100", "--calibration", "none", "--duration", "3", "--lcm-url",
+                        "file://" + log + "?mode=w", "--wearer", "pi", "--segment", "chest"},
+                       "iio");
+  ASSERT_TRUE(test::WaitUntilOpen(p.pid, root + "/dev/iio:device0", 15)) << Slurp(p.err_path);
+  ASSERT_TRUE(test::WaitUntilOpen(p.pid, root + "/dev/iio:device1", 15)) << Slurp(p.err_path);
+  EXPECT_EQ(test::Slurp(d0 + "/buffer/enable"), "1");
+  EXPECT_EQ(test::Slurp(d0 + "/scan_elements/in_anglvel_z_en"), "1");
+  EXPECT_EQ(test::Slurp(d0 + "/scan_elements/in_temp_en"), "0\n");
+  EXPECT_EQ(test::Slurp(d0 + "/sampling_frequency"), "100");
+  // The scans: device0 = 6 x s16 (12 bytes), timestamp at 16 (aligned to 8): 24 bytes.
+  auto put16 = [](std::string* b, size_t at, int16_t v, bool be) {
+    const uint16_t u = static_cast<uint16_t>(v);
+    (*b)[at] = static_cast<char>(be ? u >> 8 : u & 0xFF);
+    (*b)[at + 1] = static_cast<char>(be ? u & 0xFF : u >> 8);
+  };
+  const int n = 250;  // 2.5 s at 100 Hz, a field every 5th scan for the first 2 s
+  std::string mag_bytes, imu_bytes;
+  const int64_t t0 = 1797000000000000000;  // ns
+  for (int i = 0; i < n; ++i) {
+    std::string s(24, '\0');
+    for (int a = 0; a < 3; ++a) {
+      put16(&s, 2 * a, static_cast<int16_t>(1000 * (a + 1) + i), false);
+      put16(&s, 6 + 2 * a, static_cast<int16_t>(-100 * (a + 1) - i), true);
+    }
+    const int64_t t = t0 + static_cast<int64_t>(i) * 10000000;
+    std::memcpy(&s[16], &t, 8);
+    imu_bytes += s;
+    if (i % 5 == 0 && i < 200) {  // the magnetometer at 20 Hz: 3 x s16, timestamp at 8: 16 bytes
+      std::string m(16, '\0');
+      for (int a = 0; a < 3; ++a) put16(&m, 2 * a, static_cast<int16_t>(200 + 10 * a), false);
+      std::memcpy(&m[8], &t, 8);
+      mag_bytes += m;
+    }
+  }
+  const int fm = open((root + "/dev/iio:device1").c_str(), O_WRONLY);
+  const int fi = open((root + "/dev/iio:device0").c_str(), O_WRONLY);
+  ASSERT_GE(fm, 0);
+  ASSERT_GE(fi, 0);
+  // 10 inertial scans a write, each chunk's fields (2 scans of 16 bytes) just before it; then a
+  // last 0.5 s of inertial scans without a field: a held field older than 250 ms is not used.
+  for (size_t k = 0; k * 240 < imu_bytes.size(); ++k) {
+    if (32 * k < mag_bytes.size()) {
+      ASSERT_EQ(write(fm, mag_bytes.data() + 32 * k, 32), 32);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    ASSERT_EQ(write(fi, imu_bytes.data() + 240 * k, 240), 240);
+  }
+  close(fi);
+  close(fm);
+  EXPECT_EQ(Wait(p, 30), 0) << Slurp(p.err_path);
+  const Log l = ReadLog(log, "MOCAP/pi/chest/MARG", "MOCAP/pi/chest/HEALTH");
+  ASSERT_EQ(l.samples.size(), static_cast<size_t>(n));
+  for (int i = 0; i < n; i += 17) {
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(l.samples[i].accel[a], (1000 * (a + 1) + i) * 0.000598, 1e-9) << i;
+      EXPECT_NEAR(l.samples[i].gyro[a], (-100 * (a + 1) - i) * 0.000133090, 1e-9) << i;
+      if (i < 200) {
+        EXPECT_NEAR(l.samples[i].mag[a], (200 + 10 * a) * 0.0015 * 100, 1e-9) << i;  // Gauss -> uT
+      } else if (i > 222) {  // the last field (i = 195) is more than 250 ms old: none
+        EXPECT_TRUE(std::isnan(l.samples[i].mag[a])) << i;
+      }
+    }
+    if (i > 0) {
+      EXPECT_GT(l.samples[i].utime, l.samples[i - 1].utime);
+    }
   }
 }
 
