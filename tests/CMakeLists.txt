@@ -127,7 +127,7 @@ mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc io/lcm_log_writer_
 set(_fuzz_libs mocap::lcmtypes mocap::io mocap::positioning mocap::sensor mocap::ops mocap::common)
 set(_fuzz_objs)
 foreach(_h fuzz_lcm_decode fuzz_udpm fuzz_lcm_log fuzz_nmea fuzz_uwb fuzz_marg_line fuzz_csv fuzz_site_config
-           fuzz_calibration fuzz_bvh fuzz_xsens)
+           fuzz_calibration fuzz_bvh fuzz_xsens fuzz_ximu3)
   add_library(${_h}_harness OBJECT ${PROJECT_SOURCE_DIR}/fuzz/${_h}.cc)
   target_compile_definitions(${_h}_harness PRIVATE LLVMFuzzerTestOneInput=MocapFuzz_${_h})
   target_link_libraries(${_h}_harness PRIVATE ${_fuzz_libs})

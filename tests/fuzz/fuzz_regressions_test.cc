@@ -23,7 +23,8 @@
   X(fuzz_site_config)      \
   X(fuzz_calibration)      \
   X(fuzz_bvh)              \
-  X(fuzz_xsens)
+  X(fuzz_xsens)             \
+  X(fuzz_ximu3)
 
 #define DECLARE(h) extern "C" int MocapFuzz_##h(const uint8_t* data, size_t size);
 MOCAP_HARNESSES(DECLARE)
