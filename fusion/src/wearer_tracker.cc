@@ -46,9 +46,8 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
     return SampleResult::kMalformed;
   }
   // Beyond any worn sensor's range (mocap::limits) is as malformed as NaN: never integrated.
-  auto within = [](Vec3 v, double lim) { return std::fabs(v.x) <= lim && std::fabs(v.y) <= lim && std::fabs(v.z) <= lim; };
   const bool values_ok = IsFinite(x.gyro) && IsFinite(x.accel) && Norm(x.accel) > 0 &&
-                         within(x.gyro, limits::kMaxGyroRadS) && within(x.accel, limits::kMaxAccelMs2);
+                         limits::Within(x.gyro, limits::kMaxGyroRadS) && limits::Within(x.accel, limits::kMaxAccelMs2);
   const int64_t prev_cand_utime = g.cand_utime;
   const Order order = Classify(g, x.seq, x.utime);
   if (order == Order::kDuplicate) {

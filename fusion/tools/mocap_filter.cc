@@ -99,8 +99,7 @@ int main(int argc, char** argv) {
       const double dt = std::isfinite(t_prev) ? t - t_prev : 0.0;
       // Beyond any worn sensor's range (mocap::limits): not integrated, the orientation is held
       // for this row and the next sample integrates over the gap.
-      auto beyond = [](Vec3 v, double lim) { return !(std::fabs(v.x) <= lim && std::fabs(v.y) <= lim && std::fabs(v.z) <= lim); };
-      if (beyond(g, limits::kMaxGyroRadS) || beyond(a, limits::kMaxAccelMs2)) {
+      if (!limits::Within(g, limits::kMaxGyroRadS) || !limits::Within(a, limits::kMaxAccelMs2)) {
         ++out_of_range;
       } else {
         filter->Update(g, a, m, dt);

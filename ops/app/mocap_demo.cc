@@ -385,7 +385,6 @@ int main(int argc, char** argv) {
   so.log_dir = out + "/logs";
   so.status_period_s = 0;
   so.duration_s = startup + duration;
-  int last_shown = -1;
   io::Progress bar("   mocap-demo", true, stdout);
   so.tick = [&](double t) {
     if (sup_ptr) {
@@ -410,13 +409,8 @@ int main(int argc, char** argv) {
       }
       captured = true;
     }
-    const int shown = static_cast<int>(t * 2);
-    if (shown != last_shown) {
-      last_shown = shown;
-      const double total = startup + duration;
-      const char* phase = since_epoch < 0 ? "starting" : since_epoch < kCaptureAt ? "standing" : since_epoch < kStand ? "captured" : "moving";
-      bar.Update(std::min(1.0, t / total), phase);
-    }
+    const char* phase = since_epoch < 0 ? "starting" : since_epoch < kCaptureAt ? "standing" : since_epoch < kStand ? "captured" : "moving";
+    bar.Update(std::min(1.0, t / (startup + duration)), phase);  // (the bar redraws at most 5 times a second)
   };
   int rc_run;
   std::vector<ops::ProcessStatus> status;

@@ -183,7 +183,7 @@ int main(int argc, char** argv) {
     publish_status();
     bar.Finish();
     const auto& c = rx.counters();
-    const int64_t unwritten = log.events_dropped() + (events - log.events_written() - log.events_dropped());
+    const int64_t unwritten = events - log.events_written();  // held when the disk refused, or dropped
     std::fprintf(stderr,
                  "mocap-record: %lld events received, %lld written (%.1f MB) in %s; %lld not written; %lld datagrams "
                  "not LCM's, %lld fragments of %lld incomplete messages, %lld datagrams dropped by the kernel (receive "

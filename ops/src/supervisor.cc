@@ -90,6 +90,8 @@ Supervisor::Supervisor(std::vector<ProcessSpec> specs, SupervisorOptions opt) : 
       if (!p->log) throw std::runtime_error("cannot write " + f + ": " + std::strerror(errno));
     }
     procs_.push_back(p);
+    if (!p->spec.health_channel.empty()) listeners_[p->spec.health_channel].health.push_back(p);
+    for (const auto& c : p->spec.start_after_heard) listeners_[c];
   }
 }
 
@@ -312,21 +314,20 @@ std::string Supervisor::FormatTable(const std::vector<ProcessStatus>& st) {
 }
 
 void Supervisor::Heard(const std::string& channel) {
+  // Called for every message on the group (the launcher hears all of it): one lookup.
+  const auto it = listeners_.find(channel);
+  if (it == listeners_.end()) return;
   const double now = Now();
-  for (auto* p : procs_) {
-    if (p->pid > 0 && p->spec.health_channel == channel) p->heard = now;
-    const auto& w = p->spec.start_after_heard;
-    if (std::find(w.begin(), w.end(), channel) != w.end() &&
-        std::find(heard_.begin(), heard_.end(), channel) == heard_.end())
-      heard_.push_back(channel);
-  }
+  for (Proc* p : it->second.health)
+    if (p->pid > 0) p->heard = now;
+  it->second.heard = true;
 }
 
 bool Supervisor::Gated(const Proc& p, double now) {
   if (p.starts > 0 || p.spec.start_after_heard.empty()) return false;
   std::string missing;
   for (const auto& c : p.spec.start_after_heard)
-    if (std::find(heard_.begin(), heard_.end(), c) == heard_.end()) missing += (missing.empty() ? "" : ", ") + c;
+    if (!listeners_.at(c).heard) missing += (missing.empty() ? "" : ", ") + c;
   if (missing.empty()) return false;
   if (now < opt_.start_gate_timeout_s) return true;
   Event(p.spec.name + ": started without having heard " + missing + " (" +

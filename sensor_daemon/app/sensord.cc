@@ -540,24 +540,24 @@ std::unique_ptr<Source> MakeSimSource(const Config& cfg, sensor::CountScale* lsb
 std::unique_ptr<Source> MakeSerialSource(const Config& cfg, Counters* c) { return std::make_unique<SerialSource>(cfg, c); }
 std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* c) { return std::make_unique<ReplaySource>(cfg, c); }
 
-// An Xsens export: parsed whole at start (a trial's file is a few MB), then handed out paced by
-// its sample times (or as fast as possible). Rows the parser found malformed and lost packets are
-// counted; a lost packet marks the next sample's gap.
-class XsensSource final : public Source {
+// A recording of a factory-calibrated device (an Xsens export, an x-IMU3 GUI folder), parsed whole
+// at start (a trial's file is a few MB) into SI samples, then handed out paced by its device
+// times (or as fast as possible, or looped).
+class RecordedSiSource final : public Source {
  public:
-  XsensSource(const Config& c, Counters* counters)
-      : file_(c.xsens_file), fast_(c.replay_fast), loop_(c.replay_loop), scale_(c.xsens_mag_scale), counters_(counters) {
-    x_ = sensor::ParseXsensExport(io::ReadFile(file_), file_);
-    if (x_.samples.empty()) throw std::runtime_error("xsens.file: " + file_ + " has no valid sample");
-    counters_->malformed += x_.rows_malformed;
-    counters_->dropped += x_.packets_lost;
-    if (x_.rows_malformed) counters_->Error(file_ + ": " + std::to_string(x_.rows_malformed) + " malformed rows skipped");
-  }
-  std::string Describe() const override { return "xsens:" + file_ + " (" + x_.device_id + ")"; }
-  bool has_magnetometer() const override { return x_.has_mag; }
+  struct Sample {
+    int64_t t_us;
+    Vec3 gyro, accel, mag;  // rad/s, m/s^2, uT (NaN: none)
+    bool gap_before;
+  };
+  RecordedSiSource(std::string describe, std::vector<Sample> samples, bool has_mag, const Config& c)
+      : describe_(std::move(describe)), samples_(std::move(samples)), has_mag_(has_mag), fast_(c.replay_fast),
+        loop_(c.replay_loop) {}
+  std::string Describe() const override { return describe_; }
+  bool has_magnetometer() const override { return has_mag_; }
   bool Read(Acquired* out, bool* eof) override {
     *eof = false;
-    if (next_ >= x_.samples.size()) {
+    if (next_ >= samples_.size()) {
       if (!loop_) {
         *eof = true;
         return false;
@@ -565,7 +565,7 @@ class XsensSource final : public Source {
       next_ = 0;
       t0_device_ = -1;
     }
-    const sensor::XsensSample& s = x_.samples[next_];
+    const Sample& s = samples_[next_];
     if (!fast_) {
       if (t0_device_ < 0) {
         t0_device_ = s.t_us;
@@ -584,101 +584,66 @@ class XsensSource final : public Source {
     out->si = true;
     out->gyro_si = s.gyro;
     out->accel_si = s.accel;
-    out->mag_si = s.mag * scale_;
+    out->mag_si = s.mag;
     out->raw = sensor::RawSample{};
     out->raw.device_time_us = s.t_us;
     out->raw.flags = IsFinite(s.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
     out->utime = NowUtime();
-    out->gap_before = next_ > 0 && s.packet > x_.samples[next_ - 1].packet + 1;
+    out->gap_before = s.gap_before;
     ++next_;
     return true;
   }
 
  private:
-  std::string file_;
-  bool fast_, loop_;
-  double scale_;
-  Counters* counters_;
-  sensor::XsensExport x_;
+  std::string describe_;
+  std::vector<Sample> samples_;
+  bool has_mag_, fast_, loop_;
   size_t next_ = 0;
   int64_t t0_device_ = -1, t0_mono_ = 0;
 };
 
-std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* c) { return std::make_unique<XsensSource>(cfg, c); }
-
-// An x-IMU3 GUI folder: parsed whole at start, handed out like an Xsens export.
-class XioSource final : public Source {
- public:
-  XioSource(const Config& c, Counters* counters)
-      : folder_(c.xio_folder), fast_(c.replay_fast), loop_(c.replay_loop), scale_(c.xio_mag_scale), counters_(counters) {
-    auto read = [&](const char* name, bool required) {
-      for (const std::string ext : {".csv", ".csv.gz"}) {
-        try {
-          return io::ReadFile(folder_ + "/" + name + ext);
-        } catch (const std::exception&) {
-        }
-      }
-      if (required) throw std::runtime_error("xio.folder: " + folder_ + " has no " + name + ".csv");
-      return std::string();
-    };
-    x_ = sensor::ParseXioRecording(read("Inertial", true), read("Magnetometer", false), read("Quaternion", false), folder_);
-    if (x_.samples.empty()) throw std::runtime_error("xio.folder: " + folder_ + " has no valid sample");
-    counters_->malformed += x_.rows_malformed;
+// An Xsens export: malformed rows and lost packets counted; a lost packet marks the next
+// sample's gap.
+std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* c) {
+  const sensor::XsensExport x = sensor::ParseXsensExport(io::ReadFile(cfg.xsens_file), cfg.xsens_file);
+  if (x.samples.empty()) throw std::runtime_error("xsens.file: " + cfg.xsens_file + " has no valid sample");
+  c->malformed += x.rows_malformed;
+  c->dropped += x.packets_lost;
+  if (x.rows_malformed) c->Error(cfg.xsens_file + ": " + std::to_string(x.rows_malformed) + " malformed rows skipped");
+  std::vector<RecordedSiSource::Sample> v;
+  for (size_t i = 0; i < x.samples.size(); ++i) {
+    const auto& s = x.samples[i];
+    v.push_back({s.t_us, s.gyro, s.accel, s.mag * cfg.xsens_mag_scale, i > 0 && s.packet > x.samples[i - 1].packet + 1});
   }
-  std::string Describe() const override { return "xio:" + folder_; }
-  bool has_magnetometer() const override { return x_.mag_samples > 0; }
-  bool Read(Acquired* out, bool* eof) override {
-    *eof = false;
-    if (next_ >= x_.samples.size()) {
-      if (!loop_) {
-        *eof = true;
-        return false;
-      }
-      next_ = 0;
-      t0_device_ = -1;
-    }
-    const sensor::XioSample& s = x_.samples[next_];
-    if (!fast_) {
-      if (t0_device_ < 0) {
-        t0_device_ = s.t_us;
-        t0_mono_ = MonotonicUs();
-      }
-      const int64_t due = t0_mono_ + (s.t_us - t0_device_);
-      if (due - MonotonicUs() > 100000) {
-        timespec ts{0, 100000000};
-        nanosleep(&ts, nullptr);
-        return false;
-      }
-      timespec ts{static_cast<time_t>(due / 1000000), static_cast<long>((due % 1000000) * 1000)};
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  return std::make_unique<RecordedSiSource>("xsens:" + cfg.xsens_file + " (" + x.device_id + ")", std::move(v), x.has_mag, cfg);
+}
+
+// An x-IMU3 GUI folder (plain or .gz files); a gap in the device's stream marks the next sample.
+std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* c) {
+  const std::string& folder = cfg.xio_folder;
+  auto read = [&](const char* name, bool required) {
+    for (const std::string ext : {".csv", ".csv.gz"}) {
+      try {
+        return io::ReadFile(folder + "/" + name + ext);
+      } catch (const std::exception&) {
       }
     }
-    out->si = true;
-    out->gyro_si = s.gyro;
-    out->accel_si = s.accel;
-    out->mag_si = s.mag * scale_;
-    out->raw = sensor::RawSample{};
-    out->raw.device_time_us = s.t_us;
-    out->raw.flags = IsFinite(s.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
-    out->utime = NowUtime();
-    // A gap in the device's stream (the recording lost samples): marked on the next sample.
-    out->gap_before = next_ > 0 && x_.inertial_rate_hz > 0 &&
-                      static_cast<double>(s.t_us - x_.samples[next_ - 1].t_us) > 1.5e6 / x_.inertial_rate_hz;
-    ++next_;
-    return true;
+    if (required) throw std::runtime_error("xio.folder: " + folder + " has no " + name + ".csv");
+    return std::string();
+  };
+  const sensor::XioRecording x =
+      sensor::ParseXioRecording(read("Inertial", true), read("Magnetometer", false), read("Quaternion", false), folder);
+  if (x.samples.empty()) throw std::runtime_error("xio.folder: " + folder + " has no valid sample");
+  c->malformed += x.rows_malformed;
+  std::vector<RecordedSiSource::Sample> v;
+  for (size_t i = 0; i < x.samples.size(); ++i) {
+    const auto& s = x.samples[i];
+    const bool gap = i > 0 && x.inertial_rate_hz > 0 &&
+                     static_cast<double>(s.t_us - x.samples[i - 1].t_us) > 1.5e6 / x.inertial_rate_hz;
+    v.push_back({s.t_us, s.gyro, s.accel, s.mag * cfg.xio_mag_scale, gap});
   }
-
- private:
-  std::string folder_;
-  bool fast_, loop_;
-  double scale_;
-  Counters* counters_;
-  sensor::XioRecording x_;
-  size_t next_ = 0;
-  int64_t t0_device_ = -1, t0_mono_ = 0;
-};
-
-std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* c) { return std::make_unique<XioSource>(cfg, c); }
+  return std::make_unique<RecordedSiSource>("xio:" + folder, std::move(v), x.mag_samples > 0, cfg);
+}
 
 // A live x-IMU3: bytes from USB serial, UDP or TCP into the decoder; the device's timestamps mapped
 // to host time (DeviceClock), the magnetometer's own, slower stream resampled to the inertial
@@ -755,7 +720,6 @@ class Ximu3Source final : public Source {
           gap_pending_ = false;
         } else if (m.kind == sensor::Ximu3Message::kMagnetometer) {
           res_.AddMag(m.t_us, m.a * scale_);
-          has_mag_ = true;
         }
       }
       const int64_t bad = dec_.counters().malformed - bad_before;
@@ -769,7 +733,8 @@ class Ximu3Source final : public Source {
     ready_.pop_front();
     return true;
   }
-  bool has_magnetometer() const override { return has_mag_; }
+  // A stream's magnetometer messages may start late: the field is there until shown otherwise.
+  bool has_magnetometer() const override { return true; }
 
  private:
   void Complete(const std::vector<sensor::MagResampler::Out>& done) {
@@ -848,7 +813,7 @@ class Ximu3Source final : public Source {
   double reopen_max_, scale_;
   Counters* counters_;
   int fd_ = -1;
-  bool reopening_ = false, gap_pending_ = false, has_mag_ = true;
+  bool reopening_ = false, gap_pending_ = false;
   double backoff_ = 0.1, dt_avg_ = 0;
   int64_t next_try_ = 0, newest_device_ = -1, last_utime_ = 0;
   sensor::Ximu3Decoder dec_;
@@ -1169,9 +1134,8 @@ Calibrator::Out Calibrator::Apply(const Acquired& a, double dt) {
   if (o.flags & 7) counters_->saturated++;
   // A calibrated sample beyond any worn sensor's range (mocap::limits) or not finite is damaged
   // (a corrupt line that parsed, a bad calibration): counted as malformed, never published.
-  auto within = [](Vec3 v, double lim) { return std::fabs(v.x) <= lim && std::fabs(v.y) <= lim && std::fabs(v.z) <= lim; };
-  if (!within(o.gyro, limits::kMaxGyroRadS) || !within(o.accel, limits::kMaxAccelMs2) ||
-      (mag && !within(o.mag, limits::kMaxMagUt))) {
+  if (!limits::Within(o.gyro, limits::kMaxGyroRadS) || !limits::Within(o.accel, limits::kMaxAccelMs2) ||
+      (mag && !limits::Within(o.mag, limits::kMaxMagUt))) {
     o.valid = false;
     counters_->malformed++;
     counters_->Error("sample out of range (|gyro| > 4000 deg/s, |accel| > 400 m/s^2 or |mag| > 5000 uT, or not a number): not published");

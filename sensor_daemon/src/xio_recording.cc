@@ -116,7 +116,10 @@ XioRecording ParseXioRecording(std::string_view inertial, std::string_view magne
   };
   for (size_t i = 0; i < in.t.size(); ++i) {
     push_mags_until(in.t[i]);
-    if (m < mag.t.size()) res.AddMag(mag.t[m], {mag.v[m][0], mag.v[m][1], mag.v[m][2]}), ++m;  // the one after
+    if (m < mag.t.size()) {  // and the first one after it: the sample is bracketed
+      res.AddMag(mag.t[m], {mag.v[m][0], mag.v[m][1], mag.v[m][2]});
+      ++m;
+    }
     const auto& v = in.v[i];
     res.AddInertial(in.t[i], Vec3{v[0], v[1], v[2]} * (M_PI / 180.0), Vec3{v[3], v[4], v[5]} * kG);
     emit(res.Take(in.t[i]));

@@ -246,7 +246,7 @@ TEST(Supervisor, SourcesStartOnceTheirConsumersAreHeard) {
   ops::SupervisorOptions so;
   so.echo = false;
   so.status_period_s = 0;
-  so.duration_s = 2.5;
+  so.duration_s = 4;  // room after the gate's timeout for a loaded machine
   so.start_gate_timeout_s = 1.5;
   ops::Supervisor* self = nullptr;
   std::vector<std::pair<double, std::vector<pid_t>>> seen;

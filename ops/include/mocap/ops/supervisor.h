@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "mocap/ops/site_config.h"
@@ -75,7 +76,11 @@ class Supervisor {
 
   bool Gated(const Proc& p, double now);
   std::vector<Proc*> procs_;
-  std::vector<std::string> heard_;  // channels heard that some process waits for
+  struct Listener {
+    std::vector<Proc*> health;  // processes whose health_channel it is
+    bool heard = false;         // (start_after_heard: heard once)
+  };
+  std::unordered_map<std::string, Listener> listeners_;  // every health and start-gate channel
   SupervisorOptions opt_;
   int64_t t0_us_ = 0;
   FILE* event_log_ = nullptr;
