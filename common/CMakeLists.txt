@@ -1,4 +1,4 @@
-# mocap::common: pure helpers (math, segments, channel names, CSV field parsing). No I/O.
+# mocap::common: pure helpers (math, segments, channel names, CSV field parsing, the JSON writer). No I/O.
 mocap_library(common SOURCES
   src/quat.cc
   src/segments.cc
@@ -6,7 +6,8 @@ mocap_library(common SOURCES
   src/csv.cc
   src/number.cc
   src/flags.cc
-  src/key_value.cc)
+  src/key_value.cc
+  src/json.cc)
 
 # mocap::io: file helpers for the executables (gzip-transparent line reader). Libraries of the
 # product do not link it.

@@ -9,6 +9,7 @@ mocap_library(fusion SOURCES
   src/body_model.cc
   src/wearer_tracker.cc
   src/posture_export.cc
+  src/joint_angles.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 

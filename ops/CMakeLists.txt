@@ -35,3 +35,15 @@ add_library(mocap_replay STATIC src/replay.cc src/sim_session.cc)
 target_link_libraries(mocap_replay PUBLIC mocap::ops mocap_fusiond_lib mocap_sensord_lib mocap::io mocap::lcmtypes)
 mocap_warnings(mocap_replay)
 mocap_executable(mocap-replay SOURCES app/mocap_replay.cc DEPS mocap_replay mocap_supervisor mocap::io)
+
+# Recordings of other systems (x-IMU3 GUI sessions, Xsens trials) into mocap's logs.
+add_library(mocap_import STATIC src/recording_import.cc)
+target_link_libraries(mocap_import PUBLIC mocap::ops mocap_sensord_lib mocap::io mocap::lcmtypes)
+mocap_warnings(mocap_import)
+mocap_executable(mocap-import SOURCES app/mocap_import.cc DEPS mocap_import mocap::io)
+
+# Scoring a fused walk: reference agreement and gait joint angles.
+add_library(mocap_gait_eval STATIC src/gait_eval.cc src/fused_log.cc)
+target_link_libraries(mocap_gait_eval PUBLIC mocap::ops mocap::fusion mocap_fusiond_lib mocap::io mocap::lcmtypes)
+mocap_warnings(mocap_gait_eval)
+mocap_executable(mocap-gait-eval SOURCES app/mocap_gait_eval.cc DEPS mocap_gait_eval mocap::render mocap::io)

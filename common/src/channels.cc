@@ -56,6 +56,9 @@ std::string SensorHealth(std::string_view w, Segment s, std::string_view p) {
 std::string Orientation(std::string_view w, Segment s, std::string_view p) {
   return SegmentChannelName(p, w, s, "ORIENT");
 }
+std::string Reference(std::string_view w, Segment s, std::string_view p) {
+  return SegmentChannelName(p, w, s, "REF");
+}
 std::string Posture(std::string_view w, std::string_view p) { return WearerChannelName(p, w, "POSTURE"); }
 std::string Fix(std::string_view w, std::string_view p) { return WearerChannelName(p, w, "FIX"); }
 std::string WearerHealth(std::string_view w, std::string_view p) { return WearerChannelName(p, w, "HEALTH"); }
@@ -89,7 +92,7 @@ bool ParseSegmentChannel(std::string_view ch, SegmentChannel* out, std::string_v
   if (!IsValidWearerName(wearer)) return false;
   const auto s = SegmentFromName(seg);
   if (!s) return false;
-  if (kind != "MARG" && kind != "RAW" && kind != "HEALTH" && kind != "ORIENT") return false;
+  if (kind != "MARG" && kind != "RAW" && kind != "HEALTH" && kind != "ORIENT" && kind != "REF") return false;
   out->wearer = std::string(wearer);
   out->segment = *s;
   out->kind = std::string(kind);

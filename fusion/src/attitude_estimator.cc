@@ -103,6 +103,7 @@ void AttitudeParams::Validate() const {
   Require(mag_new_first_time > 0, "mag_new_first_time", "> 0 s", mag_new_first_time);
   Require(mag_new_min_gyr >= 0, "mag_new_min_gyr", ">= 0 deg/s", mag_new_min_gyr);
   Require(mag_heading_th >= 0 && mag_heading_th < 180, "mag_heading_th", "in [0, 180) deg", mag_heading_th);
+  Require(mag_start_time >= 0, "mag_start_time", ">= 0 s", mag_start_time);
 }
 
 AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(params) {
@@ -375,6 +376,15 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
     // its samples (a full restart would jump to the next single, noisy sample).
     s_.mag_heading_gain_n = 0.25 * s_.mag_start_n;
     s_.mag_start_n = 0;
+  }
+  // A start that has a heading from standing ends its average at the first motion
+  // (mag_start_time): the sensor turning faster than mag_new_min_gyr.
+  if (params_.mag_start_time > 0 && s_.mag_heading_gain_n * dt <= params_.tau_mag) {
+    s_.mag_start_time += dt;
+    if (s_.mag_start_time >= params_.mag_start_time && Dot(gyr, gyr) > mag_new_min_gyr2_) {
+      s_.mag_heading_gain_n = params_.tau_mag / dt;
+      s_.mag_start_n = 0;
+    }
   }
   s_.mag_heading_gain_n += 1.0;
   double k = std::max(s_.c_k_mag, 1.0 / s_.mag_heading_gain_n);

@@ -194,10 +194,11 @@ ReplayResult Replay(const std::string& path, const ReplayOptions& o) {
         node.Deliver(ev.channel, ev.data.data(), n);
       } else {
         ++res.other;
-        // The sensors' health and the processes' status travel with the postures; the old
+        // The sensors' health, their reference orientations and the processes' status travel
+        // with the postures; the old
         // postures, wearer health and acknowledgements are what this replay makes anew.
         channels::SegmentChannel sc;
-        if ((channels::ParseSegmentChannel(ev.channel, &sc, pre) && sc.kind == "HEALTH") ||
+        if ((channels::ParseSegmentChannel(ev.channel, &sc, pre) && (sc.kind == "HEALTH" || sc.kind == "REF")) ||
             ev.channel.rfind(pre + "MOCAP/NODE/", 0) == 0)
           copy();
       }

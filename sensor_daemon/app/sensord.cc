@@ -543,21 +543,16 @@ std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* c) { retur
 // A recording of a factory-calibrated device (an Xsens export, an x-IMU3 GUI folder), parsed whole
 // at start (a trial's file is a few MB) into SI samples, then handed out paced by its device
 // times (or as fast as possible, or looped).
+namespace {
 class RecordedSiSource final : public Source {
  public:
-  struct Sample {
-    int64_t t_us;
-    Vec3 gyro, accel, mag;  // rad/s, m/s^2, uT (NaN: none)
-    bool gap_before;
-  };
-  RecordedSiSource(std::string describe, std::vector<Sample> samples, bool has_mag, const Config& c)
-      : describe_(std::move(describe)), samples_(std::move(samples)), has_mag_(has_mag), fast_(c.replay_fast),
-        loop_(c.replay_loop) {}
-  std::string Describe() const override { return describe_; }
-  bool has_magnetometer() const override { return has_mag_; }
+  RecordedSiSource(RecordedDevice rec, const Config& c)
+      : rec_(std::move(rec)), fast_(c.replay_fast), loop_(c.replay_loop) {}
+  std::string Describe() const override { return rec_.describe; }
+  bool has_magnetometer() const override { return rec_.has_mag; }
   bool Read(Acquired* out, bool* eof) override {
     *eof = false;
-    if (next_ >= samples_.size()) {
+    if (next_ >= rec_.samples.size()) {
       if (!loop_) {
         *eof = true;
         return false;
@@ -565,7 +560,7 @@ class RecordedSiSource final : public Source {
       next_ = 0;
       t0_device_ = -1;
     }
-    const Sample& s = samples_[next_];
+    const RecordedSample& s = rec_.samples[next_];
     if (!fast_) {
       if (t0_device_ < 0) {
         t0_device_ = s.t_us;
@@ -581,45 +576,75 @@ class RecordedSiSource final : public Source {
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
       }
     }
-    out->si = true;
-    out->gyro_si = s.gyro;
-    out->accel_si = s.accel;
-    out->mag_si = s.mag;
-    out->raw = sensor::RawSample{};
-    out->raw.device_time_us = s.t_us;
-    out->raw.flags = IsFinite(s.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
+    *out = ToAcquired(s);
     out->utime = NowUtime();
-    out->gap_before = s.gap_before;
     ++next_;
     return true;
   }
 
  private:
-  std::string describe_;
-  std::vector<Sample> samples_;
-  bool has_mag_, fast_, loop_;
+  RecordedDevice rec_;
+  bool fast_, loop_;
   size_t next_ = 0;
   int64_t t0_device_ = -1, t0_mono_ = 0;
 };
+}  // namespace
+
+Acquired ToAcquired(const RecordedSample& s) {
+  Acquired a;
+  a.si = true;
+  a.gyro_si = s.gyro;
+  a.accel_si = s.accel;
+  a.mag_si = s.mag;
+  a.raw.device_time_us = s.t_us;
+  a.raw.flags = IsFinite(s.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
+  a.gap_before = s.gap_before;
+  return a;
+}
+
+namespace {
+double MedianRate(const std::vector<RecordedSample>& v) {
+  std::vector<int64_t> d;
+  for (size_t i = 1; i < v.size(); ++i) d.push_back(v[i].t_us - v[i - 1].t_us);
+  if (d.empty()) return 0;
+  std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
+  const int64_t m = d[d.size() / 2];
+  return m > 0 ? 1e6 / static_cast<double>(m) : 0;
+}
+}  // namespace
 
 // An Xsens export: malformed rows and lost packets counted; a lost packet marks the next
-// sample's gap.
-std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* c) {
+// sample's gap. The device's orientation (sensor to its earth frame, ENU unless the header says
+// otherwise) turned into NED.
+RecordedDevice LoadXsensRecording(const Config& cfg, Counters* c) {
   const sensor::XsensExport x = sensor::ParseXsensExport(io::ReadFile(cfg.xsens_file), cfg.xsens_file);
   if (x.samples.empty()) throw std::runtime_error("xsens.file: " + cfg.xsens_file + " has no valid sample");
   c->malformed += x.rows_malformed;
   c->dropped += x.packets_lost;
   if (x.rows_malformed) c->Error(cfg.xsens_file + ": " + std::to_string(x.rows_malformed) + " malformed rows skipped");
-  std::vector<RecordedSiSource::Sample> v;
+  // q_NED<-F for the export's earth frame F.
+  const double h = std::sqrt(0.5);
+  Quat q_ned_f{1, 0, 0, 0};
+  if (x.frame == "ENU") q_ned_f = {0, h, h, 0};
+  else if (x.frame == "NWU") q_ned_f = {0, 1, 0, 0};
+  RecordedDevice r;
+  r.describe = "xsens:" + cfg.xsens_file + " (" + x.device_id + ")";
+  r.has_mag = x.has_mag;
+  r.device_id = x.device_id;
   for (size_t i = 0; i < x.samples.size(); ++i) {
     const auto& s = x.samples[i];
-    v.push_back({s.t_us, s.gyro, s.accel, s.mag * cfg.xsens_mag_scale, i > 0 && s.packet > x.samples[i - 1].packet + 1});
+    RecordedSample o{s.t_us, s.gyro, s.accel, s.mag * cfg.xsens_mag_scale,
+                     i > 0 && s.packet > x.samples[i - 1].packet + 1, std::nullopt};
+    if (s.q_es && IsFinite(*s.q_es)) o.q_device_ned = Normalized(q_ned_f * *s.q_es);
+    r.samples.push_back(o);
   }
-  return std::make_unique<RecordedSiSource>("xsens:" + cfg.xsens_file + " (" + x.device_id + ")", std::move(v), x.has_mag, cfg);
+  r.rate_hz = x.rate_hz > 0 ? x.rate_hz : MedianRate(r.samples);
+  return r;
 }
 
 // An x-IMU3 GUI folder (plain or .gz files); a gap in the device's stream marks the next sample.
-std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* c) {
+// The on-board AHRS (sensor to NWU) turned into NED.
+RecordedDevice LoadXioRecording(const Config& cfg, Counters* c) {
   const std::string& folder = cfg.xio_folder;
   auto read = [&](const char* name, bool required) {
     for (const std::string ext : {".csv", ".csv.gz"}) {
@@ -635,14 +660,27 @@ std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* c) {
       sensor::ParseXioRecording(read("Inertial", true), read("Magnetometer", false), read("Quaternion", false), folder);
   if (x.samples.empty()) throw std::runtime_error("xio.folder: " + folder + " has no valid sample");
   c->malformed += x.rows_malformed;
-  std::vector<RecordedSiSource::Sample> v;
+  RecordedDevice r;
+  r.describe = "xio:" + folder;
+  r.has_mag = x.mag_samples > 0;
+  r.rate_hz = x.inertial_rate_hz;
+  const Quat q_ned_nwu{0, 1, 0, 0};
   for (size_t i = 0; i < x.samples.size(); ++i) {
     const auto& s = x.samples[i];
     const bool gap = i > 0 && x.inertial_rate_hz > 0 &&
                      static_cast<double>(s.t_us - x.samples[i - 1].t_us) > 1.5e6 / x.inertial_rate_hz;
-    v.push_back({s.t_us, s.gyro, s.accel, s.mag * cfg.xio_mag_scale, gap});
+    RecordedSample o{s.t_us, s.gyro, s.accel, s.mag * cfg.xio_mag_scale, gap, std::nullopt};
+    if (s.q_ahrs && IsFinite(*s.q_ahrs)) o.q_device_ned = Normalized(q_ned_nwu * *s.q_ahrs);
+    r.samples.push_back(o);
   }
-  return std::make_unique<RecordedSiSource>("xio:" + folder, std::move(v), x.mag_samples > 0, cfg);
+  return r;
+}
+
+std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* c) {
+  return std::make_unique<RecordedSiSource>(LoadXsensRecording(cfg, c), cfg);
+}
+std::unique_ptr<Source> MakeXioSource(const Config& cfg, Counters* c) {
+  return std::make_unique<RecordedSiSource>(LoadXioRecording(cfg, c), cfg);
 }
 
 // A live x-IMU3: bytes from USB serial, UDP or TCP into the decoder; the device's timestamps mapped

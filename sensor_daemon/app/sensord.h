@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -154,6 +155,30 @@ class SimSampler {
 std::unique_ptr<Source> MakeSimSource(const Config& cfg, sensor::CountScale* lsb);
 std::unique_ptr<Source> MakeSerialSource(const Config& cfg, Counters* counters);
 std::unique_ptr<Source> MakeReplaySource(const Config& cfg, Counters* counters);
+/// One sample of a recording made by a factory-calibrated device (SI units, sensor frame).
+struct RecordedSample {
+  int64_t t_us = 0;            // device time
+  Vec3 gyro, accel, mag;       // rad/s, m/s^2, uT (NaN: none)
+  bool gap_before = false;     // samples were lost before this one
+  std::optional<Quat> q_device_ned;  // the device's own orientation estimate: sensor to its NED earth
+};
+struct RecordedDevice {
+  std::string describe;        // "xsens:FILE (ID)", "xio:FOLDER"
+  std::string device_id;       // Xsens: the export's device id ("" for x-IMU3: its folder names it)
+  std::vector<RecordedSample> samples;
+  bool has_mag = false;
+  double rate_hz = 0;          // the export's update rate, else the median interval's
+};
+/// The recording of one device, whole: an Xsens export (xsens.file, xsens.mag_scale; malformed
+/// rows and lost packets counted) or an x-IMU3 GUI folder (xio.folder, xio.mag_scale; the
+/// magnetometer interpolated to the inertial samples). Throws std::runtime_error naming the key and
+/// file when it cannot be read or has no valid sample. What the recorded sources hand out, and
+/// what mocap-import writes.
+RecordedDevice LoadXsensRecording(const Config& cfg, Counters* counters);
+RecordedDevice LoadXioRecording(const Config& cfg, Counters* counters);
+/// The sample as a source hands it out (si, device time; utime is the caller's).
+Acquired ToAcquired(const RecordedSample& s);
+
 /// An Xsens MT Manager text export of one sensor (xsens.file), paced by its sample times unless
 /// replay.fast; factory calibrated (SI samples).
 std::unique_ptr<Source> MakeXsensSource(const Config& cfg, Counters* counters);

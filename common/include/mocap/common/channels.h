@@ -5,6 +5,7 @@
 //   MOCAP/<wearer>/<segment>/RAW     marg_raw_sample_t      raw A/D samples
 //   MOCAP/<wearer>/<segment>/HEALTH  sensor_health_t        sensor daemon health, 1 Hz
 //   MOCAP/<wearer>/<segment>/ORIENT  segment_orientation_t  filter output per sensor
+//   MOCAP/<wearer>/<segment>/REF     segment_orientation_t  the sensor's orientation by another system
 //   MOCAP/<wearer>/POSTURE           body_posture_t         posture of the wearer
 //   MOCAP/<wearer>/FIX               root_fix_t             position fixes of the wearer's antenna/tag
 //   MOCAP/<wearer>/HEALTH            wearer_health_t        fusion's view of the wearer, 1 Hz
@@ -32,6 +33,9 @@ std::string Marg(std::string_view wearer, Segment s, std::string_view prefix = "
 std::string Raw(std::string_view wearer, Segment s, std::string_view prefix = "");
 std::string SensorHealth(std::string_view wearer, Segment s, std::string_view prefix = "");
 std::string Orientation(std::string_view wearer, Segment s, std::string_view prefix = "");
+/// MOCAP/<wearer>/<segment>/REF: a reference orientation of the segment's sensor from another
+/// system (a device's own AHRS, an optical reference), segment_orientation_t.
+std::string Reference(std::string_view wearer, Segment s, std::string_view prefix = "");
 std::string Posture(std::string_view wearer, std::string_view prefix = "");
 std::string Fix(std::string_view wearer, std::string_view prefix = "");
 std::string WearerHealth(std::string_view wearer, std::string_view prefix = "");
@@ -51,7 +55,7 @@ std::string PostureRegex(std::string_view prefix = "");
 struct SegmentChannel {
   std::string wearer;
   Segment segment;
-  std::string kind;  // "MARG", "RAW", "HEALTH", "ORIENT"
+  std::string kind;  // "MARG", "RAW", "HEALTH", "ORIENT", "REF"
 };
 /// Parses a per-segment channel; false if it does not follow the convention.
 bool ParseSegmentChannel(std::string_view channel, SegmentChannel* out, std::string_view prefix = "");

@@ -148,6 +148,13 @@ struct AttitudeParams {
   /// Reject samples whose heading disagrees with the gyro-propagated heading by more than this
   /// once converged, deg (a disturbance with the right magnitude and dip). 0 disables. Default 0.
   double mag_heading_th = 0.0;
+  /// The start's heading average (a running mean of the heading errors, for up to tau_mag) ends
+  /// at the sensor's first motion (a rate above mag_new_min_gyr) once it has averaged this long,
+  /// s; from then the heading is corrected with tau_mag. A field that differs from place to place
+  /// (indoors, near the floor) would otherwise pull the average as the wearer walks off: on the
+  /// x-IMU3 recording the shank's heading moved 20-29 deg in the first steps. 0 = the average runs
+  /// for tau_mag whatever happens. Default 1.
+  double mag_start_time = 1.0;
 
   /// Throws std::invalid_argument naming the first invalid parameter.
   void Validate() const;
@@ -195,6 +202,7 @@ struct AttitudeState {
   double mag_time;           // s of valid magnetometer data seen
   double mag_heading_gain_n; // samples used so far for the heading average at start
   double mag_start_n;        // samples of that average during the tilt start phase
+  double mag_start_time;     // s of that average
   bool mag_ref_valid;
   bool mag_disturbed;
   bool initialised;
