@@ -31,6 +31,8 @@ mocap_test(mocap_fusion_tests SOURCES
   fusion/posture_export_test.cc
   fusion/async_stream_test.cc
   fusion/xio_ahrs_test.cc
+  fusion/joint_angles_test.cc
+  fusion/heading_start_test.cc
   DEPS mocap::fusion mocap::io mocap::sensor)
 # Figures measured on the bundled trial with the default parameters (see the test's comment).
 target_compile_definitions(mocap_fusion_tests PRIVATE
@@ -105,6 +107,11 @@ add_dependencies(mocap_demo_e2e_tests mocap-demo mocap-sensord mocap-positiond m
 add_test(NAME MocapDemo.EndToEndInPrivateNamespace COMMAND mocap_demo_e2e_tests)
 set_tests_properties(MocapDemo.EndToEndInPrivateNamespace PROPERTIES TIMEOUT 240)
 
+mocap_test(mocap_import_tests SOURCES ops/recording_import_test.cc ops/gait_eval_test.cc ops/real_recording_test.cc
+  DEPS mocap_import mocap_gait_eval mocap::io)
+target_compile_definitions(mocap_import_tests PRIVATE MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(mocap_import_tests mocap-import mocap-replay mocap-gait-eval mocap-render mocap-export)
+
 mocap_test(mocap_replay_tests SOURCES ops/replay_test.cc DEPS mocap_replay mocap_supervisor)
 target_compile_definitions(mocap_replay_tests PRIVATE MOCAP_REPLAY_BIN="$<TARGET_FILE:mocap-replay>")
 add_dependencies(mocap_replay_tests mocap-replay mocap-render)
@@ -143,6 +150,7 @@ set(_cli_bins)
 set(_cli_targets)
 foreach(_b mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter-eval mocap-cmd mocap-export
            mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
+           mocap-import mocap-gait-eval
            mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root
            mocap-bench-render mocap-bench-ops mocap-bench-attack)
   if(TARGET ${_b})

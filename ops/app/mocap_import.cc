@@ -27,7 +27,7 @@ const char* kSummary =
     "  --xio DIR       an x-IMU3 GUI session folder: one subfolder per device, named\n"
     "                  \"<name> <serial> (<interface>)\" (Inertial.csv, Magnetometer.csv, Quaternion.csv,\n"
     "                  plain or .gz)\n"
-    "  --xsens PREFIX  an Xsens MT Manager trial: the text exports PREFIX_<DeviceId>.txt\n"
+    "  --xsens PREFIX  an Xsens MT Manager trial: the text exports PREFIX_<DeviceId>.txt (or .txt.gz)\n"
     "Which device is which segment: --map FILE (mocap's \"DEVICE = SEGMENT\" lines, or an OpenSense\n"
     "XsensDataReaderSettings XML), then --segment DEVICE=SEGMENT, then the device's name (\"Left\n"
     "Upper Leg\" is l_thigh). DEVICE is a serial number / device id or an x-IMU3 device name; SEGMENT a\n"
@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
   flags.AddExit(exit_code::kFailure, "an input could not be read or the log not written");
   flags.AddExit(exit_code::kUsage, "bad flags, mapping or calibration (the message names it)");
   flags.AddString("xio", 0, &xio, "DIR", "x-IMU3 GUI session folder");
-  flags.AddString("xsens", 0, &xsens, "PREFIX", "Xsens trial: the files PREFIX_<DeviceId>.txt");
+  flags.AddString("xsens", 0, &xsens, "PREFIX", "Xsens trial: the files PREFIX_<DeviceId>.txt[.gz]");
   flags.AddString("map", 'm', &map_file, "FILE", "device -> segment mapping (mocap's or OpenSense's XML)");
   flags.AddKeyValue("segment", 0, "DEVICE=SEGMENT", "map one device (repeatable; after --map)",
                     [&](const std::string& k, const std::string& v) { segment_flags.emplace_back(k, v); });

@@ -122,13 +122,14 @@ Trial FindXsensTrial(const std::string& prefix_in) {
   for (const auto& e : it) {
     const std::string f = e.path().filename().string();
     if (f.size() < base.size() + 6 || f.compare(0, base.size(), base) != 0 || f[base.size()] != '_') continue;
-    if (f.size() < 4 || f.compare(f.size() - 4, 4, ".txt") != 0) continue;
-    const std::string id = f.substr(base.size() + 1, f.size() - base.size() - 5);
+    const bool gz = f.size() > 7 && f.compare(f.size() - 7, 7, ".txt.gz") == 0;
+    if (!gz && (f.size() < 4 || f.compare(f.size() - 4, 4, ".txt") != 0)) continue;
+    const std::string id = f.substr(base.size() + 1, f.size() - base.size() - (gz ? 8 : 5));
     if (!IsHexId(id)) continue;
     t.devices.push_back({Upper(id), "", e.path().string()});
   }
   if (t.devices.empty())
-    throw std::runtime_error(prefix_in + ": no Xsens export " + base + "_<DeviceId>.txt in " + dir.string());
+    throw std::runtime_error(prefix_in + ": no Xsens export " + base + "_<DeviceId>.txt (or .txt.gz) in " + dir.string());
   std::sort(t.devices.begin(), t.devices.end(), [](const auto& a, const auto& b) { return a.path < b.path; });
   return t;
 }

@@ -1,9 +1,13 @@
 // mocap's estimator on the real x-IMU3 lower-body recording (tests/data/xio_lower_body, MIT),
 // against each device's on-board AHRS (a second opinion, not truth): after one constant alignment
 // per device (the two earth frames differ: the AHRS's NWU and ours NED, each with its own north),
-// taken over the standing start. Inclination agrees (measured 0.8-1.3 deg RMS, the left foot
-// 4.9: asserted < 8); heading does not (2-22 deg RMS, printed): which of the two is right needs the
-// optical reference this recording lacks (issue 15).
+// taken in the standing start. Inclination agrees (measured 0.8-1.3 deg RMS, the left foot 4.9:
+// asserted < 8). Heading: 1.5-8.9 deg RMS in total (mean 3.8), since the start's heading average
+// ends at the first motion (AttitudeParams::mag_start_time); before, it ran on for tau_mag while
+// the wearer walked through a field that differs from place to place and the shank and foot
+// headings followed it (2-22 deg, mean 9.7). Which one is nearer the truth needs an optical
+// reference; the recording's knees say ours now (mocap-gait-eval: knee axial rotation RMS 8.4 / 6.6
+// deg, posed from the devices' AHRS 5.6 / 7.8; 15.1 / 7.1 before).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,7 +23,7 @@ namespace {
 
 TEST(XioRecording, OurEstimatorAgreesWithTheOnBoardAhrs) {
   const std::string root = std::string(MOCAP_TEST_DATA_DIR) + "/xio_lower_body/";
-  double worst_rms = 0;
+  double worst_rms = 0, sum_rms = 0;
   for (const char* device : {"pelvis 64F0EDBF (UDP)", "Left Upper Leg 64F61CC4 (UDP)", "Left Lower Leg 64F61CB3 (UDP)",
                              "Left Foot 64F0EBCE (UDP)", "Right Upper Leg 64F61C2E (UDP)", "Right Lower Leg 64F61B2A (UDP)",
                              "Right Foot 64F619FB (UDP)"}) {
@@ -56,9 +60,12 @@ TEST(XioRecording, OurEstimatorAgreesWithTheOnBoardAhrs) {
     std::printf("%-32s %zu samples: RMS %.2f deg (inclination %.2f), max %.2f deg from the on-board AHRS\n", device,
                 ours.size(), rms, rms_incl, worst);
     worst_rms = std::max(worst_rms, rms);
+    sum_rms += rms;
+    EXPECT_LT(rms, 12.0) << device;
     EXPECT_LT(rms_incl, 8.0) << device;
   }
-  std::printf("worst RMS %.2f deg\n", worst_rms);
+  std::printf("worst RMS %.2f deg, mean %.2f\n", worst_rms, sum_rms / 7);
+  EXPECT_LT(sum_rms / 7, 5.0);
 }
 
 }  // namespace

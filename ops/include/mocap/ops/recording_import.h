@@ -39,7 +39,7 @@ struct Trial {
 /// its name and serial from the folder name "<name> <serial> (<interface>)" (or Command.json's
 /// "ping"). Throws std::runtime_error when the folder cannot be read or has no device.
 Trial FindXioTrial(const std::string& folder);
-/// An Xsens trial: the files PREFIX*_<DeviceId>.txt (PREFIX may include a folder). Throws
+/// An Xsens trial: the files PREFIX_<DeviceId>.txt or .txt.gz (PREFIX may include a folder). Throws
 /// std::runtime_error when there is none.
 Trial FindXsensTrial(const std::string& prefix);
 
