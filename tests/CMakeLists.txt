@@ -117,13 +117,16 @@ target_compile_definitions(mocap_replay_tests PRIVATE MOCAP_REPLAY_BIN="$<TARGET
 add_dependencies(mocap_replay_tests mocap-replay mocap-render)
 
 # lcm-logplayer into a live mocap-fusiond over multicast: in a private namespace, like the others.
-add_executable(mocap_playback_multicast_tests ops/playback_multicast_test.cc)
-target_link_libraries(mocap_playback_multicast_tests PRIVATE mocap_replay mocap_supervisor mocap::render GTest::gtest GTest::gtest_main)
+add_executable(mocap_playback_multicast_tests ops/playback_multicast_test.cc ops/live_recording_multicast_test.cc)
+target_link_libraries(mocap_playback_multicast_tests PRIVATE mocap_replay mocap_import mocap_gait_eval mocap_supervisor
+  mocap::render GTest::gtest GTest::gtest_main)
 target_include_directories(mocap_playback_multicast_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(mocap_playback_multicast_tests PRIVATE MOCAP_FUSIOND_BIN="$<TARGET_FILE:mocap-fusiond>"
-  MOCAP_RECORD_BIN="$<TARGET_FILE:mocap-record>" MOCAP_RENDER_BIN="$<TARGET_FILE:mocap-render>")
+  MOCAP_RECORD_BIN="$<TARGET_FILE:mocap-record>" MOCAP_RENDER_BIN="$<TARGET_FILE:mocap-render>"
+  MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}" MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MOCAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 mocap_warnings(mocap_playback_multicast_tests)
-add_dependencies(mocap_playback_multicast_tests mocap-fusiond mocap-record mocap-render)
+add_dependencies(mocap_playback_multicast_tests mocap-fusiond mocap-record mocap-render mocap-launch mocap-sensord)
 add_test(NAME FusionMulticast.PlaybackAndReceiverInPrivateNamespace
   COMMAND unshare -n sh -c "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec $<TARGET_FILE:mocap_playback_multicast_tests>")
 set_tests_properties(FusionMulticast.PlaybackAndReceiverInPrivateNamespace PROPERTIES TIMEOUT 120)

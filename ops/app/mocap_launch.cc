@@ -24,7 +24,18 @@ std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 }  // namespace
 
+// One start for every process of the site, 2 s ahead (they all start within it): recorded sources
+// with replay.start = site play their devices in step.
+void SetSiteStart() {
+  timespec now{};
+  clock_gettime(CLOCK_REALTIME, &now);
+  char start[32];
+  std::snprintf(start, sizeof start, "%.3f", static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec) + 2.0);
+  setenv("MOCAP_SITE_START", start, 1);
+}
+
 int main(int argc, char** argv) {
+  SetSiteStart();
   std::string config, bin_dir = ops::SelfDir(), log_dir, lcm_url, out_dir;
   std::vector<std::string> wearers;
   bool dry_run = false, check = false, no_fusion = false, render = false, record = false ,
@@ -143,6 +154,7 @@ int main(int argc, char** argv) {
     so.tick = [&](double) {
       if (rx && sup_ptr) rx->Drain([&](const std::string& ch, const uint8_t*, int) { sup_ptr->Heard(ch); }, 100000);
     };
+    SetSiteStart();  // now, for the run (the checks had one too)
     ops::Supervisor sup(plan, so);
     sup_ptr = &sup;
     const int rc = sup.Run(g_stop);

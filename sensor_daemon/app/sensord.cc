@@ -12,6 +12,7 @@
 #include <array>
 #include <cerrno>
 #include <cmath>
+#include <iomanip>
 #include <cstring>
 #include <ctime>
 #include <deque>
@@ -69,6 +70,8 @@ const KeyDoc kKeys[] = {
     {"replay.file", "raw CSV recording (t_us,gx,gy,gz,ax,ay,az,mx,my,mz,temp; gzip accepted)"},
     {"replay.fast", "replay as fast as possible instead of paced by the recorded time (default false)"},
     {"replay.loop", "start again at the end (default false; also for xsens)"},
+    {"replay.start", "xio, xsens: when replay.device_origin plays: Unix time, s, or 'site' = $MOCAP_SITE_START (set by mocap-launch for all it starts: the devices of one recording play in step); a start in the past skips what is past (default 0 = as the daemon starts)"},
+    {"replay.device_origin", "xio, xsens: the device time played at replay.start, s; earlier samples are skipped (default first: the recording's first sample)"},
     {"xsens.file", "source = xsens: an Xsens MT Manager text export of this sensor (any MT Manager version, tab/comma/semicolon/space); paced by its sample times unless replay.fast; factory calibrated (calibration auto = factory)"},
     {"xsens.mag_scale", "uT per unit of the export's normalised magnetometer (default 50)"},
     {"xio.folder", "source = xio: an x-IMU3 GUI recording folder of this device (Inertial.csv, Magnetometer.csv, Quaternion.csv, plain or .gz); the 20 Hz magnetometer interpolated to the inertial samples; paced by the device times unless replay.fast; factory calibrated"},
@@ -126,6 +129,15 @@ void Config::Set(const std::string& key, const std::string& v, const std::string
   else if (key == "replay.file") replay_file = v;
   else if (key == "replay.fast") replay_fast = ParseBool(v, w);
   else if (key == "replay.loop") replay_loop = ParseBool(v, w);
+  else if (key == "replay.start") {
+    if (v == "site") {
+      const char* e = std::getenv("MOCAP_SITE_START");
+      if (!e) throw std::invalid_argument(w + ": replay.start = site: $MOCAP_SITE_START is not set (mocap-launch sets it)");
+      replay_start_utime = static_cast<int64_t>(ParseDouble(e, w + ": replay.start ($MOCAP_SITE_START)") * 1e6);
+    } else {
+      replay_start_utime = static_cast<int64_t>(ParseDouble(v, w) * 1e6);
+    }
+  } else if (key == "replay.device_origin") replay_device_origin = v == "first" ? NAN : ParseDouble(v, w);
   else if (key == "xsens.file") xsens_file = v;
   else if (key == "xsens.mag_scale") xsens_mag_scale = ParseDouble(v, w);
   else if (key == "xio.folder") xio_folder = v;
@@ -197,6 +209,9 @@ void Config::Validate() const {
   if (source == "xio" && xio_folder.empty()) bad("xio.folder", "required for source = xio");
   if (!(xio_mag_scale > 0 && xio_mag_scale <= 10000)) bad("xio.mag_scale", "must be in (0, 10000] uT");
   if (source == "xsens" && xsens_file.empty()) bad("xsens.file", "required for source = xsens");
+  if (replay_start_utime < 0 || replay_start_utime > (int64_t{1} << 53)) bad("replay.start", "must be a Unix time in s");
+  if (std::isfinite(replay_device_origin) ? replay_device_origin < 0 || replay_device_origin > 1e12 : !std::isnan(replay_device_origin))
+    bad("replay.device_origin", "must be a device time >= 0 s");
   if ((source == "xsens" || source == "xio" || source == "ximu3") && (publish_raw || !record_raw.empty()))
     bad(publish_raw ? "publish_raw" : "record_raw", "source = xsens delivers calibrated samples, no raw counts");
   if (!(xsens_mag_scale > 0 && xsens_mag_scale <= 10000)) bad("xsens.mag_scale", "must be in (0, 10000] uT");
@@ -227,7 +242,10 @@ std::string Config::Dump() const {
     << "\nmag_auto_set_reset = " << (mag_auto_set_reset ? "true" : "false") << "\nserial.device = " << serial_device
     << "\nserial.baud = " << serial_baud << "\nserial.reopen_max = " << serial_reopen_max
     << "\nreplay.file = " << replay_file << "\nreplay.fast = " << (replay_fast ? "true" : "false")
-    << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nxsens.file = " << xsens_file
+    << "\nreplay.loop = " << (replay_loop ? "true" : "false") << "\nreplay.start = " << std::fixed
+    << std::setprecision(6) << 1e-6 * static_cast<double>(replay_start_utime) << std::defaultfloat
+    << "\nreplay.device_origin = " << (std::isfinite(replay_device_origin) ? std::to_string(replay_device_origin) : std::string("first"))
+    << "\nxsens.file = " << xsens_file
     << "\nxsens.mag_scale = " << xsens_mag_scale << "\nxio.folder = " << xio_folder
     << "\nxio.mag_scale = " << xio_mag_scale << "\nximu3.transport = " << ximu3_transport
     << "\nximu3.udp_port = " << ximu3_udp_port << "\nximu3.tcp = " << ximu3_tcp << "\niio.root = " << iio_root
@@ -547,7 +565,8 @@ namespace {
 class RecordedSiSource final : public Source {
  public:
   RecordedSiSource(RecordedDevice rec, const Config& c)
-      : rec_(std::move(rec)), fast_(c.replay_fast), loop_(c.replay_loop) {}
+      : rec_(std::move(rec)), fast_(c.replay_fast), loop_(c.replay_loop), start_utime_(c.replay_start_utime),
+        device_origin_s_(c.replay_device_origin) {}
   std::string Describe() const override { return rec_.describe; }
   bool has_magnetometer() const override { return rec_.has_mag; }
   bool Read(Acquired* out, bool* eof) override {
@@ -559,13 +578,31 @@ class RecordedSiSource final : public Source {
       }
       next_ = 0;
       t0_device_ = -1;
+      start_utime_ = 0;  // a loop plays on at once
     }
+    if (!fast_ && t0_device_ < 0) {
+      // Device time t0_device_ plays at monotonic t0_mono_: the configured start (replay.start,
+      // replay.device_origin), else the first sample now.
+      const bool origin = std::isfinite(device_origin_s_);
+      t0_device_ = origin ? static_cast<int64_t>(device_origin_s_ * 1e6) : rec_.samples[next_].t_us;
+      const int64_t now_real = NowUtime();
+      t0_real_ = start_utime_ > 0 ? start_utime_ : now_real;
+      t0_mono_ = MonotonicUs() + (t0_real_ - now_real);
+    }
+    if (fast_ && t0_device_ < 0 && std::isfinite(device_origin_s_)) t0_device_ = static_cast<int64_t>(device_origin_s_ * 1e6);
+    // Before the origin, or already past (a start in the past, a restarted daemon): skipped, and
+    // the next sample played marks the gap.
+    bool skipped = false;
+    while (next_ < rec_.samples.size() &&
+           (rec_.samples[next_].t_us < t0_device_ ||
+            (!fast_ && t0_mono_ + (rec_.samples[next_].t_us - t0_device_) < MonotonicUs() - 100000))) {
+      ++next_;
+      skipped = true;
+    }
+    if (skipped) gap_ = true;
+    if (next_ >= rec_.samples.size()) return false;
     const RecordedSample& s = rec_.samples[next_];
     if (!fast_) {
-      if (t0_device_ < 0) {
-        t0_device_ = s.t_us;
-        t0_mono_ = MonotonicUs();
-      }
       const int64_t due = t0_mono_ + (s.t_us - t0_device_);
       if (due - MonotonicUs() > 100000) {  // at most ~100 ms per call (the caller's contract)
         timespec ts{0, 100000000};
@@ -577,7 +614,11 @@ class RecordedSiSource final : public Source {
       }
     }
     *out = ToAcquired(s);
-    out->utime = NowUtime();
+    // Paced: the sample's time is when it was due, on the host clock (the recording's own timing,
+    // whatever the scheduler did); as fast as possible: when it was read.
+    out->utime = fast_ ? NowUtime() : t0_real_ + (s.t_us - t0_device_);
+    out->gap_before = out->gap_before || gap_;
+    gap_ = false;
     ++next_;
     return true;
   }
@@ -585,8 +626,11 @@ class RecordedSiSource final : public Source {
  private:
   RecordedDevice rec_;
   bool fast_, loop_;
+  int64_t start_utime_;
+  double device_origin_s_;
   size_t next_ = 0;
-  int64_t t0_device_ = -1, t0_mono_ = 0;
+  int64_t t0_device_ = -1, t0_mono_ = 0, t0_real_ = 0;
+  bool gap_ = false;
 };
 }  // namespace
 

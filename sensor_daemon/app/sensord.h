@@ -61,6 +61,11 @@ struct Config {
   double xsens_mag_scale = 50;      // uT per the export's normalised magnetometer unit
   bool replay_fast = false;         // false: paced by the recorded device time
   bool replay_loop = false;
+  /// xio, xsens: host time at which device time replay_device_origin plays, us since the epoch (0 =
+  /// as the daemon starts); "site" in the file = $MOCAP_SITE_START (mocap-launch sets it for
+  /// every process it starts). Daemons given one start play one recording in step.
+  int64_t replay_start_utime = 0;
+  double replay_device_origin = NAN;  // s of device time (NaN: the recording's first sample)
   // sim
   uint64_t sim_seed = 1;
   std::string sim_motion = "bvh";   // static | tilt_table | calibration | bvh | wearer

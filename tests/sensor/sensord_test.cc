@@ -284,6 +284,44 @@ TEST(Sensord, ReplaysAnXimu3RecordingFolder) {
               9.81, 0.1);
 }
 
+// Played from a given start and device origin: samples before the origin skipped, each sample's
+// time the start plus its device time after the origin (when it was due, not when it was sent).
+TEST(Sensord, PlaysARecordingFromAStartAndADeviceOrigin) {
+  const std::string dir = std::string(MOCAP_TEST_DATA_DIR) + "/xio_lower_body/pelvis 64F0EDBF (UDP)";
+  const sensor::XioRecording x = sensor::ParseXioRecording(io::ReadFile(dir + "/Inertial.csv.gz"), "", "", dir);
+  // Origin 2 s into the recording, start 1 s from now; 1.5 s played.
+  const int64_t origin_us = x.samples.front().t_us + 2000000;
+  timespec now{};
+  clock_gettime(CLOCK_REALTIME, &now);
+  const int64_t start = (static_cast<int64_t>(now.tv_sec) + 1) * 1000000;
+  const std::string log = TempDir() + "/xio_start.log";
+  char sbuf[64], obuf[64];
+  std::snprintf(sbuf, sizeof sbuf, "replay.start=%.6f", 1e-6 * static_cast<double>(start));
+  std::snprintf(obuf, sizeof obuf, "replay.device_origin=%.6f", 1e-6 * static_cast<double>(origin_us));
+  const Proc p = Spawn({"--source", "xio", "--set", "xio.folder=" + dir, "--set", sbuf, "--set", obuf, "--duration", "3.5",
+                        "--lcm-url", "file://" + log + "?mode=w", "--wearer", "xio", "--segment", "pelvis"},
+                       "xio_start");
+  ASSERT_EQ(Wait(p, 20), 0) << Slurp(p.err_path);
+  const Log l = ReadLog(log, "MOCAP/xio/pelvis/MARG", "MOCAP/xio/pelvis/HEALTH");
+  ASSERT_GT(l.samples.size(), 50u);
+  size_t k = 0;
+  while (x.samples[k].t_us < origin_us) ++k;  // the first sample played
+  for (size_t i = 0; i < l.samples.size(); ++i) {
+    EXPECT_EQ(l.samples[i].utime, start + (x.samples[k + i].t_us - origin_us)) << i;
+    EXPECT_DOUBLE_EQ(l.samples[i].gyro[0], x.samples[k + i].gyro.x) << i;
+  }
+}
+
+TEST(Sensord, ReplayStartAndOriginErrorsNameTheKey) {
+  for (const auto& [set, key] : std::vector<std::pair<std::string, std::string>>{
+           {"replay.start=site", "MOCAP_SITE_START"}, {"replay.device_origin=-3", "replay.device_origin"},
+           {"replay.start=-1", "replay.start"}}) {
+    const Proc p = Spawn({"--source", "xio", "--set", "xio.folder=/x", "--set", set, "--dump-config"}, "replay_err");
+    EXPECT_EQ(Wait(p, 10), 2) << set;
+    EXPECT_NE(Slurp(p.err_path).find(key), std::string::npos) << set << ": " << Slurp(p.err_path);
+  }
+}
+
 // The real recording's left foot as a live x-IMU3 sends it: binary inertial messages and ASCII
 // magnetometer messages (its own 20 Hz timestamps) with garbage between, over a pty (USB serial)
 // and over UDP: every inertial message one published sample, in SI units, the magnetometer
