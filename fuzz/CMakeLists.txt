@@ -26,6 +26,7 @@ mocap_fuzzer(fuzz_calibration mocap::sensor)
 mocap_fuzzer(fuzz_bvh mocap::sensor)
 mocap_fuzzer(fuzz_xsens mocap::sensor)
 mocap_fuzzer(fuzz_ximu3 mocap::sensor)
+mocap_fuzzer(fuzz_device_map mocap_import)
 
 add_executable(mocap-fuzz-seeds make_seeds.cc)
 target_link_libraries(mocap-fuzz-seeds PRIVATE mocap::io mocap::sensor mocap::lcmtypes)

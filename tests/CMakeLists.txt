@@ -134,10 +134,10 @@ set_tests_properties(FusionMulticast.PlaybackAndReceiverInPrivateNamespace PROPE
 mocap_test(mocap_io_tests SOURCES io/udpm_reassembler_test.cc io/lcm_log_writer_test.cc io/line_reader_test.cc DEPS mocap::io)
 
 # The fuzz harnesses as ordinary code: each entry point renamed so that one test runs them all.
-set(_fuzz_libs mocap::lcmtypes mocap::io mocap::positioning mocap::sensor mocap::ops mocap::common)
+set(_fuzz_libs mocap::lcmtypes mocap::io mocap::positioning mocap::sensor mocap::ops mocap_import mocap::common)
 set(_fuzz_objs)
 foreach(_h fuzz_lcm_decode fuzz_udpm fuzz_lcm_log fuzz_nmea fuzz_uwb fuzz_marg_line fuzz_csv fuzz_site_config
-           fuzz_calibration fuzz_bvh fuzz_xsens fuzz_ximu3)
+           fuzz_calibration fuzz_bvh fuzz_xsens fuzz_ximu3 fuzz_device_map)
   add_library(${_h}_harness OBJECT ${PROJECT_SOURCE_DIR}/fuzz/${_h}.cc)
   target_compile_definitions(${_h}_harness PRIVATE LLVMFuzzerTestOneInput=MocapFuzz_${_h})
   target_link_libraries(${_h}_harness PRIVATE ${_fuzz_libs})

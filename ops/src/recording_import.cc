@@ -4,7 +4,6 @@
 #include <cctype>
 #include <ctime>
 #include <filesystem>
-#include <regex>
 #include <stdexcept>
 
 #include "mocap/common/channels.h"
@@ -58,10 +57,28 @@ void ParseXioFolderName(const std::string& folder, TrialDevice* d) {
 }
 
 // Command.json: [{"ping":{"interface":"UDP","name":"Pelvis","sn":"64F0EDBF"}}, {"time":"2023-09-16 02:06:25"}]
+// The string value of the first "key" (at most 64 characters), "" when there is none.
 std::string JsonString(const std::string& text, const std::string& key) {
-  const std::regex re("\"" + key + "\"\\s*:\\s*\"([^\"]{0,64})\"");
-  std::smatch m;
-  return std::regex_search(text, m, re) ? m[1].str() : std::string();
+  const std::string quoted = "\"" + key + "\"";
+  for (size_t at = text.find(quoted); at != std::string::npos; at = text.find(quoted, at + 1)) {
+    size_t i = at + quoted.size();
+    while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
+    if (i >= text.size() || text[i] != ':') continue;
+    ++i;
+    while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
+    if (i >= text.size() || text[i] != '"') continue;
+    const size_t end = text.find('"', i + 1);
+    if (end == std::string::npos || end - i - 1 > 64) return "";
+    return text.substr(i + 1, end - i - 1);
+  }
+  return "";
+}
+
+std::string Trim(std::string s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
+  size_t i = 0;
+  while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+  return s.substr(i);
 }
 
 int64_t ParseUtcTime(const std::string& t) {
@@ -196,12 +213,34 @@ std::map<std::string, Segment> ParseDeviceMap(std::string_view text, const std::
   };
   const std::string t(text);
   if (t.find("<XsensDataReaderSettings") != std::string::npos || t.find("<ExperimentalSensor") != std::string::npos) {
-    // OpenSense: comments removed first (the example files comment sensors out).
-    const std::string plain = std::regex_replace(t, std::regex("<!--[\\s\\S]*?-->"), "");
-    const std::regex re("<ExperimentalSensor\\s+name\\s*=\\s*\"([^\"]*)\"\\s*>\\s*<name_in_model>\\s*([^<]*?)\\s*</name_in_model>");
+    // OpenSense: comments removed first (the example files comment sensors out). Plain string
+    // search, linear in the text (a regex engine's backtracking would not be, on a hostile file).
+    std::string plain;
+    for (size_t i = 0; i < t.size();) {
+      const size_t c = t.find("<!--", i);
+      plain.append(t, i, c == std::string::npos ? std::string::npos : c - i);
+      if (c == std::string::npos) break;
+      const size_t e = t.find("-->", c + 4);
+      if (e == std::string::npos) throw std::invalid_argument(source + ": a comment '<!--' that does not end");
+      i = e + 3;
+    }
     int n = 0;
-    for (auto it = std::sregex_iterator(plain.begin(), plain.end(), re); it != std::sregex_iterator(); ++it) {
-      add((*it)[1].str(), (*it)[2].str(), source + ": ExperimentalSensor " + (*it)[1].str());
+    const std::string open = "<ExperimentalSensor", inner = "<name_in_model>", inner_end = "</name_in_model>";
+    for (size_t at = plain.find(open); at != std::string::npos; at = plain.find(open, at + open.size())) {
+      const size_t tag_end = plain.find('>', at);
+      if (tag_end == std::string::npos) break;
+      const std::string tag = plain.substr(at, tag_end - at);
+      const size_t q1 = tag.find("name=\"");
+      const size_t q2 = q1 == std::string::npos ? std::string::npos : tag.find('"', q1 + 6);
+      if (q2 == std::string::npos) continue;  // <ExperimentalSensors> (the list), or no name
+      const std::string name = tag.substr(q1 + 6, q2 - q1 - 6);
+      const size_t next = plain.find(open, tag_end);
+      const size_t m1 = plain.find(inner, tag_end);
+      const size_t m2 = m1 == std::string::npos ? std::string::npos : plain.find(inner_end, m1);
+      if (m2 == std::string::npos || (next != std::string::npos && m1 > next))
+        throw std::invalid_argument(source + ": ExperimentalSensor " + name + " has no <name_in_model>");
+      const std::string model = Trim(plain.substr(m1 + inner.size(), m2 - m1 - inner.size()));
+      add(name, model, source + ": ExperimentalSensor " + name);
       ++n;
     }
     if (n == 0) throw std::invalid_argument(source + ": no <ExperimentalSensor name=...><name_in_model> element");

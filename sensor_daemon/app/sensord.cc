@@ -821,13 +821,7 @@ class Ximu3Source final : public Source {
  private:
   void Complete(const std::vector<sensor::MagResampler::Out>& done) {
     for (const auto& o : done) {
-      Acquired a;
-      a.si = true;
-      a.gyro_si = o.gyro;
-      a.accel_si = o.accel;
-      a.mag_si = o.mag;
-      a.raw.device_time_us = o.t_us;
-      a.raw.flags = IsFinite(o.mag) ? 0u : static_cast<uint32_t>(sensor::kRawMagAbsent);
+      Acquired a = ToAcquired({o.t_us, o.gyro, o.accel, o.mag, false, std::nullopt});
       // Host time from the device's clock; never before the previous sample's (the estimate
       // moves as its window fills).
       a.utime = std::max(clock_.ToHost(o.t_us), last_utime_ + 1);

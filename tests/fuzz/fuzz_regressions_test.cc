@@ -24,7 +24,8 @@
   X(fuzz_calibration)      \
   X(fuzz_bvh)              \
   X(fuzz_xsens)             \
-  X(fuzz_ximu3)
+  X(fuzz_ximu3) \
+  X(fuzz_device_map)
 
 #define DECLARE(h) extern "C" int MocapFuzz_##h(const uint8_t* data, size_t size);
 MOCAP_HARNESSES(DECLARE)
