@@ -176,3 +176,11 @@ if(NOT MOCAP_SANITIZE)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/check.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(Install.PrefixDestdirConsumerAndUnits PROPERTIES TIMEOUT 600)
 endif()
+
+# The exports read back by a reader that shares no code with mocap (plain Python: its own BVH parser
+# and forward kinematics): joint positions within 1 mm of the CSV's postures, every option.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME Export.BvhAndCsvReadBackByAnIndependentReader
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/export_readback.py
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_CURRENT_SOURCE_DIR}/data ${CMAKE_CURRENT_BINARY_DIR}/export_readback)
+set_tests_properties(Export.BvhAndCsvReadBackByAnIndependentReader PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "1 passed, 0 failed")

@@ -1,6 +1,7 @@
 #include "mocap/fusion/posture_export.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -41,28 +42,60 @@ Quat NedToBvh() {
   return FromRotationMatrix(M);
 }
 
-std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time) {
+std::string BvhJointName(Segment s, BvhNames names) {
+  if (names == BvhNames::kMocap) return std::string(SegmentName(s));
+  static const char* kHumanoid[kNumSegments] = {
+      "Hips",      "Spine",        "Head",         "LeftArm",  "LeftForeArm", "LeftHand", "RightArm",  "RightForeArm",
+      "RightHand", "LeftUpLeg",    "LeftLeg",      "LeftFoot", "RightUpLeg",  "RightLeg", "RightFoot"};
+  return kHumanoid[static_cast<int>(s)];
+}
+
+namespace {
+
+// The rest pose's orientation of each segment relative to the reference pose (NED): the T-pose
+// turns each arm chain about the forward axis to point straight out to its side.
+Quat RestOf(Segment s, BvhRest rest) {
+  if (rest == BvhRest::kReference) return Quat::Identity();
+  switch (s) {
+    case Segment::kLeftUpperArm:
+    case Segment::kLeftForearm:
+    case Segment::kLeftHand:
+      return FromAxisAngle({1, 0, 0}, M_PI / 2);  // down (+z) to the left (-y)
+    case Segment::kRightUpperArm:
+    case Segment::kRightForearm:
+    case Segment::kRightHand:
+      return FromAxisAngle({1, 0, 0}, -M_PI / 2);  // down to the right (+y)
+    default:
+      return Quat::Identity();
+  }
+}
+
+}  // namespace
+
+std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time, const BvhOptions& o) {
   if (frames.empty()) throw std::invalid_argument("WriteBvh: no postures");
   const PostureFrame& f0 = frames.front();
   const Quat m = NedToBvh();
-  // Offsets from the first posture: the child's inboard end in the parent's frame.
+  const double u = o.units == BvhUnits::kCentimetres ? kCm : 1.0;
+  // The rest pose: each joint's world orientation G0 (NED); an offset is the child's attachment
+  // in its parent's frame (from the first posture: the model is rigid), turned by the parent's G0.
   auto offset = [&](Segment s) -> Vec3 {
     const int i = static_cast<int>(s);
     const auto p = BodyModel::Parent(s);
     if (!p) return {0, 0, 0};
     const int pi = static_cast<int>(*p);
-    return kCm * Rotate(m, RotateInverse(f0.q_WS[pi], f0.inboard[i] - f0.inboard[pi]));
+    return u * Rotate(m, Rotate(RestOf(*p, o.rest), RotateInverse(f0.q_WS[pi], f0.inboard[i] - f0.inboard[pi])));
   };
   auto end_site = [&](Segment s) {
     const int i = static_cast<int>(s);
-    return kCm * Rotate(m, RotateInverse(f0.q_WS[i], f0.outboard[i] - f0.inboard[i]));
+    return u * Rotate(m, Rotate(RestOf(s, o.rest), RotateInverse(f0.q_WS[i], f0.outboard[i] - f0.inboard[i])));
   };
   std::string h = "HIERARCHY\n";
   std::vector<Segment> order;  // channel order = depth-first
   std::function<void(Segment, int)> joint = [&](Segment s, int depth) {
     order.push_back(s);
     Indent(&h, depth);
-    h += (depth == 0 ? "ROOT " : "JOINT ") + std::string(SegmentName(s)) + "\n";
+    h += (depth == 0 ? "ROOT " : "JOINT ") + BvhJointName(s, o.names) + "\n";
     Indent(&h, depth);
     h += "{\n";
     Indent(&h, depth + 1);
@@ -72,14 +105,16 @@ std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time)
                     : "CHANNELS 3 Zrotation Yrotation Xrotation\n";
     const auto kids = Children(s);
     for (Segment c : kids) joint(c, depth + 1);
-    Indent(&h, depth + 1);
-    h += "End Site\n";
-    Indent(&h, depth + 1);
-    h += "{\n";
-    Indent(&h, depth + 2);
-    h += "OFFSET " + Fmt3(end_site(s)) + "\n";
-    Indent(&h, depth + 1);
-    h += "}\n";
+    if (kids.empty()) {  // End Sites only at the leaves
+      Indent(&h, depth + 1);
+      h += "End Site\n";
+      Indent(&h, depth + 1);
+      h += "{\n";
+      Indent(&h, depth + 2);
+      h += "OFFSET " + Fmt3(end_site(s)) + "\n";
+      Indent(&h, depth + 1);
+      h += "}\n";
+    }
     Indent(&h, depth);
     h += "}\n";
   };
@@ -87,18 +122,21 @@ std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time)
   char buf[128];
   std::snprintf(buf, sizeof buf, "MOTION\nFrames: %zu\nFrame Time: %.7f\n", frames.size(), frame_time);
   h += buf;
+  std::array<Quat, kNumSegments> rest_inv;
+  for (int i = 0; i < kNumSegments; ++i) rest_inv[i] = Conj(m * RestOf(static_cast<Segment>(i), o.rest) * Conj(m));
   for (const PostureFrame& f : frames) {
     std::string line;
+    // Each joint's rotation from its rest, in the BVH frame: B = G G0^-1; local = B_parent^-1 B.
+    std::array<Quat, kNumSegments> B;
+    for (int i = 0; i < kNumSegments; ++i) B[i] = m * f.q_WS[i] * Conj(m) * rest_inv[i];
     for (Segment s : order) {
       const int i = static_cast<int>(s);
       const auto p = BodyModel::Parent(s);
-      // Global rotation in the BVH frame, then local to the parent.
-      const Quat g = m * f.q_WS[i] * Conj(m);
-      const Quat local = p ? Conj(m * f.q_WS[static_cast<int>(*p)] * Conj(m)) * g : g;
+      const Quat local = p ? Conj(B[static_cast<int>(*p)]) * B[i] : B[i];
       const EulerZYX e = ToEulerZYX(Normalized(local));
       if (!p) {
-        const Vec3 pos = kCm * Rotate(m, f.inboard[i]);
-        std::snprintf(buf, sizeof buf, "%.4f %.4f %.4f ", pos.x, pos.y, pos.z);
+        const Vec3 pos = u * Rotate(m, f.inboard[i]);
+        std::snprintf(buf, sizeof buf, "%.5f %.5f %.5f ", pos.x, pos.y, pos.z);
         line += buf;
       }
       std::snprintf(buf, sizeof buf, "%.5f %.5f %.5f ", e.yaw * 180 / M_PI, e.pitch * 180 / M_PI, e.roll * 180 / M_PI);
@@ -110,6 +148,46 @@ std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time)
   return h;
 }
 
+std::vector<PostureFrame> ResampleFrames(const std::vector<PostureFrame>& in, double fps) {
+  if (!(fps > 0 && fps <= 10000)) throw std::invalid_argument("ResampleFrames: fps must be in (0, 10000]");
+  std::vector<const PostureFrame*> f;  // strictly increasing times
+  for (const auto& x : in)
+    if (f.empty() || x.utime > f.back()->utime) f.push_back(&x);
+  std::vector<PostureFrame> out;
+  if (f.empty()) return out;
+  const double step = 1e6 / fps;
+  const int64_t t0 = f.front()->utime, t1 = f.back()->utime;
+  size_t i = 0;
+  for (int64_t k = 0;; ++k) {
+    const int64_t t = t0 + static_cast<int64_t>(std::llround(static_cast<double>(k) * step));
+    if (t > t1) break;
+    while (i + 1 < f.size() && f[i + 1]->utime <= t) ++i;
+    const PostureFrame& a = *f[i];
+    const PostureFrame& b = i + 1 < f.size() ? *f[i + 1] : a;
+    const double w = b.utime > a.utime ? static_cast<double>(t - a.utime) / static_cast<double>(b.utime - a.utime) : 0.0;
+    PostureFrame g;
+    g.utime = t;
+    g.state = w < 0.5 ? a.state : b.state;
+    for (int s = 0; s < kNumSegments; ++s) g.q_WS[s] = Slerp(a.q_WS[s], b.q_WS[s], w);
+    // The root linearly, the rest by the rigid model of posture a (depth-first: parents first).
+    const int root = static_cast<int>(Segment::kPelvis);
+    g.inboard[root] = a.inboard[root] + w * (b.inboard[root] - a.inboard[root]);
+    std::function<void(Segment)> place = [&](Segment s) {
+      const int si = static_cast<int>(s);
+      const Vec3 along = RotateInverse(a.q_WS[si], a.outboard[si] - a.inboard[si]);
+      g.outboard[si] = g.inboard[si] + Rotate(g.q_WS[si], along);
+      for (Segment c : Children(s)) {
+        const int ci = static_cast<int>(c);
+        g.inboard[ci] = g.inboard[si] + Rotate(g.q_WS[si], RotateInverse(a.q_WS[si], a.inboard[ci] - a.inboard[si]));
+        place(c);
+      }
+    };
+    place(Segment::kPelvis);
+    out.push_back(g);
+  }
+  return out;
+}
+
 double MedianFrameTime(const std::vector<PostureFrame>& frames) {
   std::vector<int64_t> dts;
   for (size_t i = 1; i < frames.size(); ++i) dts.push_back(frames[i].utime - frames[i - 1].utime);
@@ -119,7 +197,13 @@ double MedianFrameTime(const std::vector<PostureFrame>& frames) {
   return m > 0 ? 1e-6 * static_cast<double>(m) : 0.01;
 }
 
-std::string PostureCsvHeader() { return "utime,wearer,segment,state,qw,qx,qy,qz,in_x,in_y,in_z,out_x,out_y,out_z\n"; }
+std::string PostureCsvHeader() {
+  return "# mocap postures: one row per segment per posture, at the postures' own times\n"
+         "# utime: us since the Unix epoch; state: 0 untracked, 1 tracked, 2 stale, 3 initialising\n"
+         "# qw,qx,qy,qz: segment to world (v_W = q v_S q*), world = the site's NED frame (x north, y east, z down)\n"
+         "# in_*, out_*: the segment's inboard (proximal) and outboard ends, metres, NED, from the site origin\n"
+         "utime,wearer,segment,state,qw,qx,qy,qz,in_x,in_y,in_z,out_x,out_y,out_z\n";
+}
 
 std::string PostureCsvRows(const std::string& wearer, const PostureFrame& f) {
   std::string out;

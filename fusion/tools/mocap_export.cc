@@ -67,8 +67,10 @@ int main(int argc, char** argv) {
   double duration = 10;
     FlagParser flags("mocap-export",
                    "Exports postures (body_posture_t on MOCAP/<wearer>/POSTURE) from a recorded LCM log (-i) or\n"
-                   "live (-l, for --duration s) to BVH (one wearer: a standard hierarchy Blender imports, Y up,\n"
-                   "cm, facing +Z) and CSV (every wearer: per segment the NED quaternion and joint positions).\n"
+                   "live (-l, for --duration s) to BVH (one wearer: a standard hierarchy, Y up, facing +Z, the\n"
+                   "humanoid rig's joint names, a T-pose rest, metres, End Sites at the leaves, frames at --fps\n"
+                   "resampled with slerp) and CSV (every wearer, at the postures' own times: per segment the\n"
+                   "NED quaternion and joint positions in metres; '#' lines state the units and frames).\n"
                    "A truncated or corrupt log is read up to the damage, what was before it is written, and the\n"
                    "exit status says so.");
   flags.AddExit(exit_code::kOk, "written");
@@ -82,10 +84,28 @@ int main(int argc, char** argv) {
   flags.AddString("bvh", 0, &bvh, "FILE", "BVH output");
   flags.AddString("csv", 0, &csv, "FILE", "CSV output");
   flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix");
+  double fps = 100;
+  std::string units = "m", rest = "tpose", names = "humanoid";
+  flags.AddDouble("fps", 0, &fps, "BVH frame rate, Hz: the postures resampled (slerp) to exactly this; 0 = one frame per "
+                                  "posture at their median interval");
+  flags.AddString("units", 0, &units, "m|cm", "BVH lengths in metres (Blender's import: true size) or centimetres (default m)");
+  flags.AddString("rest", 0, &rest, "tpose|reference",
+                  "BVH rest pose: a T-pose, or the capture's reference pose (arms hanging) (default tpose)");
+  flags.AddString("names", 0, &names, "humanoid|mocap",
+                  "BVH joint names: the humanoid rig's (Hips, Spine, LeftUpLeg, ...) or mocap's (pelvis, l_thigh, ...) "
+                  "(default humanoid)");
+  BvhOptions bo;
   try {
     const auto pos = flags.ParseOrExit(argc, argv);
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (bvh.empty() && csv.empty()) throw FlagError("nothing to write: give --bvh FILE and/or --csv FILE");
+    if (!(fps == 0 || (fps >= 1 && fps <= 1000))) throw FlagError("--fps: 0 or 1..1000 Hz");
+    if (units != "m" && units != "cm") throw FlagError("--units: m or cm, got '" + units + "'");
+    if (rest != "tpose" && rest != "reference") throw FlagError("--rest: tpose or reference, got '" + rest + "'");
+    if (names != "humanoid" && names != "mocap") throw FlagError("--names: humanoid or mocap, got '" + names + "'");
+    bo.units = units == "cm" ? BvhUnits::kCentimetres : BvhUnits::kMetres;
+    bo.rest = rest == "reference" ? BvhRest::kReference : BvhRest::kTPose;
+    bo.names = names == "mocap" ? BvhNames::kMocap : BvhNames::kHumanoid;
   } catch (const std::exception& e) {
     std::cerr << "mocap-export: " << e.what() << "\n";
     return 2;
@@ -175,15 +195,16 @@ int main(int argc, char** argv) {
       std::cerr << "mocap-export: no postures of wearer '" << wearer << "'\n";
       return 1;
     }
-    const double ft = MedianFrameTime(it->second);
+    const std::vector<PostureFrame> frames = fps > 0 ? ResampleFrames(it->second, fps) : it->second;
+    const double ft = fps > 0 ? 1.0 / fps : MedianFrameTime(it->second);
     try {
-      io::WriteFile(bvh, WriteBvh(it->second, ft));
+      io::WriteFile(bvh, WriteBvh(frames, ft, bo));
     } catch (const std::exception& e) {
       std::cerr << "mocap-export: " << e.what() << "\n";
       return 1;
     }
-    std::fprintf(stderr, "mocap-export: %s: %zu frames of %s at %.1f Hz\n", bvh.c_str(), it->second.size(),
-                 wearer.c_str(), 1.0 / ft);
+    std::fprintf(stderr, "mocap-export: %s: %zu frames of %s at %.1f Hz (%zu postures), %s\n", bvh.c_str(), frames.size(),
+                 wearer.c_str(), 1.0 / ft, it->second.size(), units == "m" ? "metres" : "centimetres");
   }
   return damaged ? 3 : 0;
 }

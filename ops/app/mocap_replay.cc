@@ -32,7 +32,8 @@ const char* kSummary =
     "                    sensor HEALTH, NODE status and CMD events (an LCM log: mocap-render,\n"
     "                    mocap-export, lcm-logplayer read it)\n"
     "  postures.csv      every wearer's postures (mocap-export's CSV)\n"
-    "  <wearer>.bvh      one BVH per wearer (Blender imports it)\n"
+    "  <wearer>.bvh      one BVH per wearer (mocap-export's defaults: 100 fps, metres, T-pose,\n"
+    "                    humanoid joint names)\n"
     "  replay.mp4, replay.png   rendered by mocap-render (map view for several wearers, follow for one)\n"
     "  replay.json       the counts printed at the end\n"
     "A truncated or corrupt log is processed up to the damage (or past it with --resync), with a\n"
@@ -161,7 +162,7 @@ int main(int argc, char** argv) {
     if (!no_bvh)
       for (const auto& [w, fs] : r.frames) {
         const std::string f = out_dir + "/" + w + ".bvh";
-        io::WriteFile(f, fusion::WriteBvh(fs, fusion::MedianFrameTime(fs)));
+        io::WriteFile(f, fusion::WriteBvh(fusion::ResampleFrames(fs, 100), 0.01));  // mocap-export's defaults
         written.push_back(f);
       }
   } catch (const std::exception& e) {

@@ -72,11 +72,13 @@ TEST(RealRecording, XioLowerBodyWalkEndToEnd) {
   for (const char* f : {"eval.json", "eval.png", "angles.csv"}) EXPECT_TRUE(NonEmpty(d + "/" + f)) << f;
   EXPECT_NE(io::ReadFile(d + "/eval.json").find("\"knee_peak_median_deg\""), std::string::npos);
 
-  // The BVH has one frame per posture.
+  // The BVH: 100 frames per second of postures, 10 ms apart.
   const std::string bvh = io::ReadFile(d + "/replay/walker.bvh");
   const ops::FusedRecording rec = ops::LoadFusedRecording(d + "/replay/postures.lcmlog", "walker");
   ASSERT_GT(rec.frames.size(), 1500u);
-  EXPECT_NE(bvh.find("Frames: " + std::to_string(rec.frames.size()) + "\n"), std::string::npos);
+  const size_t frames = 1 + static_cast<size_t>((rec.frames.back().utime - rec.frames.front().utime) / 10000);
+  EXPECT_NE(bvh.find("Frames: " + std::to_string(frames) + "\nFrame Time: 0.0100000\n"), std::string::npos);
+  EXPECT_NE(bvh.find("JOINT LeftUpLeg"), std::string::npos);
   EXPECT_TRUE(rec.damage.empty());
 
   const ops::GaitReport g = ops::EvaluateGait(rec.frames, 0, -1);

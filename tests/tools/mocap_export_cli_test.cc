@@ -91,18 +91,19 @@ TEST(MocapExport, LogToBvhAndCsvThroughDamage) {
   const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(bvh));
   EXPECT_EQ(clip.frames.size(), 50u);  // alice's last event is intact; bob's was cut
   EXPECT_NEAR(clip.frame_time, 0.01, 1e-9);
-  const auto pose = sensor::ForwardKinematics(clip, 40, 0.01);
-  const int wrist = clip.Find("l_forearm_end");
+  const auto pose = sensor::ForwardKinematics(clip, 40, 1.0);  // metres
+  const int wrist = clip.Find("LeftHand");                       // the humanoid rig's names
   SegmentArray q;
   q.fill(Quat::Identity());
   q[static_cast<int>(Segment::kLeftForearm)] = FromAxisAngle({0, 1, 0}, 0.03 * 40);
   const Joints j = body.Forward(q, {0.4, 0, -1});
-  EXPECT_LT(Norm(pose[wrist].p_W - j.outboard[static_cast<int>(Segment::kLeftForearm)]), 1e-4);
+  ASSERT_GE(wrist, 0);
+  EXPECT_LT(Norm(pose[wrist].p_W - j.inboard[static_cast<int>(Segment::kLeftHand)]), 1e-4);
   // CSV: both wearers, one row per segment and posture.
   std::ifstream c(csv);
   long rows = 0;
   for (std::string line; std::getline(c, line);) ++rows;
-  EXPECT_EQ(rows, 1 + 15 * (50 + 49));
+  EXPECT_EQ(rows, 5 + 15 * (50 + 49));  // 4 lines stating units and frames, the header, the rows
 }
 
 }  // namespace
