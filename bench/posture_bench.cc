@@ -229,7 +229,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     node.Advance();
   }
   // Score every posture published after the move into the clip: each segment against the truth
-  // at the instant of its own newest sample (publish_utime - segment_age_us).
+  // at the posture's instant (utime; a late segment at its own sample: utime - segment_age_us).
   std::array<double, kSegments> se{};
   double joint_sum = 0, joint_max = 0;
   long n_eval = 0;
@@ -243,7 +243,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     }
     for (size_t w = 0; w < worn.size(); ++w) {
       const int i = worn[w];
-      const double ti = (p.publish_utime - p.segment_age_us[i] - kEpoch) * 1e-6;
+      const double ti = (p.utime - p.segment_age_us[i] - kEpoch) * 1e-6;
       q_true[i] = motions[w]->frame().At(ti).q_WS * A[i];
     }
     for (int i : worn) {

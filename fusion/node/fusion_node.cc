@@ -44,9 +44,19 @@ std::string FusionConfig::KeysHelp() {
          "  wearer.<name>.height  standing height of one wearer, m (segment lengths from standard ratios)\n"
          "  wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width, .foot_drop\n"
          "                        measured dimensions of one wearer, m (override the ratios)\n"
-         "  publish_on_arrival    publish a wearer's posture as soon as every live segment has a new sample,\n"
-         "                        at most once per 0.8 posture period; when no complete set has come for\n"
-         "                        1.5 periods (a stalled sensor) the rate_hz tick publishes (default true)\n"
+         "  publish_on_arrival    publish a wearer's posture as soon as every live segment has a new sample (at\n"
+         "                        most one per 0.8 posture period of sample time); when no complete set has\n"
+         "                        come for 1.5 periods (a stalled sensor) the rate_hz tick publishes. Either way a\n"
+         "                        posture is of one instant: every segment interpolated to it, a late one held\n"
+         "                        and marked by segment_age_us (default true)\n"
+         "  posture_instant       the instant a posture is of: complete = the newest every live segment has\n"
+         "                        reached, each segment interpolated (slerp) to it: exact, and it waits for the\n"
+         "                        last sensor (up to one sample period when the sensors are not synchronised);\n"
+         "                        newest = the newest sample's instant, every other segment carried forward to\n"
+         "                        it with its own gyro (at most predict_max; body_posture_t.FLAG_PREDICTED):\n"
+         "                        the lowest latency (default complete)\n"
+         "  predict_max           s; posture_instant = newest carries a segment forward at most this far, an\n"
+         "                        older one is held (late: segment_age_us) (default 0.05)\n"
          "  publish_orientations  with each posture, every live segment's filter output on\n"
          "                        MOCAP/<wearer>/<segment>/ORIENT (segment_orientation_t: segment and sensor\n"
          "                        orientation, gyro bias, filter flags) (default false)\n"
@@ -101,6 +111,8 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "state_period") state_period = ParseDouble(v, w);
   else if (key == "state_max_age") state_max_age = ParseDouble(v, w);
   else if (key == "publish_on_arrival") publish_on_arrival = ParseBool(v, w);
+  else if (key == "posture_instant") posture_instant = v;
+  else if (key == "predict_max") predict_max = ParseDouble(v, w);
   else if (key == "publish_orientations") publish_orientations = ParseBool(v, w);
   else if (key == "capture_heading") capture_heading_deg = ParseDouble(v, w);
   else if (key == "stale_timeout") stale_timeout = ParseDouble(v, w);
@@ -145,6 +157,9 @@ void FusionConfig::Validate() const {
   for (const auto& n : wearers)
     if (!channels::IsValidWearerName(n)) bad("wearers", "'" + n + "' is not [A-Za-z0-9_-]{1,32}");
   if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
+  if (posture_instant != "complete" && posture_instant != "newest")
+    bad("posture_instant", "'" + posture_instant + "' is not complete or newest");
+  if (!(predict_max >= 0 && predict_max <= 0.5)) bad("predict_max", "must be in [0, 0.5] s");
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
   if (!(height >= 0.5 && height <= 2.5)) bad("height", "must be in [0.5, 2.5] m");
   for (const auto& [n, h] : wearer_height)
@@ -203,7 +218,8 @@ std::string FusionConfig::Dump() const {
   for (const auto& [n, d] : wearer_dims)
     for (const auto& [what, v] : d) o << "\nwearer." << n << "." << what << " = " << v;
   o << "\npublish_on_arrival = " << (publish_on_arrival ? "true" : "false")
-    << "\npublish_orientations = " << (publish_orientations ? "true" : "false");
+    << "\npublish_orientations = " << (publish_orientations ? "true" : "false") << "\nposture_instant = " << posture_instant
+    << "\npredict_max = " << predict_max;
   o << "\ncapture_max_rate = " << capture_max_rate_deg << "\nstate_file = " << state_file
     << "\nstate_period = " << state_period << "\nstate_max_age = " << state_max_age;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
@@ -355,6 +371,7 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   TrackerParams tp;
   tp.attitude = cfg_.attitude;
   tp.stale_timeout = cfg_.stale_timeout;
+  tp.predict_max = cfg_.posture_instant == "newest" ? cfg_.predict_max : 0.0;
   tp.declination = cfg_.declination_deg * M_PI / 180.0;
   w.tracker = std::make_unique<WearerTracker>(cfg_.DimensionsOf(name), tp);
   const auto saved = restore_.find(name);
@@ -404,11 +421,15 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
     w->first_utime = m.utime;
     w->first_mono = MonoUtime();
   }
-  // Low latency: publish as soon as every live segment has delivered the samples for this instant,
-  // but no more often than the posture rate (the tick still covers a wearer whose sensors stall).
+  // Low latency: publish as soon as every live segment has a sample newer than the last posture
+  // (one posture per sensor cycle), at most one per 0.8 posture period of sample time (the tick
+  // still covers a wearer whose sensors stall). The posture is of one instant, the newest all
+  // segments have reached: every segment interpolated to it.
   if (cfg_.publish_on_arrival) {
     const int64_t period = static_cast<int64_t>(1e6 / cfg_.rate_hz);
-    if (MonoUtime() - w->last_publish_mono >= period * 4 / 5 && FreshSet(*w, SampleClock(*w)))
+    const int64_t now = SampleClock(*w);
+    const int64_t t = cfg_.posture_instant == "newest" ? w->tracker->NewestInstant(now) : w->tracker->CompleteInstant(now);
+    if (t >= 0 && (w->last_instant < 0 || t - w->last_instant >= period * 4 / 5) && FreshSet(*w, now))
       PublishPosture(*w, WallUtime(), true);
   }
 }
@@ -573,10 +594,17 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
       }
     }
     if (cfg_.velocity_aiding) w.tracker->SetLinearAcceleration(w.root_acc.At(now));  // zero once stale
+    // The posture's instant: the newest every live segment has reached; from the tick (a sensor
+    // stalls) the newest of any, the late segments held and marked by their age.
+    int64_t instant = cfg_.posture_instant == "newest" ? w.tracker->NewestInstant(now) : w.tracker->CompleteInstant(now);
+    if (!on_arrival && instant <= w.last_instant) instant = w.tracker->NewestInstant(now);
+    if (instant < 0) return;
+    instant = std::max(instant, w.last_instant);
+    w.last_instant = instant;
     double root_sigma[3];
     int8_t root_state = 0;
-    const Vec3 root = RootOf(w, now, root_sigma, &root_state);
-    const PostureOut p = w.tracker->Posture(now, root);
+    const Vec3 root = RootOf(w, instant, root_sigma, &root_state);
+    const PostureOut p = w.tracker->PostureAt(instant, now, root);
     body_posture_t m;
     m.utime = p.newest_utime;
     m.seq = w.seq++;
@@ -596,10 +624,10 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
       m.root_sigma[k] = root_sigma[k];
     }
     m.root_state = root_state;
-    m.flags = 0;
+    m.flags = p.predicted ? body_posture_t::FLAG_PREDICTED : 0;
     m.publish_utime = now;
     Publish(channels::Posture(name, cfg_.channel_prefix), m);
-    if (cfg_.publish_orientations) PublishOrientations(w, p, now);
+    if (cfg_.publish_orientations) PublishOrientations(w, p);
     // Latency: of postures that carry a sample not published before (a posture the tick repeats
     // for a wearer whose sensors have stopped is not a sample's latency).
     if (p.newest_utime > w.last_latency_utime) {
@@ -616,17 +644,19 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
   }
 }
 
-void FusionNode::PublishOrientations(const Wearer& w, const PostureOut& p, int64_t now) {
+void FusionNode::PublishOrientations(const Wearer& w, const PostureOut& p) {
   for (int i = 0; i < kSegments; ++i) {
     const Segment seg = static_cast<Segment>(i);
     const auto q_sensor = w.tracker->SensorOrientation(seg);
     if (!q_sensor || p.age_us[i] < 0 || p.state[i] == SegmentState::kUntracked) continue;
+    // The filter's output at the segment's newest sample (the posture is of one instant; this is
+    // each filter as it stands).
     segment_orientation_t o;
-    o.utime = now - p.age_us[i];
+    o.utime = w.tracker->LastSampleUtime(seg);
     o.wearer = w.name;
     o.segment = static_cast<int8_t>(i);
     o.sensor_id = w.sensor_ids[i];
-    const Quat& q = p.q_WS[i];
+    const Quat q = w.tracker->SegmentOrientation(seg).value_or(p.q_WS[i]);
     o.q_ws[0] = q.w, o.q_ws[1] = q.x, o.q_ws[2] = q.y, o.q_ws[3] = q.z;
     o.q_wsensor[0] = q_sensor->w, o.q_wsensor[1] = q_sensor->x, o.q_wsensor[2] = q_sensor->y, o.q_wsensor[3] = q_sensor->z;
     const Vec3 b = w.tracker->GyroBias(seg);

@@ -34,6 +34,11 @@ struct FusionConfig {
   BodyDimensions DimensionsOf(const std::string& wearer) const;
   bool publish_orientations = false;  // also MOCAP/<w>/<seg>/ORIENT (segment_orientation_t) per posture
   bool publish_on_arrival = true;    // publish when all live segments have a new sample (else on the tick)
+  /// The instant a posture is of: "complete" = the newest all live segments have reached, each
+  /// interpolated to it (exact; waits up to one sample period for unsynchronised sensors) |
+  /// "newest" = the newest sample's, the others carried forward with their gyro (lowest latency).
+  std::string posture_instant = "complete";
+  double predict_max = 0.05;         // s: "newest" carries a segment forward at most this far, else holds it
   double capture_after = -1;         // s after a wearer's first sample: capture the reference pose (-1 = on command only)
   double capture_heading_deg = 0;    // facing direction for that capture, deg from north
   double stale_timeout = 0.25;       // s
@@ -125,6 +130,7 @@ class FusionNode {
     int64_t postures_in_period = 0;
     std::vector<float> latency_ms;
     std::array<int64_t, kSegments> samples_at_last_health{};
+    int64_t last_instant = -1;  // the instant (sample time) of the last posture published
     std::array<int64_t, kSegments> samples_at_last_posture{};
     std::array<std::string, kSegments> sensor_ids;  // of the last accepted sample per segment
     int64_t last_publish_mono = 0;
@@ -143,7 +149,8 @@ class FusionNode {
   Wearer* Find(const std::string& name, bool create);
   void PublishPostures(int64_t now_utime);
   void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);
-  void PublishOrientations(const Wearer& w, const PostureOut& p, int64_t now);
+  void PublishOrientations(const Wearer& w, const PostureOut& p);
+  /// Every live segment has a sample newer than the last posture.
   bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
   void PublishNodeStatus(int64_t now_utime);

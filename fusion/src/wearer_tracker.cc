@@ -102,17 +102,23 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
     g.first_utime = x.utime;
     dt = 0;
     g.motion = 0;
+    g.hist_n = 0;
   }
   if (dt > 0 && order == Order::kInWindow && x.seq == g.last_seq + 1)
     g.dt_avg = g.dt_avg > 0 ? 0.99 * g.dt_avg + 0.01 * dt : dt;
   if (x.gyro_saturated) g.filter->MarkGyroSaturated();
   g.filter->SetLinearAcceleration(lin_acc_filter_);
   g.filter->Update(x.gyro, x.accel, x.mag, dt);
-  const double rate = Norm(x.gyro - g.filter->bias());
+  g.last_rate = x.gyro - g.filter->bias();
+  const double rate = Norm(g.last_rate);
   g.motion = std::max(rate, g.motion * (dt > 0 ? std::exp(-dt / 0.5) : 1.0));
   g.last_seq = x.seq;
   g.seen_seq = x.seq;
   g.last_utime = x.utime;
+  g.hist_t[static_cast<size_t>(g.hist_next)] = x.utime;
+  g.hist_q[static_cast<size_t>(g.hist_next)] = g.filter->OrientationNed();
+  g.hist_next = (g.hist_next + 1) % kHistory;
+  g.hist_n = std::min(g.hist_n + 1, kHistory);
   ++g.samples;
   ++counters_.received;
   return SampleResult::kAccepted;
@@ -198,6 +204,7 @@ void WearerTracker::ResetFilters() {
   for (auto& g : seg_) {
     g.filter.reset();
     g.last_utime = -1;
+    g.hist_n = 0;
     // The next sample starts the sequence again (else the window would reject it as a jump).
     g.last_seq = g.seen_seq = -1;
     g.cand_count = 0;
@@ -222,6 +229,78 @@ PostureOut WearerTracker::Posture(int64_t now, Vec3 root) const {
     p.state[i] = StateOf(static_cast<Segment>(i), now);
   }
   return p;
+}
+
+std::optional<Quat> WearerTracker::SensorAt(const Seg& g, int64_t t, int64_t* age, bool* predicted) const {
+  *age = -1;
+  *predicted = false;
+  if (!g.filter || g.hist_n == 0) return std::nullopt;
+  // Newest first: k = 0 is the newest sample.
+  auto at = [&](int k) { return static_cast<size_t>((g.hist_next - 1 - k + 2 * kHistory) % kHistory); };
+  const Quat decl = HeadingRotation(params_.declination);
+  if (t >= g.hist_t[at(0)]) {
+    *age = Age(t, g.hist_t[at(0)]);
+    const double ahead = 1e-6 * static_cast<double>(*age);
+    if (*age > 0 && ahead <= params_.predict_max) {  // carried forward with its own gyro: at t
+      *predicted = true;
+      *age = 0;
+      return decl * Normalized(g.hist_q[at(0)] * FromRotationVector(ahead * g.last_rate));
+    }
+    return decl * g.hist_q[at(0)];
+  }
+  for (int k = 1; k < g.hist_n; ++k) {
+    const int64_t t0 = g.hist_t[at(k)], t1 = g.hist_t[at(k - 1)];
+    if (t >= t0) {
+      *age = 0;
+      const double w = t1 > t0 ? static_cast<double>(t - t0) / static_cast<double>(t1 - t0) : 1.0;
+      return decl * Slerp(g.hist_q[at(k)], g.hist_q[at(k - 1)], w);
+    }
+  }
+  *age = 0;  // older than what is kept: the oldest kept (a posture is never asked that far back)
+  return decl * g.hist_q[at(g.hist_n - 1)];
+}
+
+PostureOut WearerTracker::PostureAt(int64_t t, int64_t now, Vec3 root) const {
+  PostureOut p;
+  std::array<std::optional<Quat>, kSegments> sensors;
+  for (int i = 0; i < kSegments; ++i) {
+    const Seg& g = seg_[i];
+    bool predicted = false;
+    sensors[i] = SensorAt(g, t, &p.age_us[i], &predicted);
+    p.predicted = p.predicted || predicted;
+    p.state[i] = StateOf(static_cast<Segment>(i), now);
+    if (!g.filter) p.age_us[i] = -1;
+  }
+  p.q_WS = alignment_.Pose(sensors);
+  p.joints = body_.Forward(p.q_WS, root);
+  p.newest_utime = t;
+  return p;
+}
+
+int64_t WearerTracker::CompleteInstant(int64_t now) const {
+  int64_t t = -1;
+  for (int i = 0; i < kSegments; ++i) {
+    const SegmentState st = StateOf(static_cast<Segment>(i), now);
+    if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
+    t = t < 0 ? seg_[i].last_utime : std::min(t, seg_[i].last_utime);
+  }
+  return t;
+}
+
+int64_t WearerTracker::NewestInstant(int64_t now) const {
+  int64_t t = -1;
+  for (int i = 0; i < kSegments; ++i) {
+    const SegmentState st = StateOf(static_cast<Segment>(i), now);
+    if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
+    t = std::max(t, seg_[i].last_utime);
+  }
+  return t;
+}
+
+std::optional<Quat> WearerTracker::SegmentOrientation(Segment s) const {
+  const auto q = SensorOrientation(s);
+  if (!q) return std::nullopt;
+  return alignment_.has_sensor(s) ? *q * alignment_.offset(s) : *q;
 }
 
 SegmentState WearerTracker::StateOf(Segment s, int64_t now) const {

@@ -140,9 +140,9 @@ std::vector<DemoWearer> BuildWearers(int n_wearers, double duration) {
   return ws;
 }
 
-/// Scores the postures of a log against the wearers' ground truth: each segment at the instant of
-/// its own newest sample (the sensors are not synchronised; fusion does not extrapolate them to a
-/// common instant), while moving; the latency of every posture after the capture.
+/// Scores the postures of a log against the wearers' ground truth: each segment at the posture's
+/// instant (utime - segment_age_us: a late segment at its own sample), while moving; the latency of
+/// every posture after the capture.
 /// Returns false when the log is damaged (scored up to the damage, which is named on stderr).
 bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, int64_t epoch,
               std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms) {
@@ -170,7 +170,7 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
     if (t < w.sim->gait_start()) continue;  // scored while moving
     fusion::SegmentArray truth, est;
     for (int i = 0; i < kNumSegments; ++i) {
-      const double ti = (p.publish_utime - p.segment_age_us[i] - epoch) * 1e-6;
+      const double ti = (p.utime - p.segment_age_us[i] - epoch) * 1e-6;  // the instant (late segments: their sample)
       truth[i] = w.sim->Truth(ti)[i];
       est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
       const double e = AngleBetween(est[i], truth[i]);

@@ -400,3 +400,152 @@ TEST(FusionNode, PublishesEachSegmentsOrientationWhenAsked) {
 
 }  // namespace
 }  // namespace mocap::fusion
+
+namespace mocap::fusion {
+namespace {
+
+// Three sensors on one rigid body that stands 1 s (the reference pose captured at 0.5 s), then turns
+// about the vertical at 90 deg/s, sampled at 100 Hz either together (one instant, delivered pelvis
+// first) or at staggered phases. Every posture must be of
+// one instant: the segments agree with each other (a posture mixing two instants would put them
+// 0.9 deg apart), no segment is late, and the postures come at the sensors' rate.
+std::vector<body_posture_t> TurningBody(const std::vector<int64_t>& phases_us, int64_t stall_from_us = -1,
+                                        int64_t stall_us = 0, int64_t jitter_us = 0,
+                                        const std::string& instant = "complete") {
+  lcm::LCM lcm("memq://");
+  FusionConfig cfg;
+  cfg.capture_after = 0.5;
+  cfg.posture_instant = instant;
+  TestClock clock;
+  FusionNode node(cfg, &lcm, &clock);
+  Sink sink;
+  lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
+  const std::vector<Segment> segs = {Segment::kPelvis, Segment::kLeftThigh, Segment::kLeftShank};
+  const double w = M_PI / 2;  // rad/s
+  const Vec3 field{20, 1, 45};
+  const int64_t t0 = clock.Wall();
+  std::vector<int64_t> seq(segs.size(), 0);
+  std::multimap<int64_t, std::pair<std::string, marg_sample_t>> in_flight;  // delivery time -> message
+  for (int64_t t = 0; t < 4000000; t += 1000) {  // 1 ms steps
+    for (size_t k = 0; k < segs.size(); ++k) {
+      if ((t - phases_us[k]) % 10000 != 0 || t < phases_us[k]) continue;
+      if (k == 2 && stall_from_us >= 0 && t >= stall_from_us && t < stall_from_us + stall_us) {
+        ++seq[k];  // lost on the way
+        continue;
+      }
+      auto angle = [&](int64_t x) { return x < 1000000 ? 0.0 : w * 1e-6 * static_cast<double>(x - 1000000); };
+      const Quat q = FromAxisAngle({0, 0, 1}, angle(t));
+      const double rate = (angle(t) - angle(t - 10000)) / 0.01;  // the interval's mean rate: exact
+      marg_sample_t m;
+      m.utime = t0 + t;
+      m.seq = seq[k]++;
+      m.sensor_id = "s" + std::to_string(k);
+      m.wearer = "ann";
+      m.segment = static_cast<int8_t>(segs[k]);
+      const Vec3 a = RotateInverse(q, {0, 0, -9.81}), b = RotateInverse(q, field);
+      for (int i = 0; i < 3; ++i) {
+        m.gyro[i] = i == 2 ? rate : 0;
+        m.accel[i] = a[i];
+        m.mag[i] = b[i];
+      }
+      m.temperature = 25;
+      m.flags = 0;
+      // Delivery: the pelvis at once, the others jitter_us late every other cycle (a radio link).
+      const int64_t delay = k > 0 && (t / 10000) % 2 == 0 ? jitter_us : 0;
+      in_flight.emplace(t + delay, std::make_pair(channels::Marg("ann", segs[k]), m));
+    }
+    while (!in_flight.empty() && in_flight.begin()->first <= t) {
+      Hand(node, in_flight.begin()->second.first, in_flight.begin()->second.second);
+      in_flight.erase(in_flight.begin());
+    }
+    RunFor(node, clock, lcm, 1000);
+  }
+  return sink.postures["ann"];
+}
+
+double WorstSpreadDeg(const std::vector<body_posture_t>& ps, int64_t from_utime, int* late = nullptr) {
+  double worst = 0;
+  for (const auto& p : ps) {
+    if (p.utime < from_utime) continue;
+    auto q = [&](Segment s) {
+      const int i = static_cast<int>(s);
+      return Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]};
+    };
+    worst = std::max({worst, AngleBetween(q(Segment::kPelvis), q(Segment::kLeftThigh)),
+                      AngleBetween(q(Segment::kPelvis), q(Segment::kLeftShank))});
+    if (late)
+      for (int i : {0, 9, 10}) *late += p.segment_age_us[i] > 0;
+  }
+  return worst * 180 / M_PI;
+}
+
+TEST(FusionNode, EveryPostureIsOfOneInstant) {
+  struct Case {
+    std::vector<int64_t> phases;
+    int64_t jitter;
+  };
+  for (const Case& c : std::vector<Case>{{{0, 0, 0}, 0}, {{0, 3000, 7000}, 0}, {{0, 0, 0}, 4000}}) {
+    const auto& phases = c.phases;
+    const auto ps = TurningBody(phases, -1, 0, c.jitter);
+    ASSERT_GT(ps.size(), 350u);
+    const int64_t from = ps.front().utime + 1500000;  // settled
+    int late = 0;
+    const double spread = WorstSpreadDeg(ps, from, &late);
+    std::printf("phases %lld/%lld/%lld us, delivery jitter %lld us: %zu postures, segments at most %.4f deg apart, %d late\n",
+                static_cast<long long>(phases[0]), static_cast<long long>(phases[1]), static_cast<long long>(phases[2]),
+                static_cast<long long>(c.jitter), ps.size(), spread, late);
+    EXPECT_LT(spread, 0.05);  // mixing two instants: 0.9 deg
+    EXPECT_EQ(late, 0);
+    EXPECT_NEAR(static_cast<double>(ps.size()), 400, 8);  // one per sensor cycle (100 Hz, 4 s)
+    for (size_t i = 1; i < ps.size(); ++i) EXPECT_GT(ps[i].utime, ps[i - 1].utime);
+  }
+}
+
+TEST(FusionNode, TheNewestInstantCarriesTheOthersForwardWithTheirGyros) {
+  // posture_instant = newest: at the last sensor's sample, the others (3 and 7 ms older) carried
+  // forward with their gyros: still one instant (a constant rate is carried exactly), flagged, and
+  // published at once (latency 0 on this clock, against up to 7 ms for "complete").
+  const auto ps = TurningBody({0, 3000, 7000}, -1, 0, 0, "newest");
+  const auto pc = TurningBody({0, 3000, 7000}, -1, 0, 0, "complete");
+  const int64_t from = ps.front().utime + 1500000;
+  EXPECT_LT(WorstSpreadDeg(ps, from), 0.05);
+  int flagged = 0;
+  int64_t lat_newest = 0, lat_complete = 0;
+  for (const auto& p : ps)
+    if (p.utime >= from) {
+      flagged += (p.flags & body_posture_t::FLAG_PREDICTED) != 0;
+      lat_newest = std::max(lat_newest, p.publish_utime - p.utime);
+    }
+  for (const auto& p : pc)
+    if (p.utime >= from) lat_complete = std::max(lat_complete, p.publish_utime - p.utime);
+  std::printf("worst latency on the test clock: newest %lld us, complete %lld us\n", static_cast<long long>(lat_newest),
+              static_cast<long long>(lat_complete));
+  EXPECT_GT(flagged, 200);
+  EXPECT_LT(lat_newest, lat_complete);
+  EXPECT_GE(lat_complete, 6000);
+}
+
+TEST(FusionNode, AStalledSensorIsHeldAndMarkedLateNotMixedSilently) {
+  // The shank's samples stop for 120 ms (< stale_timeout): the tick publishes the others at their
+  // instant with the shank held, its segment_age_us saying how late it is.
+  const auto ps = TurningBody({0, 0, 0}, 2000000, 120000);
+  int late_postures = 0;
+  int32_t worst_age = 0;
+  for (const auto& p : ps) {
+    const int shank = static_cast<int>(Segment::kLeftShank);
+    if (p.segment_age_us[shank] > 0) {
+      ++late_postures;
+      worst_age = std::max(worst_age, p.segment_age_us[shank]);
+      EXPECT_EQ(p.segment_age_us[0], 0);
+      EXPECT_NE(p.segment_state[shank], body_posture_t::SEGMENT_STALE);  // late, not yet stale
+    }
+  }
+  EXPECT_GT(late_postures, 3);
+  EXPECT_GE(worst_age, 60000);
+  EXPECT_LE(worst_age, 130000);
+  // Outside the stall, one instant again.
+  EXPECT_LT(WorstSpreadDeg(ps, ps.front().utime + 2300000), 0.05);
+}
+
+}  // namespace
+}  // namespace mocap::fusion

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <lcm/lcm-cpp.hpp>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "mocap/body_posture_t.hpp"
+#include "mocap/segment_orientation_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/lcm_decode.h"
 #include "mocap/io/lcm_log.h"
@@ -72,30 +74,45 @@ TEST(Playback, LcmLogplayerIntoLiveFusionGivesTheOfflinePostures) {
   const std::string err = test::Slurp(dir + "/fusiond.err");
   EXPECT_NE(err.find("stopped: 9000 samples, 0 lost"), std::string::npos) << err;
 
-  // The offline replay of the same log, its postures as published.
+  // The offline replay of the same log, with every filter's output per sample (ORIENT): the live
+  // postures must be those filters' outputs at each posture's instant (a posture is of one instant:
+  // each segment slerped between its samples around it; a late one held at its own sample). Which
+  // instants a live run poses depends on how the samples arrived; what is at an instant does not.
   ops::ReplayOptions ro;
   ro.posture_log = dir + "/offline.lcmlog";
+  ro.fusion.Set("publish_orientations", "true", "test");
   ops::Replay(log, ro);
-  std::map<std::pair<int, int64_t>, Quat> offline;  // (segment, its sample's time) -> orientation
-  auto quat = [](const body_posture_t& p, int i) { return Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]}; };
+  std::array<std::map<int64_t, Quat>, kNumSegments> offline;  // segment -> sample time -> q_ws
   {
     io::LcmLogReader r(ro.posture_log);
     io::LogEvent ev;
     while (r.Next(&ev)) {
-      body_posture_t p;
-      if (ev.channel != channels::Posture("ann") || !DecodeLcm(&p, ev.data.data(), ev.data.size())) continue;
-      for (int i = 0; i < kNumSegments; ++i) offline[{i, p.publish_utime - p.segment_age_us[i]}] = quat(p, i);
+      segment_orientation_t o;
+      channels::SegmentChannel sc;
+      if (!channels::ParseSegmentChannel(ev.channel, &sc) || sc.kind != "ORIENT" ||
+          !DecodeLcm(&o, ev.data.data(), ev.data.size()))
+        continue;
+      offline[static_cast<size_t>(o.segment)][o.utime] = Quat{o.q_ws[0], o.q_ws[1], o.q_ws[2], o.q_ws[3]};
     }
   }
+  auto quat = [](const body_posture_t& p, int i) { return Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]}; };
   ASSERT_GT(live.size(), 500u);
-  // Segment by segment at the same sample (publish_utime - segment_age_us: the segment's newest
-  // sample, on the samples' clock), once captured (t > 2 s): the same filters on the same samples.
   std::vector<double> err_deg;
   for (const auto& p : live) {
-    if (p.utime < so.epoch_utime + 2000000) continue;
+    if (p.utime < so.epoch_utime + 2000000) continue;  // once captured (t > 2 s)
     for (int i = 0; i < kNumSegments; ++i) {
-      const auto it = offline.find({i, p.publish_utime - p.segment_age_us[i]});
-      if (it != offline.end()) err_deg.push_back(AngleBetween(Normalized(quat(p, i)), Normalized(it->second)) * 180 / M_PI);
+      const auto& m = offline[static_cast<size_t>(i)];
+      const int64_t t = p.utime - p.segment_age_us[i];
+      auto hi = m.lower_bound(t);
+      if (hi == m.end()) continue;
+      Quat expect = hi->second;
+      if (hi->first != t) {
+        if (hi == m.begin()) continue;
+        const auto lo = std::prev(hi);
+        expect = Slerp(lo->second, hi->second,
+                       static_cast<double>(t - lo->first) / static_cast<double>(hi->first - lo->first));
+      }
+      err_deg.push_back(AngleBetween(Normalized(quat(p, i)), Normalized(expect)) * 180 / M_PI);
     }
   }
   ASSERT_GT(err_deg.size(), 300u * kNumSegments);

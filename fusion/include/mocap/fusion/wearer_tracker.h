@@ -33,6 +33,9 @@ struct TrackerParams {
   /// Magnetic declination of the site, rad (east of true north). The filters' north is magnetic
   /// north; their orientations are turned by it about the vertical so that W's x axis is true north.
   double declination = 0;
+  /// PostureAt: a segment whose newest sample is older than the instant is carried forward to it
+  /// with its own bias-corrected gyro when at most this much older (s), else held. 0 = always held.
+  double predict_max = 0;
 };
 
 /// One calibrated MARG sample of a segment (SI, sensor frame; mag NaN = none).
@@ -56,8 +59,12 @@ struct PostureOut {
   SegmentArray q_WS;  // segment orientations in W (NED)
   Joints joints;      // m, W
   std::array<SegmentState, kSegments> state{};
-  std::array<int64_t, kSegments> age_us{};  // now - newest sample of the segment (-1 = never)
-  int64_t newest_utime = 0;                 // newest sample used, us
+  /// Posture(now): now - the segment's newest sample. PostureAt(t): t - the time of the segment's
+  /// orientation used: 0 when at t (interpolated, or carried forward with its gyro), > 0 when the
+  /// segment is late (held at its newest sample, older than t). -1: the segment never reported.
+  std::array<int64_t, kSegments> age_us{};
+  int64_t newest_utime = 0;  // Posture: the newest sample used; PostureAt: t, the posture's instant
+  bool predicted = false;    // PostureAt: some segment was carried forward to t (predict_max)
 };
 
 struct TrackerCounters {
@@ -117,8 +124,23 @@ class WearerTracker {
   /// zero = none.
   void SetLinearAcceleration(Vec3 a_W);
 
-  /// The posture at time now_us with the root at p_W_root.
+  /// The posture at time now_us with the root at p_W_root: every segment at its newest sample.
   PostureOut Posture(int64_t now_us, Vec3 p_W_root) const;
+  /// The posture of one instant t (us, on the samples' clock): every segment's orientation
+  /// interpolated (slerp) to t between its own samples around it (each filter's output per sample
+  /// is kept for the last kHistory samples); a segment whose newest sample is older than t is held
+  /// at it and marked late by its age_us. States as at now_us.
+  PostureOut PostureAt(int64_t t, int64_t now_us, Vec3 p_W_root) const;
+  /// The newest instant every live segment (tracked or initialising at now_us) has reached: the
+  /// oldest of their newest sample times (a posture there needs no segment held). -1: none live.
+  int64_t CompleteInstant(int64_t now_us) const;
+  /// The newest sample time of any live segment (-1: none live).
+  int64_t NewestInstant(int64_t now_us) const;
+  /// A segment's newest sample time (-1: none) and its segment orientation at it (the sensor's
+  /// with the captured offset; the sensor's own before a capture).
+  int64_t LastSampleUtime(Segment s) const { return seg_[static_cast<int>(s)].last_utime; }
+  std::optional<Quat> SegmentOrientation(Segment s) const;
+  static constexpr int kHistory = 32;
 
   const TrackerCounters& counters() const { return counters_; }
   /// A message for this wearer that could not be decoded at all.
@@ -150,7 +172,14 @@ class WearerTracker {
     int cand_count = 0;
     double motion = 0;  // peak-held bias-corrected rotation rate, rad/s (decays with tau 0.5 s)
     std::optional<TrackerSnapshot::Bias> restore_bias;  // applied when the filter starts
+    // The filter's output (magnetic NED) at its last kHistory samples, a ring.
+    Vec3 last_rate{0, 0, 0};  // the newest sample's bias-corrected gyro, sensor frame, rad/s
+    std::array<int64_t, kHistory> hist_t{};
+    std::array<Quat, kHistory> hist_q{};
+    int hist_n = 0, hist_next = 0;
   };
+  /// Segment g's sensor orientation at t (true NED), *age = t - the time used (0: interpolated).
+  std::optional<Quat> SensorAt(const Seg& g, int64_t t, int64_t* age, bool* predicted) const;
   enum class Order { kInWindow, kDuplicate, kRestart, kResync, kReject };
   Order Classify(Seg& g, int64_t seq, int64_t utime);
   std::array<std::optional<Quat>, kSegments> Sensors() const;
