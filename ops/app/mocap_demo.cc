@@ -109,6 +109,28 @@ struct WearerScore {
   double joint_sum = 0, root_sum = 0;
   long root_n = 0;
   int64_t received = 0, lost = 0;
+  // What a user sees (issue 14's scores, truth from the simulator).
+  std::vector<double> stature_est_m;       // standing, after the capture: head top over the lower toe
+  double stature_true_m = NAN;             // the clip's, standing
+  std::vector<double> stance_height_cm;    // |est toe height above the ground| while the true toe stands
+  std::vector<double> stance_speed_cm_s;   // est toe horizontal speed while the true toe stands
+  std::vector<double> root_jitter_cm;      // |second difference| of the root per posture, moving
+  double root_z_se = 0;
+  long root_z_n = 0;
+  // The previous postures' est toes and roots (for speeds and second differences).
+  std::array<Vec3, 2> last_toe{};
+  double last_t = NAN;
+  std::vector<Vec3> roots;
+  static double Pct(std::vector<double> v, double p) {
+    if (v.empty()) return NAN;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size() - 1) + 0.5))];
+  }
+  double StatureErrorCm() const { return 100 * std::fabs(Pct(stature_est_m, 0.5) - stature_true_m); }
+  double StanceHeightP95Cm() const { return Pct(stance_height_cm, 0.95); }
+  double SkatingCmS() const { return Pct(stance_speed_cm_s, 0.5); }
+  double RootJitterP99Cm() const { return Pct(root_jitter_cm, 0.99); }
+  double RootVerticalErrorM() const { return root_z_n ? std::sqrt(root_z_se / root_z_n) : NAN; }
   double SegmentRmse() const {
     double m = 0;
     for (double s : se) m += std::sqrt(s / std::max(1L, scored)) * 180 / M_PI;
@@ -148,11 +170,20 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
               std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms) {
   std::map<std::string, const DemoWearer*> by_name;
   std::map<std::string, fusion::BodyModel> bodies;  // each wearer's, for the joint error
+  // The true toes (the joint at each foot's outboard end) and head top, from the clip.
+  std::map<std::string, std::array<std::unique_ptr<sensor::Motion>, 2>> toes;
   for (const auto& w : ws) {
     by_name[w.name] = &w;
     (*score)[w.name].name = w.name;
     (*score)[w.name].gait = w.gait;
     bodies.emplace(w.name, fusion::BodyModel(w.sim->fit().dims));
+    const auto& fit = w.sim->fit();
+    toes[w.name][0] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kLeftFoot)], {0, 0, 0});
+    toes[w.name][1] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kRightFoot)], {0, 0, 0});
+    const auto head = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kHead)], {0, 0, 0});
+    const double t_stand = 1.0;
+    (*score)[w.name].stature_true_m =
+        std::max(toes[w.name][0]->At(t_stand).p_W.z, toes[w.name][1]->At(t_stand).p_W.z) - head->At(t_stand).p_W.z;
   }
   io::LcmLogReader log(log_path);
   io::LogEvent ev;
@@ -167,6 +198,36 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
     const double t = (p.utime - epoch) * 1e-6;
     if (t < kCaptureAt + 0.5) continue;  // before the reference pose was captured
     latency_ms->push_back((p.publish_utime - p.utime) * 1e-3);
+    {
+      // What a user sees. NED: height = -z. The est toes are the foot segments' outboard ends.
+      const int lf = static_cast<int>(Segment::kLeftFoot), rf = static_cast<int>(Segment::kRightFoot);
+      const int hd = static_cast<int>(Segment::kHead);
+      const std::array<Vec3, 2> toe = {Vec3{p.p_w_outboard[lf][0], p.p_w_outboard[lf][1], p.p_w_outboard[lf][2]},
+                                       Vec3{p.p_w_outboard[rf][0], p.p_w_outboard[rf][1], p.p_w_outboard[rf][2]}};
+      if (t < kStand) s.stature_est_m.push_back(std::max(toe[0].z, toe[1].z) - p.p_w_outboard[hd][2]);
+      const Vec3 root{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]};
+      if (t >= w.sim->gait_start()) {
+        for (int k = 0; k < 2; ++k) {
+          const sensor::MotionState tt = toes.at(p.wearer)[static_cast<size_t>(k)]->At(t);
+          const Vec3 v = (toes.at(p.wearer)[static_cast<size_t>(k)]->At(t + 0.005).p_W -
+                          toes.at(p.wearer)[static_cast<size_t>(k)]->At(t - 0.005).p_W) / 0.01;
+          if (std::hypot(v.x, v.y) > 0.25 || std::fabs(v.z) > 0.25) continue;  // the true toe is not standing
+          if (std::isfinite(root.z)) s.stance_height_cm.push_back(100 * std::fabs(toe[k].z - tt.p_W.z));
+          if (std::isfinite(s.last_t) && t > s.last_t && std::isfinite(root.x))
+            s.stance_speed_cm_s.push_back(100 * std::hypot(toe[k].x - s.last_toe[k].x, toe[k].y - s.last_toe[k].y) / (t - s.last_t));
+        }
+        if (IsFinite(root)) {
+          const Vec3 r = w.sim->Root(t);
+          s.root_z_se += (root.z - r.z) * (root.z - r.z);
+          ++s.root_z_n;
+          s.roots.push_back(root);
+          const size_t n = s.roots.size();
+          if (n >= 3) s.root_jitter_cm.push_back(100 * Norm(s.roots[n - 1] - 2.0 * s.roots[n - 2] + s.roots[n - 3]));
+        }
+      }
+      s.last_toe = toe;
+      s.last_t = t;
+    }
     if (t < w.sim->gait_start()) continue;  // scored while moving
     fusion::SegmentArray truth, est;
     for (int i = 0; i < kNumSegments; ++i) {
@@ -206,6 +267,14 @@ void PrintScores(const std::vector<DemoWearer>& ws, const std::map<std::string, 
   }
   std::printf("   mean: segment RMSE %.2f deg, joint error %.2f cm, root %.2f m (while moving)\n", rmse, joint,
               root_n ? root / root_n : NAN);
+  std::printf("   %-6s %11s %16s %15s %15s %14s\n", "wearer", "stature cm", "stance foot cm", "skating cm/s",
+              "root jitter cm", "root vert. m");
+  for (const auto& w : ws) {
+    const WearerScore& s = score.at(w.name);
+    std::printf("   %-6s %11.2f %16.2f %15.2f %15.2f %14.2f\n", s.name.c_str(), s.StatureErrorCm(), s.StanceHeightP95Cm(),
+                s.SkatingCmS(), s.RootJitterP99Cm(), s.RootVerticalErrorM());
+  }
+  std::printf("   (stature error; stance foot height p95; skating median; root jitter p99; vertical root RMS)\n");
 }
 
 /// --score: the demo's wearers (from DIR/summary.json: wearers, duration_s, epoch_utime) against
@@ -481,6 +550,16 @@ int main(int argc, char** argv) {
     rc_render |= ops::RunForeground({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo_map.png", "--view", "map"});
   }
 
+  // The means of what a user sees, over the wearers that have them.
+  auto mean_of = [&](double (WearerScore::*f)() const) {
+    double sum = 0;
+    int n = 0;
+    for (const auto& w : ws) {
+      const double v = (score[w.name].*f)();
+      if (std::isfinite(v)) sum += v, ++n;
+    }
+    return n ? sum / n : NAN;
+  };
   std::ostringstream js;
   js.precision(6);
   js << "{\n  \"wearers\": " << n_wearers << ",\n  \"duration_s\": " << duration << ",\n  \"epoch_utime\": " << epoch
@@ -489,7 +568,11 @@ int main(int argc, char** argv) {
      << n_recv << ",\n  \"messages_lost\": " << std::max<int64_t>(0, n_pub - n_recv) << ",\n  \"sequence_gaps\": " << n_gaps
      << ",\n  \"postures\": " << postures << ",\n  \"postures_scored\": " << scored << ",\n  \"latency_p50_ms\": " << p50
      << ",\n  \"latency_p99_ms\": " << p99 << ",\n  \"segment_rmse_deg\": " << rmse << ",\n  \"joint_error_cm\": " << joint
-     << ",\n  \"root_error_m\": " << root << ",\n  \"processes\": " << status.size() << ",\n  \"restarts\": " << restarts
+     << ",\n  \"root_error_m\": " << root << ",\n  \"stature_error_cm\": " << mean_of(&WearerScore::StatureErrorCm)
+     << ",\n  \"stance_foot_height_p95_cm\": " << mean_of(&WearerScore::StanceHeightP95Cm)
+     << ",\n  \"stance_skating_cm_s\": " << mean_of(&WearerScore::SkatingCmS)
+     << ",\n  \"root_jitter_p99_cm\": " << mean_of(&WearerScore::RootJitterP99Cm)
+     << ",\n  \"root_vertical_error_m\": " << mean_of(&WearerScore::RootVerticalErrorM) << ",\n  \"processes\": " << status.size() << ",\n  \"restarts\": " << restarts
      << ",\n  \"clean_exit\": " << (rc_run == 0 ? "true" : "false") << ",\n  \"per_wearer\": [";
   bool first = true;
   for (const auto& w : ws) {
@@ -498,7 +581,9 @@ int main(int argc, char** argv) {
        << w.sim->speed() << ", \"samples_received\": " << s.received << ", \"postures\": " << s.postures
        << ", \"segment_rmse_deg\": " << s.SegmentRmse() << ", \"joint_error_cm\": "
        << 100 * s.joint_sum / std::max(1L, s.scored) << ", \"root_error_m\": " << (s.root_n ? s.root_sum / s.root_n : NAN)
-       << "}";
+       << ", \"stature_error_cm\": " << s.StatureErrorCm() << ", \"stance_foot_height_p95_cm\": " << s.StanceHeightP95Cm()
+       << ", \"stance_skating_cm_s\": " << s.SkatingCmS() << ", \"root_jitter_p99_cm\": " << s.RootJitterP99Cm()
+       << ", \"root_vertical_error_m\": " << s.RootVerticalErrorM() << "}";
     first = false;
   }
   js << "\n  ]\n}\n";
