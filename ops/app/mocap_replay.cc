@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "mocap/common/flags.h"
+#include "mocap/common/json.h"
 #include "mocap/common/key_value.h"
 #include "mocap/io/progress.h"
 #include "mocap/io/line_reader.h"
@@ -171,18 +172,15 @@ int main(int argc, char** argv) {
   }
   const double speed = wall > 0 ? span / wall : 0;
   const auto& t = r.totals;
-  char json[2048];
-  std::snprintf(json, sizeof json,
-                "{\n  \"log\": \"%s\",\n  \"events\": %lld,\n  \"log_seconds\": %.3f,\n  \"marg_samples\": %lld,\n"
-                "  \"raw_samples_recalibrated\": %lld,\n  \"raw_samples_ignored\": %lld,\n  \"raw_undecodable\": %lld,\n"
-                "  \"fixes\": %lld,\n  \"commands\": %lld,\n  \"samples_received\": %lld,\n  \"samples_lost\": %lld,\n"
-                "  \"samples_malformed\": %lld,\n  \"postures\": %lld,\n  \"wearers\": %zu,\n  \"damage\": \"%s\",\n"
-                "  \"wall_seconds\": %.3f,\n  \"speed_x_realtime\": %.1f\n}\n",
-                log.c_str(), static_cast<long long>(r.events), span, static_cast<long long>(r.marg),
-                static_cast<long long>(r.raw), static_cast<long long>(r.raw_ignored), static_cast<long long>(r.undecodable_raw),
-                static_cast<long long>(r.fixes), static_cast<long long>(r.commands), static_cast<long long>(t.received),
-                static_cast<long long>(t.lost), static_cast<long long>(t.malformed), static_cast<long long>(r.postures),
-                r.frames.size(), r.damage.c_str(), wall, speed);
+  Json j;
+  j.BeginObject().Key("log").String(log).Key("events").Integer(r.events).Key("log_seconds").Number(span, 3);
+  j.Key("marg_samples").Integer(r.marg).Key("raw_samples_recalibrated").Integer(r.raw);
+  j.Key("raw_samples_ignored").Integer(r.raw_ignored).Key("raw_undecodable").Integer(r.undecodable_raw);
+  j.Key("fixes").Integer(r.fixes).Key("commands").Integer(r.commands).Key("samples_received").Integer(t.received);
+  j.Key("samples_lost").Integer(t.lost).Key("samples_malformed").Integer(t.malformed).Key("postures").Integer(r.postures);
+  j.Key("wearers").Integer(static_cast<int64_t>(r.frames.size())).Key("damage").String(r.damage);
+  j.Key("wall_seconds").Number(wall, 3).Key("speed_x_realtime").Number(speed, 1).EndObject();
+  const std::string json = j.str();
   {
     std::ofstream j(out_dir + "/replay.json");
     j << json;

@@ -26,7 +26,7 @@ class Json {
   /// The next member's name (inside an object only).
   Json& Key(std::string_view k);
   Json& String(std::string_view s);
-  /// `digits` after the decimal point (fixed), or -1 for the shortest exact form (%.17g trimmed).
+  /// `digits` after the decimal point (fixed), or -1: 17 significant digits (reads back exactly).
   Json& Number(double v, int digits = -1);
   Json& Integer(int64_t v);
   Json& Bool(bool b);
