@@ -42,7 +42,7 @@ std::string FusionConfig::KeysHelp() {
          "  rate_hz               posture rate, Hz, 1..1000 (default 100)\n"
          "  height                default standing height of a wearer, m (default 1.75)\n"
          "  wearer.<name>.height  standing height of one wearer, m (segment lengths from standard ratios)\n"
-         "  wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width, .foot_drop\n"
+         "  wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width, .foot_drop, .hip_drop\n"
          "                        measured dimensions of one wearer, m (override the ratios)\n"
          "  publish_on_arrival    publish a wearer's posture as soon as every live segment has a new sample (at\n"
          "                        most one per 0.8 posture period of sample time); when no complete set has\n"
@@ -141,11 +141,11 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
     if (what == "height") {
       wearer_height[name] = ParseDouble(v, w);
     } else if ((what.rfind("length.", 0) == 0 && SegmentFromName(what.substr(7))) || what == "hip_half_width" ||
-               what == "shoulder_half_width" || what == "foot_drop") {
+               what == "shoulder_half_width" || what == "foot_drop" || what == "hip_drop") {
       wearer_dims[name][what] = ParseDouble(v, w);
     } else {
       throw std::invalid_argument(w + ": unknown key (wearer.<name>.height, .length.<segment>, .hip_half_width, "
-                                      ".shoulder_half_width, .foot_drop)");
+                                      ".shoulder_half_width, .foot_drop, .hip_drop)");
     }
   } else {
     throw std::invalid_argument(w + ": unknown key (see --help)");
@@ -203,6 +203,7 @@ BodyDimensions FusionConfig::DimensionsOf(const std::string& name) const {
     if (what == "hip_half_width") d.hip_half_width = v;
     else if (what == "shoulder_half_width") d.shoulder_half_width = v;
     else if (what == "foot_drop") d.foot_drop = v;
+    else if (what == "hip_drop") d.hip_drop = v;
     else d.length[static_cast<int>(*SegmentFromName(what.substr(7)))] = v;
   }
   return d;

@@ -42,6 +42,7 @@ void BodyDimensions::Validate() const {
   if (!(hip_half_width > 0)) throw std::invalid_argument("body.hip_half_width must be > 0 m");
   if (!(shoulder_half_width > 0)) throw std::invalid_argument("body.shoulder_half_width must be > 0 m");
   if (!(foot_drop >= 0)) throw std::invalid_argument("body.foot_drop must be >= 0 m");
+  if (!(hip_drop >= 0 && hip_drop < 0.5)) throw std::invalid_argument("body.hip_drop must be in [0, 0.5) m");
 }
 
 std::optional<Segment> BodyModel::Parent(Segment s) {
@@ -87,8 +88,8 @@ BodyModel::BodyModel(const BodyDimensions& d) : dims_(d) {
   attach_[Index(Segment::kHead)] = bone_[Index(Segment::kChest)];
   attach_[Index(Segment::kLeftUpperArm)] = bone_[Index(Segment::kChest)] + Vec3{0, -d.shoulder_half_width, 0};
   attach_[Index(Segment::kRightUpperArm)] = bone_[Index(Segment::kChest)] + Vec3{0, d.shoulder_half_width, 0};
-  attach_[Index(Segment::kLeftThigh)] = {0, -d.hip_half_width, 0};
-  attach_[Index(Segment::kRightThigh)] = {0, d.hip_half_width, 0};
+  attach_[Index(Segment::kLeftThigh)] = {0, -d.hip_half_width, d.hip_drop};
+  attach_[Index(Segment::kRightThigh)] = {0, d.hip_half_width, d.hip_drop};
   for (Segment s : {Segment::kLeftForearm, Segment::kLeftHand, Segment::kRightForearm, Segment::kRightHand,
                     Segment::kLeftShank, Segment::kLeftFoot, Segment::kRightShank, Segment::kRightFoot})
     attach_[Index(s)] = bone_[Index(*Parent(s))];

@@ -89,7 +89,8 @@ std::string SiteText(const std::vector<DemoWearer>& ws, double gait_seconds) {
       o << p << "length." << SegmentName(static_cast<Segment>(s)) << " = " << d.length[s] << "\n";
     o << p << "hip_half_width = " << d.hip_half_width << "\n"
       << p << "shoulder_half_width = " << d.shoulder_half_width << "\n"
-      << p << "foot_drop = " << d.foot_drop << "\n";
+      << p << "foot_drop = " << d.foot_drop << "\n"
+      << p << "hip_drop = " << d.hip_drop << "\n";
   }
   return o.str();
 }
@@ -180,10 +181,7 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
     const auto& fit = w.sim->fit();
     toes[w.name][0] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kLeftFoot)], {0, 0, 0});
     toes[w.name][1] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kRightFoot)], {0, 0, 0});
-    const auto head = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kHead)], {0, 0, 0});
-    const double t_stand = 1.0;
-    (*score)[w.name].stature_true_m =
-        std::max(toes[w.name][0]->At(t_stand).p_W.z, toes[w.name][1]->At(t_stand).p_W.z) - head->At(t_stand).p_W.z;
+    (*score)[w.name].stature_true_m = w.sim->clip_stature();
   }
   io::LcmLogReader log(log_path);
   io::LogEvent ev;

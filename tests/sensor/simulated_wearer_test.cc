@@ -134,3 +134,30 @@ TEST(SimulatedWearer, SameScriptSameMotion) {
   WearerScript bad = Script(0, 0.5);
   EXPECT_THROW(SimulatedWearer(Clip("run"), bad, 0.55, 0.9), std::invalid_argument);
 }
+
+namespace mocap::sensor {
+namespace {
+
+// The 15-segment body fitted to a CMU skeleton keeps every length of the chain it replaces: its
+// upright stature (head top over the toes) is the clip's own (frame 0, the T-pose), within 1.5 cm;
+// before the trunk chain was kept (chest from Spine1, head from Head, legs at the Hips joint) it
+// was 25-28 cm short.
+TEST(SimulatedWearer, TheFittedBodyKeepsTheClipsStature) {
+  for (const char* gait : {"walk", "run"}) {
+    const SimulatedWearer w(Clip(gait), Script(0, 0), gait[0] == 'w' ? 0.9 : 0.55, gait[0] == 'w' ? 1.4 : 0.9);
+    const fusion::BodyModel body(w.fit().dims);
+    fusion::SegmentArray q;
+    q.fill(Quat::Identity());
+    const fusion::Joints j = body.Forward(q, {0, 0, 0});
+    const double toe = std::max(j.outboard[static_cast<int>(Segment::kLeftFoot)].z, j.outboard[static_cast<int>(Segment::kRightFoot)].z);
+    const double stature = toe - j.outboard[static_cast<int>(Segment::kHead)].z;
+    std::printf("%s: fitted body %.3f m, the clip's person %.3f m, hip drop %.3f m\n", gait, stature, w.clip_stature(),
+                w.fit().dims.hip_drop);
+    EXPECT_GT(w.clip_stature(), 1.3) << gait;
+    EXPECT_NEAR(stature, w.clip_stature(), 0.015) << gait;
+    EXPECT_GT(w.fit().dims.hip_drop, 0.05) << gait;  // CMU's Hips joint sits ~10 cm above the hip joints
+  }
+}
+
+}  // namespace
+}  // namespace mocap::sensor

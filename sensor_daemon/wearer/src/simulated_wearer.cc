@@ -74,25 +74,41 @@ CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
   const auto pose = ForwardKinematics(clip, frame);
   CmuFit f;
   f.dims = fusion::BodyDimensions::FromHeight(1.75);
+  // Each segment turns with one CMU joint (its frame gives the truth); its length spans the whole
+  // chain it replaces, so that the 15-segment body keeps the clip's proportions and stature: the
+  // chest runs from Spine (not Spine1) to Neck1, the head from Neck1 (not Head) to the head's end,
+  // and the hip joints sit hip_drop below the root (the Hips joint) as in the clip.
+  std::array<int, kNumSegments> start{};
   for (int i = 0; i < kNumSegments; ++i) {
     const Segment s = static_cast<Segment>(i);
     f.joint[i] = clip.Find(CmuJointForSegment(s));
     f.outboard[i] = clip.Find(CmuOutboardJoint(s));
     if (f.joint[i] < 0 || f.outboard[i] < 0)
       throw std::runtime_error("not a CMU skeleton (no joint " + CmuJointForSegment(s) + " or " + CmuOutboardJoint(s) + ")");
-    f.dims.length[i] = Norm(pose[f.outboard[i]].p_W - pose[f.joint[i]].p_W);
+    start[i] = f.joint[i];
   }
+  const int spine = clip.Find("Spine"), neck1 = clip.Find("Neck1");
+  if (spine < 0 || neck1 < 0) throw std::runtime_error("not a CMU skeleton (no joint Spine or Neck1)");
+  start[static_cast<int>(Segment::kChest)] = spine;
+  start[static_cast<int>(Segment::kHead)] = neck1;
+  for (int i = 0; i < kNumSegments; ++i) f.dims.length[i] = Norm(pose[f.outboard[i]].p_W - pose[start[i]].p_W);
   const auto J = [&](Segment s) { return pose[f.joint[static_cast<int>(s)]].p_W; };
   f.dims.hip_half_width = 0.5 * Norm(J(Segment::kLeftThigh) - J(Segment::kRightThigh));
   f.dims.shoulder_half_width = 0.5 * Norm(J(Segment::kLeftUpperArm) - J(Segment::kRightUpperArm));
   f.dims.foot_drop = 0.3 * f.dims.length[static_cast<int>(Segment::kLeftFoot)];
   const fusion::BodyModel body(f.dims);
   for (int i = 0; i < kNumSegments; ++i) {
-    const Vec3 bone_W = pose[f.outboard[i]].p_W - pose[f.joint[i]].p_W;
-    const Vec3 bone_J = RotateInverse(pose[f.joint[i]].q_WJ, bone_W);
+    const Vec3 bone_W = pose[f.outboard[i]].p_W - pose[start[i]].p_W;
+    const Quat& q_WJ = pose[f.joint[i]].q_WJ;
+    const Vec3 bone_J = RotateInverse(q_WJ, bone_W);
     f.A[i] = FromTwoVectors(Normalized(body.Bone(static_cast<Segment>(i))), Normalized(bone_J));
-    f.mid_J[i] = 0.5 * bone_J;
+    f.mid_J[i] = RotateInverse(q_WJ, 0.5 * (pose[f.outboard[i]].p_W + pose[start[i]].p_W) - pose[f.joint[i]].p_W);
   }
+  // The hip joints below the root, along the pelvis segment's down axis.
+  const int pelvis = static_cast<int>(Segment::kPelvis);
+  const Vec3 down_W = Rotate(pose[f.joint[pelvis]].q_WJ * f.A[pelvis], Vec3{0, 0, 1});
+  const Vec3 hips_mid = 0.5 * (J(Segment::kLeftThigh) + J(Segment::kRightThigh));
+  f.dims.hip_drop = std::max(0.0, Dot(hips_mid - pose[f.joint[pelvis]].p_W, down_W));
   return f;
 }
 
@@ -155,6 +171,13 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
   if (!(D > 0.05)) throw std::invalid_argument("SimulatedWearer: the clip's cycle does not travel (not a walk or a run)");
   const double psi_d = std::atan2(d.y, d.x);
   speed_ = D / (P * clip.frame_time);
+  {
+    const auto rest = ForwardKinematics(clip, 0);
+    const int head = clip.Find(CmuOutboardJoint(Segment::kHead));
+    const int lt = clip.Find(CmuOutboardJoint(Segment::kLeftFoot)), rt = clip.Find(CmuOutboardJoint(Segment::kRightFoot));
+    clip_stature_ = std::max(rest[static_cast<size_t>(lt)].p_W.z, rest[static_cast<size_t>(rt)].p_W.z) -
+                    rest[static_cast<size_t>(head)].p_W.z;
+  }
 
   // The gait clip: the source's joints; the root gets a steering rotation about the vertical
   // (a clip Y rotation) before its own rotation channels.

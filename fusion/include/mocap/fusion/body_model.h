@@ -35,6 +35,10 @@ using SegmentArray = std::array<Quat, kSegments>;
 struct BodyDimensions {
   std::array<double, kSegments> length{};  // indexed by Segment
   double hip_half_width = 0;       // lateral distance of each hip joint from the root, m
+  /// How far below the root (along the pelvis's down axis) the hip joints are, m: 0 for the root
+  /// between the hip joints (FromHeight); a skeleton whose root sits above the hips (the CMU clips'
+  /// Hips joint, 10 cm above them) keeps that drop instead of losing it from the stature.
+  double hip_drop = 0;
   double shoulder_half_width = 0;  // lateral distance of each shoulder joint from the spine, m
   double foot_drop = 0;            // ankle height above the sole, m (the foot points forward and down)
   double height = 0;               // standing height, m (informational when measured)

@@ -99,6 +99,9 @@ class SimulatedWearer {
   const BvhClip& gait() const { return gait_; }  // the synthesised, steered gait (frame 0 = its start)
   double gait_start() const { return script_.stand_s + script_.transition_s; }
   double speed() const { return speed_; }  // mean speed of the gait, m/s
+  /// The clip's person's stature, m: its skeleton upright in its rest (T-)pose, frame 0 of a CMU
+  /// clip: the head's end over the lower toe (the truth for a body's proportions).
+  double clip_stature() const { return clip_stature_; }
 
   /// Motion of a joint's frame and of a point on it (joint frame, m) over the whole timeline.
   std::unique_ptr<Motion> JointMotion(int joint, Vec3 point_J) const;
@@ -125,6 +128,7 @@ class SimulatedWearer {
   GaitCycle cycle_;
   BvhClip gait_;
   double speed_ = 0;
+  double clip_stature_ = 0;
   Vec3 root0_;  // the hips at the gait's first frame, m
 };
 
