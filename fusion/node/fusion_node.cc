@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
@@ -44,6 +45,9 @@ std::string FusionConfig::KeysHelp() {
          "  wearer.<name>.height  standing height of one wearer, m (segment lengths from standard ratios)\n"
          "  wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width, .foot_drop, .hip_drop\n"
          "                        measured dimensions of one wearer, m (override the ratios)\n"
+         "  wearer.<name>.mount.<segment>  w x y z: a known sensor mounting, the sensor's orientation in the\n"
+         "                        segment's frame (x forward, y right, z down in the reference pose); that\n"
+         "                        segment is posed from the first sample, and a capture leaves it alone\n"
          "  publish_on_arrival    publish a wearer's posture as soon as every live segment has a new sample (at\n"
          "                        most one per 0.8 posture period of sample time); when no complete set has\n"
          "                        come for 1.5 periods (a stalled sensor) the rate_hz tick publishes. Either way a\n"
@@ -140,12 +144,22 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
     const std::string name = key.substr(7, dot - 7), what = key.substr(dot + 1);
     if (what == "height") {
       wearer_height[name] = ParseDouble(v, w);
+    } else if (what.rfind("mount.", 0) == 0 && SegmentFromName(what.substr(6))) {
+      std::istringstream in(v);
+      std::string a[4], extra;
+      for (auto& x : a) in >> x;
+      if (in >> extra || a[3].empty()) throw std::invalid_argument(w + ": want 'w x y z' (a quaternion)");
+      double q[4];
+      for (int k = 0; k < 4; ++k) q[k] = ParseDouble(a[k], w);
+      const Quat m{q[0], q[1], q[2], q[3]};
+      if (!IsFinite(m) || !(Norm(m) > 0.5 && Norm(m) < 2)) throw std::invalid_argument(w + ": not a rotation (|q| far from 1)");
+      wearer_mounts[name][*SegmentFromName(what.substr(6))] = Normalized(m);
     } else if ((what.rfind("length.", 0) == 0 && SegmentFromName(what.substr(7))) || what == "hip_half_width" ||
                what == "shoulder_half_width" || what == "foot_drop" || what == "hip_drop") {
       wearer_dims[name][what] = ParseDouble(v, w);
     } else {
       throw std::invalid_argument(w + ": unknown key (wearer.<name>.height, .length.<segment>, .hip_half_width, "
-                                      ".shoulder_half_width, .foot_drop, .hip_drop)");
+                                      ".shoulder_half_width, .foot_drop, .hip_drop, .mount.<segment>)");
     }
   } else {
     throw std::invalid_argument(w + ": unknown key (see --help)");
@@ -218,6 +232,10 @@ std::string FusionConfig::Dump() const {
   for (const auto& [n, h] : wearer_height) o << "\nwearer." << n << ".height = " << h;
   for (const auto& [n, d] : wearer_dims)
     for (const auto& [what, v] : d) o << "\nwearer." << n << "." << what << " = " << v;
+  for (const auto& [n, m] : wearer_mounts)
+    for (const auto& [seg, q] : m)
+      o << "\nwearer." << n << ".mount." << SegmentName(seg) << " = " << std::setprecision(17) << q.w << " " << q.x << " "
+        << q.y << " " << q.z << std::setprecision(6);
   o << "\npublish_on_arrival = " << (publish_on_arrival ? "true" : "false")
     << "\npublish_orientations = " << (publish_orientations ? "true" : "false") << "\nposture_instant = " << posture_instant
     << "\npredict_max = " << predict_max;
@@ -375,6 +393,9 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   tp.predict_max = cfg_.posture_instant == "newest" ? cfg_.predict_max : 0.0;
   tp.declination = cfg_.declination_deg * M_PI / 180.0;
   w.tracker = std::make_unique<WearerTracker>(cfg_.DimensionsOf(name), tp);
+  const auto mounts = cfg_.wearer_mounts.find(name);
+  if (mounts != cfg_.wearer_mounts.end())
+    for (const auto& [seg, q] : mounts->second) w.tracker->SetKnownMounting(seg, q);
   const auto saved = restore_.find(name);
   if (saved != restore_.end()) {  // a restart: the alignment, biases and counters of before
     w.tracker->Restore(saved->second);

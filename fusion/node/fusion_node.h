@@ -31,6 +31,9 @@ struct FusionConfig {
   /// Measured dimensions, m: wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width,
   /// .foot_drop (override the ratios of the height).
   std::map<std::string, std::map<std::string, double>> wearer_dims;
+  /// wearer.<name>.mount.<segment> = w x y z: a known sensor mounting (the sensor in the segment
+  /// frame); that segment needs no reference-pose capture.
+  std::map<std::string, std::map<Segment, Quat>> wearer_mounts;
   BodyDimensions DimensionsOf(const std::string& wearer) const;
   bool publish_orientations = false;  // also MOCAP/<w>/<seg>/ORIENT (segment_orientation_t) per posture
   bool publish_on_arrival = true;    // publish when all live segments have a new sample (else on the tick)

@@ -119,10 +119,21 @@ double ForwardHeading(const Quat& q) {
   return std::atan2(x.y, x.x);
 }
 
+void SensorAlignment::SetKnownMounting(Segment s, const Quat& q_seg_sensor) {
+  known_[static_cast<int>(s)] = Normalized(q_seg_sensor);
+  ApplyKnown();
+}
+
+void SensorAlignment::ApplyKnown() {
+  for (int i = 0; i < kSegments; ++i)
+    if (known_[i]) offset_[i] = Conj(*known_[i]);
+}
+
 void SensorAlignment::Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading) {
   const Quat ref = HeadingRotation(heading);
   for (int i = 0; i < kSegments; ++i)
     offset_[i] = q_sensor[i] ? std::optional<Quat>(Normalized(Conj(*q_sensor[i]) * ref)) : std::nullopt;
+  ApplyKnown();
   heading_ = heading;
   captured_ = true;
 }
@@ -131,13 +142,14 @@ void SensorAlignment::Restore(const std::array<std::optional<Quat>, kSegments>& 
   offset_ = offsets;
   for (auto& o : offset_)
     if (o) o = Normalized(*o);
+  ApplyKnown();
   heading_ = heading;
   captured_ = true;
 }
 
 void SensorAlignment::AlignHeading(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading) {
   for (int i = 0; i < kSegments; ++i) {
-    if (!offset_[i] || !q_sensor[i]) continue;
+    if (!offset_[i] || !q_sensor[i] || known_[i]) continue;
     const Quat q_seg = *q_sensor[i] * *offset_[i];
     // Turn the segment about the world vertical by (heading - its heading): q' = Rz(d) q_seg.
     const Quat turn = HeadingRotation(heading - ForwardHeading(q_seg));

@@ -106,12 +106,13 @@ SiteConfig ParseSiteConfig(const std::string& text, const std::string& file) {
       } else if (StartsWith(rest, "sim.") && rest.size() > 4) {
         wc.sim_sets.push_back({rest, v, w});
       } else if (rest == "height" || StartsWith(rest, "length.") || rest == "hip_half_width" ||
-                 rest == "shoulder_half_width" || rest == "foot_drop" || rest == "hip_drop") {
-        ParseDouble(v, w);
+                 rest == "shoulder_half_width" || rest == "foot_drop" || rest == "hip_drop" || StartsWith(rest, "mount.")) {
+        if (!StartsWith(rest, "mount.")) ParseDouble(v, w);  // a mounting is checked by fusiond's own key check
         wc.body_sets.push_back({k, v, w});
       } else {
         Bad(w, "unknown key (wearer keys: sensors, sensor.<segment>.<key>, sensor_defaults.<key>, positioning.source, "
-               "positioning.<key>, sim.<key>, height, length.<segment>, hip_half_width, shoulder_half_width, foot_drop, hip_drop)");
+               "positioning.<key>, sim.<key>, height, length.<segment>, hip_half_width, shoulder_half_width, foot_drop, hip_drop, "
+               "mount.<segment>)");
       }
     } else {
       Bad(w, "unknown key (see the README's site configuration)");

@@ -549,3 +549,84 @@ TEST(FusionNode, AStalledSensorIsHeldAndMarkedLateNotMixedSilently) {
 
 }  // namespace
 }  // namespace mocap::fusion
+
+namespace mocap::fusion {
+namespace {
+
+// Known mountings (wearer.<name>.mount.<segment>): sensors strapped on at random, the wearer never
+// stands in the reference pose (no capture) and holds the shank bent 30 deg: the segments are right
+// from the start, tracked, and a capture in that bent pose leaves them alone.
+TEST(FusionNode, KnownMountingsNeedNoCapture) {
+  lcm::LCM lcm("memq://");
+  FusionConfig cfg;
+  const Quat m_pelvis = Normalized(Quat{0.3, -0.5, 0.7, 0.2}), m_shank = Normalized(Quat{0.8, 0.1, -0.4, 0.6});
+  auto fmt = [](const Quat& q) {
+    char b[128];
+    std::snprintf(b, sizeof b, "%.17g %.17g %.17g %.17g", q.w, q.x, q.y, q.z);
+    return std::string(b);
+  };
+  cfg.Set("wearer.ann.mount.pelvis", fmt(m_pelvis), "test");
+  cfg.Set("wearer.ann.mount.l_shank", fmt(m_shank), "test");
+  cfg.capture_after = 2;  // a capture in the bent pose, half-way (turning at 11 deg/s: allowed)
+  TestClock clock;
+  FusionNode node(cfg, &lcm, &clock);
+  Sink sink;
+  lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
+  const Vec3 field{20, 0, 45};  // magnetic north = true north
+  const double w = 0.2;         // rad/s about the vertical
+  auto truth = [&](Segment s, double t) {
+    const Quat turn = FromAxisAngle({0, 0, 1}, w * t);
+    return s == Segment::kPelvis ? turn : turn * FromAxisAngle({0, 1, 0}, -30 * M_PI / 180);
+  };
+  const int64_t t0 = clock.Wall();
+  int64_t seq = 0;
+  for (int k = 0; k < 400; ++k) {
+    const double t = 0.01 * k;
+    for (Segment s : {Segment::kPelvis, Segment::kLeftShank}) {
+      const Quat q_sensor = truth(s, t) * (s == Segment::kPelvis ? m_pelvis : m_shank);
+      marg_sample_t m;
+      m.utime = t0 + 10000 * k;
+      m.seq = seq;
+      m.sensor_id = std::string("s") + std::string(SegmentName(s));
+      m.wearer = "ann";
+      m.segment = static_cast<int8_t>(s);
+      const Vec3 g = RotateInverse(q_sensor, {0, 0, w}), a = RotateInverse(q_sensor, {0, 0, -9.81}),
+                 b = RotateInverse(q_sensor, field);
+      for (int i = 0; i < 3; ++i) {
+        m.gyro[i] = g[i];
+        m.accel[i] = a[i];
+        m.mag[i] = b[i];
+      }
+      m.temperature = 25;
+      m.flags = 0;
+      Hand(node, channels::Marg("ann", s), m);
+    }
+    ++seq;
+    RunFor(node, clock, lcm, 10000);
+  }
+  const auto& ps = sink.postures["ann"];
+  ASSERT_GT(ps.size(), 300u);
+  double worst = 0;
+  int tracked = 0;
+  for (const auto& p : ps) {
+    const double t = 1e-6 * static_cast<double>(p.utime - t0);
+    if (t < 1.5) continue;
+    for (Segment s : {Segment::kPelvis, Segment::kLeftShank}) {
+      const int i = static_cast<int>(s);
+      tracked += p.segment_state[i] == body_posture_t::SEGMENT_TRACKED;
+      worst = std::max(worst, AngleBetween(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]}, truth(s, t)));
+    }
+  }
+  std::printf("known mountings, no capture: worst segment error %.3f deg, %d tracked segment postures\n",
+              worst * 180 / M_PI, tracked);
+  EXPECT_LT(worst * 180 / M_PI, 1.0);  // the capture took the bent shank as the reference: 30 deg
+  EXPECT_GT(tracked, 400);
+  // A bad mounting is a configuration error naming the key.
+  FusionConfig bad;
+  EXPECT_THROW(bad.Set("wearer.ann.mount.l_shank", "1 0 0", "f:1"), std::invalid_argument);
+  EXPECT_THROW(bad.Set("wearer.ann.mount.l_shank", "0 0 0 0", "f:1"), std::invalid_argument);
+  EXPECT_THROW(bad.Set("wearer.ann.mount.l_knee", "1 0 0 0", "f:1"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace mocap::fusion

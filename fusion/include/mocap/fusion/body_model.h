@@ -102,12 +102,20 @@ class SensorAlignment {
   /// restarts and process restarts while the sensors stay strapped on).
   void Restore(const std::array<std::optional<Quat>, kSegments>& offsets, double heading_rad);
 
+  /// A known mounting: the sensor's orientation in the segment's frame (q_SegSensor, from a jig or
+  /// a measurement). The segment's offset is then its inverse, from the start and for good: a
+  /// capture or a heading alignment leaves it alone (the filters' earth frame is absolute).
+  void SetKnownMounting(Segment s, const Quat& q_seg_sensor);
+  bool known_mounting(Segment s) const { return known_[static_cast<int>(s)].has_value(); }
+
   /// Segment orientations from the current sensor orientations: q_sensor * q_offset for tracked
   /// segments whose sensor is given, the documented rule for the rest.
   SegmentArray Pose(const std::array<std::optional<Quat>, kSegments>& q_sensor) const;
 
  private:
   std::array<std::optional<Quat>, kSegments> offset_;
+  std::array<std::optional<Quat>, kSegments> known_;  // known mountings (q_SegSensor)
+  void ApplyKnown();
   double heading_ = 0;
   bool captured_ = false;
 };

@@ -109,6 +109,9 @@ class WearerTracker {
   int CaptureReferencePose(double heading_rad = 0);
   /// Heading alignment: the wearer faces heading_rad now.
   void AlignHeading(double heading_rad);
+  /// A known sensor mounting (SensorAlignment::SetKnownMounting): the segment is posed from its
+  /// sensor with it from the first sample on, no capture needed.
+  void SetKnownMounting(Segment s, const Quat& q_seg_sensor) { alignment_.SetKnownMounting(s, q_seg_sensor); }
   /// Restart every segment's filter.
   void ResetFilters();
   /// "" when every tracked segment is still (its bias-corrected rotation rate has stayed below
