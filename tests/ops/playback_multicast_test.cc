@@ -208,6 +208,10 @@ TEST(MocapRecord, RecordsAFloodLosslesslyAndStopsCleanly) {
     const std::string ch = "R/MOCAP/w" + std::to_string(i % 100) + "/pelvis/MARG";
     pub.publish(ch, data.data(), static_cast<unsigned>(data.size()));
     sent.emplace_back(ch, std::move(data));
+    // Bursts of 500 at full speed, 2 ms apart (~250 000 messages/s): a flood LCM's own receive path
+    // drops, with room for a sanitizer build's slower recorder (flat out for 60 000 messages it
+    // lost 30 of them to the kernel's socket buffer once, under ASan in CI).
+    if (i % 500 == 499) std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   kill(rec.pid, SIGTERM);
