@@ -77,6 +77,8 @@ LineError ParseMargLine(std::string_view line, RawSample* out) {
   } else {
     double temp = 0;
     if (!ParseNumber(f[10], &temp)) return LineError::kBadNumber;
+    // A board's temperature, deg C: beyond -273.15..1000 it is no reading (and 1e45 is no float).
+    if (!(temp >= -273.15 && temp <= 1000)) return LineError::kOutOfRange;
     s.temperature = static_cast<float>(temp);
   }
   auto sat = [](const int32_t* c) {
@@ -132,6 +134,10 @@ bool ParseRawCsvLine(std::string_view line, RawSample* out, std::string* error) 
     *dst[i] = static_cast<int32_t>(v[1 + i]);
   }
   if (no_mag) s.flags |= kRawMagAbsent;
+  if (std::isfinite(v[10]) && !(v[10] >= -273.15 && v[10] <= 1000)) {
+    *error = "field 11 is not a temperature (-273.15..1000 deg C)";
+    return false;
+  }
   s.temperature = static_cast<float>(v[10]);
   *out = s;
   return true;
