@@ -121,7 +121,8 @@ struct WearerScore {
   // The previous postures' est toes and roots (for speeds and second differences).
   std::array<Vec3, 2> last_toe{};
   double last_t = NAN;
-  std::vector<Vec3> roots;
+  std::array<Vec3, 3> roots{};  // the last three roots, newest last
+  long roots_n = 0;
   static double Pct(std::vector<double> v, double p) {
     if (v.empty()) return NAN;
     std::sort(v.begin(), v.end());
@@ -218,9 +219,8 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
           const Vec3 r = w.sim->Root(t);
           s.root_z_se += (root.z - r.z) * (root.z - r.z);
           ++s.root_z_n;
-          s.roots.push_back(root);
-          const size_t n = s.roots.size();
-          if (n >= 3) s.root_jitter_cm.push_back(100 * Norm(s.roots[n - 1] - 2.0 * s.roots[n - 2] + s.roots[n - 3]));
+          s.roots = {s.roots[1], s.roots[2], root};
+          if (++s.roots_n >= 3) s.root_jitter_cm.push_back(100 * Norm(s.roots[2] - 2.0 * s.roots[1] + s.roots[0]));
         }
       }
       s.last_toe = toe;

@@ -195,11 +195,11 @@ GaitReport EvaluateGait(const std::vector<fusion::PostureFrame>& frames, double 
     for (const auto& a : r.angles[static_cast<int>(jt)]) sum += abduction ? a.abduction * a.abduction : a.rotation * a.rotation;
     return std::sqrt(sum / static_cast<double>(r.t.size()));
   };
-  if (r.left.swings || has(Segment::kLeftThigh, Segment::kLeftShank)) {
+  if (has(Segment::kLeftThigh, Segment::kLeftShank)) {
     r.hinge.left_abduction_rms = rms(Joint::kLeftKnee, true);
     r.hinge.left_rotation_rms = rms(Joint::kLeftKnee, false);
   }
-  if (r.right.swings || has(Segment::kRightThigh, Segment::kRightShank)) {
+  if (has(Segment::kRightThigh, Segment::kRightShank)) {
     r.hinge.right_abduction_rms = rms(Joint::kRightKnee, true);
     r.hinge.right_rotation_rms = rms(Joint::kRightKnee, false);
   }
