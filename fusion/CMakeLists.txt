@@ -10,6 +10,7 @@ mocap_library(fusion SOURCES
   src/wearer_tracker.cc
   src/posture_export.cc
   src/joint_angles.cc
+  src/body_root.cc
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 

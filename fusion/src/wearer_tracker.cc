@@ -117,6 +117,7 @@ SampleResult WearerTracker::Add(Segment s, const SegmentSample& x) {
   g.last_utime = x.utime;
   g.hist_t[static_cast<size_t>(g.hist_next)] = x.utime;
   g.hist_q[static_cast<size_t>(g.hist_next)] = g.filter->OrientationNed();
+  g.hist_f[static_cast<size_t>(g.hist_next)] = x.accel;
   g.hist_next = (g.hist_next + 1) % kHistory;
   g.hist_n = std::min(g.hist_n + 1, kHistory);
   ++g.samples;
@@ -229,6 +230,30 @@ PostureOut WearerTracker::Posture(int64_t now, Vec3 root) const {
     p.state[i] = StateOf(static_cast<Segment>(i), now);
   }
   return p;
+}
+
+Vec3 WearerTracker::AccelerationAt(Segment s, int64_t t) const {
+  const Seg& g = seg_[static_cast<int>(s)];
+  if (!g.filter || g.hist_n == 0) return {NAN, NAN, NAN};
+  auto at = [&](int k) { return static_cast<size_t>((g.hist_next - 1 - k + 2 * kHistory) % kHistory); };
+  Vec3 f = g.hist_f[at(g.hist_n - 1)];
+  if (t >= g.hist_t[at(0)]) {
+    f = g.hist_f[at(0)];
+  } else {
+    for (int k = 1; k < g.hist_n; ++k) {
+      const int64_t t0 = g.hist_t[at(k)], t1 = g.hist_t[at(k - 1)];
+      if (t >= t0) {
+        const double w = t1 > t0 ? static_cast<double>(t - t0) / static_cast<double>(t1 - t0) : 1.0;
+        f = (1 - w) * g.hist_f[at(k)] + w * g.hist_f[at(k - 1)];
+        break;
+      }
+    }
+  }
+  int64_t age = 0;
+  bool predicted = false;
+  const std::optional<Quat> q = SensorAt(g, t, &age, &predicted);
+  if (!q) return {NAN, NAN, NAN};
+  return Rotate(*q, f) + Vec3{0, 0, kGravity};
 }
 
 std::optional<Quat> WearerTracker::SensorAt(const Seg& g, int64_t t, int64_t* age, bool* predicted) const {

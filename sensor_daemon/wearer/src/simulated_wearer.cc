@@ -1,5 +1,7 @@
 #include "mocap/sensor/simulated_wearer.h"
 
+#include "mocap/fusion/body_root.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -196,6 +198,26 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
     }
     gait_.num_channels = next;
   }
+  // The ground: the clip's feet stand a little above its floor (its toe joints are inside the
+  // shoe, 2-5 cm up). The gait is lowered so that the body model's contact points (heel and toe,
+  // fusion::ContactPoints) stand on the site's ground: the 30th percentile of the lowest point's
+  // height over the cycle (a run's flight frames lie above it) is put at ground level.
+  double ground_shift = 0;
+  {
+    const fusion::BodyModel body(fit_.dims);
+    std::vector<double> lowest;
+    for (int f = first; f < first + P; ++f) {
+      const auto pose = ForwardKinematics(clip, f);
+      fusion::SegmentArray q;
+      for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit_.joint[i]].q_WJ * fit_.A[i]);
+      const auto pts = fusion::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
+      double h = 1e9;
+      for (const Vec3& v : pts) h = std::min(h, -v.z);
+      lowest.push_back(h);
+    }
+    std::sort(lowest.begin(), lowest.end());
+    ground_shift = lowest[static_cast<size_t>(0.3 * static_cast<double>(lowest.size() - 1))];  // down by this height
+  }
   const long frames = static_cast<long>(std::ceil(script_.gait_s / clip.frame_time)) + 1;
   gait_.frames.assign(static_cast<size_t>(frames), std::vector<double>(gait_.num_channels, 0.0));
   const double s0 = 0.5 * speed_ * script_.transition_s;
@@ -228,7 +250,7 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
     const double z = pk.z - u * (p1.z - p0.z);
     const double s = s0 + along;
     const Vec3 h = PathPoint(s, cross);
-    const Vec3 p_NED{h.x, h.y, script_.start_W.z + z};
+    const Vec3 p_NED{h.x, h.y, script_.start_W.z + z + ground_shift};
     const Vec3 p_clip = (1.0 / kUnit) * RotateInverse(q_NC, p_NED);
     out[0] = p_clip.x;
     out[1] = p_clip.y;
@@ -236,6 +258,14 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
     out[3] = -(PathHeading(s) - psi_d) * 180.0 / M_PI;  // a heading turn about down = a clip-Y turn the other way
   }
   root0_ = ForwardKinematics(gait_, 0)[0].p_W;
+  // Standing in the reference pose, the soles on the ground.
+  {
+    const fusion::BodyModel body(fit_.dims);
+    const fusion::SegmentArray q = Truth(0);
+    double low = -1e9;
+    for (const Vec3& v : fusion::ContactPoints(body, q, body.Forward(q, {0, 0, 0}))) low = std::max(low, v.z);
+    stand_root_z_ = script_.start_W.z - low;
+  }
 }
 
 Vec3 SimulatedWearer::PathPoint(double s, double lateral) const {
@@ -326,7 +356,8 @@ Quat SimulatedWearer::SegmentTruth(Segment s, double t) const { return Truth(t)[
 Vec3 SimulatedWearer::Root(double t) const {
   if (t < gait_start()) {
     const Vec3 h = PathPoint(TransitionDistance(t), 0);
-    return {h.x, h.y, root0_.z};
+    const double u = std::clamp((t - script_.stand_s) / script_.transition_s, 0.0, 1.0);
+    return {h.x, h.y, stand_root_z_ + 0.5 * (1 - std::cos(M_PI * u)) * (root0_.z - stand_root_z_)};
   }
   double w;
   const int f = GaitFrame(t, &w);

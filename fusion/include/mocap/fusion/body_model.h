@@ -29,6 +29,7 @@
 namespace mocap::fusion {
 
 inline constexpr int kSegments = kNumSegments;
+inline constexpr double kGravity = 9.80665;  // standard gravity, m/s^2 (+z, down, in NED)
 using SegmentArray = std::array<Quat, kSegments>;
 
 /// Lengths of a wearer's body, m. Segment "length" is its inboard-to-outboard distance.

@@ -143,6 +143,11 @@ class WearerTracker {
   /// with the captured offset; the sensor's own before a capture).
   int64_t LastSampleUtime(Segment s) const { return seg_[static_cast<int>(s)].last_utime; }
   std::optional<Quat> SegmentOrientation(Segment s) const;
+  /// A segment sensor's linear acceleration at instant t, W (true NED), m/s^2: its specific force
+  /// (linear between its samples around t; the newest when t is later) turned into W by the
+  /// sensor's orientation at t, plus gravity (0 standing, (0, 0, g) in free fall). NaN when it has
+  /// no sample.
+  Vec3 AccelerationAt(Segment s, int64_t t) const;
   static constexpr int kHistory = 32;
 
   const TrackerCounters& counters() const { return counters_; }
@@ -179,6 +184,7 @@ class WearerTracker {
     Vec3 last_rate{0, 0, 0};  // the newest sample's bias-corrected gyro, sensor frame, rad/s
     std::array<int64_t, kHistory> hist_t{};
     std::array<Quat, kHistory> hist_q{};
+    std::array<Vec3, kHistory> hist_f{};  // the sample's specific force, sensor frame, m/s^2
     int hist_n = 0, hist_next = 0;
   };
   /// Segment g's sensor orientation at t (true NED), *age = t - the time used (0: interpolated).

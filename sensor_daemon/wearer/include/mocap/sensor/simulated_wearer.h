@@ -112,7 +112,10 @@ class SimulatedWearer {
   Quat SegmentTruth(Segment s, double t) const;
   /// All segments at t; faster than 15 calls (one forward-kinematics pass).
   fusion::SegmentArray Truth(double t) const;
-  /// The root (the hips) at t, NED site frame, m, and its velocity.
+  /// The root (the hips) at t, NED site frame, m, and its velocity. The ground is start_W's z: the
+  /// body model's soles (fusion::ContactPoints) stand on it in the reference pose, and in the gait
+  /// its stance points do (the clip lowered by its toes' height above its floor); between the two
+  /// the hips move smoothly (raised cosine over the transition).
   Vec3 Root(double t) const;
   Vec3 RootVelocity(double t) const;
 
@@ -130,6 +133,7 @@ class SimulatedWearer {
   double speed_ = 0;
   double clip_stature_ = 0;
   Vec3 root0_;  // the hips at the gait's first frame, m
+  double stand_root_z_ = 0;  // the hips standing in the reference pose (the soles on the ground), m
 };
 
 }  // namespace mocap::sensor

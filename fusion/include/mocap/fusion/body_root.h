@@ -1,0 +1,114 @@
+#pragma once
+// The root from the body (pure: times are passed in): foot contact, feet that stand still on the
+// ground, and a root that moves with the legs' kinematics between position fixes.
+//
+// Each posture instant gives the body's joints relative to the root (forward kinematics with the
+// root at the origin). Four contact points are followed: each foot's heel (below the ankle on the
+// sole) and toe (the foot's outboard end). A point's speed over the ground, u, is measured against
+// the other points in contact (the root moves with them: u = dr_j/dt minus their weighted mean),
+// and against the root's own velocity for what they do not cover (a point alone in contact).
+//   - A contact begins when u < `contact_speed` and the point is below `contact_height` above
+//     the ground, and ends when u > `release_speed` or it is above twice that height (hysteresis).
+//   - All contacts end while the trunk is in free fall (a running wearer's flight: the pelvis
+//     sensor's specific force below `flight_force` x g, until above `landing_force` x g).
+// A point in contact keeps the place where its contact began (its anchor). Its weight rises to 1
+// over `ramp_time` when the contact begins and falls to 0 as it ends (the anchor slipping with the
+// point meanwhile), so the root never steps. The root is the mean of anchor - (the point relative
+// to the root), weighted by weight^4: a stance foot does not move, and the root moves stance to
+// stance with the legs. With no point in contact the root flies ballistically (its velocity,
+// gravity). An anchor's height relaxes to the ground (time constant `ground_time_constant`): the
+// stance feet stand on it and the pelvis height follows from the legs.
+//
+// Horizontal drift (heading and length errors accumulate with distance) is corrected towards a
+// position source's estimate of the root (a smoothed GNSS/UWB root, given per instant) as a
+// velocity (error / `fix_time_constant`), never a step; the first estimate places the wearer
+// (before it the root is the site origin and `known` is false). The ground's height is a fixed
+// height (the site frame's ground, default 0) or the fixes' (their vertical averaged over
+// `ground_fix_time_constant`).
+//
+// Method: stance-anchored kinematic root, as in inertial motion capture suits' "foot contact"
+// solvers (e.g. Roetenberg, Luinge, Slycke, "Xsens MVN: full 6DOF human motion tracking using
+// miniature inertial sensors", Xsens Technologies white paper, 2009/2013, section on contact
+// detection); the zero-velocity test is the idea of Skog et al., "Zero-velocity detection - an
+// algorithm evaluation", IEEE Trans. Biomed. Eng. 57(11), 2010, applied to the kinematic points.
+#include <array>
+#include <cstdint>
+
+#include "mocap/common/quat.h"
+#include "mocap/fusion/body_model.h"
+
+namespace mocap::fusion {
+
+struct BodyRootParams {
+  double contact_speed = 0.5;        // m/s: a point slower than this over the ground is in contact (w = 1)
+  double release_speed = 0.8;        // m/s: and ends faster than this
+  double contact_height = 0.05;      // m above the ground: a contact begins below, ends above twice this
+  double ramp_time = 0.03;           // s: a point's weight rises (falls) over this as its contact begins (ends)
+  double velocity_window = 0.01;     // s: span of the backward difference of a point's motion
+  double flight_force = 0.35;        // x g: the trunk's specific force below this = flight
+  double landing_force = 0.6;        // x g: and back in contact above this
+  double ground_time_constant = 0.15;  // s: a stance point's height relaxes to the ground
+  double fix_time_constant = 8;        // s: horizontal drift corrected towards the position estimate
+  double ground_fix_time_constant = 60;  // s: ground from the fixes (ground_from_fixes)
+  bool ground_from_fixes = false;    // the ground's height from the fixes, else `ground_z`
+  double ground_z = 0;               // the ground's z in W (NED: down), m
+  /// Throws std::invalid_argument naming the first bad field.
+  void Validate() const;
+};
+
+/// The contact points, in this order: left heel, left toe, right heel, right toe.
+enum class ContactPoint : int { kLeftHeel = 0, kLeftToe = 1, kRightHeel = 2, kRightToe = 3 };
+inline constexpr int kContactPoints = 4;
+
+/// A point of each foot in W relative to the root: heel (below the ankle on the sole) and toe.
+std::array<Vec3, kContactPoints> ContactPoints(const BodyModel& body, const SegmentArray& q_WS, const Joints& rel);
+
+class BodyRoot {
+ public:
+  explicit BodyRoot(const BodyModel& body, const BodyRootParams& p = {});
+
+  struct Out {
+    Vec3 p_W_root;                            // W, m
+    std::array<double, kContactPoints> weight{};  // weight of each point in the root
+    std::array<bool, kContactPoints> contact{};   // each point in contact
+    std::array<double, kContactPoints> speed{};   // each point's speed over the ground (u), m/s
+    std::array<double, kContactPoints> height{};  // each point's height above the ground, m
+    bool left_contact = false, right_contact = false;  // the foot's heel or toe in contact
+    bool flight = false;                      // the trunk in free fall
+    bool known = false;                       // placed by a position estimate (else at the site origin)
+    double ground_z = 0;                      // the ground used, W z, m
+  };
+  /// One posture instant t_us (increasing; a repeat returns the last result): the segment
+  /// orientations and the joints with the root at the origin; `a_pelvis` the trunk sensor's linear
+  /// acceleration in W (m/s^2, WearerTracker::AccelerationAt; NaN = no trunk sensor: a constant
+  /// velocity is predicted and flight is not detected); `target` the position source's root at t
+  /// (NaN = none now).
+  Out Update(int64_t t_us, const SegmentArray& q_WS, const Joints& rel, Vec3 a_pelvis, Vec3 target);
+  /// A fix's root height (W z, m) at t_us, for the ground from the fixes (ignored otherwise): the
+  /// ground is where the fix's root would stand on the legs as they are, averaged (1/n, then
+  /// exponentially over ground_fix_time_constant).
+  void AddGroundFix(int64_t t_us, double fix_root_z);
+  const Out& last() const { return out_; }
+  void Reset();
+
+ private:
+  const BodyModel& body_;
+  BodyRootParams p_;
+  // Points relative to the root over the last velocity_window (a short ring).
+  static constexpr int kRing = 16;
+  std::array<int64_t, kRing> ring_t_{};
+  std::array<std::array<Vec3, kContactPoints>, kRing> ring_r_{};
+  int ring_n_ = 0, ring_next_ = 0;
+  std::array<Vec3, kContactPoints> anchor_{};
+  std::array<double, kContactPoints> w_{};
+  std::array<bool, kContactPoints> contact_{};
+  Vec3 root_{0, 0, 0}, v_{0, 0, 0};
+  int64_t t_ = -1;
+  bool started_ = false, flight_ = false;
+  double airborne_ = 0;  // s with no point in contact
+  Out out_;
+  double ground_z_ = 0;
+  int64_t ground_fixes_ = 0, ground_fix_t_ = -1;  // ground from the fixes: how many, the last's time
+};
+
+}  // namespace mocap::fusion

@@ -1,0 +1,214 @@
+#include "mocap/fusion/body_root.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace mocap::fusion {
+namespace {
+constexpr double kGap = 0.5;
+constexpr double kMaxFlight = 0.35;    // s: longer than a running flight (~0.1-0.2 s)
+constexpr double kVelocityTau = 0.1;  // s: the root's velocity is smoothed over this
+constexpr double kContact = 0.999;     // a foot is in contact when a point's weight is full           // s between instants that restarts the point velocities
+}  // namespace
+
+void BodyRootParams::Validate() const {
+  auto bad = [](const char* key, const char* why) { throw std::invalid_argument(std::string(key) + ": " + why); };
+  if (!(contact_speed > 0)) bad("root.contact_speed", "must be > 0 m/s");
+  if (!(release_speed > contact_speed)) bad("root.release_speed", "must be > root.contact_speed");
+  if (!(ramp_time > 0 && ramp_time <= 0.5)) bad("root.ramp_time", "must be in (0, 0.5] s");
+  if (!(contact_height > 0 && contact_height < 1)) bad("root.contact_height", "must be in (0, 1) m");
+  if (!(velocity_window > 0 && velocity_window <= 0.1)) bad("root.velocity_window", "must be in (0, 0.1] s");
+  if (!(flight_force >= 0 && flight_force < 1)) bad("root.flight_force", "must be in [0, 1) g");
+  if (!(landing_force > flight_force && landing_force <= 1.5)) bad("root.landing_force", "must be in (root.flight_force, 1.5] g");
+  if (!(ground_time_constant > 0)) bad("root.ground_time_constant", "must be > 0 s");
+  if (!(fix_time_constant > 0)) bad("root.fix_time_constant", "must be > 0 s");
+  if (!(ground_fix_time_constant > 0)) bad("root.ground_fix_time_constant", "must be > 0 s");
+  if (!std::isfinite(ground_z)) bad("root.ground", "must be a finite height");
+}
+
+std::array<Vec3, kContactPoints> ContactPoints(const BodyModel& body, const SegmentArray& q, const Joints& rel) {
+  std::array<Vec3, kContactPoints> p;
+  const Segment feet[2] = {Segment::kLeftFoot, Segment::kRightFoot};
+  for (int k = 0; k < 2; ++k) {
+    const int f = static_cast<int>(feet[k]);
+    // The heel: below the ankle on the sole (the bone's drop); the toe: the foot's outboard end.
+    p[2 * k] = rel.inboard[f] + Rotate(q[f], Vec3{0, 0, body.Bone(feet[k]).z});
+    p[2 * k + 1] = rel.outboard[f];
+  }
+  return p;
+}
+
+BodyRoot::BodyRoot(const BodyModel& body, const BodyRootParams& p) : body_(body), p_(p) {
+  p_.Validate();
+  ground_z_ = p_.ground_z;
+}
+
+void BodyRoot::Reset() {
+  ring_n_ = ring_next_ = 0;
+  w_.fill(0);
+  contact_.fill(false);
+  v_ = {0, 0, 0};
+  t_ = -1;
+  started_ = flight_ = false;
+  airborne_ = 0;
+  const bool known = out_.known;
+  const Vec3 root = root_;
+  out_ = Out{};
+  out_.known = known;
+  out_.p_W_root = root;
+}
+
+void BodyRoot::AddGroundFix(int64_t t_us, double fix_root_z) {
+  if (!p_.ground_from_fixes || !std::isfinite(fix_root_z) || !started_) return;
+  // The ground below the fix's root: the root stands (ground_z - root_z) above it now.
+  const double g = fix_root_z + (ground_z_ - root_.z);
+  ++ground_fixes_;
+  double k = 1.0 / static_cast<double>(ground_fixes_);
+  if (ground_fix_t_ >= 0) k = std::max(k, std::min(1.0, 1e-6 * static_cast<double>(t_us - ground_fix_t_) / p_.ground_fix_time_constant));
+  ground_fix_t_ = t_us;
+  ground_z_ += k * (g - ground_z_);
+}
+
+BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& rel, Vec3 a_pelvis, Vec3 target) {
+  const std::array<Vec3, kContactPoints> pts = ContactPoints(body_, q, rel);
+  if (started_ && t <= t_) return out_;
+  if (started_ && 1e-6 * static_cast<double>(t - t_) > kGap) Reset();
+  const bool first = !started_;
+  const double dt = first ? 0.0 : 1e-6 * static_cast<double>(t - t_);
+  if (first) {
+    // Standing at the start: over the site origin (or where the root was), the lowest point on
+    // the ground.
+    double lowest = -1e9;
+    for (const Vec3& r : pts) lowest = std::max(lowest, r.z);
+    root_ = {out_.known ? root_.x : 0.0, out_.known ? root_.y : 0.0, ground_z_ - lowest};
+    v_ = {0, 0, 0};
+  }
+  // Each point's motion relative to the root: backward difference over the window.
+  std::array<Vec3, kContactPoints> dr{};
+  if (ring_n_ > 0) {
+    int use = -1;
+    for (int k = 0; k < ring_n_; ++k) {  // newest first: the newest at least a window old, else the oldest
+      const int i = (ring_next_ - 1 - k + 2 * kRing) % kRing;
+      use = i;
+      if (1e-6 * static_cast<double>(t - ring_t_[i]) >= p_.velocity_window) break;
+    }
+    const double span = 1e-6 * static_cast<double>(t - ring_t_[use]);
+    if (span > 0)
+      for (int j = 0; j < kContactPoints; ++j) dr[j] = (pts[j] - ring_r_[use][j]) / span;
+  }
+  // The trunk's acceleration (its sensor's, measured): flight while it falls freely.
+  const bool measured = IsFinite(a_pelvis);
+  const Vec3 a = measured ? a_pelvis : Vec3{0, 0, 0};
+  if (measured) {
+    const double force = Norm(a - Vec3{0, 0, kGravity});  // specific force, m/s^2
+    if (!flight_ && force < p_.flight_force * kGravity) flight_ = true;
+    else if (flight_ && force > p_.landing_force * kGravity) flight_ = false;
+  }
+  // The root's velocity now, predicted from its velocity and the trunk's acceleration: the
+  // reference a point's speed over the ground is measured against (the relative motion of two
+  // feet tells nothing about which of them stands; the trunk's inertia does).
+  const Vec3 v_pred = v_ + dt * a;
+  const Vec3 predicted = root_ + dt * v_ + 0.5 * dt * dt * a;
+  // The root the anchors give now with their weights so far.
+  // Points count by weight^4: a point still slowing down (partial weight) hardly moves the root
+  // or the reference the others are measured against.
+  auto pull = [](double w) { return w * w * w * w; };
+  double wsum = 0;
+  Vec3 r0{0, 0, 0};
+  for (int j = 0; j < kContactPoints; ++j) {
+    wsum += pull(w_[j]);
+    r0 += pull(w_[j]) * (anchor_[j] - pts[j]);
+  }
+  r0 = wsum > 0 ? r0 / wsum : predicted;
+  int lowest = 0;  // the lowest point now (it may begin a contact at any height: the ground is an estimate)
+  for (int j = 1; j < kContactPoints; ++j)
+    if (pts[j].z > pts[lowest].z) lowest = j;
+  // Contacts and weights: the speed over the ground against the other points in contact, the height.
+  std::array<double, kContactPoints> w{};
+  std::array<bool, kContactPoints>& contact = contact_;
+  std::array<double, kContactPoints> speeds{};
+  for (int j = 0; j < kContactPoints; ++j) {
+    const Vec3 v_ref = v_pred;
+    const Vec3 u = first ? Vec3{0, 0, 0} : dr[j] + v_ref;
+    const double h = ground_z_ - (r0.z + pts[j].z);
+    // Contact with hysteresis: begins slower than contact_speed and below contact_height, ends
+    // faster than release_speed or above twice that height; none in flight.
+    const double speed = Norm(u);
+    speeds[j] = speed;
+    out_.speed[j] = speed;
+    out_.height[j] = h;
+    if (flight_) contact[j] = false;
+    else if (!contact[j]) contact[j] = (first || speed < p_.contact_speed) && (h < p_.contact_height || j == lowest);
+    else contact[j] = speed <= p_.release_speed;
+    // The weight follows the contact over ramp_time (no step in the root when a contact begins or ends).
+    const double ramp = first ? 1.0 : dt / p_.ramp_time;
+    w[j] = std::clamp(w_[j] + (contact[j] ? ramp : -ramp), 0.0, 1.0);
+  }
+  // Not flying and nothing in contact: the wearer stands on something, its lowest point.
+  // Nothing in contact and the trunk not falling freely: the slowest point that is slow enough
+  // stands (or the lowest, and the root's velocity is its, after longer in the air than a flight
+  // lasts: the velocity is lost).
+  airborne_ += dt;
+  if (std::none_of(contact.begin(), contact.end(), [](bool c) { return c; })) {
+    int pick = -1;
+    if (!flight_)
+      for (int j = 0; j < kContactPoints; ++j)
+        if (speeds[j] <= p_.release_speed && (pick < 0 || speeds[j] < speeds[pick])) pick = j;
+    if (pick < 0 && airborne_ > kMaxFlight) {
+      pick = lowest;
+      v_ = -1.0 * dr[lowest];
+    }
+    if (pick >= 0) {
+      contact[pick] = true;
+      w[pick] = std::max(w[pick], std::min(1.0, first ? 1.0 : dt / p_.ramp_time));
+    }
+  }
+  if (std::any_of(w.begin(), w.end(), [](double x) { return x >= 1; })) airborne_ = 0;
+  // Anchors: placed where a contact begins, slipping with a partial weight, settling onto the ground.
+  const double settle = first ? 1.0 : std::min(1.0, dt / p_.ground_time_constant);
+  double wn = 0;
+  Vec3 root{0, 0, 0};
+  for (int j = 0; j < kContactPoints; ++j) {
+    if (w[j] <= 0) continue;
+    const Vec3 here = r0 + pts[j];
+    if (w_[j] <= 0) anchor_[j] = here;
+    else anchor_[j] += (1 - w[j]) * (here - anchor_[j]);
+    anchor_[j].z += settle * w[j] * (ground_z_ - anchor_[j].z);
+    wn += pull(w[j]);
+    root += pull(w[j]) * (anchor_[j] - pts[j]);
+  }
+  root = wn > 0 ? root / wn : predicted;
+  // The root's velocity: the prediction, corrected towards the kinematics' (the anchors') over
+  // kVelocityTau; with no point in contact the prediction alone (a flight).
+  if (first) v_ = {0, 0, 0};
+  else if (wn <= 0) v_ = v_pred;
+  else v_ = v_pred + std::min(1.0, dt / kVelocityTau) * ((root - root_) / dt - v_pred);
+  // The position source: the first estimate places the wearer, later ones correct the drift slowly.
+  if (std::isfinite(target.x) && std::isfinite(target.y)) {
+    const double k = out_.known ? std::min(1.0, dt / p_.fix_time_constant) : 1.0;
+    const Vec3 c{k * (target.x - root.x), k * (target.y - root.y), 0};
+    root += c;
+    for (Vec3& a : anchor_) a += c;
+    out_.known = true;
+  }
+  root_ = root;
+  w_ = w;
+  t_ = t;
+  started_ = true;
+  ring_t_[ring_next_] = t;
+  ring_r_[ring_next_] = pts;
+  ring_next_ = (ring_next_ + 1) % kRing;
+  ring_n_ = std::min(ring_n_ + 1, kRing);
+  out_.p_W_root = root;
+  out_.weight = w;
+  out_.contact = contact_;
+  out_.left_contact = contact_[0] || contact_[1];
+  out_.right_contact = contact_[2] || contact_[3];
+  out_.flight = flight_;
+  out_.ground_z = ground_z_;
+  return out_;
+}
+
+}  // namespace mocap::fusion
