@@ -47,7 +47,7 @@ mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibratio
   DEPS mocap::sensor mocap::wearer_sim mocap::io)
 target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
 
-mocap_test(mocap_body_root_tests SOURCES fusion/body_root_test.cc DEPS mocap::fusion mocap::sensor mocap::wearer_sim mocap::io)
+mocap_test(mocap_body_root_tests SOURCES fusion/body_root_test.cc DEPS mocap::fusion mocap::sensor mocap::wearer_sim mocap::positioning mocap::io)
 target_compile_definitions(mocap_body_root_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
 
 mocap_test(mocap_sensord_tests SOURCES sensor/sensord_test.cc DEPS mocap::sensor mocap::lcmtypes mocap::io util)

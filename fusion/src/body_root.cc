@@ -8,6 +8,7 @@
 namespace mocap::fusion {
 namespace {
 constexpr double kGap = 0.5;
+constexpr double kPullTau = 1.0;       // s: the drift correction's rate is smoothed over this
 constexpr double kMaxFlight = 0.35;    // s: longer than a running flight (~0.1-0.2 s)
 constexpr double kVelocityTau = 0.1;  // s: the root's velocity is smoothed over this
 constexpr double kContact = 0.999;     // a foot is in contact when a point's weight is full           // s between instants that restarts the point velocities
@@ -17,6 +18,7 @@ void BodyRootParams::Validate() const {
   auto bad = [](const char* key, const char* why) { throw std::invalid_argument(std::string(key) + ": " + why); };
   if (!(contact_speed > 0)) bad("root.contact_speed", "must be > 0 m/s");
   if (!(release_speed > contact_speed)) bad("root.release_speed", "must be > root.contact_speed");
+  if (!(still_speed > 0 && still_speed <= contact_speed)) bad("root.still_speed", "must be in (0, root.contact_speed] m/s");
   if (!(ramp_time > 0 && ramp_time <= 0.5)) bad("root.ramp_time", "must be in (0, 0.5] s");
   if (!(contact_height > 0 && contact_height < 1)) bad("root.contact_height", "must be in (0, 1) m");
   if (!(velocity_window > 0 && velocity_window <= 0.1)) bad("root.velocity_window", "must be in (0, 0.1] s");
@@ -143,15 +145,20 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
     else if (!contact[j]) contact[j] = (first || speed < p_.contact_speed) && (h < p_.contact_height || j == lowest);
     else contact[j] = speed <= p_.release_speed;
     // The weight follows the contact over ramp_time (no step in the root when a contact begins or ends).
+    // The weight follows the contact over ramp_time (no step in the root when a contact begins
+    // or ends), and within a contact the point's stillness: full below still_speed, falling to 0
+    // at release_speed (a heel rising as the foot rolls off counts less and less).
+    const double target = contact[j] ? std::clamp((p_.release_speed - speed) / (p_.release_speed - p_.still_speed), 0.0, 1.0) : 0.0;
     const double ramp = first ? 1.0 : dt / p_.ramp_time;
-    w[j] = std::clamp(w_[j] + (contact[j] ? ramp : -ramp), 0.0, 1.0);
+    w[j] = std::clamp(target, w_[j] - ramp, w_[j] + ramp);
   }
   // Not flying and nothing in contact: the wearer stands on something, its lowest point.
   // Nothing in contact and the trunk not falling freely: the slowest point that is slow enough
   // stands (or the lowest, and the root's velocity is its, after longer in the air than a flight
   // lasts: the velocity is lost).
   airborne_ += dt;
-  if (std::none_of(contact.begin(), contact.end(), [](bool c) { return c; })) {
+  if (std::any_of(contact.begin(), contact.end(), [](bool c) { return c; })) airborne_ = 0;
+  else {
     int pick = -1;
     if (!flight_)
       for (int j = 0; j < kContactPoints; ++j)
@@ -165,7 +172,6 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
       w[pick] = std::max(w[pick], std::min(1.0, first ? 1.0 : dt / p_.ramp_time));
     }
   }
-  if (std::any_of(w.begin(), w.end(), [](double x) { return x >= 1; })) airborne_ = 0;
   // Anchors: placed where a contact begins, slipping with a partial weight, settling onto the ground.
   const double settle = first ? 1.0 : std::min(1.0, dt / p_.ground_time_constant);
   double wn = 0;
@@ -185,13 +191,24 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
   if (first) v_ = {0, 0, 0};
   else if (wn <= 0) v_ = v_pred;
   else v_ = v_pred + std::min(1.0, dt / kVelocityTau) * ((root - root_) / dt - v_pred);
-  // The position source: the first estimate places the wearer, later ones correct the drift slowly.
+  // The position source: the first estimate places the wearer; later ones set the rate at which
+  // the drift is pulled out (error / fix_time_constant), applied every posture until the next:
+  // no step at the fix rate.
   if (std::isfinite(target.x) && std::isfinite(target.y)) {
-    const double k = out_.known ? std::min(1.0, dt / p_.fix_time_constant) : 1.0;
-    const Vec3 c{k * (target.x - root.x), k * (target.y - root.y), 0};
+    if (!out_.known) {
+      const Vec3 c{target.x - root.x, target.y - root.y, 0};
+      root += c;
+      for (Vec3& a : anchor_) a += c;
+      out_.known = true;
+    }
+    pull_target_ = Vec3{target.x - root.x, target.y - root.y, 0} / p_.fix_time_constant;
+  }
+  if (out_.known) {
+    // The rate itself changes smoothly (over kPullTau): an estimate that jumps does not jerk the root.
+    pull_ += std::min(1.0, dt / kPullTau) * (pull_target_ - pull_);
+    const Vec3 c = dt * pull_;
     root += c;
     for (Vec3& a : anchor_) a += c;
-    out_.known = true;
   }
   root_ = root;
   w_ = w;

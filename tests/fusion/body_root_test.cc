@@ -16,6 +16,7 @@
 
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/io/line_reader.h"
+#include "mocap/positioning/root_filter.h"
 #include "mocap/sensor/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
 
@@ -58,7 +59,6 @@ struct Options {
   double fix_sigma_v = 1.0;
   bool ground_from_fixes = false;
   bool stand_only = false;
-  bool truth_orientations = std::getenv("BODY_ROOT_TRUTH") != nullptr;  // exact orientations, no filters
   uint64_t seed = 1;
 };
 
@@ -96,15 +96,16 @@ Trace Simulate(const Options& o) {
   BodyRootParams bp;
   bp.ground_from_fixes = o.ground_from_fixes;
   BodyRoot root(body, bp);
+  positioning::RootFilter rf;
   Trace tr;
   tr.gait_start = w.gait_start();
-  const double t_end = script.stand_s + (o.stand_only ? 0 : script.transition_s + o.seconds);
-  const double t_capture = script.stand_s - 1;
-  const double t_true_end = o.stand_only ? o.seconds : t_end;
+  // Standing only: captured after 2 s, then `seconds` more standing.
+  const double t_capture = o.stand_only ? 2 : script.stand_s - 1;
+  const double t_end = o.stand_only ? t_capture + o.seconds : script.stand_s + script.transition_s + o.seconds;
   bool captured = false;
   double next_fix = t_capture + 0.5;
   int64_t seq = 0;
-  for (long k = 0; k / kRate < std::min(t_end, t_true_end + 1e-9); ++k, ++seq) {
+  for (long k = 0; k / kRate < t_end; ++k, ++seq) {
     const double t = k / kRate;
     const int64_t ut = static_cast<int64_t>(std::llround(t * 1e6));
     for (int i = 0; i < kNumSegments; ++i) {
@@ -126,43 +127,23 @@ Trace Simulate(const Options& o) {
       captured = true;
     }
     if (!captured) continue;
-    PostureOut p = tracker.PostureAt(ut, ut, {0, 0, 0});
-    Vec3 a_pelvis = tracker.AccelerationAt(Segment::kPelvis, ut);
-    if (o.truth_orientations && !std::getenv("BODY_ROOT_TRUE_ACC_ONLY")) {
-      p.q_WS = w.Truth(t);
-      p.joints = body.Forward(p.q_WS, {0, 0, 0});
-    }
-    if (o.truth_orientations && !std::getenv("BODY_ROOT_TRUE_Q_ONLY")) {
-      const MargSimulator::Truth x = sims[0]->TruthAt(t);
-      a_pelvis = Rotate(x.motion.q_WS, x.specific_force) + Vec3{0, 0, fusion::kGravity};
-    }
-    if (std::getenv("BODY_ROOT_QERR") && t > w.gait_start() + 1) {
-      static std::array<double, kNumSegments> se{}, re{};
-      static std::array<Quat, kNumSegments> prev_err;
-      static long n = 0;
-      const SegmentArray tq = w.Truth(t);
-      for (int i = 0; i < kNumSegments; ++i) {
-        const Quat e = p.q_WS[i] * Conj(tq[i]);
-        se[i] += std::pow(AngleBetween(p.q_WS[i], tq[i]), 2);
-        if (n > 0) re[i] += std::pow(AngleBetween(e, prev_err[i]) * kRate, 2);
-        prev_err[i] = e;
-      }
-      ++n;
-      if (std::fabs(t - (t_end - 0.011)) < 0.005)
-        for (int i = 0; i < kNumSegments; ++i)
-          std::printf("%-12s err %.2f deg, error rate %.1f deg/s\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(),
-                      std::sqrt(se[i] / n) * 180 / M_PI, std::sqrt(re[i] / n) * 180 / M_PI);
-    }
+    const PostureOut p = tracker.PostureAt(ut, ut, {0, 0, 0});
+    const Vec3 a_pelvis = tracker.AccelerationAt(Segment::kPelvis, ut);
+    // The position source as mocap-fusiond feeds it: the fixes (5 Hz) smoothed by the root
+    // filter, its estimate at every posture; without fix noise, one exact fix places the wearer.
     Vec3 target{NAN, NAN, NAN};
     if (t >= next_fix) {
       next_fix += 0.2;
       const Vec3 r = w.Root(t);
-      const double sh = std::isfinite(o.fix_sigma_h) ? o.fix_sigma_h : 0.0;
-      if (std::isfinite(o.fix_sigma_h) || !root.last().known) {
-        target = r + Vec3{sh * n01(rng), sh * n01(rng), 0};
+      if (std::isfinite(o.fix_sigma_h)) {
+        const double sh = o.fix_sigma_h;
+        rf.AddFix(r + Vec3{sh * n01(rng), sh * n01(rng), o.fix_sigma_v * n01(rng)}, {sh, sh, o.fix_sigma_v}, ut, ut);
         root.AddGroundFix(ut, r.z + o.fix_sigma_v * n01(rng));
+      } else if (!root.last().known) {
+        target = r;
       }
     }
+    if (rf.accepted() > 0) target = rf.At(ut).p_W;
     const BodyRoot::Out out = root.Update(ut, p.q_WS, p.joints, a_pelvis, target);
     tr.t.push_back(t);
     tr.est.push_back({out.left_contact, out.right_contact});
@@ -218,7 +199,7 @@ std::vector<std::pair<long, bool>> Events(const Trace& tr, bool truth, int foot,
 struct Scores {
   double timing_max = 0, timing_p90 = 0;  // samples, |est - true| per true contact event
   long true_events = 0, est_events = 0;
-  double stance_height_p95_cm = 0, skating_cm_s = 0, true_skating_cm_s = 0, jitter_p99_cm = 0, vertical_rms_cm = 0;
+  double stance_height_p95_cm = 0, skating_cm_s = 0, true_skating_cm_s = 0, jitter_p99_cm = 0, true_jitter_p99_cm = 0, vertical_rms_cm = 0;
 };
 
 Scores Score(const Trace& tr) {
@@ -234,17 +215,11 @@ Scores Score(const Trace& tr) {
       for (const auto& [j, on2] : ee)
         if (on2 == on) best = std::min(best, std::labs(j - k));
       dt.push_back(static_cast<double>(best));
-      if (std::getenv("BODY_ROOT_EVENTS")) {
-        long signed_best = 1000;
-        for (const auto& [j, on2] : ee)
-          if (on2 == on && std::labs(j - k) < std::labs(signed_best)) signed_best = j - k;
-        std::printf("foot %d t %.2f %s est %+ld\n", f, tr.t[static_cast<size_t>(k)], on ? "on " : "off", signed_best);
-      }
     }
   }
   s.timing_max = dt.empty() ? NAN : *std::max_element(dt.begin(), dt.end());
   s.timing_p90 = Pct(dt, 0.9);
-  std::vector<double> h, v, vt, jit;
+  std::vector<double> h, v, vt, jit, jit_true;
   double vz = 0;
   long n = 0;
   for (size_t k = 2; k < tr.t.size(); ++k) {
@@ -257,6 +232,7 @@ Scores Score(const Trace& tr) {
       vt.push_back(100 * std::hypot(tr.pts_true[k][j].x - tr.pts_true[k - 1][j].x, tr.pts_true[k][j].y - tr.pts_true[k - 1][j].y) * kRate);
     }
     jit.push_back(100 * Norm(tr.root[k] - 2.0 * tr.root[k - 1] + tr.root[k - 2]));
+    jit_true.push_back(100 * Norm(tr.root_true[k] - 2.0 * tr.root_true[k - 1] + tr.root_true[k - 2]));
     vz += (tr.root[k].z - tr.root_true[k].z) * (tr.root[k].z - tr.root_true[k].z);
     ++n;
   }
@@ -264,113 +240,152 @@ Scores Score(const Trace& tr) {
   s.skating_cm_s = Pct(v, 0.5);
   s.true_skating_cm_s = Pct(vt, 0.5);
   s.jitter_p99_cm = Pct(jit, 0.99);
+  s.true_jitter_p99_cm = Pct(jit_true, 0.99);
   s.vertical_rms_cm = 100 * std::sqrt(vz / std::max(1L, n));
   return s;
 }
 
 void Print(const char* what, const Scores& s) {
   std::printf("%s: contact events %ld true / %ld est, timing max %.0f p90 %.0f samples; stance height p95 %.2f cm, "
-              "skating %.2f cm/s (the clip's own %.2f), jitter p99 %.3f cm, vertical RMS %.2f cm\n",
+              "skating %.2f cm/s (the clip's own %.2f), jitter p99 %.3f cm (the clip's %.3f), vertical RMS %.2f cm\n",
               what, s.true_events, s.est_events, s.timing_max, s.timing_p90, s.stance_height_p95_cm, s.skating_cm_s, s.true_skating_cm_s,
-              s.jitter_p99_cm, s.vertical_rms_cm);
+              s.jitter_p99_cm, s.true_jitter_p99_cm, s.vertical_rms_cm);
 }
 
 }  // namespace
 
+// The simulator's contacts (a heel or toe standing, by the same speed rule over the true motion)
+// against the detector's on the estimated postures: every onset and end within 2 samples, and the
+// feet, the skating and the root scored as mocap-demo scores them (targets of the issue: stance
+// feet within 3 cm, skating <= 2 cm/s, root jitter p99 <= 1 cm, vertical root error <= 5 cm).
+// The figures are deterministic (seeded); the margins are small.
 TEST(BodyRoot, FootContactOfAWalkWithinTwoSamples) {
   Options o;
-  const Trace tr = Simulate(o);
-  const Scores s = Score(tr);
+  const Scores s = Score(Simulate(o));
   Print("walk", s);
-  EXPECT_GT(s.true_events, 40);
+  EXPECT_GE(s.true_events, 60);
+  EXPECT_LE(s.est_events, s.true_events + 4);  // no flicker
   EXPECT_LE(s.timing_max, 2);
+  EXPECT_LT(s.stance_height_p95_cm, 3.0);
+  EXPECT_LT(s.skating_cm_s, 2.0);
+  EXPECT_LT(s.jitter_p99_cm, 1.0);
+  EXPECT_LT(s.vertical_rms_cm, 5.0);
 }
 
 TEST(BodyRoot, FootContactOfARunWithinTwoSamples) {
   Options o;
   o.gait = "run";
-  const Trace tr = Simulate(o);
-  const Scores s = Score(tr);
+  const Scores s = Score(Simulate(o));
   Print("run", s);
-  EXPECT_GT(s.true_events, 40);
+  EXPECT_GE(s.true_events, 90);
+  EXPECT_LE(s.est_events, s.true_events + 12);
   EXPECT_LE(s.timing_max, 2);
+  EXPECT_LT(s.stance_height_p95_cm, 3.0);
+  EXPECT_LT(s.skating_cm_s, 2.5);
+  EXPECT_LT(s.jitter_p99_cm, 1.0);
+  EXPECT_LT(s.vertical_rms_cm, 5.0);
 }
 
-TEST(BodyRoot, DISABLED_Dump) {
-  Options o;
-  o.gait = std::getenv("GAIT") ? std::getenv("GAIT") : "walk";
-  const Trace tr = Simulate(o);
-  for (size_t k = 0; k < tr.t.size(); k += 5)
-    std::printf("%.2f est %d%d true %d%d root %.3f %.3f %.3f true %.3f %.3f %.3f gz %.3f\n", tr.t[k], tr.est[k][0], tr.est[k][1],
-                tr.truth[k][0], tr.truth[k][1], tr.root[k].x, tr.root[k].y, tr.root[k].z, tr.root_true[k].x, tr.root_true[k].y,
-                tr.root_true[k].z, tr.ground_true[k]);
-}
-
-TEST(BodyRoot, DISABLED_Speeds) {
-  Options o;
-  o.gait = std::getenv("GAIT") ? std::getenv("GAIT") : "walk";
-  const Trace tr = Simulate(o);
-  const double t0 = std::atof(std::getenv("T0")), t1 = std::atof(std::getenv("T1"));
-  for (size_t k = 1; k + 1 < tr.t.size(); ++k) {
-    if (tr.t[k] < t0 || tr.t[k] > t1) continue;
-    std::printf("%.2f est %d%d true %d%d |", tr.t[k], tr.est[k][0], tr.est[k][1], tr.truth[k][0], tr.truth[k][1]);
-    for (int j = 0; j < 4; ++j)
-      std::printf(" %d%d %5.2f/%5.2f h%5.2f w%4.2f", tr.out[k].contact[j], tr.truth_pt[k][j], tr.out[k].speed[j],
-                  Norm(tr.pts_true[k + 1][j] - tr.pts_true[k - 1][j]) * kRate / 2, tr.out[k].height[j], tr.out[k].weight[j]);
-    std::printf("\n");
-  }
-}
-
-TEST(BodyRoot, DISABLED_SpeedErrors) {
-  Options o;
-  o.gait = std::getenv("GAIT") ? std::getenv("GAIT") : "walk";
-  const Trace tr = Simulate(o);
-  double se = 0, ve = 0, vh = 0;
-  long n = 0;
-  for (size_t k = 2; k + 1 < tr.t.size(); ++k) {
-    if (tr.t[k] < tr.gait_start + 1) continue;
-    for (int j = 0; j < 4; ++j) {
-      const double ts = Norm(tr.pts_true[k + 1][j] - tr.pts_true[k - 1][j]) * kRate / 2;
-      if (ts > 1) continue;
-      se += std::pow(tr.out[k].speed[j] - ts, 2);
+// Other draws (mountings, noise) and another heading and path: the detector is not fitted to one.
+TEST(BodyRoot, FootContactHoldsForOtherSeeds) {
+  for (uint64_t seed : {7, 19}) {
+    for (const char* gait : {"walk", "run"}) {
+      Options o;
+      o.gait = gait;
+      o.seed = seed;
+      o.seconds = 12;
+      const Scores s = Score(Simulate(o));
+      Print(gait, s);
+      EXPECT_LE(s.timing_max, 3) << gait << " seed " << seed;
+      EXPECT_LT(s.stance_height_p95_cm, 3.5) << gait << " seed " << seed;
+      EXPECT_LT(s.jitter_p99_cm, 1.2) << gait << " seed " << seed;
     }
-    const Vec3 vt = (tr.root_true[k + 1] - tr.root_true[k - 1]) * (kRate / 2);
-    const Vec3 vest = (tr.root[k] - tr.root[k - 1]) * kRate;
-    ve += std::pow(Norm(vest - vt), 2);
-    vh += std::pow(std::hypot(vest.x, vest.y) - std::hypot(vt.x, vt.y), 2);
-    ++n;
-  }
-  std::printf("point speed RMS err (slow points) %.3f m/s, root velocity RMS err %.3f m/s, horizontal speed err %.3f\n",
-              std::sqrt(se / n / 2), std::sqrt(ve / n), std::sqrt(vh / n));
-}
-
-TEST(BodyRoot, DISABLED_RootVelocity) {
-  Options o;
-  o.gait = std::getenv("GAIT") ? std::getenv("GAIT") : "walk";
-  const Trace tr = Simulate(o);
-  const double t0 = std::atof(std::getenv("T0")), t1 = std::atof(std::getenv("T1"));
-  for (size_t k = 2; k + 1 < tr.t.size(); ++k) {
-    if (tr.t[k] < t0 || tr.t[k] > t1) continue;
-    const Vec3 vt = (tr.root_true[k + 1] - tr.root_true[k - 1]) * (kRate / 2);
-    const Vec3 vest = (tr.root[k] - tr.root[k - 1]) * kRate;
-    std::printf("%.2f c %d%d%d%d w %.2f %.2f %.2f %.2f v est %6.3f %6.3f %6.3f true %6.3f %6.3f %6.3f\n", tr.t[k], tr.out[k].contact[0],
-                tr.out[k].contact[1], tr.out[k].contact[2], tr.out[k].contact[3], tr.out[k].weight[0], tr.out[k].weight[1],
-                tr.out[k].weight[2], tr.out[k].weight[3], vest.x, vest.y, vest.z, vt.x, vt.y, vt.z);
   }
 }
 
-TEST(BodyRoot, DISABLED_TruthCsv) {
+// A wearer standing still for 20 s, a DGPS-like source (0.5 m horizontal noise, 5 Hz): the feet
+// stay on the ground and in place, the root does not jitter, and the fixes pull it towards them
+// slowly (a filter, not a snap).
+TEST(BodyRoot, StandingStillWithNoisyDgpsStaysOnTheGroundWithoutJitter) {
   Options o;
-  o.gait = std::getenv("GAIT") ? std::getenv("GAIT") : "walk";
+  o.stand_only = true;
+  o.seconds = 20;
+  o.fix_sigma_h = 0.5;
   const Trace tr = Simulate(o);
-  FILE* f = std::fopen(std::getenv("CSV"), "w");
-  for (size_t k = 1; k + 1 < tr.t.size(); ++k) {
-    if (tr.t[k] < tr.gait_start + 1) continue;
-    std::fprintf(f, "%.3f", tr.t[k]);
-    for (int j = 0; j < 4; ++j)
-      std::fprintf(f, ",%.4f,%.4f,%.4f", Norm(tr.pts_true[k + 1][j] - tr.pts_true[k - 1][j]) * kRate / 2, tr.out[k].speed[j],
-                   -tr.pts_true[k][j].z);
-    std::fprintf(f, "\n");
+  ASSERT_GT(tr.t.size(), 1500u);
+  double worst_height = 0, worst_jit = 0, worst_step = 0;
+  size_t placed = 0;  // the first posture placed by the source (before it: the site origin, unknown)
+  while (placed < tr.out.size() && !tr.out[placed].known) ++placed;
+  ASSERT_LT(placed, 100u);
+  for (size_t k = placed + 2; k < tr.t.size(); ++k) {
+    for (int j = 0; j < 4; ++j) worst_height = std::max(worst_height, std::fabs(tr.pts[k][j].z - tr.pts_true[k][j].z));
+    const double jk = Norm(tr.root[k] - 2.0 * tr.root[k - 1] + tr.root[k - 2]);
+    worst_jit = std::max(worst_jit, jk);
+    worst_step = std::max(worst_step, Norm(tr.root[k] - tr.root[k - 1]));
   }
-  std::fclose(f);
+  const Vec3 err = tr.root.back() - tr.root_true.back();
+  std::printf("standing: feet within %.2f cm of the ground, root second difference <= %.4f cm, step <= %.3f cm, "
+              "horizontal error at the end %.2f m\n", 100 * worst_height, 100 * worst_jit, 100 * worst_step, std::hypot(err.x, err.y));
+  EXPECT_LT(worst_height, 0.01);
+  EXPECT_LT(worst_jit, 0.001);   // 1 mm: no step at the fix rate
+  EXPECT_LT(worst_step, 0.002);  // 2 mm per posture: 0.2 m/s at most while correcting
+  EXPECT_LT(std::hypot(err.x, err.y), 0.5);
+}
+
+// The ground from the fixes (ground_from_fixes): a 1 m-sigma vertical averaged over the stand.
+TEST(BodyRoot, TheGroundFromTheFixesAveragesTheirVertical) {
+  Options o;
+  o.stand_only = true;
+  o.seconds = 20;
+  o.fix_sigma_h = 0.3;
+  o.ground_from_fixes = true;
+  const Trace tr = Simulate(o);
+  const double dz = tr.root.back().z - tr.root_true.back().z;
+  std::printf("ground from the fixes: root height error %.3f m after %zu fixes\n", dz, static_cast<size_t>(o.seconds * 5));
+  EXPECT_LT(std::fabs(dz), 0.35);  // ~1 m / sqrt(90)
+}
+
+TEST(BodyRoot, BadParametersNameTheirKey) {
+  const BodyModel body(BodyDimensions::FromHeight(1.75));
+  BodyRootParams p;
+  p.release_speed = 0.1;
+  try {
+    BodyRoot r(body, p);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("root.release_speed"), std::string::npos) << e.what();
+  }
+  p = {};
+  p.ground_z = NAN;
+  EXPECT_THROW(BodyRoot(body, p), std::invalid_argument);
+}
+
+// Without a trunk sensor the root is predicted at constant velocity; before any position the
+// wearer stands over the site origin, unknown; the first estimate places it, later ones pull.
+TEST(BodyRoot, PlacedByTheFirstEstimateAndPulledByTheNext) {
+  const BodyModel body(BodyDimensions::FromHeight(1.75));
+  BodyRoot r(body);
+  SegmentArray q;
+  q.fill(Quat::Identity());
+  const Joints rel = body.Forward(q, {0, 0, 0});
+  const Vec3 none{NAN, NAN, NAN};
+  BodyRoot::Out o = r.Update(1000000, q, rel, none, none);
+  EXPECT_FALSE(o.known);
+  EXPECT_NEAR(o.p_W_root.x, 0, 1e-12);
+  EXPECT_NEAR(o.p_W_root.y, 0, 1e-12);
+  double sole = -1e9;
+  for (const Vec3& p : ContactPoints(body, q, rel)) sole = std::max(sole, p.z);
+  EXPECT_NEAR(o.p_W_root.z + sole, 0, 1e-12);  // the soles on the ground
+  EXPECT_TRUE(o.left_contact && o.right_contact);
+  o = r.Update(1010000, q, rel, none, {10, -5, 0});
+  EXPECT_TRUE(o.known);
+  EXPECT_NEAR(o.p_W_root.x, 10, 1e-9);
+  EXPECT_NEAR(o.p_W_root.y, -5, 1e-9);
+  o = r.Update(1020000, q, rel, none, {11, -5, 0});  // 1 m off: pulled at 1 m / 8 s from now on
+  EXPECT_GT(o.p_W_root.x, 10);
+  EXPECT_LT(o.p_W_root.x, 10 + 0.01 / BodyRootParams{}.fix_time_constant);  // its rate rises smoothly to 1 m / 8 s
+  const double x = o.p_W_root.x;
+  o = r.Update(1030000, q, rel, none, none);  // no estimate now: the pull goes on
+  EXPECT_GT(o.p_W_root.x - x, x - 10);
+  EXPECT_EQ(r.Update(1020000, q, rel, none, none).p_W_root.x, o.p_W_root.x);  // a repeat changes nothing
 }
