@@ -96,6 +96,27 @@ std::string FusionConfig::KeysHelp() {
          "  receive.max_partial_bytes  bytes held for all incomplete fragmented messages (default 16777216)\n"
          "  receive.max_partials       incomplete fragmented messages held at once, one per sender (default 64)\n"
          "  receive.partial_timeout    s before an incomplete fragmented message is dropped (default 1)\n"
+         "  root_source           body = the root from the legs: foot contact (heel and toe of each foot), a stance\n"
+         "                        foot stands still on the ground, the pelvis height follows from the legs, the\n"
+         "                        root moves stance to stance between fixes and the fixes pull its drift out\n"
+         "                        slowly (root.fix_time_constant); needs both thighs, shanks and feet tracked,\n"
+         "                        else (and with root_source = fixes) the root is the smoothed fixes alone.\n"
+         "                        Before the first fix the body root stands over the site origin, ROOT_NONE\n"
+         "                        (default body)\n"
+         "  root.ground           the ground's height above the site origin, m, or 'fixes' (their vertical\n"
+         "                        averaged over root.ground_fix_time_constant) (default 0)\n"
+         "  root.fix_time_constant  s; the drift towards the fixes is pulled out at error / this, faster for an\n"
+         "                        error beyond 2 sigma of the smoothed fixes (default 20)\n"
+         "  root.contact_speed, root.release_speed, root.still_speed  m/s: a heel or toe slower than\n"
+         "                        contact_speed over the ground begins a contact, faster than release_speed\n"
+         "                        ends it, and counts fully in the root below still_speed (default 0.5, 0.8, 0.2)\n"
+         "  root.contact_height   m: a contact begins below this height above the ground (default 0.05)\n"
+         "  root.ramp_time        s: a contact's weight rises or falls over this (default 0.03)\n"
+         "  root.flight_force, root.landing_force  x g: the pelvis sensor's specific force below flight_force\n"
+         "                        is a flight (no contact) until above landing_force (default 0.35, 0.6)\n"
+         "  root.ground_time_constant  s: a stance point settles onto the ground (default 0.04)\n"
+         "  root.ground_fix_time_constant  s: the ground from the fixes averages over this (default 60)\n"
+         "  root.velocity_window  s: a point's motion is differenced over this (default 0.01)\n"
          "  attitude.<param>      any attitude filter parameter (see mocap-filter --help)\n";
 }
 
@@ -128,6 +149,21 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "max_wearers") max_wearers = static_cast<int>(ParseDouble(v, w));
   else if (key == "wearer_timeout") wearer_timeout = ParseDouble(v, w);
   else if (key == "max_commands_per_s") max_commands_per_s = ParseDouble(v, w);
+  else if (key == "root_source") root_source = v;
+  else if (key == "root.ground") {
+    body_root.ground_from_fixes = v == "fixes";
+    if (!body_root.ground_from_fixes) body_root.ground_z = -ParseDouble(v, w);  // a height; W is NED
+  } else if (key == "root.fix_time_constant") body_root.fix_time_constant = ParseDouble(v, w);
+  else if (key == "root.contact_speed") body_root.contact_speed = ParseDouble(v, w);
+  else if (key == "root.release_speed") body_root.release_speed = ParseDouble(v, w);
+  else if (key == "root.still_speed") body_root.still_speed = ParseDouble(v, w);
+  else if (key == "root.contact_height") body_root.contact_height = ParseDouble(v, w);
+  else if (key == "root.ramp_time") body_root.ramp_time = ParseDouble(v, w);
+  else if (key == "root.flight_force") body_root.flight_force = ParseDouble(v, w);
+  else if (key == "root.landing_force") body_root.landing_force = ParseDouble(v, w);
+  else if (key == "root.ground_time_constant") body_root.ground_time_constant = ParseDouble(v, w);
+  else if (key == "root.ground_fix_time_constant") body_root.ground_fix_time_constant = ParseDouble(v, w);
+  else if (key == "root.velocity_window") body_root.velocity_window = ParseDouble(v, w);
   else if (key == "receive.max_message_bytes") receive.max_message_bytes = static_cast<size_t>(ParseDouble(v, w));
   else if (key == "receive.max_partial_bytes") receive.max_partial_bytes = static_cast<size_t>(ParseDouble(v, w));
   else if (key == "receive.max_partials") receive.max_partials = static_cast<int>(ParseDouble(v, w));
@@ -174,6 +210,8 @@ void FusionConfig::Validate() const {
   if (posture_instant != "complete" && posture_instant != "newest")
     bad("posture_instant", "'" + posture_instant + "' is not complete or newest");
   if (!(predict_max >= 0 && predict_max <= 0.5)) bad("predict_max", "must be in [0, 0.5] s");
+  if (root_source != "body" && root_source != "fixes") bad("root_source", "'" + root_source + "' is not body or fixes");
+  body_root.Validate();  // names its root.* key
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
   if (!(height >= 0.5 && height <= 2.5)) bad("height", "must be in [0.5, 2.5] m");
   for (const auto& [n, h] : wearer_height)
@@ -238,7 +276,16 @@ std::string FusionConfig::Dump() const {
         << q.y << " " << q.z << std::setprecision(6);
   o << "\npublish_on_arrival = " << (publish_on_arrival ? "true" : "false")
     << "\npublish_orientations = " << (publish_orientations ? "true" : "false") << "\nposture_instant = " << posture_instant
-    << "\npredict_max = " << predict_max;
+    << "\npredict_max = " << predict_max << "\nroot_source = " << root_source << "\nroot.ground = ";
+  if (body_root.ground_from_fixes) o << "fixes";
+  else o << -body_root.ground_z;
+  o << "\nroot.fix_time_constant = " << body_root.fix_time_constant << "\nroot.contact_speed = " << body_root.contact_speed
+    << "\nroot.release_speed = " << body_root.release_speed << "\nroot.still_speed = " << body_root.still_speed
+    << "\nroot.contact_height = " << body_root.contact_height << "\nroot.ramp_time = " << body_root.ramp_time
+    << "\nroot.flight_force = " << body_root.flight_force << "\nroot.landing_force = " << body_root.landing_force
+    << "\nroot.ground_time_constant = " << body_root.ground_time_constant
+    << "\nroot.ground_fix_time_constant = " << body_root.ground_fix_time_constant
+    << "\nroot.velocity_window = " << body_root.velocity_window;
   o << "\ncapture_max_rate = " << capture_max_rate_deg << "\nstate_file = " << state_file
     << "\nstate_period = " << state_period << "\nstate_max_age = " << state_max_age;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
@@ -347,6 +394,7 @@ void FusionNode::OnFix(const lcm::ReceiveBuffer* rb, const std::string& channel)
   const Vec3 v_rx{f.v_local[0], f.v_local[1], f.v_local[2]};
   const bool accepted = w->root.AddFix(root, sigma, f.utime, SampleClock(*w), v_rx, {sv, sv, 1.5 * sv});
   if (!accepted) ++w->fixes_rejected;
+  if (accepted && w->body_root) w->body_root->AddGroundFix(f.utime, root.z);
   w->have_fix = true;
   if (cfg_.velocity_aiding && accepted) {
     // The receiver's own (Doppler) velocity when it gives one, else the smoothed root's.
@@ -393,6 +441,7 @@ FusionNode::Wearer* FusionNode::Find(const std::string& name, bool create) {
   tp.predict_max = cfg_.posture_instant == "newest" ? cfg_.predict_max : 0.0;
   tp.declination = cfg_.declination_deg * M_PI / 180.0;
   w.tracker = std::make_unique<WearerTracker>(cfg_.DimensionsOf(name), tp);
+  if (cfg_.root_source == "body") w.body_root = std::make_unique<BodyRoot>(w.tracker->body(), cfg_.body_root);
   const auto mounts = cfg_.wearer_mounts.find(name);
   if (mounts != cfg_.wearer_mounts.end())
     for (const auto& [seg, q] : mounts->second) w.tracker->SetKnownMounting(seg, q);
@@ -625,8 +674,38 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     w.last_instant = instant;
     double root_sigma[3];
     int8_t root_state = 0;
-    const Vec3 root = RootOf(w, instant, root_sigma, &root_state);
-    const PostureOut p = w.tracker->PostureAt(instant, now, root);
+    const Vec3 fix_root = RootOf(w, instant, root_sigma, &root_state);
+    PostureOut p = w.tracker->PostureAt(instant, now, {0, 0, 0});
+    // The root: from the legs (both tracked) corrected by the fixes, else the fixes' alone.
+    Vec3 root = fix_root;
+    int32_t flags = p.predicted ? body_posture_t::FLAG_PREDICTED : 0;
+    bool placed = w.have_fix;
+    const bool legs = [&] {
+      for (Segment s : {Segment::kLeftThigh, Segment::kLeftShank, Segment::kLeftFoot, Segment::kRightThigh,
+                        Segment::kRightShank, Segment::kRightFoot})
+        if (p.state[static_cast<int>(s)] != SegmentState::kTracked) return false;
+      return true;
+    }();
+    if (w.body_root && legs) {
+      if (!w.body_root_live) w.body_root->Forget();  // (again) from the legs: placed anew by the fixes
+      const bool fix_now = w.have_fix && (root_state == body_posture_t::ROOT_FIX || root_state == body_posture_t::ROOT_EXTRAPOLATED);
+      const BodyRoot::Out b = w.body_root->Update(instant, p.q_WS, p.joints, w.tracker->AccelerationAt(Segment::kPelvis, instant),
+                                                  fix_now ? fix_root : Vec3{NAN, NAN, NAN},
+                                                  std::max(root_sigma[0], root_sigma[1]));
+      root = b.p_W_root;
+      placed = true;  // over the site origin until the first fix (ROOT_NONE says so)
+      if (!b.known) root_state = body_posture_t::ROOT_NONE;
+      root_sigma[2] = cfg_.body_root.ground_from_fixes ? root_sigma[2] : 0.03;  // the legs' kinematics on a known ground
+      flags |= body_posture_t::FLAG_ROOT_FROM_BODY | (b.left_contact ? body_posture_t::FLAG_LEFT_CONTACT : 0) |
+               (b.right_contact ? body_posture_t::FLAG_RIGHT_CONTACT : 0) | (b.flight ? body_posture_t::FLAG_FLIGHT : 0);
+      w.body_root_live = true;
+    } else {
+      w.body_root_live = false;
+    }
+    for (int i = 0; i < kSegments; ++i) {
+      p.joints.inboard[i] += root;
+      p.joints.outboard[i] += root;
+    }
     body_posture_t m;
     m.utime = p.newest_utime;
     m.seq = w.seq++;
@@ -642,11 +721,11 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
       m.segment_age_us[i] = static_cast<int32_t>(std::clamp<int64_t>(p.age_us[i], -1, INT32_MAX));
     }
     for (int k = 0; k < 3; ++k) {
-      m.p_w_root[k] = w.have_fix ? root[k] : NAN;
+      m.p_w_root[k] = placed ? root[k] : NAN;
       m.root_sigma[k] = root_sigma[k];
     }
     m.root_state = root_state;
-    m.flags = p.predicted ? body_posture_t::FLAG_PREDICTED : 0;
+    m.flags = flags;
     m.publish_utime = now;
     Publish(channels::Posture(name, cfg_.channel_prefix), m);
     if (cfg_.publish_orientations) PublishOrientations(w, p);

@@ -14,6 +14,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "mocap/common/clock_offset.h"
+#include "mocap/fusion/body_root.h"
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/positioning/root_acceleration.h"
 #include "mocap/positioning/root_filter.h"
@@ -61,6 +62,11 @@ struct FusionConfig {
   double state_period = 5;           // s between saves (also after every capture / alignment, and at the stop)
   double state_max_age = 600;        // s; an older state file is not restored (the sensors may have moved)
   double capture_max_rate_deg = 20;  // a capture is refused while a segment turns faster (deg/s)
+  /// Where the root comes from: "body" = the legs' kinematics with foot contact (BodyRoot), the
+  /// fixes correcting its drift slowly, when both legs (thighs, shanks, feet) are tracked, else the
+  /// fixes | "fixes" = the smoothed fixes alone (the root filter).
+  std::string root_source = "body";
+  BodyRootParams body_root;          // root.* keys (root.ground = a height, m, or "fixes")
 
   void Set(const std::string& key, const std::string& value, const std::string& where);
   void Validate() const;
@@ -144,6 +150,8 @@ class FusionNode {
     positioning::RootAcceleration root_acc;
     bool have_fix = false;
     int64_t fixes = 0, fixes_rejected = 0;
+    std::unique_ptr<BodyRoot> body_root;  // root_source = body
+    bool body_root_live = false;          // the last posture's root came from it
   };
   void OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel);
   void OnCommand(const lcm::ReceiveBuffer* rb, const std::string& channel);

@@ -8,6 +8,10 @@
 namespace mocap::fusion {
 namespace {
 constexpr double kGap = 0.5;
+constexpr double kFastestPull = 0.05;  // a large error is pulled out at most 20x faster
+constexpr double kPayTau = 0.1;       // s: an owed correction is paid over this when it may be
+constexpr double kMaxPaySpeed = 0.6;   // m/s: at most this fast in double support
+constexpr double kMaxFlightPaySpeed = 1.0;  // m/s: and in a flight (no foot shows it)
 constexpr double kPullTau = 1.0;       // s: the drift correction's rate is smoothed over this
 constexpr double kMaxFlight = 0.35;    // s: longer than a running flight (~0.1-0.2 s)
 constexpr double kVelocityTau = 0.1;  // s: the root's velocity is smoothed over this
@@ -62,6 +66,13 @@ void BodyRoot::Reset() {
   out_.p_W_root = root;
 }
 
+void BodyRoot::Forget() {
+  Reset();
+  out_ = Out{};
+  root_ = {0, 0, 0};
+  pull_ = pull_target_ = owed_ = {0, 0, 0};
+}
+
 void BodyRoot::AddGroundFix(int64_t t_us, double fix_root_z) {
   if (!p_.ground_from_fixes || !std::isfinite(fix_root_z) || !started_) return;
   // The ground below the fix's root: the root stands (ground_z - root_z) above it now.
@@ -73,7 +84,8 @@ void BodyRoot::AddGroundFix(int64_t t_us, double fix_root_z) {
   ground_z_ += k * (g - ground_z_);
 }
 
-BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& rel, Vec3 a_pelvis, Vec3 target) {
+BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& rel, Vec3 a_pelvis, Vec3 target,
+                               double target_sigma) {
   const std::array<Vec3, kContactPoints> pts = ContactPoints(body_, q, rel);
   if (started_ && t <= t_) return out_;
   if (started_ && 1e-6 * static_cast<double>(t - t_) > kGap) Reset();
@@ -201,12 +213,26 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
       for (Vec3& a : anchor_) a += c;
       out_.known = true;
     }
-    pull_target_ = Vec3{target.x - root.x, target.y - root.y, 0} / p_.fix_time_constant;
+    // An error the estimate's own uncertainty cannot explain (beyond 2 sigma) is pulled out
+    // faster, as the square of how far beyond: the legs' kinematics do not drift metres in
+    // seconds, so the body was moved another way (carried, a slip, a wrong contact).
+    const Vec3 e{target.x - root.x, target.y - root.y, 0};
+    const double sigma = std::isfinite(target_sigma) && target_sigma > 0 ? target_sigma : 1.0;
+    const double r = 2 * sigma / std::max(Norm(e), 1e-9);
+    pull_target_ = e / (p_.fix_time_constant * std::clamp(r * r, kFastestPull, 1.0));
   }
   if (out_.known) {
-    // The rate itself changes smoothly (over kPullTau): an estimate that jumps does not jerk the root.
+    // The rate itself changes smoothly (over kPullTau): an estimate that jumps does not jerk the
+    // root. The correction is owed at that rate and paid where no standing foot shows it: in a
+    // flight (no contact), or in double support (both feet share it: the new step lands a little
+    // shorter or longer); standing on one foot it waits.
     pull_ += std::min(1.0, dt / kPullTau) * (pull_target_ - pull_);
-    const Vec3 c = dt * pull_;
+    owed_ += dt * pull_;
+    const double gate = wn <= 0 ? 1.0 : std::min(std::max(w[0], w[1]), std::max(w[2], w[3]));
+    Vec3 c = (gate * std::min(1.0, dt / kPayTau)) * owed_;
+    const double most = (wn <= 0 ? kMaxFlightPaySpeed : kMaxPaySpeed) * dt;
+    if (Norm(c) > most) c = (most / Norm(c)) * c;
+    owed_ -= c;
     root += c;
     for (Vec3& a : anchor_) a += c;
   }

@@ -27,8 +27,12 @@
 //
 // Horizontal drift (heading and length errors accumulate with distance) is pulled out towards a
 // position source's estimate of the root (the root filter's smoothed GNSS/UWB root, given each
-// posture or at the fix rate) at the rate error / `fix_time_constant`, the rate itself changing
-// smoothly (over 1 s): never a step. The first estimate places the wearer (before it the root
+// posture or at the fix rate) at the rate error / `fix_time_constant` (an error beyond twice the
+// estimate's sigma faster, by the square of how far beyond, up to 20x: the body was moved another
+// way), the rate itself changing smoothly (over 1 s): never a step. The correction is paid where
+// no standing foot shows it: in a flight, or shared by both feet in double support (the step
+// lands a little longer or shorter); on one foot it is owed until then (standing on both feet it
+// is paid as it comes). The first estimate places the wearer (before it the root
 // stands over the site origin and `known` is false). The ground's height is fixed (`ground_z`:
 // the site frame's ground, default 0) or the fixes' (`ground_from_fixes`: their vertical averaged
 // over `ground_fix_time_constant`).
@@ -61,7 +65,8 @@ struct BodyRootParams {
   double flight_force = 0.35;        // x g: the trunk's specific force below this = flight
   double landing_force = 0.6;        // x g: and back in contact above this
   double ground_time_constant = 0.04;  // s: a stance point's height relaxes to the ground
-  double fix_time_constant = 8;        // s: horizontal drift corrected towards the position estimate
+  double fix_time_constant = 8;       // s: horizontal drift corrected towards the position estimate
+                                       // (faster for an error beyond 2 sigma of the estimate)
   double ground_fix_time_constant = 60;  // s: ground from the fixes (ground_from_fixes)
   bool ground_from_fixes = false;    // the ground's height from the fixes, else `ground_z`
   double ground_z = 0;               // the ground's z in W (NED: down), m
@@ -95,14 +100,18 @@ class BodyRoot {
   /// orientations and the joints with the root at the origin; `a_pelvis` the trunk sensor's linear
   /// acceleration in W (m/s^2, WearerTracker::AccelerationAt; NaN = no trunk sensor: a constant
   /// velocity is predicted and flight is not detected); `target` the position source's root at t
-  /// (NaN = none now).
-  Out Update(int64_t t_us, const SegmentArray& q_WS, const Joints& rel, Vec3 a_pelvis, Vec3 target);
+  /// (NaN = none now) and `target_sigma` its horizontal 1-sigma (m; NaN = 1 m).
+  Out Update(int64_t t_us, const SegmentArray& q_WS, const Joints& rel, Vec3 a_pelvis, Vec3 target,
+             double target_sigma = NAN);
   /// A fix's root height (W z, m) at t_us, for the ground from the fixes (ignored otherwise): the
   /// ground is where the fix's root would stand on the legs as they are, averaged (1/n, then
   /// exponentially over ground_fix_time_constant).
   void AddGroundFix(int64_t t_us, double fix_root_z);
   const Out& last() const { return out_; }
+  /// After a gap: the contacts and velocities start again, the root keeps its place.
   void Reset();
+  /// Everything, the place too: the next position estimate places the wearer again.
+  void Forget();
 
  private:
   const BodyModel& body_;
@@ -118,6 +127,7 @@ class BodyRoot {
   Vec3 root_{0, 0, 0}, v_{0, 0, 0};
   int64_t t_ = -1;
   Vec3 pull_{0, 0, 0}, pull_target_{0, 0, 0};  // the drift correction's rate, m/s (and what the last estimate asks)
+  Vec3 owed_{0, 0, 0};  // correction owed, not yet paid (single support), m
   bool started_ = false, flight_ = false;
   double airborne_ = 0;  // s with no point in contact
   Out out_;
