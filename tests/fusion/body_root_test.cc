@@ -395,59 +395,21 @@ TEST(BodyRoot, PlacedByTheFirstEstimateAndPulledByTheNext) {
   EXPECT_EQ(r.Update(1020000, q, rel, none, none).p_W_root.x, o.p_W_root.x);  // a repeat changes nothing
 }
 
-TEST(BodyRoot, DISABLED_WalkWithFixes) {
+// Walking with a DGPS-like source: its corrections (the clip's own stance feet slide 5 % of the
+// distance, which the kinematics cannot know) are paid in double support, so the feet still do
+// not skate and the root has no steps; the horizontal error stays bounded.
+TEST(BodyRoot, WalkingWithNoisyDgpsTheFeetDoNotSkate) {
   Options o;
-  o.gait = std::getenv("GAIT") ? std::getenv("GAIT") : "walk";
   o.fix_sigma_h = 0.5;
   const Trace tr = Simulate(o);
-  Print(o.gait.c_str(), Score(tr));
-  for (size_t k = 0; k < tr.t.size(); k += 100) {
-    const Vec3 e = tr.root[k] - tr.root_true[k];
-    const Vec3 v = (k > 0 ? tr.root[k] - tr.root[k - 1] : Vec3{}) * kRate;
-    const Vec3 vt = (k > 0 ? tr.root_true[k] - tr.root_true[k - 1] : Vec3{}) * kRate;
-    std::printf("t %.1f err %.2f m, speed err %.3f m/s\n", tr.t[k], std::hypot(e.x, e.y), Norm(v - vt));
-  }
-}
-
-TEST(BodyRoot, DISABLED_Distance) {
-  for (const char* g : {"walk", "run"}) {
-    Options o;
-    o.gait = g;
-    const Trace tr = Simulate(o);
-    double de = 0, dt = 0;
-    Vec3 pe{}, pt{};
-    bool first = true;
-    for (size_t k = 0; k < tr.t.size(); k += 10) {
-      if (tr.t[k] < tr.gait_start + 1) continue;
-      if (!first) de += std::hypot(tr.root[k].x - pe.x, tr.root[k].y - pe.y), dt += std::hypot(tr.root_true[k].x - pt.x, tr.root_true[k].y - pt.y);
-      pe = tr.root[k], pt = tr.root_true[k];
-      first = false;
-    }
-    std::printf("%s: distance est %.2f m, true %.2f m, ratio %.3f\n", g, de, dt, de / dt);
-  }
-}
-
-TEST(BodyRoot, DISABLED_ClipSlide) {
-  for (const char* g : {"walk", "run"}) {
-    Options o;
-    o.gait = g;
-    const Trace tr = Simulate(o);
-    double slide = 0, dist = 0;
-    for (size_t k = 1; k < tr.t.size(); ++k) {
-      if (tr.t[k] < tr.gait_start + 1) continue;
-      const Vec3 dr = tr.root_true[k] - tr.root_true[k - 1];
-      const double len = std::hypot(dr.x, dr.y);
-      dist += len;
-      int best = -1;
-      double bs = 1e9;
-      for (int j = 0; j < 4; ++j) {
-        const Vec3 d = tr.pts_true[k][j] - tr.pts_true[k - 1][j];
-        if (tr.truth_pt[k][j] && Norm(d) < bs) bs = Norm(d), best = j;
-      }
-      if (best < 0 || len <= 0) continue;
-      const Vec3 d = tr.pts_true[k][best] - tr.pts_true[k - 1][best];
-      slide += (d.x * dr.x + d.y * dr.y) / len;
-    }
-    std::printf("%s: the clip's slowest standing point slides %.2f m forward over %.2f m (%.1f%%)\n", g, slide, dist, 100 * slide / dist);
-  }
+  const Scores s = Score(tr);
+  Print("walk with DGPS", s);
+  double worst = 0;
+  for (size_t k = 0; k < tr.t.size(); ++k)
+    if (tr.t[k] > tr.gait_start + 5) worst = std::max(worst, std::hypot(tr.root[k].x - tr.root_true[k].x, tr.root[k].y - tr.root_true[k].y));
+  std::printf("walk with DGPS: horizontal root error <= %.2f m after 5 s of gait\n", worst);
+  EXPECT_LT(s.skating_cm_s, 2.5);
+  EXPECT_LT(s.jitter_p99_cm, 1.0);
+  EXPECT_LT(s.stance_height_p95_cm, 3.0);
+  EXPECT_LT(worst, 2.0);
 }
