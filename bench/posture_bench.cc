@@ -25,6 +25,7 @@
 
 #include "fusion_node.h"
 #include "mocap/common/flags.h"
+#include "mocap/common/json.h"
 #include "mocap/io/progress.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
@@ -41,6 +42,7 @@
 #include "mocap/sensor/motion.h"
 #include "mocap/sensor/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
+#include "mocap/fusion/body_root.h"
 
 using namespace mocap;
 using namespace mocap::sensor;
@@ -58,7 +60,18 @@ struct ClipResult {
   std::array<double, kSegments> rmse{};
   double mean_rmse = 0, worst_rmse = 0, joint_cm = 0, joint_max_cm = 0;
   int segments = 0;
+  // What a user sees (mocap-demo's scores, truth from the clip): the standing stature against the
+  // clip's T-pose; while moving: |height| error of a standing heel or toe (p95), its horizontal
+  // speed (median), the root's second difference per posture (p99), the root's vertical RMS.
+  double stature_error_cm = NAN, stance_foot_height_p95_cm = NAN, stance_skating_cm_s = NAN,
+         root_jitter_p99_cm = NAN, root_vertical_error_m = NAN;
 };
+
+double Pct(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size() - 1) + 0.5))];
+}
 
 Calibration CalibrateBoard(const ErrorModel& e, uint64_t seed) {
   const auto session = SegmentedMotion::CalibrationSession();
@@ -145,6 +158,10 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   fc.Set("wearer.bench.hip_half_width", std::to_string(dims.hip_half_width), "bench");
   fc.Set("wearer.bench.shoulder_half_width", std::to_string(dims.shoulder_half_width), "bench");
   fc.Set("wearer.bench.foot_drop", std::to_string(dims.foot_drop), "bench");
+  fc.Set("wearer.bench.hip_drop", std::to_string(dims.hip_drop), "bench");
+  // The ground: the clip's floor, where its feet stand (the toe joints sit 2-5 cm above it).
+  const double stance_h = ClipStanceHeight(clip, fit, 0, static_cast<int>(clip.frames.size()));
+  fc.Set("root.ground", std::to_string(stance_h), "bench");
   fc.Validate();
   lcm::LCM lcm("memq://");
   FusionNode node(fc, &lcm, &clock);
@@ -266,6 +283,79 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     ++n_eval;
   }
   if (n_eval == 0) throw std::runtime_error(path + ": no postures to score");
+  if (!arm_only) {
+    // The clip's stature: frame 0 (its T-pose), the head's end over the lower toe.
+    const auto rest = ForwardKinematics(clip, 0);
+    const int head = clip.Find(CmuOutboardJoint(Segment::kHead));
+    const int lt = clip.Find(CmuOutboardJoint(Segment::kLeftFoot)), rt = clip.Find(CmuOutboardJoint(Segment::kRightFoot));
+    const double stature_true = std::max(rest[static_cast<size_t>(lt)].p_W.z, rest[static_cast<size_t>(rt)].p_W.z) -
+                                rest[static_cast<size_t>(head)].p_W.z;
+    // The true root (the Hips joint) through the same timeline as the sensors.
+    BvhMotion hips_clip(clip, joint[static_cast<int>(Segment::kPelvis)], {0, 0, 0});
+    const WornJoint hips(hips_clip, Conj(A[static_cast<int>(Segment::kPelvis)]), kHold, kTransition, hips_clip.InitialVelocity());
+    auto true_points = [&](double t) {
+      SegmentArray q;
+      for (size_t w = 0; w < worn.size(); ++w) q[worn[w]] = motions[w]->frame().At(t).q_WS * A[worn[w]];
+      return ContactPoints(body, q, body.Forward(q, hips.At(t).p_W));
+    };
+    std::vector<double> stature, height, skate, jitter;
+    double vz = 0;
+    long nz = 0;
+    const body_posture_t* prev = nullptr;
+    std::array<Vec3, 3> roots{};
+    long nroots = 0;
+    for (const body_posture_t& p : postures) {
+      const double t = (p.utime - kEpoch) * 1e-6;
+      const int lf = static_cast<int>(Segment::kLeftFoot), rf = static_cast<int>(Segment::kRightFoot), hd = static_cast<int>(Segment::kHead);
+      if (t > kCaptureAt + 0.5 && t < kHold)
+        stature.push_back(std::max(p.p_w_outboard[lf][2], p.p_w_outboard[rf][2]) - p.p_w_outboard[hd][2]);
+      if (t < kHold + kTransition + 0.3) {  // settled into the clip
+        prev = &p;
+        continue;
+      }
+      SegmentArray q;
+      for (int i = 0; i < kSegments; ++i) q[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
+      Joints jn;
+      for (int i = 0; i < kSegments; ++i) {
+        jn.inboard[i] = {p.p_w_inboard[i][0], p.p_w_inboard[i][1], p.p_w_inboard[i][2]};
+        jn.outboard[i] = {p.p_w_outboard[i][0], p.p_w_outboard[i][1], p.p_w_outboard[i][2]};
+      }
+      const auto est = ContactPoints(body, q, jn);
+      const auto tru = true_points(t), a = true_points(t - 0.005), b = true_points(t + 0.005);
+      std::array<Vec3, kContactPoints> est_prev{};
+      double t_prev = NAN;
+      if (prev) {
+        SegmentArray qp;
+        Joints jp;
+        for (int i = 0; i < kSegments; ++i) {
+          qp[i] = Normalized(Quat{prev->q_ws[i][0], prev->q_ws[i][1], prev->q_ws[i][2], prev->q_ws[i][3]});
+          jp.inboard[i] = {prev->p_w_inboard[i][0], prev->p_w_inboard[i][1], prev->p_w_inboard[i][2]};
+          jp.outboard[i] = {prev->p_w_outboard[i][0], prev->p_w_outboard[i][1], prev->p_w_outboard[i][2]};
+        }
+        est_prev = ContactPoints(body, qp, jp);
+        t_prev = (prev->utime - kEpoch) * 1e-6;
+      }
+      for (int j = 0; j < kContactPoints; ++j) {
+        if (Norm(b[j] - a[j]) / 0.01 >= 0.25) continue;  // the true point does not stand
+        height.push_back(100 * std::fabs(est[j].z - tru[j].z));
+        if (t > t_prev) skate.push_back(100 * std::hypot(est[j].x - est_prev[j].x, est[j].y - est_prev[j].y) / (t - t_prev));
+      }
+      const Vec3 root{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]};
+      if (IsFinite(root)) {
+        const double dz = root.z - hips.At(t).p_W.z;
+        vz += dz * dz;
+        ++nz;
+        roots = {roots[1], roots[2], root};
+        if (++nroots >= 3) jitter.push_back(100 * Norm(roots[2] - 2.0 * roots[1] + roots[0]));
+      }
+      prev = &p;
+    }
+    res.stature_error_cm = 100 * std::fabs(Pct(stature, 0.5) - stature_true);
+    res.stance_foot_height_p95_cm = Pct(height, 0.95);
+    res.stance_skating_cm_s = Pct(skate, 0.5);
+    res.root_jitter_p99_cm = Pct(jitter, 0.99);
+    res.root_vertical_error_m = nz ? std::sqrt(vz / nz) : NAN;
+  }
   res.duration = clips[0]->duration();
   for (int i : worn) {
     res.rmse[i] = std::sqrt(se[i] / n_eval) * 180 / M_PI;
@@ -354,10 +444,20 @@ int main(int argc, char** argv) {
         for (int i = 0; i < kSegments; ++i)
           if (r.rmse[i] > 0) std::printf("    %-12s %7.3f deg\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(), r.rmse[i]);
       }
-      char b[256];
-      std::snprintf(b, sizeof b, "    {\"clip\": \"%s\", \"segment_rmse_deg\": %.4f, \"joint_error_cm\": %.4f}%s\n",
-                    r.name.c_str(), r.mean_rmse, r.joint_cm, c + 1 < clips.size() ? "," : "");
-      js += b;
+      if (!arm)
+        std::printf("%-14s stature error %.2f cm, stance foot height p95 %.2f cm, skating %.2f cm/s, root jitter p99 %.2f cm, "
+                    "vertical root RMS %.3f m\n", "", r.stature_error_cm, r.stance_foot_height_p95_cm, r.stance_skating_cm_s,
+                    r.root_jitter_p99_cm, r.root_vertical_error_m);
+      Json o;
+      o.BeginObject().Key("clip").String(r.name).Key("segment_rmse_deg").Number(r.mean_rmse, 4).Key("joint_error_cm").Number(r.joint_cm, 4);
+      if (!arm)
+        o.Key("stature_error_cm").Number(r.stature_error_cm, 3).Key("stance_foot_height_p95_cm").Number(r.stance_foot_height_p95_cm, 3)
+            .Key("stance_skating_cm_s").Number(r.stance_skating_cm_s, 3).Key("root_jitter_p99_cm").Number(r.root_jitter_p99_cm, 3)
+            .Key("root_vertical_error_m").Number(r.root_vertical_error_m, 4);
+      o.EndObject();
+      std::string text = o.str();
+      while (!text.empty() && text.back() == '\n') text.pop_back();
+      js += "    " + text + (c + 1 < clips.size() ? ",\n" : "\n");
     } catch (const std::exception& e) {
       std::fprintf(stderr, "mocap-posture-bench: %s: %s\n", clips[c].c_str(), e.what());
       ++failures;

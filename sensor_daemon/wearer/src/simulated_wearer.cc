@@ -71,6 +71,25 @@ MotionState MountedMotion::At(double t) const {
   return {Normalized(f.q_WS * mount_), RotateInverse(mount_, f.w_S), f.a_W, f.p_W};
 }
 
+double ClipStanceHeight(const BvhClip& clip, const CmuFit& fit, int first, int end) {
+  const fusion::BodyModel body(fit.dims);
+  std::vector<double> lowest;
+  first = std::max(first, 0);
+  end = std::min(end, static_cast<int>(clip.frames.size()));
+  for (int f = first; f < end; ++f) {
+    const auto pose = ForwardKinematics(clip, f);
+    fusion::SegmentArray q;
+    for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit.joint[i]].q_WJ * fit.A[i]);
+    const auto pts = fusion::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
+    double h = 1e9;
+    for (const Vec3& v : pts) h = std::min(h, -v.z);
+    lowest.push_back(h);
+  }
+  if (lowest.empty()) throw std::invalid_argument("ClipStanceHeight: no frames");
+  std::sort(lowest.begin(), lowest.end());
+  return lowest[static_cast<size_t>(0.3 * static_cast<double>(lowest.size() - 1))];
+}
+
 CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
   if (frame < 0 || frame >= static_cast<int>(clip.frames.size())) throw std::runtime_error("FitCmuSkeleton: no such frame");
   const auto pose = ForwardKinematics(clip, frame);
@@ -198,26 +217,9 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
     }
     gait_.num_channels = next;
   }
-  // The ground: the clip's feet stand a little above its floor (its toe joints are inside the
-  // shoe, 2-5 cm up). The gait is lowered so that the body model's contact points (heel and toe,
-  // fusion::ContactPoints) stand on the site's ground: the 30th percentile of the lowest point's
-  // height over the cycle (a run's flight frames lie above it) is put at ground level.
-  double ground_shift = 0;
-  {
-    const fusion::BodyModel body(fit_.dims);
-    std::vector<double> lowest;
-    for (int f = first; f < first + P; ++f) {
-      const auto pose = ForwardKinematics(clip, f);
-      fusion::SegmentArray q;
-      for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit_.joint[i]].q_WJ * fit_.A[i]);
-      const auto pts = fusion::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
-      double h = 1e9;
-      for (const Vec3& v : pts) h = std::min(h, -v.z);
-      lowest.push_back(h);
-    }
-    std::sort(lowest.begin(), lowest.end());
-    ground_shift = lowest[static_cast<size_t>(0.3 * static_cast<double>(lowest.size() - 1))];  // down by this height
-  }
+  // The ground: the clip's feet stand a little above its floor (ClipStanceHeight); the gait is
+  // lowered by that much so that they stand on the site's ground.
+  const double ground_shift = ClipStanceHeight(clip, fit_, first, first + P);
   const long frames = static_cast<long>(std::ceil(script_.gait_s / clip.frame_time)) + 1;
   gait_.frames.assign(static_cast<size_t>(frames), std::vector<double>(gait_.num_channels, 0.0));
   const double s0 = 0.5 * speed_ * script_.transition_s;

@@ -38,6 +38,12 @@ struct CmuFit {
 /// Throws std::runtime_error when the clip lacks a CMU joint.
 CmuFit FitCmuSkeleton(const BvhClip& clip, int frame = 1);
 
+/// How high above the clip's floor its feet stand, m: the body model's contact points
+/// (fusion::ContactPoints: heel and toe) posed from frames [first, end), the 30th percentile of the
+/// lowest point's height (a run's flight frames lie above it). A CMU clip's toe joints sit inside
+/// the shoe, 2-5 cm up.
+double ClipStanceHeight(const BvhClip& clip, const CmuFit& fit, int first, int end);
+
 /// A gait cycle: frames [first, first + frames) of a clip, chosen where the pose and the joint
 /// rates at both ends match best (mean over the rotation channels).
 struct GaitCycle {
