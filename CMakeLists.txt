@@ -47,9 +47,11 @@ mocap_find_opencv()
 
 add_subdirectory(lcmtypes)
 add_subdirectory(common)
+add_subdirectory(body)
 add_subdirectory(positioning)
 add_subdirectory(fusion)
 add_subdirectory(sensor_daemon)
+add_subdirectory(simulation)
 add_subdirectory(avatar_renderer)
 add_subdirectory(ops)
 

@@ -4,7 +4,7 @@ mocap_executable(mocap-bench-calibration SOURCES calibration_bench.cc DEPS mocap
 mocap_executable(mocap-bench-sensord SOURCES sensord_bench.cc DEPS mocap::sensor mocap::lcmtypes mocap::io)
 target_compile_definitions(mocap-bench-sensord PRIVATE MOCAP_BENCH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 add_dependencies(mocap-bench-sensord mocap-sensord)
-mocap_executable(mocap-posture-bench SOURCES posture_bench.cc DEPS mocap_fusiond_lib mocap_sensord_lib mocap::wearer_sim mocap::positioning mocap::lcmtypes mocap::io)
+mocap_executable(mocap-posture-bench SOURCES posture_bench.cc DEPS mocap_fusiond_lib mocap_sensord_lib mocap::simulation mocap::positioning mocap::lcmtypes mocap::io)
 mocap_executable(mocap-bench-root SOURCES root_bench.cc DEPS mocap::positioning mocap::render)
 mocap_executable(mocap-bench-render SOURCES render_bench.cc DEPS mocap::render mocap::fusion mocap_opencv benchmark::benchmark)
 mocap_executable(mocap-bench-ops SOURCES ops_bench.cc DEPS mocap_replay mocap_supervisor mocap::io mocap::lcmtypes Threads::Threads)

@@ -40,12 +40,13 @@
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/calibration_procedure.h"
 #include "mocap/sensor/motion.h"
-#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/simulation/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
 #include "mocap/fusion/body_root.h"
 
 using namespace mocap;
 using namespace mocap::sensor;
+using namespace mocap::simulation;
 using namespace mocap::fusion;
 
 namespace {
@@ -57,7 +58,7 @@ constexpr double kHold = 20, kCaptureAt = 19;
 struct ClipResult {
   std::string name;
   double duration = 0;
-  std::array<double, kSegments> rmse{};
+  std::array<double, body::kSegments> rmse{};
   double mean_rmse = 0, worst_rmse = 0, joint_cm = 0, joint_max_cm = 0;
   int segments = 0;
   // What a user sees (mocap-demo's scores, truth from the clip): the standing stature against the
@@ -105,12 +106,12 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(path + ": " + e.what());
   }
-  const BodyDimensions& dims = fit.dims;
-  const BodyModel body(dims);
+  const body::BodyDimensions& dims = fit.dims;
+  const body::BodyModel body(dims);
   const auto& joint = fit.joint;
   const auto& A = fit.A;  // q_true = q_WJ A_s; the reference pose is q_WJ = A_s^-1
   std::vector<int> worn;
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const Segment s = static_cast<Segment>(i);
     if (!arm_only || s == Segment::kRightUpperArm || s == Segment::kRightForearm || s == Segment::kRightHand)
       worn.push_back(i);
@@ -153,7 +154,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   fc.velocity_aiding = g_velocity_aiding;
   const std::string wearer = "bench";
   fc.wearers = {wearer};
-  for (int i = 0; i < kSegments; ++i)
+  for (int i = 0; i < body::kSegments; ++i)
     fc.Set("wearer.bench.length." + std::string(SegmentName(static_cast<Segment>(i))), std::to_string(dims.length[i]), "bench");
   fc.Set("wearer.bench.hip_half_width", std::to_string(dims.hip_half_width), "bench");
   fc.Set("wearer.bench.shoulder_half_width", std::to_string(dims.shoulder_half_width), "bench");
@@ -247,14 +248,14 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   }
   // Score every posture published after the move into the clip: each segment against the truth
   // at the posture's instant (utime; a late segment at its own sample: utime - segment_age_us).
-  std::array<double, kSegments> se{};
+  std::array<double, body::kSegments> se{};
   double joint_sum = 0, joint_max = 0;
   long n_eval = 0;
   for (const body_posture_t& p : postures) {
     const double t = (p.utime - kEpoch) * 1e-6;
     if (t < kHold + kTransition) continue;
-    SegmentArray q_est, q_true;
-    for (int i = 0; i < kSegments; ++i) {
+    body::SegmentArray q_est, q_true;
+    for (int i = 0; i < body::kSegments; ++i) {
       q_est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
       q_true[i] = q_est[i];  // untracked segments follow the model's rule in both
     }
@@ -270,7 +271,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
         std::fprintf(stderr, "trace %s t=%.2f err=%.2f deg\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(),
                      t - kHold - kTransition, e * 180 / M_PI);
     }
-    const Joints je = body.Forward(q_est, {0, 0, 0}), jt = body.Forward(q_true, {0, 0, 0});
+    const body::Joints je = body.Forward(q_est, {0, 0, 0}), jt = body.Forward(q_true, {0, 0, 0});
     double js = 0;
     int nj = 0;
     for (int i : worn) {
@@ -294,9 +295,9 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     BvhMotion hips_clip(clip, joint[static_cast<int>(Segment::kPelvis)], {0, 0, 0});
     const WornJoint hips(hips_clip, Conj(A[static_cast<int>(Segment::kPelvis)]), kHold, kTransition, hips_clip.InitialVelocity());
     auto true_points = [&](double t) {
-      SegmentArray q;
+      body::SegmentArray q;
       for (size_t w = 0; w < worn.size(); ++w) q[worn[w]] = motions[w]->frame().At(t).q_WS * A[worn[w]];
-      return ContactPoints(body, q, body.Forward(q, hips.At(t).p_W));
+      return body::ContactPoints(body, q, body.Forward(q, hips.At(t).p_W));
     };
     std::vector<double> stature, height, skate, jitter;
     double vz = 0;
@@ -313,29 +314,29 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
         prev = &p;
         continue;
       }
-      SegmentArray q;
-      for (int i = 0; i < kSegments; ++i) q[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
-      Joints jn;
-      for (int i = 0; i < kSegments; ++i) {
+      body::SegmentArray q;
+      for (int i = 0; i < body::kSegments; ++i) q[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
+      body::Joints jn;
+      for (int i = 0; i < body::kSegments; ++i) {
         jn.inboard[i] = {p.p_w_inboard[i][0], p.p_w_inboard[i][1], p.p_w_inboard[i][2]};
         jn.outboard[i] = {p.p_w_outboard[i][0], p.p_w_outboard[i][1], p.p_w_outboard[i][2]};
       }
-      const auto est = ContactPoints(body, q, jn);
+      const auto est = body::ContactPoints(body, q, jn);
       const auto tru = true_points(t), a = true_points(t - 0.005), b = true_points(t + 0.005);
-      std::array<Vec3, kContactPoints> est_prev{};
+      std::array<Vec3, body::kContactPoints> est_prev{};
       double t_prev = NAN;
       if (prev) {
-        SegmentArray qp;
-        Joints jp;
-        for (int i = 0; i < kSegments; ++i) {
+        body::SegmentArray qp;
+        body::Joints jp;
+        for (int i = 0; i < body::kSegments; ++i) {
           qp[i] = Normalized(Quat{prev->q_ws[i][0], prev->q_ws[i][1], prev->q_ws[i][2], prev->q_ws[i][3]});
           jp.inboard[i] = {prev->p_w_inboard[i][0], prev->p_w_inboard[i][1], prev->p_w_inboard[i][2]};
           jp.outboard[i] = {prev->p_w_outboard[i][0], prev->p_w_outboard[i][1], prev->p_w_outboard[i][2]};
         }
-        est_prev = ContactPoints(body, qp, jp);
+        est_prev = body::ContactPoints(body, qp, jp);
         t_prev = (prev->utime - kEpoch) * 1e-6;
       }
-      for (int j = 0; j < kContactPoints; ++j) {
+      for (int j = 0; j < body::kContactPoints; ++j) {
         if (Norm(b[j] - a[j]) / 0.01 >= 0.25) continue;  // the true point does not stand
         height.push_back(100 * std::fabs(est[j].z - tru[j].z));
         if (t > t_prev) skate.push_back(100 * std::hypot(est[j].x - est_prev[j].x, est[j].y - est_prev[j].y) / (t - t_prev));
@@ -441,7 +442,7 @@ int main(int argc, char** argv) {
       std::printf("%-14s %8.2f | %14.3f %14.3f | %12.3f %12.3f\n", r.name.c_str(), r.duration, r.mean_rmse,
                   r.worst_rmse, r.joint_cm, r.joint_max_cm);
       if (verbose) {
-        for (int i = 0; i < kSegments; ++i)
+        for (int i = 0; i < body::kSegments; ++i)
           if (r.rmse[i] > 0) std::printf("    %-12s %7.3f deg\n", std::string(SegmentName(static_cast<Segment>(i))).c_str(), r.rmse[i]);
       }
       if (!arm)

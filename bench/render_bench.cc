@@ -12,7 +12,7 @@
 #include <string>
 
 #include "gbench_main.h"
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 #include "mocap/render/camera.h"
 #include "mocap/render/scene.h"
 
@@ -21,15 +21,15 @@ using namespace mocap;
 namespace {
 
 std::vector<render::Avatar> Wearers(int n, double spread) {
-  fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
+  body::BodyModel m(body::BodyDimensions::FromHeight(1.75));
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-spread / 2, spread / 2), h(-M_PI, M_PI);
   std::vector<render::Avatar> out;
   for (int i = 0; i < n; ++i) {
-    fusion::SegmentArray q;
+    body::SegmentArray q;
     q.fill(FromAxisAngle({0, 0, 1}, h(rng)));
     const Vec3 root{u(rng), u(rng), -0.95};
-    const fusion::Joints j = m.Forward(q, root);
+    const body::Joints j = m.Forward(q, root);
     render::Avatar a;
     a.name = "w" + std::to_string(i);
     a.color = render::WearerColor(i);

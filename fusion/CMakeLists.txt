@@ -1,4 +1,5 @@
-# mocap::fusion: attitude filters (and later the body model). Pure: no I/O, no clock, no LCM.
+# mocap::fusion: attitude filters, the wearer tracker (filters -> the body's posture), the root from
+# the body. Pure: no I/O, no clock, no LCM. Above mocap::body.
 mocap_library(fusion SOURCES
   src/earth_frame.cc
   src/gauss_newton_filter.cc
@@ -6,12 +7,10 @@ mocap_library(fusion SOURCES
   src/attitude_params_table.cc
   src/orientation_filter.cc
   src/orientation_error.cc
-  src/body_model.cc
   src/wearer_tracker.cc
   src/posture_export.cc
-  src/joint_angles.cc
   src/body_root.cc
-  DEPS mocap::common
+  DEPS mocap::body mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 
 add_subdirectory(tools)

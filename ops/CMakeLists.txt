@@ -9,7 +9,7 @@ mocap_warnings(mocap_supervisor)
 mocap_executable(mocap-launch SOURCES app/mocap_launch.cc DEPS mocap_supervisor mocap::io)
 mocap_executable(mocap-record SOURCES app/mocap_record.cc DEPS mocap::io mocap::common mocap::lcmtypes)
 mocap_executable(mocap-demo SOURCES app/mocap_demo.cc
-  DEPS mocap_supervisor mocap::wearer_sim mocap::fusion mocap::lcmtypes mocap::io)
+  DEPS mocap_supervisor mocap::simulation mocap::fusion mocap::lcmtypes mocap::io)
 
 # systemd template units (cmake --install puts them in <prefix>/lib/systemd/system; set
 # MOCAP_SYSTEMD_UNIT_DIR to change that). ExecStart names the executables where this install puts

@@ -18,11 +18,9 @@ mocap_library(sensor SOURCES
   DEPS mocap::common
   PRIVATE_DEPS Eigen3::Eigen)
 
-add_subdirectory(wearer)
-
 # The daemon's parts (I/O: files, serial ports, clocks) as a library for the daemon and its tests.
 add_library(mocap_sensord_lib STATIC app/sensord.cc)
-target_link_libraries(mocap_sensord_lib PUBLIC mocap::sensor mocap::wearer_sim mocap::io mocap::common mocap::lcmtypes)
+target_link_libraries(mocap_sensord_lib PUBLIC mocap::sensor mocap::simulation mocap::io mocap::common mocap::lcmtypes)
 target_include_directories(mocap_sensord_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/app)
 mocap_warnings(mocap_sensord_lib)
 

@@ -23,15 +23,15 @@ mocap_test(mocap_common_tests SOURCES
 
 mocap_test(mocap_lcmtypes_tests SOURCES lcmtypes/lcmtypes_test.cc DEPS mocap::lcmtypes)
 
+mocap_test(mocap_body_tests SOURCES body/body_model_test.cc body/joint_angles_test.cc DEPS mocap::body)
+
 mocap_test(mocap_fusion_tests SOURCES
   fusion/attitude_estimator_test.cc
   fusion/gauss_newton_filter_test.cc
   fusion/broad_regression_test.cc
-  fusion/body_model_test.cc
   fusion/posture_export_test.cc
   fusion/async_stream_test.cc
   fusion/xio_ahrs_test.cc
-  fusion/joint_angles_test.cc
   fusion/heading_start_test.cc
   DEPS mocap::fusion mocap::io mocap::sensor)
 # Figures measured on the bundled trial with the default parameters (see the test's comment).
@@ -44,10 +44,10 @@ add_dependencies(mocap_tools_tests mocap-filter)
 
 mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc sensor/device_clock_test.cc sensor/xsens_export_test.cc sensor/xio_recording_test.cc sensor/ximu3_protocol_test.cc sensor/iio_test.cc
   sensor/simulated_wearer_test.cc
-  DEPS mocap::sensor mocap::wearer_sim mocap::io)
+  DEPS mocap::sensor mocap::simulation mocap::io)
 target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
 
-mocap_test(mocap_body_root_tests SOURCES fusion/body_root_test.cc DEPS mocap::fusion mocap::sensor mocap::wearer_sim mocap::positioning mocap::io)
+mocap_test(mocap_body_root_tests SOURCES fusion/body_root_test.cc DEPS mocap::fusion mocap::sensor mocap::simulation mocap::positioning mocap::io)
 target_compile_definitions(mocap_body_root_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
 
 mocap_test(mocap_sensord_tests SOURCES sensor/sensord_test.cc DEPS mocap::sensor mocap::lcmtypes mocap::io util)

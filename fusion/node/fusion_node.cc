@@ -246,9 +246,9 @@ void FusionConfig::Validate() const {
   }
 }
 
-BodyDimensions FusionConfig::DimensionsOf(const std::string& name) const {
+body::BodyDimensions FusionConfig::DimensionsOf(const std::string& name) const {
   const auto h = wearer_height.find(name);
-  BodyDimensions d = BodyDimensions::FromHeight(h != wearer_height.end() ? h->second : height);
+  body::BodyDimensions d = body::BodyDimensions::FromHeight(h != wearer_height.end() ? h->second : height);
   const auto it = wearer_dims.find(name);
   if (it == wearer_dims.end()) return d;
   for (const auto& [what, v] : it->second) {
@@ -506,7 +506,7 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
 }
 
 bool FusionNode::HasLiveSegment(const Wearer& w, int64_t now) const {
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const SegmentState st = w.tracker->StateOf(static_cast<Segment>(i), now);
     if (st != SegmentState::kUntracked && st != SegmentState::kStale) return true;
   }
@@ -545,7 +545,7 @@ bool FusionNode::TakeCommandToken() {
 
 bool FusionNode::FreshSet(const Wearer& w, int64_t now) const {
   int live = 0;
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const SegmentState st = w.tracker->StateOf(static_cast<Segment>(i), now);
     if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
     ++live;
@@ -702,7 +702,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     } else {
       w.body_root_live = false;
     }
-    for (int i = 0; i < kSegments; ++i) {
+    for (int i = 0; i < body::kSegments; ++i) {
       p.joints.inboard[i] += root;
       p.joints.outboard[i] += root;
     }
@@ -710,7 +710,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     m.utime = p.newest_utime;
     m.seq = w.seq++;
     m.wearer = name;
-    for (int i = 0; i < kSegments; ++i) {
+    for (int i = 0; i < body::kSegments; ++i) {
       const Quat& q = p.q_WS[i];
       m.q_ws[i][0] = q.w, m.q_ws[i][1] = q.x, m.q_ws[i][2] = q.y, m.q_ws[i][3] = q.z;
       for (int k = 0; k < 3; ++k) {
@@ -739,14 +739,14 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     }
     ++w.postures_in_period;
     ++postures_;
-    for (int i = 0; i < kSegments; ++i) w.samples_at_last_posture[i] = w.tracker->segment_samples(static_cast<Segment>(i));
+    for (int i = 0; i < body::kSegments; ++i) w.samples_at_last_posture[i] = w.tracker->segment_samples(static_cast<Segment>(i));
     w.last_publish_mono = MonoUtime();
     if (on_arrival) w.last_arrival_mono = w.last_publish_mono;
   }
 }
 
 void FusionNode::PublishOrientations(const Wearer& w, const PostureOut& p) {
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const Segment seg = static_cast<Segment>(i);
     const auto q_sensor = w.tracker->SensorOrientation(seg);
     if (!q_sensor || p.age_us[i] < 0 || p.state[i] == SegmentState::kUntracked) continue;
@@ -776,7 +776,7 @@ void FusionNode::PublishHealth(int64_t wall) {
     wearer_health_t h;
     h.utime = now;
     h.wearer = name;
-    for (int i = 0; i < kSegments; ++i) {
+    for (int i = 0; i < body::kSegments; ++i) {
       h.segment_state[i] = static_cast<int8_t>(p.state[i]);
       const int64_t n = w.tracker->segment_samples(static_cast<Segment>(i));
       h.segment_rate_hz[i] = static_cast<float>((n - w.samples_at_last_health[i]) / cfg_.health_period);
@@ -949,7 +949,7 @@ bool FusionNode::SaveState(std::string* why) {
   auto put = [&](const std::string& name, const TrackerSnapshot& s) {
     const std::string w = "wearer." + name + ".";
     o << w << "captured = " << (s.captured ? "true" : "false") << "\n" << w << "heading = " << Num(s.heading) << "\n";
-    for (int i = 0; i < kSegments; ++i) {
+    for (int i = 0; i < body::kSegments; ++i) {
       const std::string seg(SegmentName(static_cast<Segment>(i)));
       if (s.captured && s.offsets[i])
         o << w << "offset." << seg << " = " << Num(s.offsets[i]->w) << " " << Num(s.offsets[i]->x) << " "

@@ -35,7 +35,7 @@ struct FusionConfig {
   /// wearer.<name>.mount.<segment> = w x y z: a known sensor mounting (the sensor in the segment
   /// frame); that segment needs no reference-pose capture.
   std::map<std::string, std::map<Segment, Quat>> wearer_mounts;
-  BodyDimensions DimensionsOf(const std::string& wearer) const;
+  body::BodyDimensions DimensionsOf(const std::string& wearer) const;
   bool publish_orientations = false;  // also MOCAP/<w>/<seg>/ORIENT (segment_orientation_t) per posture
   bool publish_on_arrival = true;    // publish when all live segments have a new sample (else on the tick)
   /// The instant a posture is of: "complete" = the newest all live segments have reached, each
@@ -138,10 +138,10 @@ class FusionNode {
     int64_t seq = 0;
     int64_t postures_in_period = 0;
     std::vector<float> latency_ms;
-    std::array<int64_t, kSegments> samples_at_last_health{};
+    std::array<int64_t, body::kSegments> samples_at_last_health{};
     int64_t last_instant = -1;  // the instant (sample time) of the last posture published
-    std::array<int64_t, kSegments> samples_at_last_posture{};
-    std::array<std::string, kSegments> sensor_ids;  // of the last accepted sample per segment
+    std::array<int64_t, body::kSegments> samples_at_last_posture{};
+    std::array<std::string, body::kSegments> sensor_ids;  // of the last accepted sample per segment
     int64_t last_publish_mono = 0;
     int64_t last_arrival_mono = 0;  // last posture published on arrival
     int64_t last_latency_utime = 0;  // newest sample time of the last posture whose latency counted

@@ -12,6 +12,8 @@ constexpr double kFastestPull = 0.05;  // a large error is pulled out at most 20
 constexpr double kPayTau = 0.1;       // s: an owed correction is paid over this when it may be
 constexpr double kMaxPaySpeed = 0.6;   // m/s: at most this fast in double support
 constexpr double kMaxFlightPaySpeed = 1.0;  // m/s: and in a flight (no foot shows it)
+constexpr double kReplaceDistance = 1.0;  // m: an error beyond this (and 4 sigma) ...
+constexpr double kReplaceAfter = 2.0;     // s: ... for this long places the wearer again
 constexpr double kPullTau = 1.0;       // s: the drift correction's rate is smoothed over this
 constexpr double kMaxFlight = 0.35;    // s: longer than a running flight (~0.1-0.2 s)
 constexpr double kVelocityTau = 0.1;  // s: the root's velocity is smoothed over this
@@ -34,19 +36,7 @@ void BodyRootParams::Validate() const {
   if (!std::isfinite(ground_z)) bad("root.ground", "must be a finite height");
 }
 
-std::array<Vec3, kContactPoints> ContactPoints(const BodyModel& body, const SegmentArray& q, const Joints& rel) {
-  std::array<Vec3, kContactPoints> p;
-  const Segment feet[2] = {Segment::kLeftFoot, Segment::kRightFoot};
-  for (int k = 0; k < 2; ++k) {
-    const int f = static_cast<int>(feet[k]);
-    // The heel: below the ankle on the sole (the bone's drop); the toe: the foot's outboard end.
-    p[2 * k] = rel.inboard[f] + Rotate(q[f], Vec3{0, 0, body.Bone(feet[k]).z});
-    p[2 * k + 1] = rel.outboard[f];
-  }
-  return p;
-}
-
-BodyRoot::BodyRoot(const BodyModel& body, const BodyRootParams& p) : body_(body), p_(p) {
+BodyRoot::BodyRoot(const body::BodyModel& body, const BodyRootParams& p) : body_(body), p_(p) {
   p_.Validate();
   ground_z_ = p_.ground_z;
 }
@@ -71,6 +61,7 @@ void BodyRoot::Forget() {
   out_ = Out{};
   root_ = {0, 0, 0};
   pull_ = pull_target_ = owed_ = {0, 0, 0};
+  far_since_ = -1;
 }
 
 void BodyRoot::AddGroundFix(int64_t t_us, double fix_root_z) {
@@ -84,9 +75,9 @@ void BodyRoot::AddGroundFix(int64_t t_us, double fix_root_z) {
   ground_z_ += k * (g - ground_z_);
 }
 
-BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& rel, Vec3 a_pelvis, Vec3 target,
+BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const body::Joints& rel, Vec3 a_pelvis, Vec3 target,
                                double target_sigma) {
-  const std::array<Vec3, kContactPoints> pts = ContactPoints(body_, q, rel);
+  const std::array<Vec3, body::kContactPoints> pts = body::ContactPoints(body_, q, rel);
   if (started_ && t <= t_) return out_;
   if (started_ && 1e-6 * static_cast<double>(t - t_) > kGap) Reset();
   const bool first = !started_;
@@ -100,7 +91,7 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
     v_ = {0, 0, 0};
   }
   // Each point's motion relative to the root: backward difference over the window.
-  std::array<Vec3, kContactPoints> dr{};
+  std::array<Vec3, body::kContactPoints> dr{};
   if (ring_n_ > 0) {
     int use = -1;
     for (int k = 0; k < ring_n_; ++k) {  // newest first: the newest at least a window old, else the oldest
@@ -110,15 +101,15 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
     }
     const double span = 1e-6 * static_cast<double>(t - ring_t_[use]);
     if (span > 0)
-      for (int j = 0; j < kContactPoints; ++j) dr[j] = (pts[j] - ring_r_[use][j]) / span;
+      for (int j = 0; j < body::kContactPoints; ++j) dr[j] = (pts[j] - ring_r_[use][j]) / span;
   }
   // The trunk's acceleration (its sensor's, measured): flight while it falls freely.
   const bool measured = IsFinite(a_pelvis);
   const Vec3 a = measured ? a_pelvis : Vec3{0, 0, 0};
   if (measured) {
-    const double force = Norm(a - Vec3{0, 0, kGravity});  // specific force, m/s^2
-    if (!flight_ && force < p_.flight_force * kGravity) flight_ = true;
-    else if (flight_ && force > p_.landing_force * kGravity) flight_ = false;
+    const double force = Norm(a - Vec3{0, 0, body::kGravity});  // specific force, m/s^2
+    if (!flight_ && force < p_.flight_force * body::kGravity) flight_ = true;
+    else if (flight_ && force > p_.landing_force * body::kGravity) flight_ = false;
   }
   // The root's velocity now, predicted from its velocity and the trunk's acceleration: the
   // reference a point's speed over the ground is measured against (the relative motion of two
@@ -131,19 +122,19 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
   auto pull = [](double w) { return w * w * w * w; };
   double wsum = 0;
   Vec3 r0{0, 0, 0};
-  for (int j = 0; j < kContactPoints; ++j) {
+  for (int j = 0; j < body::kContactPoints; ++j) {
     wsum += pull(w_[j]);
     r0 += pull(w_[j]) * (anchor_[j] - pts[j]);
   }
   r0 = wsum > 0 ? r0 / wsum : predicted;
   int lowest = 0;  // the lowest point now (it may begin a contact at any height: the ground is an estimate)
-  for (int j = 1; j < kContactPoints; ++j)
+  for (int j = 1; j < body::kContactPoints; ++j)
     if (pts[j].z > pts[lowest].z) lowest = j;
   // Contacts and weights: the speed over the ground against the other points in contact, the height.
-  std::array<double, kContactPoints> w{};
-  std::array<bool, kContactPoints>& contact = contact_;
-  std::array<double, kContactPoints> speeds{};
-  for (int j = 0; j < kContactPoints; ++j) {
+  std::array<double, body::kContactPoints> w{};
+  std::array<bool, body::kContactPoints>& contact = contact_;
+  std::array<double, body::kContactPoints> speeds{};
+  for (int j = 0; j < body::kContactPoints; ++j) {
     const Vec3 v_ref = v_pred;
     const Vec3 u = first ? Vec3{0, 0, 0} : dr[j] + v_ref;
     const double h = ground_z_ - (r0.z + pts[j].z);
@@ -173,7 +164,7 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
   else {
     int pick = -1;
     if (!flight_)
-      for (int j = 0; j < kContactPoints; ++j)
+      for (int j = 0; j < body::kContactPoints; ++j)
         if (speeds[j] <= p_.release_speed && (pick < 0 || speeds[j] < speeds[pick])) pick = j;
     if (pick < 0 && airborne_ > kMaxFlight) {
       pick = lowest;
@@ -188,7 +179,7 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
   const double settle = first ? 1.0 : std::min(1.0, dt / p_.ground_time_constant);
   double wn = 0;
   Vec3 root{0, 0, 0};
-  for (int j = 0; j < kContactPoints; ++j) {
+  for (int j = 0; j < body::kContactPoints; ++j) {
     if (w[j] <= 0) continue;
     const Vec3 here = r0 + pts[j];
     if (w_[j] <= 0) anchor_[j] = here;
@@ -218,6 +209,20 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const SegmentArray& q, const Joints& r
     // seconds, so the body was moved another way (carried, a slip, a wrong contact).
     const Vec3 e{target.x - root.x, target.y - root.y, 0};
     const double sigma = std::isfinite(target_sigma) && target_sigma > 0 ? target_sigma : 1.0;
+    // Far off for long (beyond what drift and the estimate's noise explain): placed again, as at
+    // the first estimate (a step, counted: the body was moved in a way its legs do not show).
+    if (Norm(e) > std::max(kReplaceDistance, 4 * sigma)) {
+      if (far_since_ < 0) far_since_ = t;
+      if (1e-6 * static_cast<double>(t - far_since_) >= kReplaceAfter) {
+        root += e;
+        for (Vec3& a : anchor_) a += e;
+        owed_ = pull_ = {0, 0, 0};
+        ++out_.replacements;
+        far_since_ = -1;
+      }
+    } else {
+      far_since_ = -1;
+    }
     const double r = 2 * sigma / std::max(Norm(e), 1e-9);
     pull_target_ = e / (p_.fix_time_constant * std::clamp(r * r, kFastestPull, 1.0));
   }

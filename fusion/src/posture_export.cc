@@ -7,7 +7,7 @@
 #include <functional>
 #include <stdexcept>
 
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 
 namespace mocap::fusion {
 namespace {
@@ -25,7 +25,7 @@ std::string Fmt3(Vec3 v) {
 std::vector<Segment> Children(Segment p) {
   std::vector<Segment> c;
   for (int i = 0; i < kNumSegments; ++i) {
-    const auto par = BodyModel::Parent(static_cast<Segment>(i));
+    const auto par = body::BodyModel::Parent(static_cast<Segment>(i));
     if (par && *par == p) c.push_back(static_cast<Segment>(i));
   }
   return c;
@@ -81,7 +81,7 @@ std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time,
   // in its parent's frame (from the first posture: the model is rigid), turned by the parent's G0.
   auto offset = [&](Segment s) -> Vec3 {
     const int i = static_cast<int>(s);
-    const auto p = BodyModel::Parent(s);
+    const auto p = body::BodyModel::Parent(s);
     if (!p) return {0, 0, 0};
     const int pi = static_cast<int>(*p);
     return u * Rotate(m, Rotate(RestOf(*p, o.rest), RotateInverse(f0.q_WS[pi], f0.inboard[i] - f0.inboard[pi])));
@@ -131,7 +131,7 @@ std::string WriteBvh(const std::vector<PostureFrame>& frames, double frame_time,
     for (int i = 0; i < kNumSegments; ++i) B[i] = m * f.q_WS[i] * Conj(m) * rest_inv[i];
     for (Segment s : order) {
       const int i = static_cast<int>(s);
-      const auto p = BodyModel::Parent(s);
+      const auto p = body::BodyModel::Parent(s);
       const Quat local = p ? Conj(B[static_cast<int>(*p)]) * B[i] : B[i];
       const EulerZYX e = ToEulerZYX(Normalized(local));
       if (!p) {

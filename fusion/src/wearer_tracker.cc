@@ -15,7 +15,7 @@ int64_t Age(int64_t now, int64_t t) {
 }
 }  // namespace
 
-WearerTracker::WearerTracker(const BodyDimensions& body, const TrackerParams& params)
+WearerTracker::WearerTracker(const body::BodyDimensions& body, const TrackerParams& params)
     : body_(body), params_(params) {
   params_.attitude.frame = EarthFrame::kNed;
   params_.attitude.Validate();
@@ -129,7 +129,7 @@ std::optional<Quat> WearerTracker::SensorOrientation(Segment s) const {
   const Seg& g = seg_[static_cast<int>(s)];
   if (!g.filter) return std::nullopt;
   // Magnetic NED -> true NED: the magnetic north is `declination` east of true north.
-  return HeadingRotation(params_.declination) * g.filter->OrientationNed();
+  return body::HeadingRotation(params_.declination) * g.filter->OrientationNed();
 }
 
 uint32_t WearerTracker::FilterFlags(Segment s) const {
@@ -142,15 +142,15 @@ Vec3 WearerTracker::GyroBias(Segment s) const {
   return g.filter ? g.filter->bias() : Vec3{0, 0, 0};
 }
 
-std::array<std::optional<Quat>, kSegments> WearerTracker::Sensors() const {
-  std::array<std::optional<Quat>, kSegments> q;
-  for (int i = 0; i < kSegments; ++i) q[i] = SensorOrientation(static_cast<Segment>(i));
+std::array<std::optional<Quat>, body::kSegments> WearerTracker::Sensors() const {
+  std::array<std::optional<Quat>, body::kSegments> q;
+  for (int i = 0; i < body::kSegments; ++i) q[i] = SensorOrientation(static_cast<Segment>(i));
   return q;
 }
 
 void WearerTracker::SetLinearAcceleration(Vec3 a_W) {
   // The filters' north is magnetic: the same vector in their frame.
-  lin_acc_filter_ = Rotate(Conj(HeadingRotation(params_.declination)), a_W);
+  lin_acc_filter_ = Rotate(Conj(body::HeadingRotation(params_.declination)), a_W);
 }
 
 int WearerTracker::CaptureReferencePose(double heading) {
@@ -165,7 +165,7 @@ void WearerTracker::AlignHeading(double heading) { alignment_.AlignHeading(Senso
 
 std::string WearerTracker::Moving(double max_rate) const {
   std::string why;
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const Seg& g = seg_[i];
     if (!g.filter || g.motion <= max_rate) continue;
     char b[96];
@@ -181,7 +181,7 @@ TrackerSnapshot WearerTracker::Snapshot() const {
   s.captured = alignment_.captured();
   s.heading = alignment_.heading();
   s.offsets = alignment_.offsets();
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const Seg& g = seg_[i];
     if (g.filter) s.bias[i] = TrackerSnapshot::Bias{g.filter->bias(), g.filter->bias_sigma() / std::sqrt(3.0)};  // per axis
     else if (g.restore_bias) s.bias[i] = g.restore_bias;
@@ -193,7 +193,7 @@ TrackerSnapshot WearerTracker::Snapshot() const {
 void WearerTracker::Restore(const TrackerSnapshot& s) {
   if (s.captured) alignment_.Restore(s.offsets, s.heading);
   counters_ = s.counters;
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     Seg& g = seg_[i];
     if (!s.bias[i]) continue;
     if (g.filter) g.filter->SetBias(s.bias[i]->bias, s.bias[i]->sigma);
@@ -218,7 +218,7 @@ PostureOut WearerTracker::Posture(int64_t now, Vec3 root) const {
   // Stale segments keep their last orientation (the filter is not advanced), so the pose holds.
   p.q_WS = alignment_.Pose(sensors);
   p.joints = body_.Forward(p.q_WS, root);
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const Seg& g = seg_[i];
     if (!g.filter) {
       p.state[i] = SegmentState::kUntracked;
@@ -253,7 +253,7 @@ Vec3 WearerTracker::AccelerationAt(Segment s, int64_t t) const {
   bool predicted = false;
   const std::optional<Quat> q = SensorAt(g, t, &age, &predicted);
   if (!q) return {NAN, NAN, NAN};
-  return Rotate(*q, f) + Vec3{0, 0, kGravity};
+  return Rotate(*q, f) + Vec3{0, 0, body::kGravity};
 }
 
 std::optional<Quat> WearerTracker::SensorAt(const Seg& g, int64_t t, int64_t* age, bool* predicted) const {
@@ -262,7 +262,7 @@ std::optional<Quat> WearerTracker::SensorAt(const Seg& g, int64_t t, int64_t* ag
   if (!g.filter || g.hist_n == 0) return std::nullopt;
   // Newest first: k = 0 is the newest sample.
   auto at = [&](int k) { return static_cast<size_t>((g.hist_next - 1 - k + 2 * kHistory) % kHistory); };
-  const Quat decl = HeadingRotation(params_.declination);
+  const Quat decl = body::HeadingRotation(params_.declination);
   if (t >= g.hist_t[at(0)]) {
     *age = Age(t, g.hist_t[at(0)]);
     const double ahead = 1e-6 * static_cast<double>(*age);
@@ -287,8 +287,8 @@ std::optional<Quat> WearerTracker::SensorAt(const Seg& g, int64_t t, int64_t* ag
 
 PostureOut WearerTracker::PostureAt(int64_t t, int64_t now, Vec3 root) const {
   PostureOut p;
-  std::array<std::optional<Quat>, kSegments> sensors;
-  for (int i = 0; i < kSegments; ++i) {
+  std::array<std::optional<Quat>, body::kSegments> sensors;
+  for (int i = 0; i < body::kSegments; ++i) {
     const Seg& g = seg_[i];
     bool predicted = false;
     sensors[i] = SensorAt(g, t, &p.age_us[i], &predicted);
@@ -304,7 +304,7 @@ PostureOut WearerTracker::PostureAt(int64_t t, int64_t now, Vec3 root) const {
 
 int64_t WearerTracker::CompleteInstant(int64_t now) const {
   int64_t t = -1;
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const SegmentState st = StateOf(static_cast<Segment>(i), now);
     if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
     t = t < 0 ? seg_[i].last_utime : std::min(t, seg_[i].last_utime);
@@ -314,7 +314,7 @@ int64_t WearerTracker::CompleteInstant(int64_t now) const {
 
 int64_t WearerTracker::NewestInstant(int64_t now) const {
   int64_t t = -1;
-  for (int i = 0; i < kSegments; ++i) {
+  for (int i = 0; i < body::kSegments; ++i) {
     const SegmentState st = StateOf(static_cast<Segment>(i), now);
     if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
     t = std::max(t, seg_[i].last_utime);

@@ -30,7 +30,7 @@
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 #include "mocap/io/progress.h"
 #include "mocap/io/clock.h"
 #include "mocap/io/data_dir.h"
@@ -38,7 +38,7 @@
 #include "mocap/io/line_reader.h"
 #include "mocap/ops/site_config.h"
 #include "mocap/ops/supervisor.h"
-#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/simulation/simulated_wearer.h"
 #include "mocap/sensor_health_t.hpp"
 #include "mocap/wearer_health_t.hpp"
 
@@ -53,8 +53,8 @@ constexpr double kStand = 4, kTransition = 2, kCaptureAt = 3;  // s on each wear
 
 struct DemoWearer {
   std::string name, gait;
-  sensor::WearerScript script;
-  std::unique_ptr<sensor::SimulatedWearer> sim;
+  simulation::WearerScript script;
+  std::unique_ptr<simulation::SimulatedWearer> sim;
 };
 
 std::string WearerName(int i) {
@@ -156,10 +156,10 @@ std::vector<DemoWearer> BuildWearers(int n_wearers, double duration) {
     w.script.stand_s = kStand;
     w.script.transition_s = kTransition;
     w.script.gait_s = duration + 5;
-    sensor::WearerSimSpec spec;
+    simulation::WearerSimSpec spec;
     spec.gait = w.gait;
     if (!clips.count(w.gait)) clips[w.gait] = sensor::ParseBvh(io::ReadFile(spec.ClipFile(data)));
-    w.sim = std::make_unique<sensor::SimulatedWearer>(clips[w.gait], w.script, spec.CycleMin(), spec.CycleMax());
+    w.sim = std::make_unique<simulation::SimulatedWearer>(clips[w.gait], w.script, spec.CycleMin(), spec.CycleMax());
   }
   return ws;
 }
@@ -171,14 +171,14 @@ std::vector<DemoWearer> BuildWearers(int n_wearers, double duration) {
 bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, int64_t epoch,
               std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms) {
   std::map<std::string, const DemoWearer*> by_name;
-  std::map<std::string, fusion::BodyModel> bodies;  // each wearer's, for the joint error
+  std::map<std::string, body::BodyModel> bodies;  // each wearer's, for the joint error
   // The true toes (the joint at each foot's outboard end) and head top, from the clip.
   std::map<std::string, std::array<std::unique_ptr<sensor::Motion>, 2>> toes;
   for (const auto& w : ws) {
     by_name[w.name] = &w;
     (*score)[w.name].name = w.name;
     (*score)[w.name].gait = w.gait;
-    bodies.emplace(w.name, fusion::BodyModel(w.sim->fit().dims));
+    bodies.emplace(w.name, body::BodyModel(w.sim->fit().dims));
     const auto& fit = w.sim->fit();
     toes[w.name][0] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kLeftFoot)], {0, 0, 0});
     toes[w.name][1] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kRightFoot)], {0, 0, 0});
@@ -227,7 +227,7 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
       s.last_t = t;
     }
     if (t < w.sim->gait_start()) continue;  // scored while moving
-    fusion::SegmentArray truth, est;
+    body::SegmentArray truth, est;
     for (int i = 0; i < kNumSegments; ++i) {
       const double ti = (p.utime - p.segment_age_us[i] - epoch) * 1e-6;  // the instant (late segments: their sample)
       truth[i] = w.sim->Truth(ti)[i];
@@ -235,7 +235,7 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
       const double e = AngleBetween(est[i], truth[i]);
       s.se[i] += e * e;
     }
-    const fusion::BodyModel& body = bodies.at(p.wearer);
+    const body::BodyModel& body = bodies.at(p.wearer);
     const auto je = body.Forward(est, {0, 0, 0}), jt = body.Forward(truth, {0, 0, 0});
     double js = 0;
     for (int i = 0; i < kNumSegments; ++i) js += Norm(je.outboard[i] - jt.outboard[i]);

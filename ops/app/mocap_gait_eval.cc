@@ -158,8 +158,8 @@ int main(int argc, char** argv) {
     if (!json_file.empty()) io::WriteFile(json_file, j.str());
     if (!csv_file.empty()) {
       std::string c = "# joint angles, degrees (fusion/joint_angles.h); t: s after the first posture\nt";
-      for (int k = 0; k < fusion::kNumJoints; ++k) {
-        const std::string n(fusion::JointName(static_cast<fusion::Joint>(k)));
+      for (int k = 0; k < body::kNumJoints; ++k) {
+        const std::string n(body::JointName(static_cast<body::Joint>(k)));
         c += "," + n + "_flexion," + n + "_abduction," + n + "_rotation";
       }
       c += "\n";
@@ -167,7 +167,7 @@ int main(int argc, char** argv) {
       for (size_t i = 0; i < g.t.size(); ++i) {
         std::snprintf(b, sizeof b, "%.4f", g.t[i]);
         c += b;
-        for (int k = 0; k < fusion::kNumJoints; ++k) {
+        for (int k = 0; k < body::kNumJoints; ++k) {
           const auto& a = g.angles[k][i];
           std::snprintf(b, sizeof b, ",%.3f,%.3f,%.3f", a.flexion, a.abduction, a.rotation);
           c += b;
@@ -177,7 +177,7 @@ int main(int argc, char** argv) {
       io::WriteFile(csv_file, c);
     }
     if (!plot_file.empty()) {
-      using fusion::Joint;
+      using body::Joint;
       auto flex = [&](Joint jt) {
         std::vector<double> v;
         for (const auto& a : g.angles[static_cast<int>(jt)]) v.push_back(a.flexion);

@@ -40,8 +40,8 @@ double Correlation(const std::vector<double>& a, const std::vector<double>& b) {
   return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : NAN;
 }
 
-LegGait Leg(const std::vector<double>& t, const std::vector<fusion::JointAngles>& knee,
-            const std::vector<fusion::JointAngles>& hip, const GaitOptions& o) {
+LegGait Leg(const std::vector<double>& t, const std::vector<body::JointAngles>& knee,
+            const std::vector<body::JointAngles>& hip, const GaitOptions& o) {
   LegGait g;
   if (t.empty()) return g;
   std::vector<double> flex;
@@ -156,10 +156,10 @@ GaitReport EvaluateGait(const std::vector<fusion::PostureFrame>& frames, double 
     if (r.t.empty()) r.t_from = t;
     r.t_to = t;
     r.t.push_back(t);
-    for (int j = 0; j < fusion::kNumJoints; ++j) {
-      const auto joint = static_cast<fusion::Joint>(j);
-      r.angles[j].push_back(fusion::ComputeJointAngles(joint, f.q_WS[static_cast<int>(fusion::JointParent(joint))],
-                                                       f.q_WS[static_cast<int>(fusion::JointChild(joint))]));
+    for (int j = 0; j < body::kNumJoints; ++j) {
+      const auto joint = static_cast<body::Joint>(j);
+      r.angles[j].push_back(body::ComputeJointAngles(joint, f.q_WS[static_cast<int>(body::JointParent(joint))],
+                                                       f.q_WS[static_cast<int>(body::JointChild(joint))]));
     }
   }
   r.frames = static_cast<int64_t>(r.t.size());
@@ -169,7 +169,7 @@ GaitReport EvaluateGait(const std::vector<fusion::PostureFrame>& frames, double 
       if (f.state[static_cast<int>(a)] == 1 && f.state[static_cast<int>(b)] == 1) return true;
     return false;
   };
-  using fusion::Joint;
+  using body::Joint;
   if (has(Segment::kLeftThigh, Segment::kLeftShank))
     r.left = Leg(r.t, r.angles[static_cast<int>(Joint::kLeftKnee)], r.angles[static_cast<int>(Joint::kLeftHip)], o);
   if (has(Segment::kRightThigh, Segment::kRightShank))

@@ -14,7 +14,7 @@
 namespace mocap::ops {
 
 struct SimSession::Sensor {
-  Sensor(const sensord::Config& c, const sensor::Calibration& cal, const sensor::SimulatedWearer& wearer)
+  Sensor(const sensord::Config& c, const sensor::Calibration& cal, const simulation::SimulatedWearer& wearer)
       : cfg(c), sampler(c, &wearer), calib(cal, true, &counters) {}
   sensord::Config cfg;
   sensord::SimSampler sampler;
@@ -38,7 +38,7 @@ void Encode(const Msg& m, std::vector<uint8_t>* out) {
 
 SimSession::SimSession(const SimSessionOptions& o) : opt_(o) {
   for (size_t wi = 0; wi < o.wearers.size(); ++wi) {
-    std::optional<sensor::SimulatedWearer> wearer;  // one per wearer, built from its first sensor's keys
+    std::optional<simulation::SimulatedWearer> wearer;  // one per wearer, built from its first sensor's keys
     for (int si = 0; si < kNumSegments; ++si) {
       const Segment s = *SegmentFromIndex(si);
       sensord::Config c;

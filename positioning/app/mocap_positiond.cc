@@ -43,7 +43,7 @@
 #include "mocap/positioning/site_frame.h"
 #include "mocap/positioning/uwb.h"
 #include "mocap/sensor/bvh.h"
-#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/simulation/simulated_wearer.h"
 #include "mocap/root_fix_t.hpp"
 #include "mocap/sensor_health_t.hpp"
 
@@ -125,7 +125,7 @@ std::string KeysHelp() {
     if (line.size() < 22) line += std::string(22 - line.size(), ' ');
     s += line + k.doc + "\n";
   }
-  return s + sensor::WearerSimSpec::KeysHelp();
+  return s + simulation::WearerSimSpec::KeysHelp();
 }
 
 Vec3 ParseVec3(const std::string& v, const std::string& w) {
@@ -169,7 +169,7 @@ struct Config {
   double uwb_sigma = 0.1, uwb_rate = 10;
   FixSimulatorConfig sim = FixSimulatorConfig::Preset("dgps");
   std::string sim_path = "circle";
-  sensor::WearerSimSpec sim_wearer;
+  simulation::WearerSimSpec sim_wearer;
 
   void Set(const std::string& key, const std::string& v, const std::string& where) {
     const std::string w = where.empty() ? key : where + ": " + key;
@@ -643,10 +643,10 @@ void RunUwb(const Config& c, Publisher* pub, Counters* counters, Log* log, int64
 void RunSim(const Config& c, Publisher* pub, int64_t start) {
   FixSimulatorConfig sc = c.sim;
   int64_t t0_utime = NowUtime(), t0_mono = MonotonicUs();
-  std::shared_ptr<sensor::SimulatedWearer> wearer;
+  std::shared_ptr<simulation::SimulatedWearer> wearer;
   if (c.sim_path == "wearer") {
     const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(c.sim_wearer.ClipFile(io::DataDir())));
-    wearer = std::make_shared<sensor::SimulatedWearer>(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(),
+    wearer = std::make_shared<simulation::SimulatedWearer>(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(),
                                                         c.sim_wearer.CycleMax());
     sc.trajectory = [wearer](double t) { return wearer->Root(t); };
     sc.trajectory_velocity = [wearer](double t) { return wearer->RootVelocity(t); };

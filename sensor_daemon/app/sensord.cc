@@ -104,7 +104,7 @@ std::string Config::KeysHelp() {
     if (line.size() < 24) line += std::string(24 - line.size(), ' ');
     s += line + k.doc + "\n";
   }
-  return s + sensor::WearerSimSpec::KeysHelp();
+  return s + simulation::WearerSimSpec::KeysHelp();
 }
 
 void Config::Set(const std::string& key, const std::string& v, const std::string& where) {
@@ -277,12 +277,12 @@ sensor::ErrorModel SimErrors(const Config& c) {
 
 }  // namespace
 
-sensor::SimulatedWearer MakeSimulatedWearer(const Config& c) {
+simulation::SimulatedWearer MakeSimulatedWearer(const Config& c) {
   const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(c.sim_wearer.ClipFile(DataDir())));
-  return sensor::SimulatedWearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
+  return simulation::SimulatedWearer(clip, c.sim_wearer.script, c.sim_wearer.CycleMin(), c.sim_wearer.CycleMax());
 }
 
-SimSampler::SimSampler(const Config& c, const sensor::SimulatedWearer* shared) {
+SimSampler::SimSampler(const Config& c, const simulation::SimulatedWearer* shared) {
   if (c.sim_motion == "static") {
     motion_ = std::make_unique<sensor::StaticMotion>(FromEulerZYX({0.3, 0.05, -0.02}));
   } else if (c.sim_motion == "tilt_table") {
@@ -290,9 +290,9 @@ SimSampler::SimSampler(const Config& c, const sensor::SimulatedWearer* shared) {
   } else if (c.sim_motion == "calibration") {
     motion_ = std::make_unique<sensor::SegmentedMotion>(sensor::SegmentedMotion::CalibrationSession());
   } else if (c.sim_motion == "wearer") {
-    std::optional<sensor::SimulatedWearer> own;
+    std::optional<simulation::SimulatedWearer> own;
     if (!shared) own.emplace(MakeSimulatedWearer(c));
-    const sensor::SimulatedWearer& wearer = shared ? *shared : *own;
+    const simulation::SimulatedWearer& wearer = shared ? *shared : *own;
     Quat mount;
     if (c.sim_mount == "random") {
       std::mt19937_64 rng(c.sim_seed * 31 + 7);

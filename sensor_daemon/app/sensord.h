@@ -20,7 +20,7 @@
 #include "mocap/sensor/mag_flip_detector.h"
 #include "mocap/sensor/motion.h"
 #include "mocap/sensor/raw_sample.h"
-#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/simulation/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
 
 namespace mocap::sensord {
@@ -74,7 +74,7 @@ struct Config {
   std::string sim_errors = "lowcost";  // lowcost | ideal
   double sim_field_strength = 50, sim_field_dip = 65, sim_field_declination = 3;
   std::vector<sensor::MagneticDisturbance> sim_disturbances;  // sim.disturbance = t0 t1 bx by bz (uT, world)
-  sensor::WearerSimSpec sim_wearer;  // sim.motion = wearer: sim.gait, sim.start, ..., sim.epoch
+  simulation::WearerSimSpec sim_wearer;  // sim.motion = wearer: sim.gait, sim.start, ..., sim.epoch
   std::string sim_mount = "random";  // sim.motion = wearer: random (from sim.seed) | identity | 'w x y z'
 
   /// Sets one key; throws std::invalid_argument naming `where` and the key on a bad value.
@@ -132,7 +132,7 @@ class Source {
 };
 
 /// The simulated wearer the sim.* keys describe (sim.gait's clip, sim.start, sim.heading, ...).
-sensor::SimulatedWearer MakeSimulatedWearer(const Config& c);
+simulation::SimulatedWearer MakeSimulatedWearer(const Config& c);
 
 /// The simulated board of one sensor (the sim.* keys), unpaced: what the sim source samples.
 /// The load generator and the tests make logs with it as fast as it computes.
@@ -141,7 +141,7 @@ class SimSampler {
   /// Throws std::invalid_argument / std::runtime_error for a bad clip or joint. sim.motion =
   /// wearer: `shared`, when given, is the wearer (MakeSimulatedWearer of the same keys) instead of
   /// one built here: a process simulating all of a wearer's sensors builds it once.
-  explicit SimSampler(const Config& c, const sensor::SimulatedWearer* shared = nullptr);
+  explicit SimSampler(const Config& c, const simulation::SimulatedWearer* shared = nullptr);
   ~SimSampler();
   /// The raw sample at t s on the sensor's own timeline (t increasing from call to call).
   sensor::RawSample Sample(double t);

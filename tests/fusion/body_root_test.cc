@@ -17,12 +17,14 @@
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/positioning/root_filter.h"
-#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/simulation/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
 
 using namespace mocap;
 using namespace mocap::fusion;
+using namespace mocap::body;
 using namespace mocap::sensor;
+using namespace mocap::simulation;
 
 namespace {
 

@@ -8,10 +8,11 @@
 
 #include <random>
 
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 #include "mocap/sensor/bvh.h"
 
 namespace mocap::fusion {
+using namespace mocap::body;
 namespace {
 
 std::vector<PostureFrame> RandomPostures(int n, unsigned seed = 7, bool uneven = false) {

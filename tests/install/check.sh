@@ -47,7 +47,7 @@ check_tree() {  # ROOT (where the files are) PREFIX (what they were installed fo
   cmake -S "$HERE/consumer" -B "$cb" -G Ninja -DCMAKE_PREFIX_PATH="$root$prefix" -DCMAKE_BUILD_TYPE=Release >"$cb.log" 2>&1 ||
     { cat "$cb.log"; fail "the consumer does not configure against $root$prefix"; }
   cmake --build "$cb" >>"$cb.log" 2>&1 || { cat "$cb.log"; fail "the consumer does not build against $root$prefix"; }
-  "$cb/consumer" | grep -q "^MOCAP/ann/POSTURE 1 imu-1 64 x$" || fail "the consumer's output"
+  "$cb/consumer" | grep -q "^MOCAP/ann/POSTURE 1 imu-1 64 x 1.75 5.0$" || fail "the consumer's output"
   echo "  consumer of every exported library: configured, built and ran against $root$prefix"
 }
 

@@ -71,7 +71,7 @@ TEST(LiveRecording, SevenXimu3DaemonsInStepGiveTheOfflineWalk) {
   for (size_t i = 0; i < a.t.size(); ++i) {
     while (j + 1 < b.t.size() && std::fabs(b.t[j + 1] - a.t[i]) <= std::fabs(b.t[j] - a.t[i])) ++j;
     if (std::fabs(b.t[j] - a.t[i]) > 0.006) continue;
-    for (fusion::Joint k : {fusion::Joint::kLeftKnee, fusion::Joint::kRightKnee}) {
+    for (body::Joint k : {body::Joint::kLeftKnee, body::Joint::kRightKnee}) {
       const double d = a.angles[static_cast<int>(k)][i].flexion - b.angles[static_cast<int>(k)][j].flexion;
       sum += d * d;
       ++n;

@@ -19,7 +19,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "mocap/body_posture_t.hpp"
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 #include "mocap/root_fix_t.hpp"
 #include "mocap/sensor_health_t.hpp"
 
@@ -58,15 +58,15 @@ void Write(lcm::LogFile* log, const std::string& channel, const void* data, int 
 std::string MakeLog(double seconds, bool ann_sensor_sick = false) {
   const std::string path = TempDir() + (ann_sensor_sick ? "/sick.log" : "/two.log");
   lcm::LogFile log(path, "w");
-  fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
-  fusion::SegmentArray q;
+  body::BodyModel m(body::BodyDimensions::FromHeight(1.75));
+  body::SegmentArray q;
   q.fill(Quat{});
   const int64_t t0 = 1797000000000000;
   for (int k = 0; k < static_cast<int>(seconds * 100); ++k) {
     const int64_t t = t0 + k * 10000;
     for (int w = 0; w < 2; ++w) {
       const Vec3 root{0.5 * k * 0.01, 2.0 * w, -0.95};
-      const fusion::Joints j = m.Forward(q, root);
+      const body::Joints j = m.Forward(q, root);
       body_posture_t p{};
       p.utime = p.publish_utime = t;
       p.seq = k;
@@ -125,14 +125,14 @@ TEST(MocapRender, APostureOffTheSiteIsSkippedNotAHang) {
   const std::string path = TempDir() + "/far.log";
   {
     lcm::LogFile log(path, "w");
-    fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
-    fusion::SegmentArray q;
+    body::BodyModel m(body::BodyDimensions::FromHeight(1.75));
+    body::SegmentArray q;
     q.fill(Quat{});
     const int64_t t0 = 1797000000000000;
     for (int k = 0; k < 100; ++k) {
       for (int w = 0; w < 2; ++w) {
         const Vec3 root = w ? Vec3{1e17, -3e16, -0.95} : Vec3{0.01 * k, 0, -0.95};
-        const fusion::Joints j = m.Forward(q, root);
+        const body::Joints j = m.Forward(q, root);
         body_posture_t p{};
         p.utime = p.publish_utime = t0 + k * 10000;
         p.wearer = w ? "far" : "ann";

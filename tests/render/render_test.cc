@@ -8,7 +8,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 #include "mocap/render/camera.h"
 #include "mocap/render/scene.h"
 
@@ -70,10 +70,10 @@ TEST(MapView, FitsEveryPointAndKeepsNorthUp) {
 }
 
 Avatar Standing(const std::string& name, Vec3 root, int color) {
-  fusion::BodyModel m(fusion::BodyDimensions::FromHeight(1.75));
-  fusion::SegmentArray q;
+  body::BodyModel m(body::BodyDimensions::FromHeight(1.75));
+  body::SegmentArray q;
   q.fill(Quat{});
-  const fusion::Joints j = m.Forward(q, root);
+  const body::Joints j = m.Forward(q, root);
   Avatar a;
   a.name = name;
   a.color = WearerColor(color);

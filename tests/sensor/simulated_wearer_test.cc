@@ -1,6 +1,6 @@
 // The simulated wearer: the gait cycle, the timeline, the path, and that the sensor motions, the
 // truth and the root agree with each other.
-#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/simulation/simulated_wearer.h"
 
 #include <gtest/gtest.h>
 
@@ -10,6 +10,7 @@
 
 using namespace mocap;
 using namespace mocap::sensor;
+using namespace mocap::simulation;
 
 namespace {
 
@@ -145,10 +146,10 @@ namespace {
 TEST(SimulatedWearer, TheFittedBodyKeepsTheClipsStature) {
   for (const char* gait : {"walk", "run"}) {
     const SimulatedWearer w(Clip(gait), Script(0, 0), gait[0] == 'w' ? 0.9 : 0.55, gait[0] == 'w' ? 1.4 : 0.9);
-    const fusion::BodyModel body(w.fit().dims);
-    fusion::SegmentArray q;
+    const body::BodyModel body(w.fit().dims);
+    body::SegmentArray q;
     q.fill(Quat::Identity());
-    const fusion::Joints j = body.Forward(q, {0, 0, 0});
+    const body::Joints j = body.Forward(q, {0, 0, 0});
     const double toe = std::max(j.outboard[static_cast<int>(Segment::kLeftFoot)].z, j.outboard[static_cast<int>(Segment::kRightFoot)].z);
     const double stature = toe - j.outboard[static_cast<int>(Segment::kHead)].z;
     std::printf("%s: fitted body %.3f m, the clip's person %.3f m, hip drop %.3f m\n", gait, stature, w.clip_stature(),

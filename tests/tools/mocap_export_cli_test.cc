@@ -9,14 +9,14 @@
 #include <sstream>
 
 #include "mocap/body_posture_t.hpp"
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/sensor/bvh.h"
 
 namespace {
 
 using namespace mocap;
-using namespace mocap::fusion;
+using namespace mocap::body;
 
 std::string Dir() {
   static std::string d = [] {

@@ -32,7 +32,8 @@
 // way), the rate itself changing smoothly (over 1 s): never a step. The correction is paid where
 // no standing foot shows it: in a flight, or shared by both feet in double support (the step
 // lands a little longer or shorter); on one foot it is owed until then (standing on both feet it
-// is paid as it comes). The first estimate places the wearer (before it the root
+// is paid as it comes). An error beyond 1 m and 4 sigma for 2 s is not drift: the wearer is placed
+// again there (a step; `replacements` counts them). The first estimate places the wearer (before it the root
 // stands over the site origin and `known` is false). The ground's height is fixed (`ground_z`:
 // the site frame's ground, default 0) or the fixes' (`ground_from_fixes`: their vertical averaged
 // over `ground_fix_time_constant`).
@@ -51,7 +52,7 @@
 #include <cstdint>
 
 #include "mocap/common/quat.h"
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 
 namespace mocap::fusion {
 
@@ -74,34 +75,28 @@ struct BodyRootParams {
   void Validate() const;
 };
 
-/// The contact points, in this order: left heel, left toe, right heel, right toe.
-enum class ContactPoint : int { kLeftHeel = 0, kLeftToe = 1, kRightHeel = 2, kRightToe = 3 };
-inline constexpr int kContactPoints = 4;
-
-/// A point of each foot in W relative to the root: heel (below the ankle on the sole) and toe.
-std::array<Vec3, kContactPoints> ContactPoints(const BodyModel& body, const SegmentArray& q_WS, const Joints& rel);
-
 class BodyRoot {
  public:
-  explicit BodyRoot(const BodyModel& body, const BodyRootParams& p = {});
+  explicit BodyRoot(const body::BodyModel& body, const BodyRootParams& p = {});
 
   struct Out {
     Vec3 p_W_root;                            // W, m
-    std::array<double, kContactPoints> weight{};  // weight of each point in the root
-    std::array<bool, kContactPoints> contact{};   // each point in contact
-    std::array<double, kContactPoints> speed{};   // each point's speed over the ground (u), m/s
-    std::array<double, kContactPoints> height{};  // each point's height above the ground, m
+    std::array<double, body::kContactPoints> weight{};  // weight of each point in the root
+    std::array<bool, body::kContactPoints> contact{};   // each point in contact
+    std::array<double, body::kContactPoints> speed{};   // each point's speed over the ground (u), m/s
+    std::array<double, body::kContactPoints> height{};  // each point's height above the ground, m
     bool left_contact = false, right_contact = false;  // the foot's heel or toe in contact
     bool flight = false;                      // the trunk in free fall
     bool known = false;                       // placed by a position estimate (else at the site origin)
     double ground_z = 0;                      // the ground used, W z, m
+    int64_t replacements = 0;                 // times placed again (an error beyond 1 m and 4 sigma for 2 s)
   };
   /// One posture instant t_us (increasing; a repeat returns the last result): the segment
   /// orientations and the joints with the root at the origin; `a_pelvis` the trunk sensor's linear
   /// acceleration in W (m/s^2, WearerTracker::AccelerationAt; NaN = no trunk sensor: a constant
   /// velocity is predicted and flight is not detected); `target` the position source's root at t
   /// (NaN = none now) and `target_sigma` its horizontal 1-sigma (m; NaN = 1 m).
-  Out Update(int64_t t_us, const SegmentArray& q_WS, const Joints& rel, Vec3 a_pelvis, Vec3 target,
+  Out Update(int64_t t_us, const body::SegmentArray& q_WS, const body::Joints& rel, Vec3 a_pelvis, Vec3 target,
              double target_sigma = NAN);
   /// A fix's root height (W z, m) at t_us, for the ground from the fixes (ignored otherwise): the
   /// ground is where the fix's root would stand on the legs as they are, averaged (1/n, then
@@ -114,20 +109,21 @@ class BodyRoot {
   void Forget();
 
  private:
-  const BodyModel& body_;
+  const body::BodyModel& body_;
   BodyRootParams p_;
   // Points relative to the root over the last velocity_window (a short ring).
   static constexpr int kRing = 16;
   std::array<int64_t, kRing> ring_t_{};
-  std::array<std::array<Vec3, kContactPoints>, kRing> ring_r_{};
+  std::array<std::array<Vec3, body::kContactPoints>, kRing> ring_r_{};
   int ring_n_ = 0, ring_next_ = 0;
-  std::array<Vec3, kContactPoints> anchor_{};
-  std::array<double, kContactPoints> w_{};
-  std::array<bool, kContactPoints> contact_{};
+  std::array<Vec3, body::kContactPoints> anchor_{};
+  std::array<double, body::kContactPoints> w_{};
+  std::array<bool, body::kContactPoints> contact_{};
   Vec3 root_{0, 0, 0}, v_{0, 0, 0};
   int64_t t_ = -1;
   Vec3 pull_{0, 0, 0}, pull_target_{0, 0, 0};  // the drift correction's rate, m/s (and what the last estimate asks)
   Vec3 owed_{0, 0, 0};  // correction owed, not yet paid (single support), m
+  int64_t far_since_ = -1;  // since when the estimate has been beyond kReplaceDistance
   bool started_ = false, flight_ = false;
   double airborne_ = 0;  // s with no point in contact
   Out out_;

@@ -10,7 +10,7 @@
 #include <string>
 
 #include "mocap/fusion/attitude_estimator.h"
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 
 namespace mocap::fusion {
 
@@ -56,13 +56,13 @@ constexpr int64_t kMaxSampleUtime = int64_t{1} << 53;
 enum class SegmentState : int8_t { kUntracked = 0, kTracked = 1, kStale = 2, kInitialising = 3 };
 
 struct PostureOut {
-  SegmentArray q_WS;  // segment orientations in W (NED)
-  Joints joints;      // m, W
-  std::array<SegmentState, kSegments> state{};
+  body::SegmentArray q_WS;  // segment orientations in W (NED)
+  body::Joints joints;      // m, W
+  std::array<SegmentState, body::kSegments> state{};
   /// Posture(now): now - the segment's newest sample. PostureAt(t): t - the time of the segment's
   /// orientation used: 0 when at t (interpolated, or carried forward with its gyro), > 0 when the
   /// segment is late (held at its newest sample, older than t). -1: the segment never reported.
-  std::array<int64_t, kSegments> age_us{};
+  std::array<int64_t, body::kSegments> age_us{};
   int64_t newest_utime = 0;  // Posture: the newest sample used; PostureAt: t, the posture's instant
   bool predicted = false;    // PostureAt: some segment was carried forward to t (predict_max)
 };
@@ -85,18 +85,18 @@ struct TrackerCounters {
 struct TrackerSnapshot {
   bool captured = false;
   double heading = 0;
-  std::array<std::optional<Quat>, kSegments> offsets;
+  std::array<std::optional<Quat>, body::kSegments> offsets;
   struct Bias {
     Vec3 bias;
     double sigma = 0;
   };
-  std::array<std::optional<Bias>, kSegments> bias;
+  std::array<std::optional<Bias>, body::kSegments> bias;
   TrackerCounters counters;
 };
 
 class WearerTracker {
  public:
-  WearerTracker(const BodyDimensions& body, const TrackerParams& params = {});
+  WearerTracker(const body::BodyDimensions& body, const TrackerParams& params = {});
 
   /// Feeds one sample of segment s. Non-finite gyro/accel, a time outside 0..kMaxSampleUtime or a
   /// negative seq is malformed; a repeated sequence number a duplicate; an older one (or an older
@@ -156,7 +156,7 @@ class WearerTracker {
   bool captured() const { return alignment_.captured(); }
   /// Current sensor orientation of a segment (NED), if it has ever reported.
   std::optional<Quat> SensorOrientation(Segment s) const;
-  const BodyModel& body() const { return body_; }
+  const body::BodyModel& body() const { return body_; }
   /// The last update's AttitudeFlags of a segment's filter (0 if it has none).
   uint32_t FilterFlags(Segment s) const;
   /// A segment filter's gyro bias estimate, sensor frame, rad/s (zero if it has none).
@@ -191,12 +191,12 @@ class WearerTracker {
   std::optional<Quat> SensorAt(const Seg& g, int64_t t, int64_t* age, bool* predicted) const;
   enum class Order { kInWindow, kDuplicate, kRestart, kResync, kReject };
   Order Classify(Seg& g, int64_t seq, int64_t utime);
-  std::array<std::optional<Quat>, kSegments> Sensors() const;
+  std::array<std::optional<Quat>, body::kSegments> Sensors() const;
 
-  BodyModel body_;
+  body::BodyModel body_;
   TrackerParams params_;
-  std::array<Seg, kSegments> seg_;
-  SensorAlignment alignment_;
+  std::array<Seg, body::kSegments> seg_;
+  body::SensorAlignment alignment_;
   TrackerCounters counters_;
 };
 

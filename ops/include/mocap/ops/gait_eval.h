@@ -18,7 +18,7 @@
 
 #include "mocap/common/quat.h"
 #include "mocap/common/segments.h"
-#include "mocap/fusion/joint_angles.h"
+#include "mocap/body/joint_angles.h"
 #include "mocap/fusion/posture_export.h"
 
 namespace mocap::ops {
@@ -77,7 +77,7 @@ struct GaitReport {
   HingeResidual hinge;
   /// Per frame of the span, for plots: time (s after the first frame) and each joint's angles.
   std::vector<double> t;
-  std::array<std::vector<fusion::JointAngles>, fusion::kNumJoints> angles;
+  std::array<std::vector<body::JointAngles>, body::kNumJoints> angles;
 };
 
 /// Evaluates the frames whose every sensor-tracked segment is tracked (state 1: the filters have

@@ -1,10 +1,10 @@
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
-namespace mocap::fusion {
+namespace mocap::body {
 namespace {
 constexpr Segment kAll[kSegments] = {
     Segment::kPelvis,      Segment::kChest,       Segment::kHead,        Segment::kLeftUpperArm,
@@ -179,4 +179,16 @@ SegmentArray SensorAlignment::Pose(const std::array<std::optional<Quat>, kSegmen
   return q;
 }
 
-}  // namespace mocap::fusion
+std::array<Vec3, kContactPoints> ContactPoints(const BodyModel& body, const SegmentArray& q, const Joints& rel) {
+  std::array<Vec3, kContactPoints> p;
+  const Segment feet[2] = {Segment::kLeftFoot, Segment::kRightFoot};
+  for (int k = 0; k < 2; ++k) {
+    const int f = static_cast<int>(feet[k]);
+    // The heel: below the ankle on the sole (the bone's drop); the toe: the foot's outboard end.
+    p[2 * k] = rel.inboard[f] + Rotate(q[f], Vec3{0, 0, body.Bone(feet[k]).z});
+    p[2 * k + 1] = rel.outboard[f];
+  }
+  return p;
+}
+
+}  // namespace mocap::body

@@ -1,9 +1,9 @@
-#include "mocap/fusion/joint_angles.h"
+#include "mocap/body/joint_angles.h"
 
 #include <algorithm>
 #include <cmath>
 
-namespace mocap::fusion {
+namespace mocap::body {
 namespace {
 
 struct JointInfo {
@@ -53,4 +53,4 @@ JointAngles ComputeJointAngles(Joint j, const Quat& q_W_parent, const Quat& q_W_
   return {in.sa * a * k, in.sb * b * k, in.sc * c * k};
 }
 
-}  // namespace mocap::fusion
+}  // namespace mocap::body

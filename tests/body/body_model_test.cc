@@ -1,11 +1,11 @@
 // The paper's body model by analytic cases.
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-namespace mocap::fusion {
+namespace mocap::body {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
@@ -180,4 +180,4 @@ TEST(BodyModel, UntrackedSegmentsFollowTheDocumentedRule) {
 }
 
 }  // namespace
-}  // namespace mocap::fusion
+}  // namespace mocap::body

@@ -26,7 +26,7 @@
 #include "mocap/common/quat.h"
 #include "mocap/common/segments.h"
 
-namespace mocap::fusion {
+namespace mocap::body {
 
 inline constexpr int kSegments = kNumSegments;
 inline constexpr double kGravity = 9.80665;  // standard gravity, m/s^2 (+z, down, in NED)
@@ -121,9 +121,16 @@ class SensorAlignment {
   bool captured_ = false;
 };
 
+/// The contact points, in this order: left heel, left toe, right heel, right toe.
+enum class ContactPoint : int { kLeftHeel = 0, kLeftToe = 1, kRightHeel = 2, kRightToe = 3 };
+inline constexpr int kContactPoints = 4;
+
+/// A point of each foot in W relative to the root: heel (below the ankle on the sole) and toe.
+std::array<Vec3, kContactPoints> ContactPoints(const BodyModel& body, const SegmentArray& q_WS, const Joints& rel);
+
 /// Rotation about the NED down axis by psi (rad): the heading rotation.
 Quat HeadingRotation(double psi);
 /// Heading (rad) of the horizontal projection of a frame's forward (x) axis.
 double ForwardHeading(const Quat& q_WS);
 
-}  // namespace mocap::fusion
+}  // namespace mocap::body

@@ -26,7 +26,7 @@
 #include "mocap/common/quat.h"
 #include "mocap/common/segments.h"
 
-namespace mocap::fusion {
+namespace mocap::body {
 
 enum class Joint : int {
   kLumbar = 0, kNeck,
@@ -52,4 +52,4 @@ struct JointAngles {
 /// The angles of joint j from its segments' orientations in one frame (any common world frame).
 JointAngles ComputeJointAngles(Joint j, const Quat& q_W_parent, const Quat& q_W_child);
 
-}  // namespace mocap::fusion
+}  // namespace mocap::body

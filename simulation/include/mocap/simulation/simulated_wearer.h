@@ -12,7 +12,7 @@
 //   [stand + transition, ...)       the gait: one cycle cut from the clip (FindGaitCycle), repeated,
 //                                   steered along the path; exactly periodic (the small mismatch
 //                                   between the cycle's ends is spread linearly over the cycle)
-// After `gait_s` of gait the motion plays backwards (BvhMotion), so make gait_s long enough.
+// After `gait_s` of gait the motion plays backwards (sensor::BvhMotion), so make gait_s long enough.
 #include <array>
 #include <memory>
 #include <string>
@@ -20,15 +20,15 @@
 
 #include "mocap/common/quat.h"
 #include "mocap/common/segments.h"
-#include "mocap/fusion/body_model.h"
+#include "mocap/body/body_model.h"
 #include "mocap/sensor/bvh.h"
 #include "mocap/sensor/motion.h"
 
-namespace mocap::sensor {
+namespace mocap::simulation {
 
 /// Our body model fitted to a CMU skeleton (at one frame of a clip).
 struct CmuFit {
-  fusion::BodyDimensions dims;               // lengths measured from the skeleton
+  body::BodyDimensions dims;               // lengths measured from the skeleton
   std::array<int, kNumSegments> joint{};     // the BVH joint of each segment
   std::array<int, kNumSegments> outboard{};  // the joint at its outboard end
   /// Segment frame -> joint frame: q_segment = q_WJ * A; the reference pose is q_WJ = A^-1.
@@ -36,13 +36,13 @@ struct CmuFit {
   std::array<Vec3, kNumSegments> mid_J{};    // the segment's midpoint in its joint frame, m
 };
 /// Throws std::runtime_error when the clip lacks a CMU joint.
-CmuFit FitCmuSkeleton(const BvhClip& clip, int frame = 1);
+CmuFit FitCmuSkeleton(const sensor::BvhClip& clip, int frame = 1);
 
 /// How high above the clip's floor its feet stand, m: the body model's contact points
-/// (fusion::ContactPoints: heel and toe) posed from frames [first, end), the 30th percentile of the
+/// (body::ContactPoints: heel and toe) posed from frames [first, end), the 30th percentile of the
 /// lowest point's height (a run's flight frames lie above it). A CMU clip's toe joints sit inside
 /// the shoe, 2-5 cm up.
-double ClipStanceHeight(const BvhClip& clip, const CmuFit& fit, int first, int end);
+double ClipStanceHeight(const sensor::BvhClip& clip, const CmuFit& fit, int first, int end);
 
 /// A gait cycle: frames [first, first + frames) of a clip, chosen where the pose and the joint
 /// rates at both ends match best (mean over the rotation channels).
@@ -51,34 +51,34 @@ struct GaitCycle {
   double mismatch_deg = 0;  // mean angular mismatch of the joints between the ends, deg
 };
 /// Throws std::invalid_argument when the clip is shorter than min_s + 2 frames.
-GaitCycle FindGaitCycle(const BvhClip& clip, double min_s, double max_s);
+GaitCycle FindGaitCycle(const sensor::BvhClip& clip, double min_s, double max_s);
 
 /// A joint frame (and a point on it) through a wearer's timeline: `stand` s in the reference pose
 /// q_ref, `transition` s turning at a constant rate into the gait's first frame while speeding up
 /// from rest to `start_velocity` (raised cosine: no acceleration at either end), then the gait.
-class WornJoint final : public Motion {
+class WornJoint final : public sensor::Motion {
  public:
-  WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity);
-  MotionState At(double t) const override;
+  WornJoint(sensor::BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity);
+  sensor::MotionState At(double t) const override;
   double duration() const override { return stand_ + transition_ + gait_.duration(); }
 
  private:
-  BvhMotion gait_;
+  sensor::BvhMotion gait_;
   Quat ref_;
   double stand_, transition_;
   Vec3 v0_, r_;
 };
 
 /// A sensor mounted on a moving frame: q_WS = q_WF * mount (rates in the sensor frame).
-class MountedMotion final : public Motion {
+class MountedMotion final : public sensor::Motion {
  public:
-  MountedMotion(std::unique_ptr<Motion> frame, const Quat& mount) : frame_(std::move(frame)), mount_(mount) {}
-  MotionState At(double t) const override;
+  MountedMotion(std::unique_ptr<sensor::Motion> frame, const Quat& mount) : frame_(std::move(frame)), mount_(mount) {}
+  sensor::MotionState At(double t) const override;
   double duration() const override { return frame_->duration(); }
-  const Motion& frame() const { return *frame_; }
+  const sensor::Motion& frame() const { return *frame_; }
 
  private:
-  std::unique_ptr<Motion> frame_;
+  std::unique_ptr<sensor::Motion> frame_;
   Quat mount_;
 };
 
@@ -97,12 +97,12 @@ class SimulatedWearer {
  public:
   /// `clip`: a CMU-skeleton clip of walking or running; the cycle is searched with a length in
   /// [cycle_min_s, cycle_max_s] (two steps: walking ~1.0-1.4 s, running ~0.6-0.9 s).
-  SimulatedWearer(const BvhClip& clip, const WearerScript& script, double cycle_min_s, double cycle_max_s);
+  SimulatedWearer(const sensor::BvhClip& clip, const WearerScript& script, double cycle_min_s, double cycle_max_s);
 
   const WearerScript& script() const { return script_; }
   const CmuFit& fit() const { return fit_; }
   const GaitCycle& cycle() const { return cycle_; }
-  const BvhClip& gait() const { return gait_; }  // the synthesised, steered gait (frame 0 = its start)
+  const sensor::BvhClip& gait() const { return gait_; }  // the synthesised, steered gait (frame 0 = its start)
   double gait_start() const { return script_.stand_s + script_.transition_s; }
   double speed() const { return speed_; }  // mean speed of the gait, m/s
   /// The clip's person's stature, m: its skeleton upright in its rest (T-)pose, frame 0 of a CMU
@@ -110,16 +110,16 @@ class SimulatedWearer {
   double clip_stature() const { return clip_stature_; }
 
   /// Motion of a joint's frame and of a point on it (joint frame, m) over the whole timeline.
-  std::unique_ptr<Motion> JointMotion(int joint, Vec3 point_J) const;
+  std::unique_ptr<sensor::Motion> JointMotion(int joint, Vec3 point_J) const;
   /// Motion of a sensor at the middle of segment s, mounted with `mount` (sensor frame in the
   /// segment frame) -- what a simulator turns into readings.
-  std::unique_ptr<Motion> SensorMotion(Segment s, const Quat& mount) const;
+  std::unique_ptr<sensor::Motion> SensorMotion(Segment s, const Quat& mount) const;
   /// The true orientation of segment s at t (the reference pose facing north is identity), NED.
   Quat SegmentTruth(Segment s, double t) const;
   /// All segments at t; faster than 15 calls (one forward-kinematics pass).
-  fusion::SegmentArray Truth(double t) const;
+  body::SegmentArray Truth(double t) const;
   /// The root (the hips) at t, NED site frame, m, and its velocity. The ground is start_W's z: the
-  /// body model's soles (fusion::ContactPoints) stand on it in the reference pose, and in the gait
+  /// body model's soles (body::ContactPoints) stand on it in the reference pose, and in the gait
   /// its stance points do (the clip lowered by its toes' height above its floor); between the two
   /// the hips move smoothly (raised cosine over the transition).
   Vec3 Root(double t) const;
@@ -135,16 +135,16 @@ class SimulatedWearer {
   WearerScript script_;
   CmuFit fit_;
   GaitCycle cycle_;
-  BvhClip gait_;
+  sensor::BvhClip gait_;
   double speed_ = 0;
   double clip_stature_ = 0;
   Vec3 root0_;  // the hips at the gait's first frame, m
   double stand_root_z_ = 0;  // the hips standing in the reference pose (the soles on the ground), m
 };
 
-}  // namespace mocap::sensor
+}  // namespace mocap::simulation
 
-namespace mocap::sensor {
+namespace mocap::simulation {
 
 /// The `sim.*` keys that describe a simulated wearer, shared by mocap-sensord (sim.motion =
 /// wearer) and mocap-positiond (sim.path = wearer): every process of one wearer is given the same
@@ -170,4 +170,4 @@ struct WearerSimSpec {
   double CycleMax() const { return gait == "run" ? 0.9 : gait == "walk" ? 1.4 : 1.6; }
 };
 
-}  // namespace mocap::sensor
+}  // namespace mocap::simulation

@@ -1,12 +1,12 @@
 // Joint angles: each joint's clinical signs by single rotations, the decomposition's exactness, and
 // its independence of the world frame.
-#include "mocap/fusion/joint_angles.h"
+#include "mocap/body/joint_angles.h"
 
 #include <gtest/gtest.h>
 
 #include <random>
 
-namespace mocap::fusion {
+namespace mocap::body {
 namespace {
 
 constexpr double kDeg = M_PI / 180;
@@ -85,4 +85,4 @@ TEST(JointAngles, NamesAndSegments) {
 }
 
 }  // namespace
-}  // namespace mocap::fusion
+}  // namespace mocap::body

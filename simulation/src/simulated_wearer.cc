@@ -1,6 +1,6 @@
-#include "mocap/sensor/simulated_wearer.h"
+#include "mocap/simulation/simulated_wearer.h"
 
-#include "mocap/fusion/body_root.h"
+#include "mocap/body/body_model.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,8 @@
 #include <stdexcept>
 #include <string>
 
-namespace mocap::sensor {
+namespace mocap::simulation {
+using namespace mocap::sensor;
 
 namespace {
 
@@ -72,15 +73,15 @@ MotionState MountedMotion::At(double t) const {
 }
 
 double ClipStanceHeight(const BvhClip& clip, const CmuFit& fit, int first, int end) {
-  const fusion::BodyModel body(fit.dims);
+  const body::BodyModel body(fit.dims);
   std::vector<double> lowest;
   first = std::max(first, 0);
   end = std::min(end, static_cast<int>(clip.frames.size()));
   for (int f = first; f < end; ++f) {
     const auto pose = ForwardKinematics(clip, f);
-    fusion::SegmentArray q;
+    body::SegmentArray q;
     for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit.joint[i]].q_WJ * fit.A[i]);
-    const auto pts = fusion::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
+    const auto pts = body::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
     double h = 1e9;
     for (const Vec3& v : pts) h = std::min(h, -v.z);
     lowest.push_back(h);
@@ -94,7 +95,7 @@ CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
   if (frame < 0 || frame >= static_cast<int>(clip.frames.size())) throw std::runtime_error("FitCmuSkeleton: no such frame");
   const auto pose = ForwardKinematics(clip, frame);
   CmuFit f;
-  f.dims = fusion::BodyDimensions::FromHeight(1.75);
+  f.dims = body::BodyDimensions::FromHeight(1.75);
   // Each segment turns with one CMU joint (its frame gives the truth); its length spans the whole
   // chain it replaces, so that the 15-segment body keeps the clip's proportions and stature: the
   // chest runs from Spine (not Spine1) to Neck1, the head from Neck1 (not Head) to the head's end,
@@ -117,7 +118,7 @@ CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
   f.dims.hip_half_width = 0.5 * Norm(J(Segment::kLeftThigh) - J(Segment::kRightThigh));
   f.dims.shoulder_half_width = 0.5 * Norm(J(Segment::kLeftUpperArm) - J(Segment::kRightUpperArm));
   f.dims.foot_drop = 0.3 * f.dims.length[static_cast<int>(Segment::kLeftFoot)];
-  const fusion::BodyModel body(f.dims);
+  const body::BodyModel body(f.dims);
   for (int i = 0; i < kNumSegments; ++i) {
     const Vec3 bone_W = pose[f.outboard[i]].p_W - pose[start[i]].p_W;
     const Quat& q_WJ = pose[f.joint[i]].q_WJ;
@@ -262,10 +263,10 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
   root0_ = ForwardKinematics(gait_, 0)[0].p_W;
   // Standing in the reference pose, the soles on the ground.
   {
-    const fusion::BodyModel body(fit_.dims);
-    const fusion::SegmentArray q = Truth(0);
+    const body::BodyModel body(fit_.dims);
+    const body::SegmentArray q = Truth(0);
     double low = -1e9;
-    for (const Vec3& v : fusion::ContactPoints(body, q, body.Forward(q, {0, 0, 0}))) low = std::max(low, v.z);
+    for (const Vec3& v : body::ContactPoints(body, q, body.Forward(q, {0, 0, 0}))) low = std::max(low, v.z);
     stand_root_z_ = script_.start_W.z - low;
   }
 }
@@ -325,8 +326,8 @@ std::unique_ptr<Motion> SimulatedWearer::SensorMotion(Segment s, const Quat& mou
   return std::make_unique<MountedMotion>(JointMotion(fit_.joint[i], fit_.mid_J[i]), Normalized(fit_.A[i] * mount));
 }
 
-fusion::SegmentArray SimulatedWearer::Truth(double t) const {
-  fusion::SegmentArray out;
+body::SegmentArray SimulatedWearer::Truth(double t) const {
+  body::SegmentArray out;
   if (t < gait_start()) {
     const double u = std::clamp((t - script_.stand_s) / script_.transition_s, 0.0, 1.0);
     const auto pose0 = u > 0 ? ForwardKinematics(gait_, 0) : std::vector<JointPose>{};
@@ -372,13 +373,14 @@ Vec3 SimulatedWearer::RootVelocity(double t) const {
   return (1.0 / (2 * h)) * (Root(t + h) - Root(t - h));
 }
 
-}  // namespace mocap::sensor
+}  // namespace mocap::simulation
 
 #include <sstream>
 
 #include "mocap/common/key_value.h"
 
-namespace mocap::sensor {
+namespace mocap::simulation {
+using namespace mocap::sensor;
 
 namespace {
 Vec3 ParseTriple(const std::string& v, const std::string& what) {
@@ -441,4 +443,4 @@ std::string WearerSimSpec::ClipFile(const std::string& data_dir) const {
   return gait;
 }
 
-}  // namespace mocap::sensor
+}  // namespace mocap::simulation
