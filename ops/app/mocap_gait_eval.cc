@@ -31,7 +31,7 @@ const char* kSummary =
     "               hyperextension), the hip's flexion and extension per stride; whether the legs\n"
     "               alternate and the left/right hip correlation\n"
     "Only frames whose sensor segments are all tracked (settled, the reference pose captured) count.\n"
-    "Joint angles: fusion/joint_angles.h (Grood-Suntay order, clinical signs).";
+    "Joint angles: body/joint_angles.h (Grood-Suntay order, clinical signs).";
 
 cv::Scalar Color(int i) {
   static const cv::Scalar k[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
@@ -157,7 +157,7 @@ int main(int argc, char** argv) {
   try {
     if (!json_file.empty()) io::WriteFile(json_file, j.str());
     if (!csv_file.empty()) {
-      std::string c = "# joint angles, degrees (fusion/joint_angles.h); t: s after the first posture\nt";
+      std::string c = "# joint angles, degrees (body/joint_angles.h); t: s after the first posture\nt";
       for (int k = 0; k < body::kNumJoints; ++k) {
         const std::string n(body::JointName(static_cast<body::Joint>(k)));
         c += "," + n + "_flexion," + n + "_abduction," + n + "_rotation";
