@@ -116,6 +116,8 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     if (!arm_only || s == Segment::kRightUpperArm || s == Segment::kRightForearm || s == Segment::kRightHand)
       worn.push_back(i);
   }
+  // Standing in the neutral posture (what mocap-fusiond's capture assumes by default).
+  const body::SegmentArray standing = body::StandingPosture::Neutral().Pose();
   std::vector<std::unique_ptr<BvhMotion>> clips;
   std::vector<std::unique_ptr<MountedMotion>> motions;  // a sensor worn on one BVH joint, mounted
   std::vector<std::unique_ptr<MargSimulator>> sims;
@@ -128,7 +130,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     const Quat mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
     // 20 s in the reference pose, the move into the clip's first frame, the clip.
     motions.push_back(std::make_unique<MountedMotion>(
-        std::make_unique<WornJoint>(*clips.back(), Conj(A[i]), kHold, kTransition, clips.back()->InitialVelocity()),
+        std::make_unique<WornJoint>(*clips.back(), standing[i] * Conj(A[i]), kHold, kTransition, clips.back()->InitialVelocity()),
         mount));
     SimulatorConfig cfg;
     cfg.errors = std::getenv("MOCAP_BENCH_IDEAL") ? ErrorModel::Ideal() : ErrorModel::LowCostMems(seed * 100 + i);
@@ -293,7 +295,8 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
                                 rest[static_cast<size_t>(head)].p_W.z;
     // The true root (the Hips joint) through the same timeline as the sensors.
     BvhMotion hips_clip(clip, joint[static_cast<int>(Segment::kPelvis)], {0, 0, 0});
-    const WornJoint hips(hips_clip, Conj(A[static_cast<int>(Segment::kPelvis)]), kHold, kTransition, hips_clip.InitialVelocity());
+    const WornJoint hips(hips_clip, standing[static_cast<int>(Segment::kPelvis)] * Conj(A[static_cast<int>(Segment::kPelvis)]), kHold,
+                         kTransition, hips_clip.InitialVelocity());
     auto true_points = [&](double t) {
       body::SegmentArray q;
       for (size_t w = 0; w < worn.size(); ++w) q[worn[w]] = motions[w]->frame().At(t).q_WS * A[worn[w]];

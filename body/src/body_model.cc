@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <sstream>
 #include <string>
 
 namespace mocap::body {
@@ -129,10 +130,42 @@ void SensorAlignment::ApplyKnown() {
     if (known_[i]) offset_[i] = Conj(*known_[i]);
 }
 
-void SensorAlignment::Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading) {
+StandingPosture StandingPosture::Parse(const std::string& text) {
+  if (text == "neutral") return Neutral();
+  if (text == "zero") return Zero();
+  std::istringstream in(text);
+  StandingPosture p;
+  std::string extra;
+  if (!(in >> p.hip_flexion >> p.knee_flexion >> p.ankle_dorsiflexion >> p.elbow_flexion) || (in >> extra))
+    throw std::invalid_argument("'" + text + "' is not neutral, zero or four angles 'hip knee ankle elbow' (deg)");
+  for (double a : {p.hip_flexion, p.knee_flexion, p.ankle_dorsiflexion, p.elbow_flexion})
+    if (!(std::fabs(a) <= 45)) throw std::invalid_argument("'" + text + "': each angle must be within +-45 deg");
+  return p;
+}
+
+SegmentArray StandingPosture::Pose() const {
+  // Flexion turns a segment about the lateral (y, right) axis: + swings a limb's lower end
+  // forward (joint_angles.h); the knee's flexion swings the shank back, the ankle's dorsiflexion
+  // lifts the toes.
+  constexpr double kDeg = M_PI / 180;
+  auto pitch = [](double deg) { return FromAxisAngle({0, 1, 0}, deg * kDeg); };
+  SegmentArray q;
+  q.fill(Quat::Identity());
+  for (Segment s : {Segment::kLeftThigh, Segment::kRightThigh}) q[static_cast<int>(s)] = pitch(hip_flexion);
+  for (Segment s : {Segment::kLeftShank, Segment::kRightShank}) q[static_cast<int>(s)] = pitch(hip_flexion - knee_flexion);
+  for (Segment s : {Segment::kLeftFoot, Segment::kRightFoot})
+    q[static_cast<int>(s)] = pitch(hip_flexion - knee_flexion + ankle_dorsiflexion);
+  for (Segment s : {Segment::kLeftForearm, Segment::kRightForearm, Segment::kLeftHand, Segment::kRightHand})
+    q[static_cast<int>(s)] = pitch(elbow_flexion);
+  return q;
+}
+
+void SensorAlignment::Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading,
+                              const std::optional<SegmentArray>& pose) {
   const Quat ref = HeadingRotation(heading);
   for (int i = 0; i < kSegments; ++i)
-    offset_[i] = q_sensor[i] ? std::optional<Quat>(Normalized(Conj(*q_sensor[i]) * ref)) : std::nullopt;
+    offset_[i] = q_sensor[i] ? std::optional<Quat>(Normalized(Conj(*q_sensor[i]) * ref * (pose ? (*pose)[i] : Quat::Identity())))
+                             : std::nullopt;
   ApplyKnown();
   heading_ = heading;
   captured_ = true;

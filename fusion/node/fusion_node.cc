@@ -77,6 +77,10 @@ std::string FusionConfig::KeysHelp() {
          "  state_period          s between saves of state_file (default 5)\n"
          "  state_max_age         s; a state file older than this is not restored (default 600)\n"
          "  capture_heading       the wearer's facing direction for that capture, deg from north (default 0)\n"
+         "  capture_posture       the posture the wearer stands in for a capture: neutral = how people stand\n"
+         "                        (hips 3 and knees 5 deg flexed, feet flat: ankles 2 deg, elbows 10 deg) | zero =\n"
+         "                        the paper's reference pose (straight limbs) | 'hip knee ankle elbow' flexion, deg\n"
+         "                        (default neutral)\n"
          "  declination           the site's magnetic declination, deg east of true north (default 0)\n"
          "  stale_timeout         s without a sample before a segment is held and flagged stale (default 0.25)\n"
          "  health_period         s between wearer_health_t messages (default 1)\n"
@@ -140,6 +144,13 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "predict_max") predict_max = ParseDouble(v, w);
   else if (key == "publish_orientations") publish_orientations = ParseBool(v, w);
   else if (key == "capture_heading") capture_heading_deg = ParseDouble(v, w);
+  else if (key == "capture_posture") {
+    try {
+      capture_posture = body::StandingPosture::Parse(v);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(w + ": " + e.what());
+    }
+  }
   else if (key == "stale_timeout") stale_timeout = ParseDouble(v, w);
   else if (key == "declination") declination_deg = ParseDouble(v, w);
   else if (key == "health_period") health_period = ParseDouble(v, w);
@@ -288,7 +299,9 @@ std::string FusionConfig::Dump() const {
     << "\nroot.velocity_window = " << body_root.velocity_window;
   o << "\ncapture_max_rate = " << capture_max_rate_deg << "\nstate_file = " << state_file
     << "\nstate_period = " << state_period << "\nstate_max_age = " << state_max_age;
-  o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg
+  o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg << "\ncapture_posture = "
+    << capture_posture.hip_flexion << " " << capture_posture.knee_flexion << " " << capture_posture.ankle_dorsiflexion << " "
+    << capture_posture.elbow_flexion
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
     << "\nhealth_period = " << health_period << "\nduration = " << duration
     << "\nfast_receive = " << (fast_receive ? "true" : "false")
@@ -595,7 +608,7 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
                           "); stand still in the reference pose and capture again";
             break;
           }
-          ack.message = "reference pose captured for " + std::to_string(w.tracker->CaptureReferencePose(heading)) +
+          ack.message = "reference pose captured for " + std::to_string(w.tracker->CaptureReferencePose(heading, cfg_.capture_posture)) +
                         " segments";
           w.auto_captured = true;
           next_state_ = 0;  // saved at the next tick
@@ -656,7 +669,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
         MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
       // Only while the wearer stands still; else at the first posture when it does.
       if (w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0).empty()) {
-        w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0);
+        w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0, cfg_.capture_posture);
         w.auto_captured = true;
         next_state_ = 0;
       } else if (!w.capture_waiting) {

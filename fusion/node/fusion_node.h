@@ -45,6 +45,8 @@ struct FusionConfig {
   double predict_max = 0.05;         // s: "newest" carries a segment forward at most this far, else holds it
   double capture_after = -1;         // s after a wearer's first sample: capture the reference pose (-1 = on command only)
   double capture_heading_deg = 0;    // facing direction for that capture, deg from north
+  /// The posture the wearer stands in for a capture (capture_posture = neutral | zero | "h k a e").
+  body::StandingPosture capture_posture = body::StandingPosture::Neutral();
   double stale_timeout = 0.25;       // s
   double declination_deg = 0;        // site magnetic declination, deg east of true north
   double health_period = 1.0;        // s

@@ -153,9 +153,9 @@ void WearerTracker::SetLinearAcceleration(Vec3 a_W) {
   lin_acc_filter_ = Rotate(Conj(body::HeadingRotation(params_.declination)), a_W);
 }
 
-int WearerTracker::CaptureReferencePose(double heading) {
+int WearerTracker::CaptureReferencePose(double heading, const body::StandingPosture& posture) {
   const auto q = Sensors();
-  alignment_.Capture(q, heading);
+  alignment_.Capture(q, heading, posture.Pose());
   int n = 0;
   for (const auto& x : q) n += x.has_value();
   return n;

@@ -186,6 +186,7 @@ void WearerScript::Validate() const {
 SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script, double cycle_min_s, double cycle_max_s)
     : script_(script), fit_(FitCmuSkeleton(clip)), cycle_(FindGaitCycle(clip, cycle_min_s, cycle_max_s)) {
   script_.Validate();
+  standing_ = script_.standing.Pose();
   const int first = cycle_.first, P = cycle_.frames;
   const Vec3 p0 = RootPosition(clip, first), p1 = RootPosition(clip, first + P);
   const Vec3 d{p1.x - p0.x, p1.y - p0.y, 0};
@@ -300,7 +301,7 @@ int SimulatedWearer::GaitFrame(double t, double* w) const {
 }
 
 Quat SimulatedWearer::ReferenceJoint(int segment) const {
-  return FromAxisAngle({0, 0, 1}, script_.heading) * Conj(fit_.A[segment]);
+  return FromAxisAngle({0, 0, 1}, script_.heading) * standing_[segment] * Conj(fit_.A[segment]);
 }
 
 std::unique_ptr<Motion> SimulatedWearer::JointMotion(int joint, Vec3 point_J) const {
@@ -402,7 +403,13 @@ bool WearerSimSpec::Set(const std::string& key, const std::string& v, const std:
   else if (key == "transition") script.transition_s = ParseDouble(v, what);
   else if (key == "gait_seconds") script.gait_s = ParseDouble(v, what);
   else if (key == "epoch") epoch_utime = ParseLong(v, what);
-  else return false;
+  else if (key == "standing") {
+    try {
+      script.standing = body::StandingPosture::Parse(v);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(what + ": " + e.what());
+    }
+  } else return false;
   return true;
 }
 
@@ -421,7 +428,9 @@ std::string WearerSimSpec::Dump() const {
   o << "sim.gait = " << gait << "\nsim.start = " << script.start_W.x << " " << script.start_W.y << " " << script.start_W.z
     << "\nsim.heading = " << script.heading * 180.0 / M_PI << "\nsim.turn_radius = " << script.turn_radius
     << "\nsim.stand = " << script.stand_s << "\nsim.transition = " << script.transition_s
-    << "\nsim.gait_seconds = " << script.gait_s << "\nsim.epoch = " << epoch_utime << "\n";
+    << "\nsim.gait_seconds = " << script.gait_s << "\nsim.epoch = " << epoch_utime << "\nsim.standing = "
+    << script.standing.hip_flexion << " " << script.standing.knee_flexion << " " << script.standing.ankle_dorsiflexion << " "
+    << script.standing.elbow_flexion << "\n";
   return o.str();
 }
 
@@ -430,7 +439,10 @@ std::string WearerSimSpec::KeysHelp() {
          "  sim.start             'N E D': where the wearer stands, site frame, m (default 0 0 0)\n"
          "  sim.heading           facing direction at the start and of the path, deg from north (default 0)\n"
          "  sim.turn_radius       path: 0 = straight, > 0 circles turning right, < 0 left, m (|r| >= 1) (default 0)\n"
-         "  sim.stand             s standing in the reference pose before moving off (default 5)\n"
+         "  sim.stand             s standing before moving off (default 5)\n"
+         "  sim.standing          the posture stood in: neutral (hips 3, knees 5, ankles 2, elbows 10 deg flexed,\n"
+         "                        as mocap-fusiond's capture_posture assumes) | zero (the paper's reference pose) |\n"
+         "                        'hip knee ankle elbow' flexion, deg (default neutral)\n"
          "  sim.transition        s moving into the gait, speeding up from rest (default 2)\n"
          "  sim.gait_seconds      s of gait synthesised; after that it plays backwards (default 120)\n"
          "  sim.epoch             t = 0 of the wearer's script, us since the Unix epoch; the same value for\n"

@@ -14,6 +14,7 @@
 #include <random>
 #include <vector>
 
+#include "mocap/body/joint_angles.h"
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/positioning/root_filter.h"
@@ -50,6 +51,8 @@ struct Trace {
   std::vector<std::array<Vec3, 4>> pts_true;     // the true contact points
   std::vector<Vec3> root, root_true;
   std::vector<BodyRoot::Out> out;
+  std::array<double, body::kNumJoints> flexion_se{};  // squared flexion error per joint while moving, deg^2
+  long flexion_n = 0;
   std::vector<double> ground_true;               // the true lowest point's z while standing (the ground)
   double gait_start = 0;
 };
@@ -61,6 +64,8 @@ struct Options {
   double fix_sigma_v = 1.0;
   bool ground_from_fixes = false;
   bool stand_only = false;
+  body::StandingPosture standing = body::StandingPosture::Neutral();  // what the wearer stands in
+  body::StandingPosture assumed = body::StandingPosture::Neutral();   // what the capture assumes
   uint64_t seed = 1;
 };
 
@@ -79,6 +84,7 @@ Trace Simulate(const Options& o) {
   script.stand_s = o.stand_only ? o.seconds + 5 : 3;
   script.transition_s = 2;
   script.gait_s = o.seconds + 5;
+  script.standing = o.standing;
   const SimulatedWearer w(Clip(o.gait), script, o.gait == "walk" ? 0.9 : 0.55, o.gait == "walk" ? 1.4 : 0.9);
   const BodyModel body(w.fit().dims);
   TrackerParams tp;
@@ -125,7 +131,7 @@ Trace Simulate(const Options& o) {
       tracker.Add(static_cast<Segment>(i), s);
     }
     if (!captured && t >= t_capture) {
-      tracker.CaptureReferencePose(script.heading);
+      tracker.CaptureReferencePose(script.heading, o.assumed);
       captured = true;
     }
     if (!captured) continue;
@@ -152,6 +158,16 @@ Trace Simulate(const Options& o) {
       target_sigma = std::max(e.sigma.x, e.sigma.y);
     }
     const BodyRoot::Out out = root.Update(ut, p.q_WS, p.joints, a_pelvis, target, target_sigma);
+    if (t > w.gait_start() + 1) {
+      const SegmentArray tq = w.Truth(t);
+      for (int j = 0; j < body::kNumJoints; ++j) {
+        const body::Joint jt = static_cast<body::Joint>(j);
+        const int pa = static_cast<int>(body::JointParent(jt)), ch = static_cast<int>(body::JointChild(jt));
+        const double e = body::ComputeJointAngles(jt, p.q_WS[pa], p.q_WS[ch]).flexion - body::ComputeJointAngles(jt, tq[pa], tq[ch]).flexion;
+        tr.flexion_se[static_cast<size_t>(j)] += e * e;
+      }
+      ++tr.flexion_n;
+    }
     tr.t.push_back(t);
     tr.est.push_back({out.left_contact, out.right_contact});
     tr.out.push_back(out);
@@ -414,4 +430,39 @@ TEST(BodyRoot, WalkingWithNoisyDgpsTheFeetDoNotSkate) {
   EXPECT_LT(s.jitter_p99_cm, 1.0);
   EXPECT_LT(s.stance_height_p95_cm, 3.0);
   EXPECT_LT(worst, 2.0);
+}
+
+// The reference capture assumes a standing posture; people stand with a few degrees of hip and
+// knee flexion, never exactly. Standing postures drawn at random about the neutral one (each
+// angle +-3 deg, 1 sigma; random mountings): the neutral assumption against the paper's zero
+// pose, as the joints' flexion RMS error while walking.
+TEST(Calibration, TheNeutralCaptureAgainstRandomStandingPostures) {
+  std::mt19937_64 rng(2024);
+  std::normal_distribution<double> d(0, 3);
+  const body::Joint joints[] = {body::Joint::kLeftHip, body::Joint::kRightHip, body::Joint::kLeftKnee, body::Joint::kRightKnee,
+                                body::Joint::kLeftAnkle, body::Joint::kRightAnkle, body::Joint::kLeftElbow, body::Joint::kRightElbow};
+  double sum_zero = 0, sum_neutral = 0;
+  int n = 0;
+  for (int k = 0; k < 6; ++k) {
+    body::StandingPosture st = body::StandingPosture::Neutral();
+    st.hip_flexion += d(rng), st.knee_flexion += d(rng), st.ankle_dorsiflexion += d(rng), st.elbow_flexion += d(rng);
+    double rms[2] = {0, 0};
+    for (int a = 0; a < 2; ++a) {
+      Options o;
+      o.seconds = 6;
+      o.seed = 100 + static_cast<uint64_t>(k);
+      o.standing = st;
+      o.assumed = a == 0 ? body::StandingPosture::Zero() : body::StandingPosture::Neutral();
+      const Trace tr = Simulate(o);
+      double se = 0;
+      for (body::Joint j : joints) se += tr.flexion_se[static_cast<size_t>(j)] / std::max(1L, tr.flexion_n);
+      rms[a] = std::sqrt(se / 8);
+    }
+    std::printf("standing hip %.1f knee %.1f ankle %.1f elbow %.1f: flexion RMS %.2f deg with the zero pose, %.2f with the neutral\n",
+                st.hip_flexion, st.knee_flexion, st.ankle_dorsiflexion, st.elbow_flexion, rms[0], rms[1]);
+    sum_zero += rms[0], sum_neutral += rms[1];
+    ++n;
+  }
+  std::printf("mean flexion RMS: zero pose %.2f deg, neutral %.2f deg\n", sum_zero / n, sum_neutral / n);
+  EXPECT_LT(sum_neutral, 0.75 * sum_zero);
 }

@@ -73,12 +73,18 @@ marg_sample_t Sample(const std::string& wearer, Segment s, int64_t seq, int64_t 
   return m;
 }
 
+FusionConfig ZeroPose() {
+  FusionConfig c;
+  c.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
+  return c;
+}
+
 struct Rig {
   TestClock clock;
   Out out;
   std::unique_ptr<lcm::LCM> lcm = std::make_unique<lcm::LCM>("memq://");
   std::unique_ptr<FusionNode> node;
-  explicit Rig(FusionConfig cfg = {}) {
+  explicit Rig(FusionConfig cfg = ZeroPose()) {
     node = std::make_unique<FusionNode>(cfg, lcm.get(), &clock);
     node->SetSink([this](const std::string& ch, const void* d, int n) { out(ch, d, n); });
   }
@@ -226,6 +232,7 @@ TEST(FusionNodeHostile, NonFiniteSampleIsMalformedNotLost) {
 
 TEST(FusionNodeHostile, PhantomWearersAreCappedExpireAndAreNotAmplified) {
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   cfg.max_wearers = 50;
   cfg.wearer_timeout = 5;
   Rig rig(cfg);
@@ -294,6 +301,7 @@ TEST(FusionNodeHostile, PayloadsThatContradictTheirChannelAreMalformed) {
 
 TEST(FusionNodeHostile, CommandsAreRateLimitedAndOnlyLiveWearersAnswer) {
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   cfg.max_commands_per_s = 10;
   Rig rig(cfg);
   for (int k = 0; k < 100; ++k) {

@@ -77,6 +77,7 @@ TEST(FusionNode, ManyWearersWithInjectedFaults) {
   lcm::LCM lcm("memq://");
   ASSERT_TRUE(lcm.good());
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   cfg.rate_hz = 100;
   cfg.stale_timeout = 0.25;
   TestClock clock;
@@ -277,6 +278,7 @@ TEST(FusionNode, ARestartKeepsTheAlignmentFromTheStateFile) {
     return node.wearers_restored();
   };
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   cfg.capture_after = 1;
   cfg.state_file = dir + "/fusiond.state";
   body_posture_t p;
@@ -314,6 +316,7 @@ TEST(FusionNode, ARestartKeepsTheAlignmentFromTheStateFile) {
 TEST(FusionNode, NoCaptureWhileTheWearerMoves) {
   lcm::LCM lcm("memq://");
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   cfg.capture_after = 0.5;
   TestClock clock;
   FusionNode node(cfg, &lcm, &clock);
@@ -357,6 +360,7 @@ TEST(FusionNode, NoCaptureWhileTheWearerMoves) {
 TEST(FusionNode, PublishesEachSegmentsOrientationWhenAsked) {
   lcm::LCM lcm("memq://");
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   cfg.publish_orientations = true;
   TestClock clock;
   FusionNode node(cfg, &lcm, &clock);
@@ -414,6 +418,7 @@ std::vector<body_posture_t> TurningBody(const std::vector<int64_t>& phases_us, i
                                         const std::string& instant = "complete") {
   lcm::LCM lcm("memq://");
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   cfg.capture_after = 0.5;
   cfg.posture_instant = instant;
   TestClock clock;
@@ -559,6 +564,7 @@ namespace {
 TEST(FusionNode, KnownMountingsNeedNoCapture) {
   lcm::LCM lcm("memq://");
   FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();  // the synthetic sensors stand in the zero pose
   const Quat m_pelvis = Normalized(Quat{0.3, -0.5, 0.7, 0.2}), m_shank = Normalized(Quat{0.8, 0.1, -0.4, 0.6});
   auto fmt = [](const Quat& q) {
     char b[128];

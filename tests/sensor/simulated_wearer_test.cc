@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "mocap/body/joint_angles.h"
 #include "mocap/io/line_reader.h"
 
 using namespace mocap;
@@ -45,16 +46,37 @@ TEST(GaitCycle, WalkAndRunHaveMatchingEnds) {
   EXPECT_THROW(FindGaitCycle(Clip("run"), 2.0, 3.0), std::invalid_argument);
 }
 
-TEST(SimulatedWearer, StandsInTheReferencePoseFacingItsHeading) {
-  const SimulatedWearer w(Clip("walk"), Script(0.7, 0), 0.9, 1.4);
-  const Quat facing = FromAxisAngle({0, 0, 1}, 0.7);
-  for (double t : {0.0, 1.0, 2.99}) {
-    const auto q = w.Truth(t);
-    for (int i = 0; i < kNumSegments; ++i) EXPECT_LT(Deg(AngleBetween(q[i], facing)), 1e-9) << i << " at " << t;
-    EXPECT_NEAR(w.Root(t).x, 10, 1e-12);
-    EXPECT_NEAR(w.Root(t).y, -4, 1e-12);
-    EXPECT_LT(w.Root(t).z, -0.8);  // the hips are above the ground
+TEST(SimulatedWearer, StandsInItsStandingPostureFacingItsHeading) {
+  for (const char* posture : {"zero", "neutral", "6 9 -1 20"}) {
+    WearerScript sc = Script(0.7, 0);
+    sc.standing = body::StandingPosture::Parse(posture);
+    const SimulatedWearer w(Clip("walk"), sc, 0.9, 1.4);
+    const Quat facing = FromAxisAngle({0, 0, 1}, 0.7);
+    const body::SegmentArray pose = sc.standing.Pose();
+    for (double t : {0.0, 1.0, 2.99}) {
+      const auto q = w.Truth(t);
+      for (int i = 0; i < kNumSegments; ++i)
+        EXPECT_LT(Deg(AngleBetween(q[i], facing * pose[i])), 1e-9) << posture << " " << i << " at " << t;
+      // The joint angles of the truth are the posture's.
+      const body::JointAngles knee = body::ComputeJointAngles(body::Joint::kLeftKnee, q[static_cast<int>(Segment::kLeftThigh)],
+                                                              q[static_cast<int>(Segment::kLeftShank)]);
+      EXPECT_NEAR(knee.flexion, sc.standing.knee_flexion, 1e-6) << posture;
+      const body::JointAngles hip = body::ComputeJointAngles(body::Joint::kRightHip, q[static_cast<int>(Segment::kPelvis)],
+                                                             q[static_cast<int>(Segment::kRightThigh)]);
+      EXPECT_NEAR(hip.flexion, sc.standing.hip_flexion, 1e-6) << posture;
+      const body::JointAngles ankle = body::ComputeJointAngles(body::Joint::kLeftAnkle, q[static_cast<int>(Segment::kLeftShank)],
+                                                               q[static_cast<int>(Segment::kLeftFoot)]);
+      EXPECT_NEAR(ankle.flexion, sc.standing.ankle_dorsiflexion, 1e-6) << posture;
+      const body::JointAngles elbow = body::ComputeJointAngles(body::Joint::kRightElbow, q[static_cast<int>(Segment::kRightUpperArm)],
+                                                               q[static_cast<int>(Segment::kRightForearm)]);
+      EXPECT_NEAR(elbow.flexion, sc.standing.elbow_flexion, 1e-6) << posture;
+      EXPECT_NEAR(w.Root(t).x, 10, 1e-12);
+      EXPECT_NEAR(w.Root(t).y, -4, 1e-12);
+      EXPECT_LT(w.Root(t).z, -0.8);  // the hips are above the ground
+    }
   }
+  EXPECT_THROW(body::StandingPosture::Parse("3 5 2"), std::invalid_argument);
+  EXPECT_THROW(body::StandingPosture::Parse("3 5 2 90"), std::invalid_argument);
 }
 
 TEST(SimulatedWearer, MotionIsContinuousThroughTheTimeline) {

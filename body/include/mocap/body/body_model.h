@@ -81,13 +81,36 @@ class BodyModel {
   std::array<Vec3, kSegments> attach_, bone_;
 };
 
+/// The joint angles of a standing posture, deg, with the clinical signs of joint_angles.h (flexion
+/// +, ankle dorsiflexion +): pelvis, trunk and head upright, the arms hanging, facing north.
+struct StandingPosture {
+  double hip_flexion = 0, knee_flexion = 0, ankle_dorsiflexion = 0, elbow_flexion = 0;
+  /// How people stand (the reference capture's default): hips 3 deg and knees 5 deg flexed, the
+  /// feet flat on the ground (so the ankles dorsiflexed by knee - hip = 2 deg), the elbows 10 deg
+  /// flexed (arms hanging relaxed). Quiet standing is a few degrees of hip and knee flexion, never
+  /// the locked straight limbs of the paper's zero pose (on the optical reference
+  /// recording a zero-pose capture left -1.4/-1.7 deg at the hips and +3.7/+3.3 at the knees).
+  static StandingPosture Neutral() { return {3, 5, 2, 10}; }
+  /// The paper's reference pose: every joint at zero.
+  static StandingPosture Zero() { return {}; }
+  /// "neutral", "zero", or four numbers "hip knee ankle elbow" (deg, each within +-45). Throws
+  /// std::invalid_argument saying what is wrong.
+  static StandingPosture Parse(const std::string& text);
+  /// Segment orientations (W = NED, facing north) of a wearer standing so.
+  SegmentArray Pose() const;
+};
+
 /// Per-wearer sensor-to-segment offsets (Eq. 26) and the untracked-segment rule.
 class SensorAlignment {
  public:
   /// Eq. 26. q_sensor[s]: the filter's sensor orientation (sensor in W) for every segment that has
   /// a sensor, std::nullopt for the others, while the wearer stands in the reference pose facing
   /// heading_rad (rotation about down from north; 0 = north, the paper's reference position).
-  void Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading_rad = 0);
+  /// `pose`: the segments' orientations (facing north) in the posture the wearer stands in
+  /// (StandingPosture::Pose(); identity for all = the paper's zero pose):
+  /// q_offset = q_sensor^-1 Rz(heading) pose.
+  void Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading_rad = 0,
+               const std::optional<SegmentArray>& pose = std::nullopt);
   /// Heading alignment: the wearer (upright, any arm pose) faces heading_rad now. Every tracked
   /// segment's offset is turned about the vertical so that its forward (x) axis points there, so all
   /// segments share one forward direction again (their filters' headings drift apart).

@@ -106,7 +106,8 @@ class WearerTracker {
 
   /// Eq. 26 for every segment that has a current orientation: the wearer stands in the reference
   /// pose facing heading_rad now. Returns the number of segments captured.
-  int CaptureReferencePose(double heading_rad = 0);
+  /// `posture`: the standing posture the wearer holds (body::StandingPosture; Zero = the paper's).
+  int CaptureReferencePose(double heading_rad = 0, const body::StandingPosture& posture = body::StandingPosture::Zero());
   /// Heading alignment: the wearer faces heading_rad now.
   void AlignHeading(double heading_rad);
   /// A known sensor mounting (SensorAlignment::SetKnownMounting): the segment is posed from its

@@ -6,7 +6,8 @@
 // builds it from the same script and clip and gets the same motion.
 //
 // Timeline (t in s from the script's epoch):
-//   [0, stand)                      standing in the reference pose, facing `heading`
+//   [0, stand)                      standing (script.standing: by default the neutral posture that
+//                                   mocap-fusiond's capture assumes), facing `heading`
 //   [stand, stand + transition)     moving into the gait: limbs swing from the reference pose to the
 //                                   gait's first frame, the speed rises from 0 (raised cosine)
 //   [stand + transition, ...)       the gait: one cycle cut from the clip (FindGaitCycle), repeated,
@@ -86,7 +87,8 @@ struct WearerScript {
   Vec3 start_W;               // where the wearer stands: the ground below the hips, NED site frame, m
   double heading = 0;         // facing direction at the start (and of the path), rad from north
   double turn_radius = 0;     // path curvature: > 0 turns right (clockwise seen from above), < 0 left, 0 straight, m
-  double stand_s = 5;         // s in the reference pose
+  double stand_s = 5;         // s standing
+  body::StandingPosture standing = body::StandingPosture::Neutral();  // the posture stood in
   double transition_s = 2;    // s moving into the gait
   double gait_s = 120;        // s of gait synthesised
   /// Throws std::invalid_argument naming the field as its sim.* key (start, ..., gait_seconds).
@@ -139,7 +141,8 @@ class SimulatedWearer {
   double speed_ = 0;
   double clip_stature_ = 0;
   Vec3 root0_;  // the hips at the gait's first frame, m
-  double stand_root_z_ = 0;  // the hips standing in the reference pose (the soles on the ground), m
+  double stand_root_z_ = 0;  // the hips standing (the soles on the ground), m
+  body::SegmentArray standing_;  // the standing posture's segment orientations, facing north
 };
 
 }  // namespace mocap::simulation
