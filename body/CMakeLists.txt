@@ -5,4 +5,5 @@
 mocap_library(body SOURCES
   src/body_model.cc
   src/joint_angles.cc
+  src/hinge_axis.cc
   DEPS mocap::common)

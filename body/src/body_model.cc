@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace mocap::body {
 namespace {
@@ -125,6 +126,22 @@ void SensorAlignment::SetKnownMounting(Segment s, const Quat& q_seg_sensor) {
   ApplyKnown();
 }
 
+bool SensorAlignment::AlignToHinge(Segment s, Vec3 axis_S) {
+  const int i = static_cast<int>(s);
+  if (!offset_[i] || known_[i] || !(Norm(axis_S) > 0)) return false;
+  const Vec3 y = Rotate(*offset_[i], Vec3{0, 1, 0});
+  Vec3 j = Normalized(axis_S);
+  if (Dot(j, y) < 0) j = -1.0 * j;
+  offset_[i] = Normalized(FromTwoVectors(y, j) * *offset_[i]);
+  return true;
+}
+
+std::optional<Vec3> SensorAlignment::LateralAxisInSensor(Segment s) const {
+  const auto& o = offset_[static_cast<int>(s)];
+  if (!o) return std::nullopt;
+  return Rotate(*o, Vec3{0, 1, 0});
+}
+
 void SensorAlignment::ApplyKnown() {
   for (int i = 0; i < kSegments; ++i)
     if (known_[i]) offset_[i] = Conj(*known_[i]);
@@ -134,11 +151,12 @@ StandingPosture StandingPosture::Parse(const std::string& text) {
   if (text == "neutral") return Neutral();
   if (text == "zero") return Zero();
   std::istringstream in(text);
-  StandingPosture p;
-  std::string extra;
-  if (!(in >> p.hip_flexion >> p.knee_flexion >> p.ankle_dorsiflexion >> p.elbow_flexion) || (in >> extra))
-    throw std::invalid_argument("'" + text + "' is not neutral, zero or four angles 'hip knee ankle elbow' (deg)");
-  for (double a : {p.hip_flexion, p.knee_flexion, p.ankle_dorsiflexion, p.elbow_flexion})
+  std::vector<double> v;
+  for (double x; in >> x;) v.push_back(x);
+  if (!in.eof() || (v.size() != 4 && v.size() != 5))
+    throw std::invalid_argument("'" + text + "' is not neutral, zero or the angles 'hip knee ankle elbow [knee_rotation]' (deg)");
+  StandingPosture p{v[0], v[1], v[2], v[3], v.size() == 5 ? v[4] : 0.0};
+  for (double a : {p.hip_flexion, p.knee_flexion, p.ankle_dorsiflexion, p.elbow_flexion, p.knee_rotation})
     if (!(std::fabs(a) <= 45)) throw std::invalid_argument("'" + text + "': each angle must be within +-45 deg");
   return p;
 }
@@ -152,9 +170,12 @@ SegmentArray StandingPosture::Pose() const {
   SegmentArray q;
   q.fill(Quat::Identity());
   for (Segment s : {Segment::kLeftThigh, Segment::kRightThigh}) q[static_cast<int>(s)] = pitch(hip_flexion);
-  for (Segment s : {Segment::kLeftShank, Segment::kRightShank}) q[static_cast<int>(s)] = pitch(hip_flexion - knee_flexion);
-  for (Segment s : {Segment::kLeftFoot, Segment::kRightFoot})
-    q[static_cast<int>(s)] = pitch(hip_flexion - knee_flexion + ankle_dorsiflexion);
+  // Internal rotation turns the front toward the midline: about +z (down) on the left, -z on the right.
+  const Quat in_l = FromAxisAngle({0, 0, 1}, knee_rotation * kDeg), in_r = FromAxisAngle({0, 0, 1}, -knee_rotation * kDeg);
+  q[static_cast<int>(Segment::kLeftShank)] = pitch(hip_flexion - knee_flexion) * in_l;
+  q[static_cast<int>(Segment::kRightShank)] = pitch(hip_flexion - knee_flexion) * in_r;
+  q[static_cast<int>(Segment::kLeftFoot)] = pitch(hip_flexion - knee_flexion) * in_l * pitch(ankle_dorsiflexion);
+  q[static_cast<int>(Segment::kRightFoot)] = pitch(hip_flexion - knee_flexion) * in_r * pitch(ankle_dorsiflexion);
   for (Segment s : {Segment::kLeftForearm, Segment::kRightForearm, Segment::kLeftHand, Segment::kRightHand})
     q[static_cast<int>(s)] = pitch(elbow_flexion);
   return q;

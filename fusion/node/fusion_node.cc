@@ -301,7 +301,7 @@ std::string FusionConfig::Dump() const {
     << "\nstate_period = " << state_period << "\nstate_max_age = " << state_max_age;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg << "\ncapture_posture = "
     << capture_posture.hip_flexion << " " << capture_posture.knee_flexion << " " << capture_posture.ankle_dorsiflexion << " "
-    << capture_posture.elbow_flexion
+    << capture_posture.elbow_flexion << " " << capture_posture.knee_rotation
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
     << "\nhealth_period = " << health_period << "\nduration = " << duration
     << "\nfast_receive = " << (fast_receive ? "true" : "false")

@@ -148,6 +148,18 @@ std::array<std::optional<Quat>, body::kSegments> WearerTracker::Sensors() const 
   return q;
 }
 
+bool WearerTracker::AlignToHinge(Segment parent, Segment child, const std::vector<Vec3>& g_parent,
+                                 const std::vector<Vec3>& g_child, body::HingeAxes* axes) {
+  const auto y1 = alignment_.LateralAxisInSensor(parent), y2 = alignment_.LateralAxisInSensor(child);
+  if (!alignment_.captured() || !y1 || !y2) return false;
+  const auto h = body::EstimateHingeAxes(g_parent, g_child, *y1, *y2);
+  if (!h) return false;
+  alignment_.AlignToHinge(parent, h->j1);
+  alignment_.AlignToHinge(child, h->j2);
+  if (axes) *axes = *h;
+  return true;
+}
+
 void WearerTracker::SetLinearAcceleration(Vec3 a_W) {
   // The filters' north is magnetic: the same vector in their frame.
   lin_acc_filter_ = Rotate(Conj(body::HeadingRotation(params_.declination)), a_W);

@@ -430,7 +430,7 @@ std::string WearerSimSpec::Dump() const {
     << "\nsim.stand = " << script.stand_s << "\nsim.transition = " << script.transition_s
     << "\nsim.gait_seconds = " << script.gait_s << "\nsim.epoch = " << epoch_utime << "\nsim.standing = "
     << script.standing.hip_flexion << " " << script.standing.knee_flexion << " " << script.standing.ankle_dorsiflexion << " "
-    << script.standing.elbow_flexion << "\n";
+    << script.standing.elbow_flexion << " " << script.standing.knee_rotation << "\n";
   return o.str();
 }
 

@@ -1,5 +1,6 @@
 // The paper's body model by analytic cases.
 #include "mocap/body/body_model.h"
+#include "mocap/body/hinge_axis.h"
 
 #include <gtest/gtest.h>
 
@@ -177,6 +178,54 @@ TEST(BodyModel, UntrackedSegmentsFollowTheDocumentedRule) {
   b.Capture(c);
   c[static_cast<int>(Segment::kChest)] = FromAxisAngle({0, 0, 1}, 1.0) * mount[1];
   EXPECT_LT(AngleBetween(b.Pose(c)[0], FromAxisAngle({0, 0, 1}, 1.0)), 1e-12);
+}
+
+}  // namespace
+}  // namespace mocap::body
+
+namespace mocap::body {
+namespace {
+
+// A hinge between two segments with sensors mounted at random: the parent turns arbitrarily, the
+// child follows it and flexes about the axis. The axes come back in each sensor's frame.
+TEST(HingeAxis, IdentifiesTheAxisInBothSensorsFrames) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01(0, 1);
+  const Vec3 axis_seg{0, 1, 0};  // the hinge is the segments' lateral axis
+  const Quat m1 = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});  // sensor in segment 1
+  const Quat m2 = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
+  std::vector<Vec3> g1, g2;
+  const double dt = 0.01;
+  for (int k = 0; k < 600; ++k) {
+    const double t = k * dt;
+    const Vec3 w_parent{0.8 * std::sin(1.3 * t), 0.5 * std::cos(0.7 * t), 1.1 * std::sin(0.4 * t + 1)};  // segment 1 frame
+    const double flex = 0.6 * std::sin(2 * M_PI * t), flex_rate = 0.6 * 2 * M_PI * std::cos(2 * M_PI * t);
+    const Quat q12 = FromAxisAngle(axis_seg, flex);  // segment 2 in segment 1
+    const Vec3 w_child = RotateInverse(q12, w_parent) + flex_rate * axis_seg;  // segment 2 frame
+    g1.push_back(RotateInverse(m1, w_parent) + 0.01 * Vec3{n01(rng), n01(rng), n01(rng)});
+    g2.push_back(RotateInverse(m2, w_child) + 0.01 * Vec3{n01(rng), n01(rng), n01(rng)});
+  }
+  // Start 20 deg off (a capture's lateral axes in a posture that was not the assumed one).
+  const Quat off = FromAxisAngle({0, 0, 1}, 20 * M_PI / 180);
+  const auto h = EstimateHingeAxes(g1, g2, RotateInverse(m1, Rotate(off, axis_seg)), RotateInverse(m2, Rotate(off, axis_seg)));
+  ASSERT_TRUE(h.has_value());
+  const Vec3 t1 = RotateInverse(m1, axis_seg), t2 = RotateInverse(m2, axis_seg);
+  EXPECT_LT(std::acos(std::min(1.0, std::fabs(Dot(h->j1, t1)))) * 180 / M_PI, 0.5);
+  EXPECT_LT(std::acos(std::min(1.0, std::fabs(Dot(h->j2, t2)))) * 180 / M_PI, 0.5);
+  EXPECT_GT(h->excitation, 1.0);
+  // Aligning a segment to it: its lateral axis in the sensor frame becomes the hinge, the sign kept.
+  SensorAlignment a;
+  std::array<std::optional<Quat>, kSegments> qs;
+  qs[static_cast<int>(Segment::kLeftThigh)] = Normalized(off * m1);  // captured while turned by `off`
+  a.Capture(qs, 0);
+  ASSERT_TRUE(a.AlignToHinge(Segment::kLeftThigh, -1.0 * h->j1));
+  EXPECT_LT(std::acos(std::min(1.0, Dot(*a.LateralAxisInSensor(Segment::kLeftThigh), t1))) * 180 / M_PI, 0.5);
+  EXPECT_FALSE(a.AlignToHinge(Segment::kLeftShank, h->j2));  // no offset there
+  // Too few samples, or a joint that does not move: nothing.
+  EXPECT_FALSE(EstimateHingeAxes(std::vector<Vec3>(g1.begin(), g1.begin() + 20), std::vector<Vec3>(g2.begin(), g2.begin() + 20),
+                                 t1, t2).has_value());
+  const std::vector<Vec3> still(200, Vec3{0.01, 0, 0});
+  EXPECT_FALSE(EstimateHingeAxes(still, still, t1, t2).has_value());
 }
 
 }  // namespace

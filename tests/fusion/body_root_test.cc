@@ -52,6 +52,8 @@ struct Trace {
   std::vector<Vec3> root, root_true;
   std::vector<BodyRoot::Out> out;
   std::array<double, body::kNumJoints> flexion_se{};  // squared flexion error per joint while moving, deg^2
+  std::array<double, body::kNumJoints> abduction_se{}, rotation_se{};
+  int hinges_aligned = 0;
   long flexion_n = 0;
   std::vector<double> ground_true;               // the true lowest point's z while standing (the ground)
   double gait_start = 0;
@@ -66,6 +68,7 @@ struct Options {
   bool stand_only = false;
   body::StandingPosture standing = body::StandingPosture::Neutral();  // what the wearer stands in
   body::StandingPosture assumed = body::StandingPosture::Neutral();   // what the capture assumes
+  double hinge_after = NAN;  // s of gait whose knee rates refine the knees' alignment (NaN: none)
   uint64_t seed = 1;
 };
 
@@ -111,6 +114,8 @@ Trace Simulate(const Options& o) {
   const double t_capture = o.stand_only ? 2 : script.stand_s - 1;
   const double t_end = o.stand_only ? t_capture + o.seconds : script.stand_s + script.transition_s + o.seconds;
   bool captured = false;
+  std::array<std::array<std::vector<Vec3>, 2>, 2> hinge_g;  // [side][thigh, shank]
+  bool hinge_done = false;
   double next_fix = t_capture + 0.5;
   int64_t seq = 0;
   for (long k = 0; k / kRate < t_end; ++k, ++seq) {
@@ -158,13 +163,28 @@ Trace Simulate(const Options& o) {
       target_sigma = std::max(e.sigma.x, e.sigma.y);
     }
     const BodyRoot::Out out = root.Update(ut, p.q_WS, p.joints, a_pelvis, target, target_sigma);
-    if (t > w.gait_start() + 1) {
+    // Functional calibration of the knees: their sensors' rates over the first seconds of gait.
+    if (std::isfinite(o.hinge_after) && t >= w.gait_start() && t < w.gait_start() + o.hinge_after) {
+      for (int side = 0; side < 2; ++side) {
+        hinge_g[side][0].push_back(tracker.LastRate(side ? Segment::kRightThigh : Segment::kLeftThigh));
+        hinge_g[side][1].push_back(tracker.LastRate(side ? Segment::kRightShank : Segment::kLeftShank));
+      }
+    } else if (std::isfinite(o.hinge_after) && !hinge_done && t >= w.gait_start() + o.hinge_after) {
+      hinge_done = true;
+      for (int side = 0; side < 2; ++side)
+        tr.hinges_aligned += tracker.AlignToHinge(side ? Segment::kRightThigh : Segment::kLeftThigh,
+                                                  side ? Segment::kRightShank : Segment::kLeftShank, hinge_g[side][0], hinge_g[side][1]);
+    }
+    if (t > w.gait_start() + 1 + (std::isfinite(o.hinge_after) ? o.hinge_after : 0)) {
       const SegmentArray tq = w.Truth(t);
       for (int j = 0; j < body::kNumJoints; ++j) {
         const body::Joint jt = static_cast<body::Joint>(j);
         const int pa = static_cast<int>(body::JointParent(jt)), ch = static_cast<int>(body::JointChild(jt));
         const double e = body::ComputeJointAngles(jt, p.q_WS[pa], p.q_WS[ch]).flexion - body::ComputeJointAngles(jt, tq[pa], tq[ch]).flexion;
         tr.flexion_se[static_cast<size_t>(j)] += e * e;
+        const body::JointAngles ea = body::ComputeJointAngles(jt, p.q_WS[pa], p.q_WS[ch]), ta = body::ComputeJointAngles(jt, tq[pa], tq[ch]);
+        tr.abduction_se[static_cast<size_t>(j)] += (ea.abduction - ta.abduction) * (ea.abduction - ta.abduction);
+        tr.rotation_se[static_cast<size_t>(j)] += (ea.rotation - ta.rotation) * (ea.rotation - ta.rotation);
       }
       ++tr.flexion_n;
     }
@@ -465,4 +485,42 @@ TEST(Calibration, TheNeutralCaptureAgainstRandomStandingPostures) {
   }
   std::printf("mean flexion RMS: zero pose %.2f deg, neutral %.2f deg\n", sum_zero / n, sum_neutral / n);
   EXPECT_LT(sum_neutral, 0.75 * sum_zero);
+}
+
+// Standing with the shanks turned against the thighs (+-6 deg, 1 sigma; the capture assumes 0):
+// the captured shank frames stay turned, a constant knee rotation error while walking (and a little
+// ab/adduction). The functional calibration from the first 4 s of the walk's knee rates
+// (hinge_axis.h) makes the thighs' and shanks' lateral axes the knees' hinge axes again.
+TEST(Calibration, TheKneeHingeFromWalkingRemovesTheStandingRotation) {
+  std::mt19937_64 rng(77);
+  std::normal_distribution<double> d(0, 6);
+  const body::Joint knees[] = {body::Joint::kLeftKnee, body::Joint::kRightKnee};
+  double sum[2][2] = {};  // [capture only, + hinge][abduction, rotation]
+  for (int k = 0; k < 4; ++k) {
+    body::StandingPosture st = body::StandingPosture::Neutral();
+    st.knee_rotation = d(rng);
+    for (int a = 0; a < 2; ++a) {
+      Options o;
+      o.seconds = 10;
+      o.seed = 300 + static_cast<uint64_t>(k);
+      o.standing = st;
+      if (a == 1) o.hinge_after = 4;
+      const Trace tr = Simulate(o);
+      if (a == 1) {
+        EXPECT_EQ(tr.hinges_aligned, 2);
+      }
+      double ab = 0, rot = 0;
+      for (body::Joint j : knees) {
+        ab += tr.abduction_se[static_cast<size_t>(j)] / std::max(1L, tr.flexion_n);
+        rot += tr.rotation_se[static_cast<size_t>(j)] / std::max(1L, tr.flexion_n);
+      }
+      sum[a][0] += std::sqrt(ab / 2), sum[a][1] += std::sqrt(rot / 2);
+      std::printf("knee rotation %.1f deg standing, %s: knee abduction RMS %.2f deg, rotation RMS %.2f deg\n", st.knee_rotation,
+                  a ? "capture + knee hinges" : "capture only", std::sqrt(ab / 2), std::sqrt(rot / 2));
+    }
+  }
+  std::printf("mean knee abduction / rotation RMS: capture only %.2f / %.2f deg, with the hinges %.2f / %.2f deg\n", sum[0][0] / 4,
+              sum[0][1] / 4, sum[1][0] / 4, sum[1][1] / 4);
+  EXPECT_LT(sum[1][1], 0.2 * sum[0][1]);     // the rotation error gone
+  EXPECT_LT(sum[1][0], sum[0][0] + 4 * 0.3);  // ab/adduction no more than 0.3 deg worse (the axes' noise)
 }

@@ -85,15 +85,17 @@ class BodyModel {
 /// +, ankle dorsiflexion +): pelvis, trunk and head upright, the arms hanging, facing north.
 struct StandingPosture {
   double hip_flexion = 0, knee_flexion = 0, ankle_dorsiflexion = 0, elbow_flexion = 0;
+  double knee_rotation = 0;  // internal rotation of the shanks (and feet) against the thighs, deg
   /// How people stand (the reference capture's default): hips 3 deg and knees 5 deg flexed, the
   /// feet flat on the ground (so the ankles dorsiflexed by knee - hip = 2 deg), the elbows 10 deg
   /// flexed (arms hanging relaxed). Quiet standing is a few degrees of hip and knee flexion, never
   /// the locked straight limbs of the paper's zero pose (on the optical reference
   /// recording a zero-pose capture left -1.4/-1.7 deg at the hips and +3.7/+3.3 at the knees).
-  static StandingPosture Neutral() { return {3, 5, 2, 10}; }
+  static StandingPosture Neutral() { return {3, 5, 2, 10, 0}; }
   /// The paper's reference pose: every joint at zero.
   static StandingPosture Zero() { return {}; }
-  /// "neutral", "zero", or four numbers "hip knee ankle elbow" (deg, each within +-45). Throws
+  /// "neutral", "zero", or four or five numbers "hip knee ankle elbow [knee_rotation]" (deg, each
+  /// within +-45). Throws
   /// std::invalid_argument saying what is wrong.
   static StandingPosture Parse(const std::string& text);
   /// Segment orientations (W = NED, facing north) of a wearer standing so.
@@ -125,6 +127,14 @@ class SensorAlignment {
   /// A captured alignment saved earlier (the offsets are body-fixed: they hold across filter
   /// restarts and process restarts while the sensors stay strapped on).
   void Restore(const std::array<std::optional<Quat>, kSegments>& offsets, double heading_rad);
+
+  /// Functional calibration of a hinge (hinge_axis.h): `axis_S`, the joint's axis in segment s's
+  /// sensor frame, becomes the segment's lateral (y) axis: the offset is turned by the least
+  /// rotation that takes its y axis there (the sign kept: the axis is found up to it), leaving
+  /// the flexion's zero alone. A known mounting is left alone. False when s has no offset.
+  bool AlignToHinge(Segment s, Vec3 axis_S);
+  /// The segment's lateral (y) axis in its sensor's frame (from the offset), if it has one.
+  std::optional<Vec3> LateralAxisInSensor(Segment s) const;
 
   /// A known mounting: the sensor's orientation in the segment's frame (q_SegSensor, from a jig or
   /// a measurement). The segment's offset is then its inverse, from the start and for good: a

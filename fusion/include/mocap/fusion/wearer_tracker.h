@@ -8,9 +8,11 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "mocap/fusion/attitude_estimator.h"
 #include "mocap/body/body_model.h"
+#include "mocap/body/hinge_axis.h"
 
 namespace mocap::fusion {
 
@@ -113,6 +115,14 @@ class WearerTracker {
   /// A known sensor mounting (SensorAlignment::SetKnownMounting): the segment is posed from its
   /// sensor with it from the first sample on, no capture needed.
   void SetKnownMounting(Segment s, const Quat& q_seg_sensor) { alignment_.SetKnownMounting(s, q_seg_sensor); }
+  /// A segment's newest bias-corrected gyro rate, sensor frame, rad/s (zero before its first sample).
+  Vec3 LastRate(Segment s) const { return seg_[static_cast<int>(s)].last_rate; }
+  /// Functional calibration of the hinge between `parent` and `child` (a knee or an elbow,
+  /// body/hinge_axis.h) from pairs of their sensors' rates at common instants (LastRate while the
+  /// joint moves): both segments' lateral axes become the identified hinge axis. False (nothing
+  /// changed) before a capture, without both sensors, or when the axis is not identified.
+  bool AlignToHinge(Segment parent, Segment child, const std::vector<Vec3>& g_parent, const std::vector<Vec3>& g_child,
+                    body::HingeAxes* axes = nullptr);
   /// Restart every segment's filter.
   void ResetFilters();
   /// "" when every tracked segment is still (its bias-corrected rotation rate has stayed below
