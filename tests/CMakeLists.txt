@@ -73,6 +73,8 @@ target_compile_definitions(mocap_calibrate_tests PRIVATE MOCAP_CALIBRATE_BIN="$<
 add_dependencies(mocap_calibrate_tests mocap-calibrate)
 
 mocap_test(mocap_fusiond_tests SOURCES fusion/fusion_node_test.cc fusion/fusion_node_hostile_test.cc DEPS mocap_fusiond_lib)
+mocap_test(mocap_fusiond_wearer_tests SOURCES fusion/fusion_node_wearer_test.cc DEPS mocap_fusiond_lib mocap::simulation mocap::sensor mocap::io)
+target_compile_definitions(mocap_fusiond_wearer_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
 
 mocap_test(mocap_export_tests SOURCES tools/mocap_export_cli_test.cc DEPS mocap::fusion mocap::sensor mocap::io mocap::lcmtypes)
 target_compile_definitions(mocap_export_tests PRIVATE MOCAP_EXPORT_BIN="$<TARGET_FILE:mocap-export>")

@@ -107,6 +107,11 @@ std::string FusionConfig::KeysHelp() {
          "                        else (and with root_source = fixes) the root is the smoothed fixes alone.\n"
          "                        Before the first fix the body root stands over the site origin, ROOT_NONE\n"
          "                        (default body)\n"
+         "  functional_calibration  after a capture, refine the segment frames from movement: knees, elbows or\n"
+         "                        'knees elbows': each hinge's axis identified from its two sensors' rates\n"
+         "                        (Seel et al. 2014) becomes both segments' lateral axis, correcting a standing\n"
+         "                        posture that was not the assumed one (default none)\n"
+         "  functional_calibration_seconds  s of movement (walking, a few flexions) it uses (default 8)\n"
          "  root.ground           the ground's height above the site origin, m, or 'fixes' (their vertical\n"
          "                        averaged over root.ground_fix_time_constant) (default 0)\n"
          "  root.fix_time_constant  s; the drift towards the fixes is pulled out at error / this, faster for an\n"
@@ -161,6 +166,11 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "wearer_timeout") wearer_timeout = ParseDouble(v, w);
   else if (key == "max_commands_per_s") max_commands_per_s = ParseDouble(v, w);
   else if (key == "root_source") root_source = v;
+  else if (key == "functional_calibration") {
+    functional_calibration.clear();
+    std::istringstream in(v);
+    for (std::string n; in >> n;) functional_calibration.push_back(n);
+  } else if (key == "functional_calibration_seconds") functional_calibration_seconds = ParseDouble(v, w);
   else if (key == "root.ground") {
     body_root.ground_from_fixes = v == "fixes";
     if (!body_root.ground_from_fixes) body_root.ground_z = -ParseDouble(v, w);  // a height; W is NED
@@ -222,6 +232,10 @@ void FusionConfig::Validate() const {
     bad("posture_instant", "'" + posture_instant + "' is not complete or newest");
   if (!(predict_max >= 0 && predict_max <= 0.5)) bad("predict_max", "must be in [0, 0.5] s");
   if (root_source != "body" && root_source != "fixes") bad("root_source", "'" + root_source + "' is not body or fixes");
+  for (const auto& h : functional_calibration)
+    if (h != "knees" && h != "elbows") bad("functional_calibration", "'" + h + "' is not knees or elbows");
+  if (!(functional_calibration_seconds >= 2 && functional_calibration_seconds <= 60))
+    bad("functional_calibration_seconds", "must be in 2..60 s");
   body_root.Validate();  // names its root.* key
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
   if (!(height >= 0.5 && height <= 2.5)) bad("height", "must be in [0.5, 2.5] m");
@@ -287,7 +301,9 @@ std::string FusionConfig::Dump() const {
         << q.y << " " << q.z << std::setprecision(6);
   o << "\npublish_on_arrival = " << (publish_on_arrival ? "true" : "false")
     << "\npublish_orientations = " << (publish_orientations ? "true" : "false") << "\nposture_instant = " << posture_instant
-    << "\npredict_max = " << predict_max << "\nroot_source = " << root_source << "\nroot.ground = ";
+    << "\npredict_max = " << predict_max << "\nroot_source = " << root_source << "\nfunctional_calibration =";
+  for (const auto& h : functional_calibration) o << " " << h;
+  o << "\nfunctional_calibration_seconds = " << functional_calibration_seconds << "\nroot.ground = ";
   if (body_root.ground_from_fixes) o << "fixes";
   else o << -body_root.ground_z;
   o << "\nroot.fix_time_constant = " << body_root.fix_time_constant << "\nroot.contact_speed = " << body_root.contact_speed
@@ -608,6 +624,7 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
                           "); stand still in the reference pose and capture again";
             break;
           }
+          w.hinges_done = false, w.hinge_g.clear();
           ack.message = "reference pose captured for " + std::to_string(w.tracker->CaptureReferencePose(heading, cfg_.capture_posture)) +
                         " segments";
           w.auto_captured = true;
@@ -670,6 +687,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
       // Only while the wearer stands still; else at the first posture when it does.
       if (w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0).empty()) {
         w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0, cfg_.capture_posture);
+        w.hinges_done = false, w.hinge_g.clear();
         w.auto_captured = true;
         next_state_ = 0;
       } else if (!w.capture_waiting) {
@@ -689,6 +707,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     int8_t root_state = 0;
     const Vec3 fix_root = RootOf(w, instant, root_sigma, &root_state);
     PostureOut p = w.tracker->PostureAt(instant, now, {0, 0, 0});
+    if (!cfg_.functional_calibration.empty() && !w.hinges_done && w.tracker->captured()) CollectHinges(w, p);
     // The root: from the legs (both tracked) corrected by the fixes, else the fixes' alone.
     Vec3 root = fix_root;
     int32_t flags = p.predicted ? body_posture_t::FLAG_PREDICTED : 0;
@@ -756,6 +775,49 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     w.last_publish_mono = MonoUtime();
     if (on_arrival) w.last_arrival_mono = w.last_publish_mono;
   }
+}
+
+void FusionNode::CollectHinges(Wearer& w, const PostureOut& p) {
+  std::vector<std::pair<Segment, Segment>> hinges;
+  for (const auto& h : cfg_.functional_calibration) {
+    if (h == "knees") hinges.insert(hinges.end(), {{Segment::kLeftThigh, Segment::kLeftShank}, {Segment::kRightThigh, Segment::kRightShank}});
+    if (h == "elbows")
+      hinges.insert(hinges.end(), {{Segment::kLeftUpperArm, Segment::kLeftForearm}, {Segment::kRightUpperArm, Segment::kRightForearm}});
+  }
+  w.hinge_g.resize(hinges.size());
+  const size_t need = static_cast<size_t>(cfg_.functional_calibration_seconds * cfg_.rate_hz);
+  bool full = true;
+  for (size_t i = 0; i < hinges.size(); ++i) {
+    const auto [a, b] = hinges[i];
+    if (p.state[static_cast<int>(a)] == SegmentState::kTracked && p.state[static_cast<int>(b)] == SegmentState::kTracked) {
+      w.hinge_g[i][0].push_back(w.tracker->LastRate(a));
+      w.hinge_g[i][1].push_back(w.tracker->LastRate(b));
+    }
+    full = full && w.hinge_g[i][0].size() >= need;
+  }
+  if (!full) return;
+  std::string done;
+  int aligned = 0;
+  for (size_t i = 0; i < hinges.size(); ++i) {
+    const auto [a, b] = hinges[i];
+    body::HingeAxes h;
+    if (w.tracker->AlignToHinge(a, b, w.hinge_g[i][0], w.hinge_g[i][1], &h)) {
+      ++aligned;
+      char m[160];
+      std::snprintf(m, sizeof m, " %s-%s (fit %.3f rad/s, moved %.2f rad/s)", std::string(SegmentName(a)).c_str(),
+                    std::string(SegmentName(b)).c_str(), h.rms, h.excitation);
+      done += m;
+    }
+  }
+  if (aligned == static_cast<int>(hinges.size())) {
+    w.hinges_done = true;
+    ++hinge_calibrations_;
+    next_state_ = 0;  // keep the refined alignment
+    std::fprintf(stderr, "mocap-fusiond: %s: functional calibration of%s\n", w.name.c_str(), done.c_str());
+  }
+  // Not all identified (the joints barely moved): the older half goes, the newer is kept.
+  for (auto& g : w.hinge_g)
+    for (auto& v : g) v.erase(v.begin(), v.begin() + static_cast<long>(v.size() / 2));
 }
 
 void FusionNode::PublishOrientations(const Wearer& w, const PostureOut& p) {

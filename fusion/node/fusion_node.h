@@ -68,6 +68,11 @@ struct FusionConfig {
   /// fixes correcting its drift slowly, when both legs (thighs, shanks, feet) are tracked, else the
   /// fixes | "fixes" = the smoothed fixes alone (the root filter).
   std::string root_source = "body";
+  /// Functional calibration after a capture: "knees", "elbows", "knees elbows" or "" (none): each
+  /// hinge's axis identified from its two sensors' rates over functional_calibration_seconds of
+  /// motion, the segments' lateral axes turned onto it (body/hinge_axis.h).
+  std::vector<std::string> functional_calibration;
+  double functional_calibration_seconds = 8;
   BodyRootParams body_root;          // root.* keys (root.ground = a height, m, or "fixes")
 
   void Set(const std::string& key, const std::string& value, const std::string& where);
@@ -153,6 +158,9 @@ class FusionNode {
     bool have_fix = false;
     int64_t fixes = 0, fixes_rejected = 0;
     std::unique_ptr<BodyRoot> body_root;  // root_source = body
+    // Functional calibration: per hinge the parent's and child's rates since the capture.
+    std::vector<std::array<std::vector<Vec3>, 2>> hinge_g;
+    bool hinges_done = false;
     bool body_root_live = false;          // the last posture's root came from it
   };
   void OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel);
@@ -163,6 +171,9 @@ class FusionNode {
   void PublishPostures(int64_t now_utime);
   void PublishPosture(Wearer& w, int64_t now_utime, bool on_arrival);
   void PublishOrientations(const Wearer& w, const PostureOut& p);
+  /// Functional calibration: collects the hinges' rates, aligns them once there is enough.
+  void CollectHinges(Wearer& w, const PostureOut& p);
+  int64_t hinge_calibrations_ = 0;
   /// Every live segment has a sample newer than the last posture.
   bool FreshSet(const Wearer& w, int64_t now_utime) const;
   void PublishHealth(int64_t now_utime);
