@@ -103,6 +103,29 @@ TEST(BodyModel, ProportionsFromHeightStandUpright) {
   }
 }
 
+// The published table (Winter, Biomechanics and Motor Control of Human Movement, segment lengths
+// as fractions of the standing height H), row by row.
+TEST(BodyModel, TheBodyFromAStatureIsWintersTable) {
+  const struct {
+    Segment s;
+    double ratio;
+  } table[] = {{Segment::kLeftThigh, 0.245},    {Segment::kRightThigh, 0.245},    {Segment::kLeftShank, 0.246},
+               {Segment::kRightShank, 0.246},   {Segment::kLeftFoot, 0.152},      {Segment::kRightFoot, 0.152},
+               {Segment::kLeftUpperArm, 0.186}, {Segment::kRightUpperArm, 0.186}, {Segment::kLeftForearm, 0.146},
+               {Segment::kRightForearm, 0.146}, {Segment::kLeftHand, 0.108},      {Segment::kRightHand, 0.108},
+               {Segment::kPelvis, 0.072},       {Segment::kChest, 0.216},         {Segment::kHead, 0.182}};
+  for (double H : {1.50, 1.75, 1.95}) {
+    const BodyDimensions d = BodyDimensions::FromHeight(H);
+    for (const auto& row : table)
+      EXPECT_NEAR(d.length[static_cast<int>(row.s)] / H, row.ratio, 1e-12) << SegmentName(row.s) << " at " << H;
+    EXPECT_NEAR(d.foot_drop / H, 0.039, 1e-12);
+    EXPECT_NEAR(2 * d.shoulder_half_width / H, 0.259, 1e-12);
+    EXPECT_NEAR(2 * d.hip_half_width / H, 0.110, 1e-12);
+    EXPECT_EQ(d.hip_drop, 0);
+    EXPECT_EQ(d.height, H);
+  }
+}
+
 TEST(BodyModel, ForwardKinematicsChainsFromTheRootInTheEarthFrame) {
   // Whole body leaning forward 30 deg about the hips (pelvis and everything above rotated about
   // east), root at (10, -5, -1): the head top is at root + R (0, 0, -(pelvis+chest+head)).
