@@ -10,8 +10,8 @@ namespace {
 constexpr double kGap = 0.5;
 constexpr double kFastestPull = 0.05;  // a large error is pulled out at most 20x faster
 constexpr double kPayTau = 0.1;       // s: an owed correction is paid over this when it may be
-constexpr double kMaxPaySpeed = 0.6;   // m/s: at most this fast in double support
-constexpr double kMaxFlightPaySpeed = 1.0;  // m/s: and in a flight (no foot shows it)
+constexpr double kMaxPaySpeed = 0.6;   // m/s: at most this fast
+constexpr double kPayAccel = 20;       // m/s^2: the paying speed changes by at most this
 constexpr double kReplaceDistance = 1.0;  // m: an error beyond this (and 4 sigma) ...
 constexpr double kReplaceAfter = 2.0;     // s: ... for this long places the wearer again
 constexpr double kPullTau = 1.0;       // s: the drift correction's rate is smoothed over this
@@ -60,7 +60,7 @@ void BodyRoot::Forget() {
   Reset();
   out_ = Out{};
   root_ = {0, 0, 0};
-  pull_ = pull_target_ = owed_ = {0, 0, 0};
+  pull_ = pull_target_ = owed_ = pay_v_ = {0, 0, 0};
   far_since_ = -1;
 }
 
@@ -216,7 +216,7 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
       if (1e-6 * static_cast<double>(t - far_since_) >= kReplaceAfter) {
         root += e;
         for (Vec3& a : anchor_) a += e;
-        owed_ = pull_ = {0, 0, 0};
+        owed_ = pull_ = pay_v_ = {0, 0, 0};
         ++out_.replacements;
         far_since_ = -1;
       }
@@ -234,9 +234,14 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
     pull_ += std::min(1.0, dt / kPullTau) * (pull_target_ - pull_);
     owed_ += dt * pull_;
     const double gate = wn <= 0 ? 1.0 : std::min(std::max(w[0], w[1]), std::max(w[2], w[3]));
-    Vec3 c = (gate * std::min(1.0, dt / kPayTau)) * owed_;
-    const double most = (wn <= 0 ? kMaxFlightPaySpeed : kMaxPaySpeed) * dt;
-    if (Norm(c) > most) c = (most / Norm(c)) * c;
+    // The paying speed: what the gate allows, changed by at most kPayAccel (no jerk in the root).
+    Vec3 want = (gate / kPayTau) * owed_;
+    if (Norm(want) > kMaxPaySpeed) want = (kMaxPaySpeed / Norm(want)) * want;
+    Vec3 dv = want - pay_v_;
+    if (Norm(dv) > kPayAccel * dt) dv = (kPayAccel * dt / Norm(dv)) * dv;
+    pay_v_ += dv;
+    Vec3 c = dt * pay_v_;
+    if (Norm(c) > Norm(owed_)) c = owed_;
     owed_ -= c;
     root += c;
     for (Vec3& a : anchor_) a += c;

@@ -436,20 +436,23 @@ TEST(BodyRoot, PlacedByTheFirstEstimateAndPulledByTheNext) {
 // Walking with a DGPS-like source: its corrections (the clip's own stance feet slide 5 % of the
 // distance, which the kinematics cannot know) are paid in double support, so the feet still do
 // not skate and the root has no steps; the horizontal error stays bounded.
-TEST(BodyRoot, WalkingWithNoisyDgpsTheFeetDoNotSkate) {
-  Options o;
-  o.fix_sigma_h = 0.5;
-  const Trace tr = Simulate(o);
-  const Scores s = Score(tr);
-  Print("walk with DGPS", s);
-  double worst = 0;
-  for (size_t k = 0; k < tr.t.size(); ++k)
-    if (tr.t[k] > tr.gait_start + 5) worst = std::max(worst, std::hypot(tr.root[k].x - tr.root_true[k].x, tr.root[k].y - tr.root_true[k].y));
-  std::printf("walk with DGPS: horizontal root error <= %.2f m after 5 s of gait\n", worst);
-  EXPECT_LT(s.skating_cm_s, 2.5);
-  EXPECT_LT(s.jitter_p99_cm, 1.0);
-  EXPECT_LT(s.stance_height_p95_cm, 3.0);
-  EXPECT_LT(worst, 2.0);
+TEST(BodyRoot, WalkingAndRunningWithNoisyDgpsTheFeetDoNotSkate) {
+  for (const char* gait : {"walk", "run"}) {
+    Options o;
+    o.gait = gait;
+    o.fix_sigma_h = 0.5;
+    const Trace tr = Simulate(o);
+    const Scores s = Score(tr);
+    Print((std::string(gait) + " with DGPS").c_str(), s);
+    double worst = 0;
+    for (size_t k = 0; k < tr.t.size(); ++k)
+      if (tr.t[k] > tr.gait_start + 5) worst = std::max(worst, std::hypot(tr.root[k].x - tr.root_true[k].x, tr.root[k].y - tr.root_true[k].y));
+    std::printf("%s with DGPS: horizontal root error <= %.2f m after 5 s of gait\n", gait, worst);
+    EXPECT_LT(s.skating_cm_s, 2.5) << gait;
+    EXPECT_LT(s.jitter_p99_cm, 1.0) << gait;
+    EXPECT_LT(s.stance_height_p95_cm, 3.0) << gait;
+    EXPECT_LT(worst, gait[0] == 'w' ? 2.0 : 4.0) << gait;
+  }
 }
 
 // The reference capture assumes a standing posture; people stand with a few degrees of hip and

@@ -123,6 +123,7 @@ class BodyRoot {
   int64_t t_ = -1;
   Vec3 pull_{0, 0, 0}, pull_target_{0, 0, 0};  // the drift correction's rate, m/s (and what the last estimate asks)
   Vec3 owed_{0, 0, 0};  // correction owed, not yet paid (single support), m
+  Vec3 pay_v_{0, 0, 0};  // the speed it is being paid at, m/s
   int64_t far_since_ = -1;  // since when the estimate has been beyond kReplaceDistance
   bool started_ = false, flight_ = false;
   double airborne_ = 0;  // s with no point in contact
