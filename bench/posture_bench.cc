@@ -92,6 +92,7 @@ Calibration CalibrateBoard(const ErrorModel& e, uint64_t seed) {
 }
 
 int g_trace = -1;  // segment index to trace (--trace NAME)
+std::string g_feet_csv;  // --feet-csv FILE: per posture, the feet's heights and contacts
 bool g_velocity_aiding = true;  // --no-velocity-aiding
 AttitudeParams g_attitude;  // -p NAME=VALUE
 
@@ -303,6 +304,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       return body::ContactPoints(body, q, body.Forward(q, hips.At(t).p_W));
     };
     std::vector<double> stature, height, skate, jitter;
+    std::string feet = g_feet_csv.empty() ? "" : " ";  // the --feet-csv rows of this clip
     double vz = 0;
     long nz = 0;
     const body_posture_t* prev = nullptr;
@@ -326,6 +328,16 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       }
       const auto est = body::ContactPoints(body, q, jn);
       const auto tru = true_points(t), a = true_points(t - 0.005), b = true_points(t + 0.005);
+      if (!feet.empty()) {
+        char line[512];
+        std::snprintf(line, sizeof line, "%s,%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d,%d,%d,%d,%.4f,%.4f\n", res.name.c_str(),
+                      t - kHold - kTransition, -est[0].z, -est[1].z, -est[2].z, -est[3].z, -tru[0].z, -tru[1].z, -tru[2].z, -tru[3].z,
+                      (p.flags & body_posture_t::FLAG_LEFT_CONTACT) ? 1 : 0, (p.flags & body_posture_t::FLAG_RIGHT_CONTACT) ? 1 : 0,
+                      Norm(b[0] - a[0]) / 0.01 < 0.25 || Norm(b[1] - a[1]) / 0.01 < 0.25,
+                      Norm(b[2] - a[2]) / 0.01 < 0.25 || Norm(b[3] - a[3]) / 0.01 < 0.25, (p.flags & body_posture_t::FLAG_FLIGHT) ? 1 : 0,
+                      -p.p_w_root[2], -hips.At(t).p_W.z);
+        feet += line;
+      }
       std::array<Vec3, body::kContactPoints> est_prev{};
       double t_prev = NAN;
       if (prev) {
@@ -353,6 +365,11 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
         if (++nroots >= 3) jitter.push_back(100 * Norm(roots[2] - 2.0 * roots[1] + roots[0]));
       }
       prev = &p;
+    }
+    if (!g_feet_csv.empty()) {
+      std::ofstream out(g_feet_csv, std::ios::app);
+      out << feet.substr(1);
+      if (!out) throw std::runtime_error(g_feet_csv + ": cannot write");
     }
     res.stature_error_cm = 100 * std::fabs(Pct(stature, 0.5) - stature_true);
     res.stance_foot_height_p95_cm = Pct(height, 0.95);
@@ -396,6 +413,9 @@ int main(int argc, char** argv) {
                   [&](const std::string& v) { seed_flag = IntegerOrThrow<uint64_t, FlagError>(v, "--seed"); });
   flags.AddBool("verbose", 'v', &verbose, "per-segment RMSE");
   flags.AddString("trace", 0, &trace, "SEGMENT", "one segment's error over time (stderr)");
+  flags.AddString("feet-csv", 0, &g_feet_csv, "FILE",
+                  "per posture while moving: the heels' and toes' heights (est, true), the contacts (est, true), flight, "
+                  "the root's height (est, true), m (tools/plot_feet.py draws it)");
   flags.AddKeyValue("param", 'p', "NAME=VALUE", "an attitude filter parameter (repeatable)",
                     [](const std::string& k, const std::string& v) {
                       try {
@@ -433,6 +453,9 @@ int main(int argc, char** argv) {
   std::printf("posture accuracy, %s, seed %llu\n", arm ? "three sensors on the right arm (the paper's experiment)"
                                                        : "15 sensors", static_cast<unsigned long long>(seed));
   std::printf("%-14s %8s | %14s %14s | %12s %12s\n", "clip", "dur s", "seg RMSE mean", "seg RMSE max", "joint cm", "joint max cm");
+  if (!g_feet_csv.empty())
+    std::ofstream(g_feet_csv) << "clip,t,est_l_heel,est_l_toe,est_r_heel,est_r_toe,true_l_heel,true_l_toe,true_r_heel,true_r_toe,"
+                                 "est_l_contact,est_r_contact,true_l_contact,true_r_contact,flight,est_root,true_root\n";
   std::string js = "{\n  \"clips\": [\n";
   int failures = 0;
   io::Progress bar("mocap-posture-bench");
