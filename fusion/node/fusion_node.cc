@@ -725,6 +725,11 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
                                                   fix_now ? fix_root : Vec3{NAN, NAN, NAN},
                                                   std::max(root_sigma[0], root_sigma[1]));
       root = b.p_W_root;
+      if (b.replacements > w.root_replacements) {
+        w.root_replacements = b.replacements;
+        std::fprintf(stderr, "mocap-fusiond: %s: the root was %s from the fixes for 2 s: placed again (%lld times)\n",
+                     name.c_str(), "beyond 1 m and 4 sigma", static_cast<long long>(b.replacements));
+      }
       placed = true;  // over the site origin until the first fix (ROOT_NONE says so)
       if (!b.known) root_state = body_posture_t::ROOT_NONE;
       root_sigma[2] = cfg_.body_root.ground_from_fixes ? root_sigma[2] : 0.03;  // the legs' kinematics on a known ground

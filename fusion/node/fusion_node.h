@@ -162,6 +162,7 @@ class FusionNode {
     std::vector<std::array<std::vector<Vec3>, 2>> hinge_g;
     bool hinges_done = false;
     bool body_root_live = false;          // the last posture's root came from it
+    int64_t root_replacements = 0;        // BodyRoot's, as last logged
   };
   void OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel);
   void OnCommand(const lcm::ReceiveBuffer* rb, const std::string& channel);
