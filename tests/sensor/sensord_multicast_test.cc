@@ -153,7 +153,7 @@ struct PostureRx {
 TEST(FusiondMulticast, SensorsFusionAndTheCaptureCommandAsProcesses) {
   // Three sensor daemons on a still arm, the fusion process, and mocap-cmd capturing the reference
   // pose from the command line: every process over real multicast; after the capture the arm's
-  // segments are in the reference pose (identity) and tracked; everything exits 0.
+  // segments are in the capture's (neutral) posture and tracked; everything exits 0.
   if (!mocap::io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace";
   const std::string url = "udpm://239.255.76.67:7703?ttl=0&recv_buf_size=4194304";
   lcm::LCM lcm(url);
@@ -178,8 +178,11 @@ TEST(FusiondMulticast, SensorsFusionAndTheCaptureCommandAsProcesses) {
   ASSERT_GT(rx.p.size(), 300u);
   const auto& last = rx.p.back();
   for (int s : {6, 7, 8}) {
+    // The capture's default posture is the neutral one: the upper arm hanging, the elbow 10 deg
+    // flexed (forearm and hand pitched forward about the lateral axis).
     const mocap::Quat q{last.q_ws[s][0], last.q_ws[s][1], last.q_ws[s][2], last.q_ws[s][3]};
-    EXPECT_LT(mocap::Angle(q) * 180 / M_PI, 1.0) << s;
+    const mocap::Quat expected = s == 6 ? mocap::Quat::Identity() : mocap::FromAxisAngle({0, 1, 0}, 10 * M_PI / 180);
+    EXPECT_LT(mocap::AngleBetween(q, expected) * 180 / M_PI, 1.0) << s;
     EXPECT_EQ(last.segment_state[s], mocap::body_posture_t::SEGMENT_TRACKED) << s;
   }
   for (pid_t p : sensors) EXPECT_EQ(WaitExit(p, 5), 0);
