@@ -111,7 +111,8 @@ std::string FusionConfig::KeysHelp() {
          "                        'knees elbows': each hinge's axis identified from its two sensors' rates\n"
          "                        (Seel et al. 2014) becomes both segments' lateral axis, correcting a standing\n"
          "                        posture that was not the assumed one (default none)\n"
-         "  functional_calibration_seconds  s of movement (walking, a few flexions) it uses (default 8)\n"
+         "  functional_calibration_seconds  s of movement (walking, a few flexions) it uses, 2..30, sampled at\n"
+         "                        50 Hz (default 8)\n"
          "  root.ground           the ground's height above the site origin, m, or 'fixes' (their vertical\n"
          "                        averaged over root.ground_fix_time_constant) (default 0)\n"
          "  root.fix_time_constant  s; the drift towards the fixes is pulled out at error / this, faster for an\n"
@@ -234,8 +235,8 @@ void FusionConfig::Validate() const {
   if (root_source != "body" && root_source != "fixes") bad("root_source", "'" + root_source + "' is not body or fixes");
   for (const auto& h : functional_calibration)
     if (h != "knees" && h != "elbows") bad("functional_calibration", "'" + h + "' is not knees or elbows");
-  if (!(functional_calibration_seconds >= 2 && functional_calibration_seconds <= 60))
-    bad("functional_calibration_seconds", "must be in 2..60 s");
+  if (!(functional_calibration_seconds >= 2 && functional_calibration_seconds <= 30))
+    bad("functional_calibration_seconds", "must be in 2..30 s");
   body_root.Validate();  // names its root.* key
   if (!lcm_url.empty()) io::ValidateLcmUrl(lcm_url);
   if (!(height >= 0.5 && height <= 2.5)) bad("height", "must be in [0.5, 2.5] m");
@@ -624,7 +625,7 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
                           "); stand still in the reference pose and capture again";
             break;
           }
-          w.hinges_done = false, w.hinge_g.clear();
+          w.hinges_done = false, w.hinge_g.clear(), w.last_hinge_instant = -1;
           ack.message = "reference pose captured for " + std::to_string(w.tracker->CaptureReferencePose(heading, cfg_.capture_posture)) +
                         " segments";
           w.auto_captured = true;
@@ -687,7 +688,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
       // Only while the wearer stands still; else at the first posture when it does.
       if (w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0).empty()) {
         w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0, cfg_.capture_posture);
-        w.hinges_done = false, w.hinge_g.clear();
+        w.hinges_done = false, w.hinge_g.clear(), w.last_hinge_instant = -1;
         w.auto_captured = true;
         next_state_ = 0;
       } else if (!w.capture_waiting) {
@@ -790,7 +791,12 @@ void FusionNode::CollectHinges(Wearer& w, const PostureOut& p) {
       hinges.insert(hinges.end(), {{Segment::kLeftUpperArm, Segment::kLeftForearm}, {Segment::kRightUpperArm, Segment::kRightForearm}});
   }
   w.hinge_g.resize(hinges.size());
-  const size_t need = static_cast<size_t>(cfg_.functional_calibration_seconds * cfg_.rate_hz);
+  // At most 50 pairs per second of posture time (a bound on what a wearer's buffers hold: 30 s,
+  // 1500 pairs per hinge, whatever the posture rate).
+  constexpr double kHingeRate = 50;
+  if (w.last_hinge_instant >= 0 && p.newest_utime - w.last_hinge_instant < static_cast<int64_t>(1e6 / kHingeRate)) return;
+  w.last_hinge_instant = p.newest_utime;
+  const size_t need = static_cast<size_t>(cfg_.functional_calibration_seconds * kHingeRate);
   bool full = true;
   for (size_t i = 0; i < hinges.size(); ++i) {
     const auto [a, b] = hinges[i];

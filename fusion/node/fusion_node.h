@@ -161,6 +161,7 @@ class FusionNode {
     // Functional calibration: per hinge the parent's and child's rates since the capture.
     std::vector<std::array<std::vector<Vec3>, 2>> hinge_g;
     bool hinges_done = false;
+    int64_t last_hinge_instant = -1;  // the last posture instant whose rates were kept
     bool body_root_live = false;          // the last posture's root came from it
     int64_t root_replacements = 0;        // BodyRoot's, as last logged
   };
