@@ -23,6 +23,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "bench_support.h"
 #include "fusion_node.h"
 #include "mocap/common/flags.h"
 #include "mocap/common/json.h"
@@ -68,11 +69,6 @@ struct ClipResult {
          root_jitter_p99_cm = NAN, root_vertical_error_m = NAN;
 };
 
-double Pct(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size() - 1) + 0.5))];
-}
 
 Calibration CalibrateBoard(const ErrorModel& e, uint64_t seed) {
   const auto session = SegmentedMotion::CalibrationSession();
@@ -289,11 +285,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   if (n_eval == 0) throw std::runtime_error(path + ": no postures to score");
   if (!arm_only) {
     // The clip's stature: frame 0 (its T-pose), the head's end over the lower toe.
-    const auto rest = ForwardKinematics(clip, 0);
-    const int head = clip.Find(CmuOutboardJoint(Segment::kHead));
-    const int lt = clip.Find(CmuOutboardJoint(Segment::kLeftFoot)), rt = clip.Find(CmuOutboardJoint(Segment::kRightFoot));
-    const double stature_true = std::max(rest[static_cast<size_t>(lt)].p_W.z, rest[static_cast<size_t>(rt)].p_W.z) -
-                                rest[static_cast<size_t>(head)].p_W.z;
+    const double stature_true = ClipStature(clip);
     // The true root (the Hips joint) through the same timeline as the sensors.
     BvhMotion hips_clip(clip, joint[static_cast<int>(Segment::kPelvis)], {0, 0, 0});
     const WornJoint hips(hips_clip, standing[static_cast<int>(Segment::kPelvis)] * Conj(A[static_cast<int>(Segment::kPelvis)]), kHold,
@@ -304,7 +296,19 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       return body::ContactPoints(body, q, body.Forward(q, hips.At(t).p_W));
     };
     std::vector<double> stature, height, skate, jitter;
-    std::string feet = g_feet_csv.empty() ? "" : " ";  // the --feet-csv rows of this clip
+    const bool want_feet = !g_feet_csv.empty();
+    std::string feet;  // the --feet-csv rows of this clip
+    // The heels and toes of a published posture (its orientations and joints).
+    auto points_of = [&](const body_posture_t& m) {
+      body::SegmentArray q;
+      body::Joints j;
+      for (int i = 0; i < body::kSegments; ++i) {
+        q[i] = Normalized(Quat{m.q_ws[i][0], m.q_ws[i][1], m.q_ws[i][2], m.q_ws[i][3]});
+        j.inboard[i] = {m.p_w_inboard[i][0], m.p_w_inboard[i][1], m.p_w_inboard[i][2]};
+        j.outboard[i] = {m.p_w_outboard[i][0], m.p_w_outboard[i][1], m.p_w_outboard[i][2]};
+      }
+      return body::ContactPoints(body, q, j);
+    };
     double vz = 0;
     long nz = 0;
     const body_posture_t* prev = nullptr;
@@ -319,16 +323,9 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
         prev = &p;
         continue;
       }
-      body::SegmentArray q;
-      for (int i = 0; i < body::kSegments; ++i) q[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
-      body::Joints jn;
-      for (int i = 0; i < body::kSegments; ++i) {
-        jn.inboard[i] = {p.p_w_inboard[i][0], p.p_w_inboard[i][1], p.p_w_inboard[i][2]};
-        jn.outboard[i] = {p.p_w_outboard[i][0], p.p_w_outboard[i][1], p.p_w_outboard[i][2]};
-      }
-      const auto est = body::ContactPoints(body, q, jn);
+      const auto est = points_of(p);
       const auto tru = true_points(t), a = true_points(t - 0.005), b = true_points(t + 0.005);
-      if (!feet.empty()) {
+      if (want_feet) {
         char line[512];
         std::snprintf(line, sizeof line, "%s,%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d,%d,%d,%d,%.4f,%.4f\n", res.name.c_str(),
                       t - kHold - kTransition, -est[0].z, -est[1].z, -est[2].z, -est[3].z, -tru[0].z, -tru[1].z, -tru[2].z, -tru[3].z,
@@ -338,19 +335,8 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
                       -p.p_w_root[2], -hips.At(t).p_W.z);
         feet += line;
       }
-      std::array<Vec3, body::kContactPoints> est_prev{};
-      double t_prev = NAN;
-      if (prev) {
-        body::SegmentArray qp;
-        body::Joints jp;
-        for (int i = 0; i < body::kSegments; ++i) {
-          qp[i] = Normalized(Quat{prev->q_ws[i][0], prev->q_ws[i][1], prev->q_ws[i][2], prev->q_ws[i][3]});
-          jp.inboard[i] = {prev->p_w_inboard[i][0], prev->p_w_inboard[i][1], prev->p_w_inboard[i][2]};
-          jp.outboard[i] = {prev->p_w_outboard[i][0], prev->p_w_outboard[i][1], prev->p_w_outboard[i][2]};
-        }
-        est_prev = body::ContactPoints(body, qp, jp);
-        t_prev = (prev->utime - kEpoch) * 1e-6;
-      }
+      const std::array<Vec3, body::kContactPoints> est_prev = prev ? points_of(*prev) : std::array<Vec3, body::kContactPoints>{};
+      const double t_prev = prev ? (prev->utime - kEpoch) * 1e-6 : NAN;
       for (int j = 0; j < body::kContactPoints; ++j) {
         if (Norm(b[j] - a[j]) / 0.01 >= 0.25) continue;  // the true point does not stand
         height.push_back(100 * std::fabs(est[j].z - tru[j].z));
@@ -366,15 +352,15 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       }
       prev = &p;
     }
-    if (!g_feet_csv.empty()) {
+    if (want_feet) {
       std::ofstream out(g_feet_csv, std::ios::app);
-      out << feet.substr(1);
+      out << feet;
       if (!out) throw std::runtime_error(g_feet_csv + ": cannot write");
     }
-    res.stature_error_cm = 100 * std::fabs(Pct(stature, 0.5) - stature_true);
-    res.stance_foot_height_p95_cm = Pct(height, 0.95);
-    res.stance_skating_cm_s = Pct(skate, 0.5);
-    res.root_jitter_p99_cm = Pct(jitter, 0.99);
+    res.stature_error_cm = 100 * std::fabs(bench::Percentile(stature, 0.5) - stature_true);
+    res.stance_foot_height_p95_cm = bench::Percentile(height, 0.95);
+    res.stance_skating_cm_s = bench::Percentile(skate, 0.5);
+    res.root_jitter_p99_cm = bench::Percentile(jitter, 0.99);
     res.root_vertical_error_m = nz ? std::sqrt(vz / nz) : NAN;
   }
   res.duration = clips[0]->duration();
@@ -456,7 +442,8 @@ int main(int argc, char** argv) {
   if (!g_feet_csv.empty())
     std::ofstream(g_feet_csv) << "clip,t,est_l_heel,est_l_toe,est_r_heel,est_r_toe,true_l_heel,true_l_toe,true_r_heel,true_r_toe,"
                                  "est_l_contact,est_r_contact,true_l_contact,true_r_contact,flight,est_root,true_root\n";
-  std::string js = "{\n  \"clips\": [\n";
+  Json js;  // --json: one object per clip that ran
+  js.BeginObject().Key("clips").BeginArray();
   int failures = 0;
   io::Progress bar("mocap-posture-bench");
   for (size_t c = 0; c < clips.size(); ++c) {
@@ -475,22 +462,18 @@ int main(int argc, char** argv) {
         std::printf("%-14s stature error %.2f cm, stance foot height p95 %.2f cm, skating %.2f cm/s, root jitter p99 %.2f cm, "
                     "vertical root RMS %.3f m\n", "", r.stature_error_cm, r.stance_foot_height_p95_cm, r.stance_skating_cm_s,
                     r.root_jitter_p99_cm, r.root_vertical_error_m);
-      Json o;
-      o.BeginObject().Key("clip").String(r.name).Key("segment_rmse_deg").Number(r.mean_rmse, 4).Key("joint_error_cm").Number(r.joint_cm, 4);
+      js.BeginObject().Key("clip").String(r.name).Key("segment_rmse_deg").Number(r.mean_rmse, 4).Key("joint_error_cm").Number(r.joint_cm, 4);
       if (!arm)
-        o.Key("stature_error_cm").Number(r.stature_error_cm, 3).Key("stance_foot_height_p95_cm").Number(r.stance_foot_height_p95_cm, 3)
+        js.Key("stature_error_cm").Number(r.stature_error_cm, 3).Key("stance_foot_height_p95_cm").Number(r.stance_foot_height_p95_cm, 3)
             .Key("stance_skating_cm_s").Number(r.stance_skating_cm_s, 3).Key("root_jitter_p99_cm").Number(r.root_jitter_p99_cm, 3)
             .Key("root_vertical_error_m").Number(r.root_vertical_error_m, 4);
-      o.EndObject();
-      std::string text = o.str();
-      while (!text.empty() && text.back() == '\n') text.pop_back();
-      js += "    " + text + (c + 1 < clips.size() ? ",\n" : "\n");
+      js.EndObject();
     } catch (const std::exception& e) {
       std::fprintf(stderr, "mocap-posture-bench: %s: %s\n", clips[c].c_str(), e.what());
       ++failures;
     }
   }
-  js += "  ]\n}\n";
-  if (!json.empty()) std::ofstream(json) << js;
+  js.EndArray().EndObject();
+  if (!json.empty()) std::ofstream(json) << js.str();
   return failures ? 1 : 0;
 }

@@ -161,6 +161,12 @@ StandingPosture StandingPosture::Parse(const std::string& text) {
   return p;
 }
 
+std::string StandingPosture::ToString() const {
+  std::ostringstream o;
+  o << hip_flexion << " " << knee_flexion << " " << ankle_dorsiflexion << " " << elbow_flexion << " " << knee_rotation;
+  return o.str();
+}
+
 SegmentArray StandingPosture::Pose() const {
   // Flexion turns a segment about the lateral (y, right) axis: + swings a limb's lower end
   // forward (joint_angles.h); the knee's flexion swings the shank back, the ankle's dorsiflexion
@@ -182,10 +188,10 @@ SegmentArray StandingPosture::Pose() const {
 }
 
 void SensorAlignment::Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading,
-                              const std::optional<SegmentArray>& pose) {
+                              const SegmentArray& pose) {
   const Quat ref = HeadingRotation(heading);
   for (int i = 0; i < kSegments; ++i)
-    offset_[i] = q_sensor[i] ? std::optional<Quat>(Normalized(Conj(*q_sensor[i]) * ref * (pose ? (*pose)[i] : Quat::Identity())))
+    offset_[i] = q_sensor[i] ? std::optional<Quat>(Normalized(Conj(*q_sensor[i]) * ref * pose[i]))
                              : std::nullopt;
   ApplyKnown();
   heading_ = heading;

@@ -116,7 +116,7 @@ std::string FusionConfig::KeysHelp() {
          "  root.ground           the ground's height above the site origin, m, or 'fixes' (their vertical\n"
          "                        averaged over root.ground_fix_time_constant) (default 0)\n"
          "  root.fix_time_constant  s; the drift towards the fixes is pulled out at error / this, faster for an\n"
-         "                        error beyond 2 sigma of the smoothed fixes (default 20)\n"
+         "                        error beyond 2 sigma of the smoothed fixes (default 8)\n"
          "  root.contact_speed, root.release_speed, root.still_speed  m/s: a heel or toe slower than\n"
          "                        contact_speed over the ground begins a contact, faster than release_speed\n"
          "                        ends it, and counts fully in the root below still_speed (default 0.5, 0.8, 0.2)\n"
@@ -317,8 +317,7 @@ std::string FusionConfig::Dump() const {
   o << "\ncapture_max_rate = " << capture_max_rate_deg << "\nstate_file = " << state_file
     << "\nstate_period = " << state_period << "\nstate_max_age = " << state_max_age;
   o << "\ncapture_after = " << capture_after << "\ncapture_heading = " << capture_heading_deg << "\ncapture_posture = "
-    << capture_posture.hip_flexion << " " << capture_posture.knee_flexion << " " << capture_posture.ankle_dorsiflexion << " "
-    << capture_posture.elbow_flexion << " " << capture_posture.knee_rotation
+    << capture_posture.ToString()
     << "\ndeclination = " << declination_deg << "\nstale_timeout = " << stale_timeout
     << "\nhealth_period = " << health_period << "\nduration = " << duration
     << "\nfast_receive = " << (fast_receive ? "true" : "false")
@@ -342,6 +341,11 @@ FusionNode::FusionNode(const FusionConfig& cfg, lcm::LCM* external, const NodeCl
       mocap_prefix_(cfg.channel_prefix + "MOCAP/"),
       command_channel_(channels::Command(cfg.channel_prefix)) {
   if (!lcm_.good()) throw std::runtime_error("cannot open LCM " + cfg.lcm_url);
+  for (const auto& h : cfg_.functional_calibration) {
+    if (h == "knees") hinges_.insert(hinges_.end(), {{Segment::kLeftThigh, Segment::kLeftShank}, {Segment::kRightThigh, Segment::kRightShank}});
+    if (h == "elbows")
+      hinges_.insert(hinges_.end(), {{Segment::kLeftUpperArm, Segment::kLeftForearm}, {Segment::kRightUpperArm, Segment::kRightForearm}});
+  }
   LoadState();
   for (const auto& w : cfg_.wearers) Find(w, true)->configured = true;
   io::UdpmAddress addr;
@@ -625,11 +629,7 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
                           "); stand still in the reference pose and capture again";
             break;
           }
-          w.hinges_done = false, w.hinge_g.clear(), w.last_hinge_instant = -1;
-          ack.message = "reference pose captured for " + std::to_string(w.tracker->CaptureReferencePose(heading, cfg_.capture_posture)) +
-                        " segments";
-          w.auto_captured = true;
-          next_state_ = 0;  // saved at the next tick
+          ack.message = "reference pose captured for " + std::to_string(Capture(w, heading)) + " segments";
           break;
         }
         case command_t::CMD_ALIGN_HEADING:
@@ -687,10 +687,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
         MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
       // Only while the wearer stands still; else at the first posture when it does.
       if (w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0).empty()) {
-        w.tracker->CaptureReferencePose(cfg_.capture_heading_deg * M_PI / 180.0, cfg_.capture_posture);
-        w.hinges_done = false, w.hinge_g.clear(), w.last_hinge_instant = -1;
-        w.auto_captured = true;
-        next_state_ = 0;
+        Capture(w, cfg_.capture_heading_deg * M_PI / 180.0);
       } else if (!w.capture_waiting) {
         w.capture_waiting = true;
         ++captures_refused_;
@@ -708,7 +705,7 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
     int8_t root_state = 0;
     const Vec3 fix_root = RootOf(w, instant, root_sigma, &root_state);
     PostureOut p = w.tracker->PostureAt(instant, now, {0, 0, 0});
-    if (!cfg_.functional_calibration.empty() && !w.hinges_done && w.tracker->captured()) CollectHinges(w, p);
+    if (!hinges_.empty() && !w.hinges_done && w.tracker->captured()) CollectHinges(w, p);
     // The root: from the legs (both tracked) corrected by the fixes, else the fixes' alone.
     Vec3 root = fix_root;
     int32_t flags = p.predicted ? body_posture_t::FLAG_PREDICTED : 0;
@@ -726,14 +723,14 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
                                                   fix_now ? fix_root : Vec3{NAN, NAN, NAN},
                                                   std::max(root_sigma[0], root_sigma[1]));
       root = b.p_W_root;
-      if (b.replacements > w.root_replacements) {
+      if (b.replacements > w.root_replacements) {  // at most once per 2 s per wearer
         w.root_replacements = b.replacements;
-        std::fprintf(stderr, "mocap-fusiond: %s: the root was %s from the fixes for 2 s: placed again (%lld times)\n",
-                     name.c_str(), "beyond 1 m and 4 sigma", static_cast<long long>(b.replacements));
+        std::fprintf(stderr, "mocap-fusiond: %s: the root was beyond 1 m and 4 sigma from the fixes for 2 s: placed again (%lld times)\n",
+                     name.c_str(), static_cast<long long>(b.replacements));
       }
       placed = true;  // over the site origin until the first fix (ROOT_NONE says so)
       if (!b.known) root_state = body_posture_t::ROOT_NONE;
-      root_sigma[2] = cfg_.body_root.ground_from_fixes ? root_sigma[2] : 0.03;  // the legs' kinematics on a known ground
+      if (!cfg_.body_root.ground_from_fixes) root_sigma[2] = 0.03;  // the legs' kinematics on a known ground
       flags |= body_posture_t::FLAG_ROOT_FROM_BODY | (b.left_contact ? body_posture_t::FLAG_LEFT_CONTACT : 0) |
                (b.right_contact ? body_posture_t::FLAG_RIGHT_CONTACT : 0) | (b.flight ? body_posture_t::FLAG_FLIGHT : 0);
       w.body_root_live = true;
@@ -783,14 +780,19 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
   }
 }
 
+int FusionNode::Capture(Wearer& w, double heading_rad) {
+  const int n = w.tracker->CaptureReferencePose(heading_rad, cfg_.capture_posture);
+  // A new alignment: the functional calibration starts again on it.
+  w.hinges_done = false;
+  w.hinge_g.clear();
+  w.last_hinge_instant = -1;
+  w.auto_captured = true;
+  next_state_ = 0;  // saved at the next tick
+  return n;
+}
+
 void FusionNode::CollectHinges(Wearer& w, const PostureOut& p) {
-  std::vector<std::pair<Segment, Segment>> hinges;
-  for (const auto& h : cfg_.functional_calibration) {
-    if (h == "knees") hinges.insert(hinges.end(), {{Segment::kLeftThigh, Segment::kLeftShank}, {Segment::kRightThigh, Segment::kRightShank}});
-    if (h == "elbows")
-      hinges.insert(hinges.end(), {{Segment::kLeftUpperArm, Segment::kLeftForearm}, {Segment::kRightUpperArm, Segment::kRightForearm}});
-  }
-  w.hinge_g.resize(hinges.size());
+  w.hinge_g.resize(hinges_.size());
   // At most 50 pairs per second of posture time (a bound on what a wearer's buffers hold: 30 s,
   // 1500 pairs per hinge, whatever the posture rate).
   constexpr double kHingeRate = 50;
@@ -798,8 +800,8 @@ void FusionNode::CollectHinges(Wearer& w, const PostureOut& p) {
   w.last_hinge_instant = p.newest_utime;
   const size_t need = static_cast<size_t>(cfg_.functional_calibration_seconds * kHingeRate);
   bool full = true;
-  for (size_t i = 0; i < hinges.size(); ++i) {
-    const auto [a, b] = hinges[i];
+  for (size_t i = 0; i < hinges_.size(); ++i) {
+    const auto [a, b] = hinges_[i];
     if (p.state[static_cast<int>(a)] == SegmentState::kTracked && p.state[static_cast<int>(b)] == SegmentState::kTracked) {
       w.hinge_g[i][0].push_back(w.tracker->LastRate(a));
       w.hinge_g[i][1].push_back(w.tracker->LastRate(b));
@@ -809,8 +811,8 @@ void FusionNode::CollectHinges(Wearer& w, const PostureOut& p) {
   if (!full) return;
   std::string done;
   int aligned = 0;
-  for (size_t i = 0; i < hinges.size(); ++i) {
-    const auto [a, b] = hinges[i];
+  for (size_t i = 0; i < hinges_.size(); ++i) {
+    const auto [a, b] = hinges_[i];
     body::HingeAxes h;
     if (w.tracker->AlignToHinge(a, b, w.hinge_g[i][0], w.hinge_g[i][1], &h)) {
       ++aligned;
@@ -820,7 +822,7 @@ void FusionNode::CollectHinges(Wearer& w, const PostureOut& p) {
       done += m;
     }
   }
-  if (aligned == static_cast<int>(hinges.size())) {
+  if (aligned == static_cast<int>(hinges_.size())) {
     w.hinges_done = true;
     ++hinge_calibrations_;
     next_state_ = 0;  // keep the refined alignment

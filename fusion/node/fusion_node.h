@@ -175,6 +175,9 @@ class FusionNode {
   void PublishOrientations(const Wearer& w, const PostureOut& p);
   /// Functional calibration: collects the hinges' rates, aligns them once there is enough.
   void CollectHinges(Wearer& w, const PostureOut& p);
+  std::vector<std::pair<Segment, Segment>> hinges_;  // (parent, child) of each hinge calibrated
+  /// The reference capture (command or capture_after): the alignment, and what depends on it.
+  int Capture(Wearer& w, double heading_rad);
   int64_t hinge_calibrations_ = 0;
   /// Every live segment has a sample newer than the last posture.
   bool FreshSet(const Wearer& w, int64_t now_utime) const;

@@ -7,7 +7,7 @@
 
 namespace mocap::fusion {
 namespace {
-constexpr double kGap = 0.5;
+constexpr double kGap = 0.5;           // s between instants that restarts the contacts and velocities
 constexpr double kFastestPull = 0.05;  // a large error is pulled out at most 20x faster
 constexpr double kPayTau = 0.1;       // s: an owed correction is paid over this when it may be
 constexpr double kMaxPaySpeed = 0.6;   // m/s: at most this fast
@@ -17,7 +17,6 @@ constexpr double kReplaceAfter = 2.0;     // s: ... for this long places the wea
 constexpr double kPullTau = 1.0;       // s: the drift correction's rate is smoothed over this
 constexpr double kMaxFlight = 0.35;    // s: longer than a running flight (~0.1-0.2 s)
 constexpr double kVelocityTau = 0.1;  // s: the root's velocity is smoothed over this
-constexpr double kContact = 0.999;     // a foot is in contact when a point's weight is full           // s between instants that restarts the point velocities
 }  // namespace
 
 void BodyRootParams::Validate() const {
@@ -77,8 +76,8 @@ void BodyRoot::AddGroundFix(int64_t t_us, double fix_root_z) {
 
 BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const body::Joints& rel, Vec3 a_pelvis, Vec3 target,
                                double target_sigma) {
-  const std::array<Vec3, body::kContactPoints> pts = body::ContactPoints(body_, q, rel);
   if (started_ && t <= t_) return out_;
+  const std::array<Vec3, body::kContactPoints> pts = body::ContactPoints(body_, q, rel);
   if (started_ && 1e-6 * static_cast<double>(t - t_) > kGap) Reset();
   const bool first = !started_;
   const double dt = first ? 0.0 : 1e-6 * static_cast<double>(t - t_);
@@ -107,9 +106,9 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
   const bool measured = IsFinite(a_pelvis);
   const Vec3 a = measured ? a_pelvis : Vec3{0, 0, 0};
   if (measured) {
-    const double force = Norm(a - Vec3{0, 0, body::kGravity});  // specific force, m/s^2
-    if (!flight_ && force < p_.flight_force * body::kGravity) flight_ = true;
-    else if (flight_ && force > p_.landing_force * body::kGravity) flight_ = false;
+    const double force = Norm(a - Vec3{0, 0, kGravity});  // specific force, m/s^2
+    if (!flight_ && force < p_.flight_force * kGravity) flight_ = true;
+    else if (flight_ && force > p_.landing_force * kGravity) flight_ = false;
   }
   // The root's velocity now, predicted from its velocity and the trunk's acceleration: the
   // reference a point's speed over the ground is measured against (the relative motion of two
@@ -130,24 +129,21 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
   int lowest = 0;  // the lowest point now (it may begin a contact at any height: the ground is an estimate)
   for (int j = 1; j < body::kContactPoints; ++j)
     if (pts[j].z > pts[lowest].z) lowest = j;
-  // Contacts and weights: the speed over the ground against the other points in contact, the height.
+  // Contacts and weights: each point's speed over the ground (its motion relative to the root
+  // plus the root's predicted velocity) and its height.
   std::array<double, body::kContactPoints> w{};
   std::array<bool, body::kContactPoints>& contact = contact_;
-  std::array<double, body::kContactPoints> speeds{};
   for (int j = 0; j < body::kContactPoints; ++j) {
-    const Vec3 v_ref = v_pred;
-    const Vec3 u = first ? Vec3{0, 0, 0} : dr[j] + v_ref;
+    const Vec3 u = first ? Vec3{0, 0, 0} : dr[j] + v_pred;
     const double h = ground_z_ - (r0.z + pts[j].z);
-    // Contact with hysteresis: begins slower than contact_speed and below contact_height, ends
-    // faster than release_speed or above twice that height; none in flight.
+    // Contact with hysteresis: begins slower than contact_speed and below contact_height (or as
+    // the lowest point), ends faster than release_speed; none in flight.
     const double speed = Norm(u);
-    speeds[j] = speed;
     out_.speed[j] = speed;
     out_.height[j] = h;
     if (flight_) contact[j] = false;
     else if (!contact[j]) contact[j] = (first || speed < p_.contact_speed) && (h < p_.contact_height || j == lowest);
     else contact[j] = speed <= p_.release_speed;
-    // The weight follows the contact over ramp_time (no step in the root when a contact begins or ends).
     // The weight follows the contact over ramp_time (no step in the root when a contact begins
     // or ends), and within a contact the point's stillness: full below still_speed, falling to 0
     // at release_speed (a heel rising as the foot rolls off counts less and less).
@@ -155,7 +151,6 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
     const double ramp = first ? 1.0 : dt / p_.ramp_time;
     w[j] = std::clamp(target, w_[j] - ramp, w_[j] + ramp);
   }
-  // Not flying and nothing in contact: the wearer stands on something, its lowest point.
   // Nothing in contact and the trunk not falling freely: the slowest point that is slow enough
   // stands (or the lowest, and the root's velocity is its, after longer in the air than a flight
   // lasts: the velocity is lost).
@@ -165,7 +160,7 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
     int pick = -1;
     if (!flight_)
       for (int j = 0; j < body::kContactPoints; ++j)
-        if (speeds[j] <= p_.release_speed && (pick < 0 || speeds[j] < speeds[pick])) pick = j;
+        if (out_.speed[j] <= p_.release_speed && (pick < 0 || out_.speed[j] < out_.speed[pick])) pick = j;
     if (pick < 0 && airborne_ > kMaxFlight) {
       pick = lowest;
       v_ = -1.0 * dr[lowest];

@@ -244,57 +244,47 @@ PostureOut WearerTracker::Posture(int64_t now, Vec3 root) const {
   return p;
 }
 
+WearerTracker::Bracket WearerTracker::HistoryAt(const Seg& g, int64_t t) {
+  // Newest first: k = 0 is the newest sample.
+  auto at = [&](int k) { return static_cast<size_t>((g.hist_next - 1 - k + 2 * kHistory) % kHistory); };
+  if (t >= g.hist_t[at(0)]) return {at(0), at(0), 0.0, true};
+  for (int k = 1; k < g.hist_n; ++k) {
+    const int64_t t0 = g.hist_t[at(k)], t1 = g.hist_t[at(k - 1)];
+    if (t >= t0) return {at(k), at(k - 1), t1 > t0 ? static_cast<double>(t - t0) / static_cast<double>(t1 - t0) : 1.0, false};
+  }
+  // Older than what is kept: the oldest kept (a posture is never asked that far back).
+  return {at(g.hist_n - 1), at(g.hist_n - 1), 0.0, false};
+}
+
 Vec3 WearerTracker::AccelerationAt(Segment s, int64_t t) const {
   const Seg& g = seg_[static_cast<int>(s)];
-  if (!g.filter || g.hist_n == 0) return {NAN, NAN, NAN};
-  auto at = [&](int k) { return static_cast<size_t>((g.hist_next - 1 - k + 2 * kHistory) % kHistory); };
-  Vec3 f = g.hist_f[at(g.hist_n - 1)];
-  if (t >= g.hist_t[at(0)]) {
-    f = g.hist_f[at(0)];
-  } else {
-    for (int k = 1; k < g.hist_n; ++k) {
-      const int64_t t0 = g.hist_t[at(k)], t1 = g.hist_t[at(k - 1)];
-      if (t >= t0) {
-        const double w = t1 > t0 ? static_cast<double>(t - t0) / static_cast<double>(t1 - t0) : 1.0;
-        f = (1 - w) * g.hist_f[at(k)] + w * g.hist_f[at(k - 1)];
-        break;
-      }
-    }
-  }
   int64_t age = 0;
   bool predicted = false;
   const std::optional<Quat> q = SensorAt(g, t, &age, &predicted);
   if (!q) return {NAN, NAN, NAN};
-  return Rotate(*q, f) + Vec3{0, 0, body::kGravity};
+  const Bracket b = HistoryAt(g, t);
+  const Vec3 f = (1 - b.w) * g.hist_f[b.before] + b.w * g.hist_f[b.after];
+  return Rotate(*q, f) + Vec3{0, 0, kGravity};
 }
 
 std::optional<Quat> WearerTracker::SensorAt(const Seg& g, int64_t t, int64_t* age, bool* predicted) const {
   *age = -1;
   *predicted = false;
   if (!g.filter || g.hist_n == 0) return std::nullopt;
-  // Newest first: k = 0 is the newest sample.
-  auto at = [&](int k) { return static_cast<size_t>((g.hist_next - 1 - k + 2 * kHistory) % kHistory); };
   const Quat decl = body::HeadingRotation(params_.declination);
-  if (t >= g.hist_t[at(0)]) {
-    *age = Age(t, g.hist_t[at(0)]);
+  const Bracket b = HistoryAt(g, t);
+  if (b.newest) {
+    *age = Age(t, g.hist_t[b.before]);
     const double ahead = 1e-6 * static_cast<double>(*age);
     if (*age > 0 && ahead <= params_.predict_max) {  // carried forward with its own gyro: at t
       *predicted = true;
       *age = 0;
-      return decl * Normalized(g.hist_q[at(0)] * FromRotationVector(ahead * g.last_rate));
+      return decl * Normalized(g.hist_q[b.before] * FromRotationVector(ahead * g.last_rate));
     }
-    return decl * g.hist_q[at(0)];
+    return decl * g.hist_q[b.before];
   }
-  for (int k = 1; k < g.hist_n; ++k) {
-    const int64_t t0 = g.hist_t[at(k)], t1 = g.hist_t[at(k - 1)];
-    if (t >= t0) {
-      *age = 0;
-      const double w = t1 > t0 ? static_cast<double>(t - t0) / static_cast<double>(t1 - t0) : 1.0;
-      return decl * Slerp(g.hist_q[at(k)], g.hist_q[at(k - 1)], w);
-    }
-  }
-  *age = 0;  // older than what is kept: the oldest kept (a posture is never asked that far back)
-  return decl * g.hist_q[at(g.hist_n - 1)];
+  *age = 0;
+  return decl * Slerp(g.hist_q[b.before], g.hist_q[b.after], b.w);
 }
 
 PostureOut WearerTracker::PostureAt(int64_t t, int64_t now, Vec3 root) const {
@@ -314,22 +304,12 @@ PostureOut WearerTracker::PostureAt(int64_t t, int64_t now, Vec3 root) const {
   return p;
 }
 
-int64_t WearerTracker::CompleteInstant(int64_t now) const {
+int64_t WearerTracker::LiveInstant(int64_t now, bool oldest) const {
   int64_t t = -1;
   for (int i = 0; i < body::kSegments; ++i) {
     const SegmentState st = StateOf(static_cast<Segment>(i), now);
     if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
-    t = t < 0 ? seg_[i].last_utime : std::min(t, seg_[i].last_utime);
-  }
-  return t;
-}
-
-int64_t WearerTracker::NewestInstant(int64_t now) const {
-  int64_t t = -1;
-  for (int i = 0; i < body::kSegments; ++i) {
-    const SegmentState st = StateOf(static_cast<Segment>(i), now);
-    if (st == SegmentState::kUntracked || st == SegmentState::kStale) continue;
-    t = std::max(t, seg_[i].last_utime);
+    t = t < 0 ? seg_[i].last_utime : oldest ? std::min(t, seg_[i].last_utime) : std::max(t, seg_[i].last_utime);
   }
   return t;
 }

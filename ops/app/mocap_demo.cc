@@ -30,6 +30,7 @@
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/flags.h"
+#include "mocap/common/json.h"
 #include "mocap/body/body_model.h"
 #include "mocap/io/progress.h"
 #include "mocap/io/clock.h"
@@ -113,7 +114,7 @@ struct WearerScore {
   // What a user sees (issue 14's scores, truth from the simulator).
   std::vector<double> stature_est_m;       // standing, after the capture: head top over the lower toe
   double stature_true_m = NAN;             // the clip's, standing
-  std::vector<double> stance_height_cm;    // |est toe height above the ground| while the true toe stands
+  std::vector<double> stance_height_cm;    // |est toe height - true toe height| while the true toe stands
   std::vector<double> stance_speed_cm_s;   // est toe horizontal speed while the true toe stands
   std::vector<double> root_jitter_cm;      // |second difference| of the root per posture, moving
   double root_z_se = 0;
@@ -123,15 +124,10 @@ struct WearerScore {
   double last_t = NAN;
   std::array<Vec3, 3> roots{};  // the last three roots, newest last
   long roots_n = 0;
-  static double Pct(std::vector<double> v, double p) {
-    if (v.empty()) return NAN;
-    std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size() - 1) + 0.5))];
-  }
-  double StatureErrorCm() const { return 100 * std::fabs(Pct(stature_est_m, 0.5) - stature_true_m); }
-  double StanceHeightP95Cm() const { return Pct(stance_height_cm, 0.95); }
-  double SkatingCmS() const { return Pct(stance_speed_cm_s, 0.5); }
-  double RootJitterP99Cm() const { return Pct(root_jitter_cm, 0.99); }
+  double StatureErrorCm() const { return 100 * std::fabs(Percentile(stature_est_m, 0.5) - stature_true_m); }
+  double StanceHeightP95Cm() const { return Percentile(stance_height_cm, 0.95); }
+  double SkatingCmS() const { return Percentile(stance_speed_cm_s, 0.5); }
+  double RootJitterP99Cm() const { return Percentile(root_jitter_cm, 0.99); }
   double RootVerticalErrorM() const { return root_z_n ? std::sqrt(root_z_se / root_z_n) : NAN; }
   double SegmentRmse() const {
     double m = 0;
@@ -251,6 +247,12 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
   return !log.damaged();
 }
 
+/// A wearer's accuracy members in a JSON object: segment RMSE, joint and root error.
+void WearerScoreFields(const WearerScore& s, Json* j) {
+  j->Key("segment_rmse_deg").Number(s.SegmentRmse(), 4).Key("joint_error_cm").Number(100 * s.joint_sum / std::max(1L, s.scored), 4);
+  j->Key("root_error_m").Number(s.root_n ? s.root_sum / s.root_n : NAN, 4);
+}
+
 void PrintScores(const std::vector<DemoWearer>& ws, const std::map<std::string, WearerScore>& score) {
   std::printf("   %-6s %-5s %7s %10s %10s %9s\n", "wearer", "gait", "m/s", "seg. deg", "joint cm", "root m");
   double rmse = 0, joint = 0, root = 0;
@@ -305,15 +307,16 @@ int ScoreOnly(const std::string& log_path, const std::string& out) {
     const bool intact = ScoreLog(log_path, ws, epoch, &score, &latency_ms);
     std::printf("== %s against the ground truth of %s\n", log_path.c_str(), out.c_str());
     PrintScores(ws, score);
-    std::ofstream j(out + "/score.json");
-    j << "{\n  \"log\": \"" << log_path << "\",\n  \"per_wearer\": [";
-    for (size_t i = 0; i < ws.size(); ++i) {
-      const WearerScore& s = score[ws[i].name];
-      j << (i ? "," : "") << "\n    {\"name\": \"" << s.name << "\", \"postures\": " << s.postures
-        << ", \"segment_rmse_deg\": " << s.SegmentRmse() << ", \"joint_error_cm\": "
-        << 100 * s.joint_sum / std::max(1L, s.scored) << "}";
+    Json j;
+    j.BeginObject().Key("log").String(log_path).Key("per_wearer").BeginArray();
+    for (const auto& w : ws) {
+      const WearerScore& s = score[w.name];
+      j.BeginObject().Key("name").String(s.name).Key("postures").Integer(s.postures);
+      WearerScoreFields(s, &j);
+      j.EndObject();
     }
-    j << "\n  ]\n}\n";
+    j.EndArray().EndObject();
+    std::ofstream(out + "/score.json") << j.str();
     if (!intact) return 3;
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
@@ -558,35 +561,31 @@ int main(int argc, char** argv) {
     }
     return n ? sum / n : NAN;
   };
-  std::ostringstream js;
-  js.precision(6);
-  js << "{\n  \"wearers\": " << n_wearers << ",\n  \"duration_s\": " << duration << ",\n  \"epoch_utime\": " << epoch
-     << ",\n  \"isolated\": "
-     << (no_isolate ? "false" : "true") << ",\n  \"samples_published\": " << n_pub << ",\n  \"samples_received\": "
-     << n_recv << ",\n  \"messages_lost\": " << std::max<int64_t>(0, n_pub - n_recv) << ",\n  \"sequence_gaps\": " << n_gaps
-     << ",\n  \"postures\": " << postures << ",\n  \"postures_scored\": " << scored << ",\n  \"latency_p50_ms\": " << p50
-     << ",\n  \"latency_p99_ms\": " << p99 << ",\n  \"segment_rmse_deg\": " << rmse << ",\n  \"joint_error_cm\": " << joint
-     << ",\n  \"root_error_m\": " << root << ",\n  \"stature_error_cm\": " << mean_of(&WearerScore::StatureErrorCm)
-     << ",\n  \"stance_foot_height_p95_cm\": " << mean_of(&WearerScore::StanceHeightP95Cm)
-     << ",\n  \"stance_skating_cm_s\": " << mean_of(&WearerScore::SkatingCmS)
-     << ",\n  \"root_jitter_p99_cm\": " << mean_of(&WearerScore::RootJitterP99Cm)
-     << ",\n  \"root_vertical_error_m\": " << mean_of(&WearerScore::RootVerticalErrorM) << ",\n  \"processes\": " << status.size() << ",\n  \"restarts\": " << restarts
-     << ",\n  \"clean_exit\": " << (rc_run == 0 ? "true" : "false") << ",\n  \"per_wearer\": [";
-  bool first = true;
+  Json js;
+  js.BeginObject().Key("wearers").Integer(n_wearers).Key("duration_s").Number(duration, 3).Key("epoch_utime").Integer(epoch);
+  js.Key("isolated").Bool(!no_isolate).Key("samples_published").Integer(n_pub).Key("samples_received").Integer(n_recv);
+  js.Key("messages_lost").Integer(std::max<int64_t>(0, n_pub - n_recv)).Key("sequence_gaps").Integer(n_gaps);
+  js.Key("postures").Integer(postures).Key("postures_scored").Integer(scored);
+  js.Key("latency_p50_ms").Number(p50, 3).Key("latency_p99_ms").Number(p99, 3);
+  js.Key("segment_rmse_deg").Number(rmse, 4).Key("joint_error_cm").Number(joint, 4).Key("root_error_m").Number(root, 4);
+  js.Key("stature_error_cm").Number(mean_of(&WearerScore::StatureErrorCm), 4);
+  js.Key("stance_foot_height_p95_cm").Number(mean_of(&WearerScore::StanceHeightP95Cm), 4);
+  js.Key("stance_skating_cm_s").Number(mean_of(&WearerScore::SkatingCmS), 4);
+  js.Key("root_jitter_p99_cm").Number(mean_of(&WearerScore::RootJitterP99Cm), 4);
+  js.Key("root_vertical_error_m").Number(mean_of(&WearerScore::RootVerticalErrorM), 4);
+  js.Key("processes").Integer(static_cast<int64_t>(status.size())).Key("restarts").Integer(restarts);
+  js.Key("clean_exit").Bool(rc_run == 0).Key("per_wearer").BeginArray();
   for (const auto& w : ws) {
     const WearerScore& s = score[w.name];
-    js << (first ? "" : ",") << "\n    {\"name\": \"" << s.name << "\", \"gait\": \"" << s.gait << "\", \"speed_mps\": "
-       << w.sim->speed() << ", \"samples_received\": " << s.received << ", \"postures\": " << s.postures
-       << ", \"segment_rmse_deg\": " << s.SegmentRmse() << ", \"joint_error_cm\": "
-       << 100 * s.joint_sum / std::max(1L, s.scored) << ", \"root_error_m\": " << (s.root_n ? s.root_sum / s.root_n : NAN)
-       << ", \"stature_error_cm\": " << s.StatureErrorCm() << ", \"stance_foot_height_p95_cm\": " << s.StanceHeightP95Cm()
-       << ", \"stance_skating_cm_s\": " << s.SkatingCmS() << ", \"root_jitter_p99_cm\": " << s.RootJitterP99Cm()
-       << ", \"root_vertical_error_m\": " << s.RootVerticalErrorM() << "}";
-    first = false;
+    js.BeginObject().Key("name").String(s.name).Key("gait").String(s.gait).Key("speed_mps").Number(w.sim->speed(), 4);
+    js.Key("samples_received").Integer(s.received).Key("postures").Integer(s.postures);
+    WearerScoreFields(s, &js);
+    js.Key("stature_error_cm").Number(s.StatureErrorCm(), 4).Key("stance_foot_height_p95_cm").Number(s.StanceHeightP95Cm(), 4);
+    js.Key("stance_skating_cm_s").Number(s.SkatingCmS(), 4).Key("root_jitter_p99_cm").Number(s.RootJitterP99Cm(), 4);
+    js.Key("root_vertical_error_m").Number(s.RootVerticalErrorM(), 4).EndObject();
   }
-  js << "\n  ]\n}\n";
-  std::string json = js.str();
-  for (size_t k; (k = json.find("nan")) != std::string::npos;) json.replace(k, 3, "null");
+  js.EndArray().EndObject();
+  const std::string json = js.str();
   std::ofstream(out + "/summary.json") << json;
 
   std::printf("== summary (%s/summary.json)\n", out.c_str());

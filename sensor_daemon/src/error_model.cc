@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "mocap/common/units.h"
+
 namespace mocap::sensor {
 namespace {
 constexpr double kDeg = M_PI / 180.0;
-constexpr double kG = 9.80665;
-
 }  // namespace
 
 Mat3 TriadErrors::Sensitivity() const {
@@ -55,7 +55,7 @@ int32_t ToCounts(double value, double lsb, bool* saturated) {
 ErrorModel ErrorModel::Ideal() {
   ErrorModel m;
   m.gyro.range = 2000 * kDeg;
-  m.accel.range = 16 * kG;
+  m.accel.range = 16 * kGravity;
   m.mag.range = 4900;
   return m;
 }
@@ -73,7 +73,7 @@ ErrorModel ErrorModel::LowCostMems(uint64_t seed) {
   m.accel.offset = v(0.3);
   m.accel.scale = v(0.015);
   m.accel.misalignment = v(0.5 * kDeg);
-  m.accel.noise_density = 300e-6 * kG;
+  m.accel.noise_density = 300e-6 * kGravity;
   m.mag.noise_density = 0.6 / std::sqrt(50.0);  // 0.6 uT per sample at 100 Hz
   m.mag.scale = v(0.01);
   m.hard_iron = v(20.0);

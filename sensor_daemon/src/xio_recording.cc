@@ -7,11 +7,11 @@
 
 #include "mocap/common/csv.h"
 #include "mocap/sensor/device_clock.h"
+#include "mocap/common/units.h"
 
 namespace mocap::sensor {
 namespace {
 
-constexpr double kG = 9.80665;
 
 struct Rows {
   std::vector<int64_t> t;
@@ -121,7 +121,7 @@ XioRecording ParseXioRecording(std::string_view inertial, std::string_view magne
       ++m;
     }
     const auto& v = in.v[i];
-    res.AddInertial(in.t[i], Vec3{v[0], v[1], v[2]} * (M_PI / 180.0), Vec3{v[3], v[4], v[5]} * kG);
+    res.AddInertial(in.t[i], Vec3{v[0], v[1], v[2]} * (M_PI / 180.0), Vec3{v[3], v[4], v[5]} * kGravity);
     emit(res.Take(in.t[i]));
   }
   emit(res.Take(INT64_MAX / 4, true));

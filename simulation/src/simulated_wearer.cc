@@ -72,6 +72,14 @@ MotionState MountedMotion::At(double t) const {
   return {Normalized(f.q_WS * mount_), RotateInverse(mount_, f.w_S), f.a_W, f.p_W};
 }
 
+double ClipStature(const BvhClip& clip) {
+  const auto rest = ForwardKinematics(clip, 0);
+  const int head = clip.Find(CmuOutboardJoint(Segment::kHead));
+  const int lt = clip.Find(CmuOutboardJoint(Segment::kLeftFoot)), rt = clip.Find(CmuOutboardJoint(Segment::kRightFoot));
+  if (head < 0 || lt < 0 || rt < 0) throw std::runtime_error("ClipStature: not a CMU skeleton");
+  return std::max(rest[static_cast<size_t>(lt)].p_W.z, rest[static_cast<size_t>(rt)].p_W.z) - rest[static_cast<size_t>(head)].p_W.z;
+}
+
 double ClipStanceHeight(const BvhClip& clip, const CmuFit& fit, int first, int end) {
   const body::BodyModel body(fit.dims);
   std::vector<double> lowest;
@@ -194,13 +202,7 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
   if (!(D > 0.05)) throw std::invalid_argument("SimulatedWearer: the clip's cycle does not travel (not a walk or a run)");
   const double psi_d = std::atan2(d.y, d.x);
   speed_ = D / (P * clip.frame_time);
-  {
-    const auto rest = ForwardKinematics(clip, 0);
-    const int head = clip.Find(CmuOutboardJoint(Segment::kHead));
-    const int lt = clip.Find(CmuOutboardJoint(Segment::kLeftFoot)), rt = clip.Find(CmuOutboardJoint(Segment::kRightFoot));
-    clip_stature_ = std::max(rest[static_cast<size_t>(lt)].p_W.z, rest[static_cast<size_t>(rt)].p_W.z) -
-                    rest[static_cast<size_t>(head)].p_W.z;
-  }
+  clip_stature_ = ClipStature(clip);
 
   // The gait clip: the source's joints; the root gets a steering rotation about the vertical
   // (a clip Y rotation) before its own rotation channels.
@@ -262,7 +264,7 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
     out[3] = -(PathHeading(s) - psi_d) * 180.0 / M_PI;  // a heading turn about down = a clip-Y turn the other way
   }
   root0_ = ForwardKinematics(gait_, 0)[0].p_W;
-  // Standing in the reference pose, the soles on the ground.
+  // Standing (script_.standing), the soles on the ground.
   {
     const body::BodyModel body(fit_.dims);
     const body::SegmentArray q = Truth(0);
@@ -429,8 +431,7 @@ std::string WearerSimSpec::Dump() const {
     << "\nsim.heading = " << script.heading * 180.0 / M_PI << "\nsim.turn_radius = " << script.turn_radius
     << "\nsim.stand = " << script.stand_s << "\nsim.transition = " << script.transition_s
     << "\nsim.gait_seconds = " << script.gait_s << "\nsim.epoch = " << epoch_utime << "\nsim.standing = "
-    << script.standing.hip_flexion << " " << script.standing.knee_flexion << " " << script.standing.ankle_dorsiflexion << " "
-    << script.standing.elbow_flexion << " " << script.standing.knee_rotation << "\n";
+    << script.standing.ToString() << "\n";
   return o.str();
 }
 

@@ -55,7 +55,6 @@ struct Trace {
   std::array<double, body::kNumJoints> abduction_se{}, rotation_se{};
   int hinges_aligned = 0;
   long flexion_n = 0;
-  std::vector<double> ground_true;               // the true lowest point's z while standing (the ground)
   double gait_start = 0;
 };
 
@@ -207,11 +206,7 @@ Trace Simulate(const Options& o) {
     }
     tr.truth_pt.push_back(st);
     tr.truth.push_back({st[0] || st[1], st[2] || st[3]});
-    const auto now = TruePoints(w, body, t);
-    tr.pts_true.push_back(now);
-    double lowest = -1e9;
-    for (const Vec3& v : now) lowest = std::max(lowest, v.z);
-    tr.ground_true.push_back(lowest);
+    tr.pts_true.push_back(TruePoints(w, body, t));
   }
   // The true contacts without flicker (a heel's speed hovers about the threshold for a few ms as
   // it lands): gaps and contacts shorter than 40 ms are merged away.
@@ -329,7 +324,7 @@ TEST(BodyRoot, FootContactOfARunWithinTwoSamples) {
   EXPECT_LT(s.vertical_rms_cm, 5.0);
 }
 
-// Other draws (mountings, noise) and another heading and path: the detector is not fitted to one.
+// Other draws of the mountings and the sensor noise: the detector is not fitted to one.
 TEST(BodyRoot, FootContactHoldsForOtherSeeds) {
   for (uint64_t seed : {7, 19}) {
     for (const char* gait : {"walk", "run"}) {
@@ -384,8 +379,8 @@ TEST(BodyRoot, TheGroundFromTheFixesAveragesTheirVertical) {
   o.ground_from_fixes = true;
   const Trace tr = Simulate(o);
   const double dz = tr.root.back().z - tr.root_true.back().z;
-  std::printf("ground from the fixes: root height error %.3f m after %zu fixes\n", dz, static_cast<size_t>(o.seconds * 5));
-  EXPECT_LT(std::fabs(dz), 0.35);  // ~1 m / sqrt(90)
+  std::printf("ground from the fixes: root height error %.3f m after %.0f s of 5 Hz fixes\n", dz, o.seconds);
+  EXPECT_LT(std::fabs(dz), 0.35);  // 1 m / sqrt(~97 fixes) = 0.1 m: 3.5 sigma
 }
 
 TEST(BodyRoot, BadParametersNameTheirKey) {

@@ -25,11 +25,11 @@
 
 #include "mocap/common/quat.h"
 #include "mocap/common/segments.h"
+#include "mocap/common/units.h"
 
 namespace mocap::body {
 
 inline constexpr int kSegments = kNumSegments;
-inline constexpr double kGravity = 9.80665;  // standard gravity, m/s^2 (+z, down, in NED)
 using SegmentArray = std::array<Quat, kSegments>;
 
 /// Lengths of a wearer's body, m. Segment "length" is its inboard-to-outboard distance.
@@ -98,6 +98,8 @@ struct StandingPosture {
   /// within +-45). Throws
   /// std::invalid_argument saying what is wrong.
   static StandingPosture Parse(const std::string& text);
+  /// "hip knee ankle elbow knee_rotation" (what Parse reads back).
+  std::string ToString() const;
   /// Segment orientations (W = NED, facing north) of a wearer standing so.
   SegmentArray Pose() const;
 };
@@ -109,10 +111,10 @@ class SensorAlignment {
   /// a sensor, std::nullopt for the others, while the wearer stands in the reference pose facing
   /// heading_rad (rotation about down from north; 0 = north, the paper's reference position).
   /// `pose`: the segments' orientations (facing north) in the posture the wearer stands in
-  /// (StandingPosture::Pose(); identity for all = the paper's zero pose):
+  /// (StandingPosture::Pose(); the default, all identity, is the paper's zero pose):
   /// q_offset = q_sensor^-1 Rz(heading) pose.
   void Capture(const std::array<std::optional<Quat>, kSegments>& q_sensor, double heading_rad = 0,
-               const std::optional<SegmentArray>& pose = std::nullopt);
+               const SegmentArray& pose = StandingPosture::Zero().Pose());
   /// Heading alignment: the wearer (upright, any arm pose) faces heading_rad now. Every tracked
   /// segment's offset is turned about the vertical so that its forward (x) axis points there, so all
   /// segments share one forward direction again (their filters' headings drift apart).

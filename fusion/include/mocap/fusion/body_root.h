@@ -33,14 +33,15 @@
 // no standing foot shows it: in a flight, or shared by both feet in double support (the step
 // lands a little longer or shorter); on one foot it is owed until then (standing on both feet it
 // is paid as it comes). An error beyond 1 m and 4 sigma for 2 s is not drift: the wearer is placed
-// again there (a step; `replacements` counts them). The first estimate places the wearer (before it the root
-// stands over the site origin and `known` is false). The ground's height is fixed (`ground_z`:
+// again there (a step; `replacements` counts them). The first estimate places the wearer (before
+// it the root stands over the site origin and `known` is false). The ground's height is fixed (`ground_z`:
 // the site frame's ground, default 0) or the fixes' (`ground_from_fixes`: their vertical averaged
 // over `ground_fix_time_constant`).
 //
 // Measured on simulated walks and runs through the real per-sensor filters
 // (tests/fusion/body_root_test.cc): contact onsets and ends within 2 samples of the simulator's;
-// stance feet within 2-2.5 cm of the truth (p95), skating 1.4-2.0 cm/s, root jitter p99 0.5-0.8 cm.
+// stance feet within 1.9-2.1 cm of the truth (p95), skating 1.6-2.0 cm/s, root jitter p99
+// 0.5-0.8 cm (walk-run).
 //
 // Method: a stance-anchored kinematic root as inertial motion-capture suits use (Roetenberg,
 // Luinge, Slycke, "Xsens MVN: full 6DOF human motion tracking using miniature inertial sensors",
@@ -57,10 +58,10 @@
 namespace mocap::fusion {
 
 struct BodyRootParams {
-  double contact_speed = 0.5;        // m/s: a point slower than this over the ground is in contact (w = 1)
+  double contact_speed = 0.5;        // m/s: a point slower than this over the ground begins a contact
   double release_speed = 0.8;        // m/s: and ends faster than this
   double still_speed = 0.2;          // m/s: a point in contact has its full weight below this
-  double contact_height = 0.05;      // m above the ground: a contact begins below, ends above twice this
+  double contact_height = 0.05;      // m above the ground: a contact begins below this (or at the lowest point)
   double ramp_time = 0.03;           // s: a point's weight rises (falls) over this as its contact begins (ends)
   double velocity_window = 0.01;     // s: span of the backward difference of a point's motion
   double flight_force = 0.35;        // x g: the trunk's specific force below this = flight

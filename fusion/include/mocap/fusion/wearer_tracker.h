@@ -147,9 +147,9 @@ class WearerTracker {
   PostureOut PostureAt(int64_t t, int64_t now_us, Vec3 p_W_root) const;
   /// The newest instant every live segment (tracked or initialising at now_us) has reached: the
   /// oldest of their newest sample times (a posture there needs no segment held). -1: none live.
-  int64_t CompleteInstant(int64_t now_us) const;
+  int64_t CompleteInstant(int64_t now_us) const { return LiveInstant(now_us, true); }
   /// The newest sample time of any live segment (-1: none live).
-  int64_t NewestInstant(int64_t now_us) const;
+  int64_t NewestInstant(int64_t now_us) const { return LiveInstant(now_us, false); }
   /// A segment's newest sample time (-1: none) and its segment orientation at it (the sensor's
   /// with the captured offset; the sensor's own before a capture).
   int64_t LastSampleUtime(Segment s) const { return seg_[static_cast<int>(s)].last_utime; }
@@ -198,6 +198,17 @@ class WearerTracker {
     std::array<Vec3, kHistory> hist_f{};  // the sample's specific force, sensor frame, m/s^2
     int hist_n = 0, hist_next = 0;
   };
+  /// Where t falls in a segment's history (hist_n > 0): between samples `before` and `after`
+  /// (indices into the ring) at weight w of `after`; `newest`: at or after the newest sample
+  /// (before = after = it).
+  struct Bracket {
+    size_t before, after;
+    double w;
+    bool newest;
+  };
+  static Bracket HistoryAt(const Seg& g, int64_t t);
+  /// The oldest (or newest) of the live segments' newest sample times; -1: none live.
+  int64_t LiveInstant(int64_t now_us, bool oldest) const;
   /// Segment g's sensor orientation at t (true NED), *age = t - the time used (0: interpolated).
   std::optional<Quat> SensorAt(const Seg& g, int64_t t, int64_t* age, bool* predicted) const;
   enum class Order { kInWindow, kDuplicate, kRestart, kResync, kReject };

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "mocap/sensor/error_model.h"
+#include "mocap/common/units.h"
 #include "mocap/sensor/motion.h"
 
 namespace mocap::sensor {
@@ -61,6 +62,5 @@ class MargSimulator {
   ErrorGenerator gen_;
 };
 
-inline constexpr double kGravity = 9.80665;  // m/s^2, along +z of NED
 
 }  // namespace mocap::sensor

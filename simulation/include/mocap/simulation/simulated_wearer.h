@@ -39,6 +39,10 @@ struct CmuFit {
 /// Throws std::runtime_error when the clip lacks a CMU joint.
 CmuFit FitCmuSkeleton(const sensor::BvhClip& clip, int frame = 1);
 
+/// The clip's person's stature, m: frame 0 (a CMU clip's T-pose), the head's end over the lower
+/// toe. Throws std::runtime_error when the clip lacks those joints.
+double ClipStature(const sensor::BvhClip& clip);
+
 /// How high above the clip's floor its feet stand, m: the body model's contact points
 /// (body::ContactPoints: heel and toe) posed from frames [first, end), the 30th percentile of the
 /// lowest point's height (a run's flight frames lie above it). A CMU clip's toe joints sit inside
