@@ -2,14 +2,14 @@
 # executables mocap-launch, mocap-demo and mocap-replay; systemd units.
 mocap_library(ops SOURCES src/site_config.cc DEPS mocap::common)
 
-add_library(mocap_supervisor STATIC src/supervisor.cc)
+add_library(mocap_supervisor STATIC src/supervisor.cc src/field_network.cc)
 target_link_libraries(mocap_supervisor PUBLIC mocap::ops PRIVATE mocap::io)
 mocap_warnings(mocap_supervisor)
 
 mocap_executable(mocap-launch SOURCES app/mocap_launch.cc DEPS mocap_supervisor mocap::io)
-mocap_executable(mocap-record SOURCES app/mocap_record.cc DEPS mocap::io mocap::common mocap::lcmtypes)
-mocap_executable(mocap-demo SOURCES app/mocap_demo.cc
-  DEPS mocap_supervisor mocap::simulation mocap::fusion mocap::lcmtypes mocap::io)
+mocap_executable(mocap-record SOURCES app/mocap_record.cc DEPS mocap::io mocap::common mocap::lcmtypes mocap::link)
+mocap_executable(mocap-demo SOURCES app/mocap_demo.cc app/field_demo.cc
+  DEPS mocap_supervisor mocap::simulation mocap::fusion mocap::lcmtypes mocap::io mocap::link)
 
 # systemd template units (cmake --install puts them in <prefix>/lib/systemd/system; set
 # MOCAP_SYSTEMD_UNIT_DIR to change that). ExecStart names the executables where this install puts

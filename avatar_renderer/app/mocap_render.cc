@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "mocap/common/lcm_decode.h"
+#include "mocap/link/auth.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/clock_offset.h"
@@ -86,6 +87,10 @@ class Renderer {
     double trail_s = 30, stale_s = 1.0;
   };
   explicit Renderer(Options o) : o_(std::move(o)) {}
+  /// --key: draw only what carries the site key's valid MAC (a field site's base group can be
+  /// reached by anyone on the radio network; see link/README.md).
+  std::unique_ptr<link::Verifier> verifier;
+  long auth_refused = 0;
 
   // Every coordinate finite-or-NaN (NaN: untracked / no root) and on the site (mocap::limits):
   // a posture 1e17 m away is damaged, and drawing it would make every view degenerate.
@@ -111,6 +116,15 @@ class Renderer {
     if (!channels::IsValidWearerName(wearer)) {
       ++bad_messages;
       return;
+    }
+    const bool health = kind.size() > 7 && kind.compare(kind.size() - 7, 7, "/HEALTH") == 0;
+    if (verifier && (kind == "POSTURE" || kind == "FIX" || health)) {  // what it draws
+      size_t n = 0;
+      if (len < 0 || verifier->Verify(channel, static_cast<const uint8_t*>(data), static_cast<size_t>(len), &n) != link::Verdict::kValid) {
+        ++auth_refused;
+        return;
+      }
+      len = static_cast<int>(n);
     }
     if (kind == "POSTURE") {
       body_posture_t p{};
@@ -373,6 +387,10 @@ int main(int argc, char** argv) {
   flags.AddString("size", 0, &size, "WxH", "image size (default 1280x720)");
   flags.AddString("prefix", 0, &prefix, "TEXT", "channel prefix before MOCAP/");
   flags.AddBool("window", 0, &window, "show the frames in a window (q or Esc closes it)");
+  std::string key_file;
+  flags.AddString("key", 'k', &key_file, "FILE",
+                  "the site key (64 hex digits, a file of mode 0600): draw only postures, fixes and health with its valid\n"
+                  "MAC (the rest counted); for a field site's base, where the radio network can reach the group");
   flags.AddDouble("speed", 0, &speed, "with --window, from a log: playback speed, x real time (0 = as fast as possible)");
   Renderer::Options ro;
   try {
@@ -412,6 +430,14 @@ int main(int argc, char** argv) {
   ro.follow = follow;
   ro.prefix = prefix;
   Renderer r(ro);
+  if (!key_file.empty()) {
+    try {
+      r.verifier = std::make_unique<link::Verifier>(link::ParseSiteKey(io::ReadSecretFile(key_file)));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "mocap-render: --key: %s\n", e.what());
+      return 2;
+    }
+  }
   cv::VideoWriter video;
   if (!mp4.empty()) {
     const cv::Size size(ro.width, ro.height);
@@ -559,8 +585,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mocap-render: %s\n", io::CannotWrite(png, "OpenCV cannot encode it (the extension must be .png or .jpg)").c_str());
     return 1;
   }
-  std::fprintf(stderr, "mocap-render: %ld frames%s%s%s%s, %ld malformed messages skipped%s\n", frames,
+  std::fprintf(stderr, "mocap-render: %ld frames%s%s%s%s, %ld malformed messages skipped%s%s\n", frames,
                png.empty() ? "" : ", ", png.c_str(), mp4.empty() ? "" : ", ", mp4.c_str(), r.bad_messages,
+               r.verifier ? (", " + std::to_string(r.auth_refused) + " without a valid MAC refused").c_str() : "",
                r.wearers_refused ? (", " + std::to_string(r.wearers_refused) + " messages of wearers beyond 1000 ignored").c_str()
                                  : "");
   return damaged ? 3 : 0;

@@ -27,6 +27,7 @@
 #include "mocap/io/clock.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/io/udpm_receiver.h"
+#include "mocap/link/auth.h"
 #include "mocap/link/topics.h"
 #include "mocap/node_status_t.hpp"
 
@@ -49,6 +50,7 @@ struct Counters {
   int64_t lcm_in = 0, ignored = 0, sent = 0, superseded = 0, dropped_full = 0, dropped_disconnected = 0;
   int64_t mqtt_in = 0, lcm_out = 0, refused_topic = 0, refused_channel = 0, connects = 0, disconnects = 0;
   int64_t connect_failures = 0, publish_errors = 0;
+  int64_t refused_auth_up = 0, refused_auth_down = 0;  // --key: no valid MAC (missing, bad, replayed), not forwarded
 };
 
 class Bridge {
@@ -61,9 +63,17 @@ class Bridge {
     std::set<ChannelClass> up = {ChannelClass::kState, ChannelClass::kControl};
     size_t stream_queue = 20000, control_queue = 1000, max_channels = 4096;
     int keepalive = 5;
+    std::string key_file;  // the site key: forward only what carries its valid MAC
   };
 
   Bridge(const Options& o, lcm::LCM* lcm) : o_(o), lcm_(lcm) {
+    if (!o.key_file.empty()) {
+      const SiteKey key = ParseSiteKey(io::ReadSecretFile(o.key_file));
+      // One window per direction: what comes from the local group and what comes from the broker.
+      verify_lcm_ = std::make_unique<Verifier>(key);
+      verify_mqtt_ = std::make_unique<Verifier>(key);
+      auth_ = MessageAuth(key, "bridge/" + o.role + "/" + o.wearer, static_cast<uint64_t>(io::NowUtime()));
+    }
     mosquitto_lib_init();
     m_ = mosquitto_new(o.client_id.empty() ? nullptr : o.client_id.c_str(), true, this);
     if (!m_) throw std::runtime_error("mosquitto_new failed");
@@ -101,6 +111,7 @@ class Bridge {
         ++c_.ignored;
         return;
       }
+      if (!Authentic(verify_lcm_.get(), channel, data, size, &c_.refused_auth_up)) return;
       Enqueue(*cls, channel, UpTopic(o_.site, o_.wearer, channel), data, size);
       return;
     }
@@ -109,6 +120,7 @@ class Bridge {
       ++c_.ignored;
       return;
     }
+    if (!Authentic(verify_lcm_.get(), channel, data, size, &c_.refused_auth_down)) return;
     command_t cmd;
     const std::string w = DecodeLcm(&cmd, data, size) && !cmd.wearer.empty() && channels::IsValidWearerName(cmd.wearer)
                               ? cmd.wearer
@@ -133,6 +145,18 @@ class Bridge {
   }
 
   const Counters& counters() const { return c_; }
+  /// This bridge's own messages (its node status): signed with --key.
+  MessageAuth& auth() { return auth_; }
+  /// --key: the verdicts of both directions together.
+  Verifier::Counts auth_counts() const {
+    Verifier::Counts s;
+    for (const Verifier* v : {verify_lcm_.get(), verify_mqtt_.get()})
+      if (v) {
+        s.valid += v->counts().valid, s.missing += v->counts().missing, s.bad_mac += v->counts().bad_mac;
+        s.replayed += v->counts().replayed, s.too_many_senders += v->counts().too_many_senders;
+      }
+    return s;
+  }
   bool connected() const { return connected_; }
   size_t queued() const { return state_.size() + stream_.size() + control_.size(); }
   std::string last_error() const { return last_error_; }
@@ -274,6 +298,9 @@ class Bridge {
       ++b->c_.refused_channel;  // a body computer speaking for another wearer, or anything but a command down
       return;
     }
+    if (!b->Authentic(b->verify_mqtt_.get(), t->channel, static_cast<const uint8_t*>(msg->payload),
+                      static_cast<size_t>(msg->payloadlen), b->o_.role == "base" ? &b->c_.refused_auth_up : &b->c_.refused_auth_down))
+      return;
     b->lcm_->publish(t->channel, msg->payload, static_cast<unsigned>(msg->payloadlen));
     ++b->c_.lcm_out;
     if (b->o_.role == "base" && (b->heard_.count(t->wearer) || b->heard_.size() < kMaxWearers))
@@ -292,6 +319,22 @@ class Bridge {
 
  private:
   std::map<std::string, Clock::time_point> heard_;
+
+  // With a key: true when the message carries a valid MAC (forwarded unchanged, trailer and all).
+  bool Authentic(Verifier* v, const std::string& channel, const uint8_t* data, size_t size, int64_t* refused) {
+    if (!v) return true;
+    size_t n = 0;
+    const Verdict verdict = v->Verify(channel, data, size, &n);
+    if (verdict == Verdict::kValid) return true;
+    ++*refused;
+    if (refused_logged_++ < 10 || refused_logged_ % 1000 == 0)  // throttled: a stranger cannot flood stderr
+      std::fprintf(stderr, "mocap-bridge: not forwarded (%s) on %s (%lld so far)\n", VerdictName(verdict),
+                   channel.substr(0, 128).c_str(), (long long)refused_logged_);
+    return false;
+  }
+  std::unique_ptr<Verifier> verify_lcm_, verify_mqtt_;
+  MessageAuth auth_;
+  int64_t refused_logged_ = 0;
 
   Options o_;
   lcm::LCM* lcm_;
@@ -338,6 +381,9 @@ int main(int argc, char** argv) {
   flags.AddString("keyfile", 0, &o.keyfile, "FILE", "TLS: the client certificate's key");
   flags.AddString("username", 'u', &o.username, "NAME", "the broker credential's user name");
   flags.AddString("password-file", 0, &o.password_file, "FILE", "its password (a file of mode 0600)");
+  flags.AddString("key", 'k', &o.key_file, "FILE",
+                  "the site key (64 hex digits, a file of mode 0600): forward only messages with its valid MAC, both\n"
+                  "ways (the rest counted: refused_auth_up/down, auth_missing/bad_mac/replayed); sign its own status");
   flags.AddString("up", 0, &up, "CLASSES", "body: the classes sent up, of state,control,stream (default state,control)");
   flags.AddDouble("stale", 0, &stale_s, "base: a wearer silent this many seconds is reported stale (default 2)");
   flags.AddDouble("duration", 0, &duration, "stop after this many seconds (default 0: until SIGINT/SIGTERM)");
@@ -361,6 +407,13 @@ int main(int argc, char** argv) {
       else if (!c.empty()) throw FlagError("--up: '" + c + "' is not state, control or stream");
     }
     if (o.certfile.empty() != o.keyfile.empty()) throw FlagError("--certfile and --keyfile go together");
+    if (!o.key_file.empty()) {
+      try {
+        ParseSiteKey(io::ReadSecretFile(o.key_file));  // (the bridge reads it again: fail here, with the flag's name)
+      } catch (const std::exception& e) {
+        throw FlagError(std::string("--key: ") + e.what());
+      }
+    }
     if (!(duration >= 0) || !(status_s >= 0)) throw FlagError("--duration and --status: 0 or more seconds");
     if (!(stale_s > 0)) throw FlagError("--stale: a positive number of seconds");
     if (o.client_id.empty()) o.client_id = "bridge-" + o.role + (o.wearer.empty() ? "" : "-" + o.wearer);
@@ -415,11 +468,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr,
                  "mocap-bridge: %s%s: LCM in %lld, sent %lld, superseded %lld, dropped %lld full / %lld disconnected, "
                  "MQTT in %lld, LCM out %lld, refused %lld topic / %lld channel, connects %lld, disconnects %lld, "
-                 "connect failures %lld, queued %zu%s%s\n",
+                 "connect failures %lld, refused auth %lld up / %lld down, queued %zu%s%s\n",
                  final ? "stop: " : "", bridge->connected() ? "connected" : "NOT CONNECTED", (long long)c.lcm_in,
                  (long long)c.sent, (long long)c.superseded, (long long)c.dropped_full, (long long)c.dropped_disconnected,
                  (long long)c.mqtt_in, (long long)c.lcm_out, (long long)c.refused_topic, (long long)c.refused_channel,
-                 (long long)c.connects, (long long)c.disconnects, (long long)c.connect_failures, bridge->queued(),
+                 (long long)c.connects, (long long)c.disconnects, (long long)c.connect_failures,
+                 (long long)c.refused_auth_up, (long long)c.refused_auth_down, bridge->queued(),
                  bridge->last_error().empty() ? "" : ", last error: ", bridge->last_error().c_str());
     node_status_t n;
     n.utime = io::NowUtime();
@@ -431,10 +485,20 @@ int main(int argc, char** argv) {
         {"dropped_disconnected", c.dropped_disconnected}, {"mqtt_in", c.mqtt_in}, {"lcm_out", c.lcm_out},
         {"refused_topic", c.refused_topic}, {"refused_channel", c.refused_channel}, {"connects", c.connects},
         {"disconnects", c.disconnects}, {"connect_failures", c.connect_failures}, {"publish_errors", c.publish_errors},
-        {"queued", static_cast<int64_t>(bridge->queued())}};
+        {"queued", static_cast<int64_t>(bridge->queued())}, {"refused_auth_up", c.refused_auth_up},
+        {"refused_auth_down", c.refused_auth_down}};
     for (const auto& [k, v] : kv) {
       n.counter_names.push_back(k);
       n.counter_values.push_back(v);
+    }
+    if (bridge->auth().enabled()) {
+      const Verifier::Counts a = bridge->auth_counts();
+      const std::pair<const char*, uint64_t> av[] = {{"auth_valid", a.valid}, {"auth_missing", a.missing}, {"auth_bad_mac", a.bad_mac},
+                                                     {"auth_replayed", a.replayed}, {"auth_too_many_senders", a.too_many_senders}};
+      for (const auto& [k, v] : av) {
+        n.counter_names.push_back(k);
+        n.counter_values.push_back(static_cast<int64_t>(v));
+      }
     }
     // base: every wearer's link, by its age on this clock; the stale ones named.
     std::string stale;
@@ -457,7 +521,9 @@ int main(int argc, char** argv) {
     }
     n.num_counters = static_cast<int32_t>(n.counter_names.size());
     n.last_error = bridge->last_error();
-    lcm.publish(channels::NodeStatus(name, o.prefix), &n);
+    const std::string ch = channels::NodeStatus(name, o.prefix);
+    const std::string bytes = bridge->auth().Encode(ch, n);
+    lcm.publish(ch, bytes.data(), static_cast<unsigned>(bytes.size()));
   };
   while (!g_stop) {
     const auto now = Clock::now();

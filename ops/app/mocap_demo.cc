@@ -24,7 +24,10 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include "field_demo.h"
 #include "mocap/common/lcm_decode.h"
+#include "mocap/command_ack_t.hpp"
+#include "mocap/link/auth.h"
 #include "mocap/common/number.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
@@ -165,7 +168,10 @@ std::vector<DemoWearer> BuildWearers(int n_wearers, double duration) {
 /// every posture after the capture.
 /// Returns false when the log is damaged (scored up to the damage, which is named on stderr).
 bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, int64_t epoch,
-              std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms) {
+              std::map<std::string, WearerScore>* score, std::vector<double>* latency_ms, const std::string& key_file = "") {
+  // A field site's base: only postures with the site key's valid MAC are the wearers'.
+  std::unique_ptr<link::Verifier> verifier;
+  if (!key_file.empty()) verifier = std::make_unique<link::Verifier>(link::ParseSiteKey(io::ReadSecretFile(key_file)));
   std::map<std::string, const DemoWearer*> by_name;
   std::map<std::string, body::BodyModel> bodies;  // each wearer's, for the joint error
   // The true toes (the joint at each foot's outboard end) and head top, from the clip.
@@ -186,7 +192,9 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
     const std::string& ch = ev.channel;
     if (ch.size() <= 8 || ch.compare(ch.size() - 8, 8, "/POSTURE") != 0) continue;
     body_posture_t p;
-    if (!DecodeLcm(&p, ev.data.data(), ev.data.size()) || !by_name.count(p.wearer)) continue;
+    size_t n = ev.data.size();
+    if (verifier && verifier->Verify(ch, ev.data.data(), ev.data.size(), &n) != link::Verdict::kValid) continue;
+    if (!DecodeLcm(&p, ev.data.data(), n) || !by_name.count(p.wearer)) continue;
     const DemoWearer& w = *by_name[p.wearer];
     WearerScore& s = (*score)[p.wearer];
     ++s.postures;
@@ -332,7 +340,8 @@ int main(int argc, char** argv) {
   double duration = 20;
   std::string out = "demo_out", bin_dir = ops::SelfDir();
   std::string score_log;
-  bool no_isolate = false, no_render = false ;
+  bool no_isolate = false, no_render = false, field = false, no_restart = false, no_intruder = false;
+  double loss = 0.1;
   FlagParser flags("mocap-demo",
                    "The end-to-end demo: N simulated wearers (walking and running on circles through an\n"
                    "outdoor site; 15 simulated sensors each with drawn low-cost MEMS errors and a random\n"
@@ -351,6 +360,16 @@ int main(int argc, char** argv) {
   flags.AddString("out", 'o', &out, "DIR", "output folder (default demo_out)");
   flags.AddBool("no-isolate", 0, &no_isolate, "run on the host network (a real LAN) instead of a private namespace");
   flags.AddBool("no-render", 0, &no_render, "skip the MP4/PNG rendering");
+  flags.AddBool("field", 0, &field,
+                "a field site: each wearer's body computer in a network namespace of its own (mocap-launch --role\n"
+                "body: its daemons, a local recording in DIR/bodies/<wearer>/, mocap-bridge), the base in another\n"
+                "(mocap-launch --role base, mosquitto with TLS, a credential per body computer and the ACL), joined\n"
+                "by veth pairs through a bridge with --loss on every body's link; LCM authentication on; the broker\n"
+                "restarts half-way; an intruder namespace tries spoofed LCM messages and the broker. summary.json\n"
+                "gains \"field\" (link figures, recovery, every intrusion attempt and whether it was refused)");
+  flags.AddDouble("loss", 0, &loss, "--field: the fraction of each body's radio packets lost, each way, 0..0.5 (default 0.1)");
+  flags.AddBool("no-broker-restart", 0, &no_restart, "--field: keep the broker up");
+  flags.AddBool("no-intruder", 0, &no_intruder, "--field: no intrusion attempts");
   flags.AddString("bin-dir", 0, &bin_dir, "DIR", "where the mocap executables are (default: beside mocap-demo)");
   flags.AddString("score", 0, &score_log, "LOG",
                   "run nothing: score the postures of LOG (e.g. mocap-replay's postures.lcmlog of DIR/demo.lcmlog)\n"
@@ -360,6 +379,8 @@ int main(int argc, char** argv) {
     if (!pos.empty()) throw FlagError("unexpected argument '" + pos[0] + "'");
     if (n_wearers < 1 || n_wearers > 50) throw FlagError("--wearers: want 1..50");
     if (!(duration >= 8 && duration <= 3600)) throw FlagError("--duration: want 8..3600 s");
+    if (!(loss >= 0 && loss <= 0.5)) throw FlagError("--loss: want 0..0.5");
+    if (field && no_isolate) throw FlagError("--field builds its own network in a private namespace: not with --no-isolate");
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
     return 2;
@@ -374,20 +395,43 @@ int main(int argc, char** argv) {
     }
   }
   mkdir(out.c_str(), 0755);
+  mkdir((out + "/logs").c_str(), 0755);
   const std::string log_path = out + "/demo.lcmlog";
   unlink(log_path.c_str());
 
   // The wearers (the same simulated people the daemons will build from the site file).
   const std::vector<DemoWearer> ws = BuildWearers(n_wearers, duration);
+  // --field: the network, the credentials, the broker; from here this process is the base's.
+  std::unique_ptr<demo::FieldDemo> fd;
+  if (field) {
+    demo::FieldDemo::Options fo;
+    fo.out = out;
+    fo.bin_dir = bin_dir;
+    for (const auto& w : ws) fo.wearers.push_back(w.name);
+    fo.loss = loss;
+    fo.restart_at_s = no_restart ? 0 : std::max(kStand + 3.5, duration / 2);
+    fo.intrude_at_s = no_intruder ? 0 : kStand + 1;
+    try {
+      std::printf("== mocap-demo --field: a network namespace per body computer, the base's, an intruder's; CA, credentials, broker\n");
+      std::fflush(stdout);
+      fd = std::make_unique<demo::FieldDemo>(fo);
+    } catch (const std::exception& e) {
+      std::cerr << "mocap-demo: --field: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  // s for the processes to start before the wearers' t = 0 (a field site checks each body's plan first)
+  const double startup = field ? 6 + 0.5 * n_wearers : 2.5 + 0.05 * n_wearers;
+  const int64_t epoch = io::NowUtime() + static_cast<int64_t>(startup * 1e6);
   const std::string site_file = out + "/site.conf";
   {
     std::ofstream f(site_file);
     f << SiteText(ws, duration + 5);
+    if (fd) f << fd->SiteKeys(epoch);
   }
-  const double startup = 2.5 + 0.05 * n_wearers;  // s for the processes to start before the wearers' t = 0
-  const int64_t epoch = io::NowUtime() + static_cast<int64_t>(startup * 1e6);
   std::vector<ops::ProcessSpec> plan;
-  try {
+  if (fd) plan = fd->Plan(site_file, startup + duration);
+  else try {
     const ops::SiteConfig site = ops::ParseSiteConfig(io::ReadFile(site_file), site_file);
     ops::PlanOptions po;
     po.bin_dir = bin_dir;
@@ -399,7 +443,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("== mocap-demo: %d wearers x 15 sensors + DGPS + fusion for %.0f s, %zu processes, %s\n", n_wearers,
-              duration, plan.size(), no_isolate ? "host network" : "private network namespace (loopback multicast)");
+              duration, plan.size(),
+              field ? "field site (a body computer per wearer, MQTT over lossy links)"
+                    : no_isolate ? "host network" : "private network namespace (loopback multicast)");
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
   sigaction(SIGINT, &sa, nullptr);
@@ -444,17 +490,41 @@ int main(int argc, char** argv) {
     }
   } node_rx{&mu, {}};
   lcm.subscribe("MOCAP/NODE/.*", &NodeRx::Handle, &node_rx);
+  // --field: the postures arriving at the base (recovery after the broker's restart) and the
+  // capture's answers.
+  struct FieldRx {
+    std::mutex* mu;
+    demo::FieldDemo* fd;
+    std::set<std::string> acked;
+    void Posture(const lcm::ReceiveBuffer*, const std::string& ch) {
+      if (ch.size() > 14) fd->PostureAtBase(ch.substr(6, ch.size() - 14));
+    }
+    void Ack(const lcm::ReceiveBuffer* rb, const std::string&) {
+      command_ack_t a;
+      if (!DecodeLcm(&a, rb->data, rb->data_size) || a.command_id != 1 || a.node.rfind("fusiond", 0) != 0) return;
+      std::lock_guard<std::mutex> l(*mu);
+      acked.insert(a.wearer);
+    }
+  } field_rx{&mu, fd.get(), {}};
+  link::MessageAuth auth;
+  if (fd) {
+    lcm.subscribe("MOCAP/[^/]+/POSTURE", &FieldRx::Posture, &field_rx);
+    lcm.subscribe(channels::CommandAck(""), &FieldRx::Ack, &field_rx);
+    auth = link::MessageAuth(link::ParseSiteKey(io::ReadSecretFile(fd->site_key_file())), "demo/base",
+                             static_cast<uint64_t>(io::NowUtime()));
+  }
   ops::Supervisor* sup_ptr = nullptr;
   std::atomic<bool> rx_done{false};
   std::thread rx_thread([&] {
     while (!rx_done) lcm.handleTimeout(50);
   });
   bool captured = false;
+  double last_capture = -1;
   ops::SupervisorOptions so;
   so.echo = false;
   so.log_dir = out + "/logs";
   so.status_period_s = 0;
-  so.duration_s = startup + duration;
+  so.duration_s = startup + duration + (fd ? 5 : 0);  // (field: the base outlives the bodies by 3 s)
   io::Progress bar("   mocap-demo", true, stdout);
   so.tick = [&](double t) {
     if (sup_ptr) {
@@ -466,19 +536,31 @@ int main(int argc, char** argv) {
       for (const auto& ch : heard) sup_ptr->Heard(ch);
     }
     const double since_epoch = (io::NowUtime() - epoch) * 1e-6;
-    if (!captured && since_epoch >= kCaptureAt) {
-      // Every wearer stands in the reference pose facing its start heading: capture (Eq. 26).
+    // Every wearer stands in the reference pose facing its start heading: capture (Eq. 26). In
+    // the field the command crosses the broker: sent again to a wearer whose fusion has not
+    // answered while it still stands.
+    const bool again = fd && captured && since_epoch < kStand - 0.3 && since_epoch - last_capture >= 0.25;
+    if ((!captured && since_epoch >= kCaptureAt) || again) {
+      std::set<std::string> acked;
+      {
+        std::lock_guard<std::mutex> l(mu);
+        acked = field_rx.acked;
+      }
       for (const auto& w : ws) {
+        if (acked.count(w.name)) continue;
         command_t c;
         c.utime = io::NowUtime();
         c.command_id = 1;
         c.wearer = w.name;
         c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
         c.argument = std::to_string(w.script.heading * 180 / M_PI);
-        lcm.publish(channels::Command(""), &c);
+        const std::string bytes = auth.Encode(channels::Command(""), c);
+        lcm.publish(channels::Command(""), bytes.data(), static_cast<unsigned>(bytes.size()));
       }
       captured = true;
+      last_capture = since_epoch;
     }
+    if (fd) fd->Tick(since_epoch);
     const char* phase = since_epoch < 0 ? "starting" : since_epoch < kCaptureAt ? "standing" : since_epoch < kStand ? "captured" : "moving";
     bar.Update(std::min(1.0, t / (startup + duration)), phase);  // (the bar redraws at most 5 times a second)
   };
@@ -511,15 +593,22 @@ int main(int argc, char** argv) {
   std::vector<double> latency_ms;
   bool log_intact = true;
   try {
-    log_intact = ScoreLog(log_path, ws, epoch, &score, &latency_ms);
+    log_intact = ScoreLog(log_path, ws, epoch, &score, &latency_ms, fd ? fd->site_key_file() : "");
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
     return 1;
+  }
+  int64_t field_published = -1;
+  if (fd) {
+    // What the bodies published, as they recorded it; what the base received.
+    fusion_rx.clear();
+    fd->Analyze(log_path, &field_published, &fusion_rx);
   }
   for (const auto& [name, r] : fusion_rx)
     if (score.count(name)) score[name].received = r.first, score[name].lost = r.second;
   int64_t n_pub = 0, n_recv = 0, n_gaps = 0;
   for (const auto& [ch, n] : published) n_pub += n;
+  if (field_published >= 0) n_pub = field_published;
   double rmse = 0, joint = 0, root = 0;
   long scored = 0, postures = 0;
   int root_wearers = 0;
@@ -545,10 +634,15 @@ int main(int argc, char** argv) {
     const std::string at = std::to_string(std::max(1.0, startup + duration - 3 - 1));
     // The video: the whole site from above (every wearer stays in view); the picture: behind the
     // first wearer, close enough to see the posture; the map: the last frame from above.
-    rc_render |= ops::RunForeground({bin_dir + "/mocap-render", "-i", log_path, "--mp4", out + "/demo.mp4", "--view", "map"});
-    rc_render |= ops::RunForeground({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo.png", "--png-at", at,
-                             "--view", "follow"});
-    rc_render |= ops::RunForeground({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo_map.png", "--view", "map"});
+    std::vector<std::string> key;
+    if (fd) key = {"--key", fd->site_key_file()};  // the base draws only what is signed
+    auto render = [&](std::vector<std::string> a) {
+      a.insert(a.end(), key.begin(), key.end());
+      return ops::RunForeground(a);
+    };
+    rc_render |= render({bin_dir + "/mocap-render", "-i", log_path, "--mp4", out + "/demo.mp4", "--view", "map"});
+    rc_render |= render({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo.png", "--png-at", at, "--view", "follow"});
+    rc_render |= render({bin_dir + "/mocap-render", "-i", log_path, "--png", out + "/demo_map.png", "--view", "map"});
   }
 
   // The means of what a user sees, over the wearers that have them.
@@ -574,7 +668,9 @@ int main(int argc, char** argv) {
   js.Key("root_jitter_p99_cm").Number(mean_of(&WearerScore::RootJitterP99Cm), 4);
   js.Key("root_vertical_error_m").Number(mean_of(&WearerScore::RootVerticalErrorM), 4);
   js.Key("processes").Integer(static_cast<int64_t>(status.size())).Key("restarts").Integer(restarts);
-  js.Key("clean_exit").Bool(rc_run == 0).Key("per_wearer").BeginArray();
+  js.Key("clean_exit").Bool(rc_run == 0);
+  if (fd) fd->WriteJson(&js);
+  js.Key("per_wearer").BeginArray();
   for (const auto& w : ws) {
     const WearerScore& s = score[w.name];
     js.BeginObject().Key("name").String(s.name).Key("gait").String(s.gait).Key("speed_mps").Number(w.sim->speed(), 4);
@@ -593,6 +689,7 @@ int main(int argc, char** argv) {
               static_cast<long long>(n_recv), static_cast<long long>(std::max<int64_t>(0, n_pub - n_recv)), postures);
   std::printf("   latency sample -> posture: p50 %.2f ms, p99 %.2f ms\n", p50, p99);
   PrintScores(ws, score);
+  if (fd) std::printf("%s", fd->Report().c_str());
   if (!no_render) std::printf("== wrote %s/demo.mp4, %s/demo.png, %s/demo_map.png\n", out.c_str(), out.c_str(), out.c_str());
   if (n_recv == 0) {
     std::fprintf(stderr, "mocap-demo: fusion received nothing (see %s/logs)\n", out.c_str());

@@ -20,6 +20,8 @@
 #include "mocap/io/progress.h"
 #include "mocap/io/throttled_log.h"
 #include "mocap/io/udpm_receiver.h"
+#include "mocap/io/line_reader.h"
+#include "mocap/link/auth.h"
 #include "mocap/node_status_t.hpp"
 
 #include <lcm/lcm-cpp.hpp>
@@ -62,8 +64,13 @@ int main(int argc, char** argv) {
   flags.AddDouble("flush-interval", 0, &flush_interval, "write to the file at least this often, s, 0.01..10");
   flags.AddDouble("max-buffer", 0, &max_buffer_mb, "MB held while the disk refuses writes, 1..4096; beyond: dropped, counted");
   flags.AddBool("quiet", 'q', &quiet, "no status line");
+  std::string key_file;
+  flags.AddString("key", 'k', &key_file, "FILE",
+                  "the site key (64 hex digits, a file of mode 0600): sign MOCAP/NODE/record (a field site's bridges\n"
+                  "forward only signed messages); what it records it records as received");
   std::string file;
   io::UdpmAddress addr;
+  link::MessageAuth auth;
   try {
     const auto pos = flags.ParseOrExit(argc, argv);
     if (pos.size() != 1) throw FlagError("give the FILE to write");
@@ -76,6 +83,13 @@ int main(int argc, char** argv) {
     if (!(duration >= 0)) throw FlagError("--duration: must be >= 0");
     if (!(flush_interval >= 0.01 && flush_interval <= 10)) throw FlagError("--flush-interval: 0.01..10 s");
     if (!(max_buffer_mb >= 1 && max_buffer_mb <= 4096)) throw FlagError("--max-buffer: 1..4096 MB");
+    if (!key_file.empty()) {
+      try {
+        auth = link::MessageAuth(link::ParseSiteKey(io::ReadSecretFile(key_file)), "record", static_cast<uint64_t>(io::NowUtime()));
+      } catch (const std::exception& e) {
+        throw FlagError(std::string("--key: ") + e.what());
+      }
+    }
   } catch (const std::exception& e) {
     std::cerr << "mocap-record: " << e.what() << "\n";
     return exit_code::kUsage;
@@ -148,7 +162,8 @@ int main(int argc, char** argv) {
       }
       n.num_counters = static_cast<int32_t>(nc.size());
       n.last_error = reported_error.empty() ? "" : "cannot write " + log.path() + ": " + reported_error;
-      status_lcm.publish(channels::NodeStatus("record"), &n);
+      const std::string ch = channels::NodeStatus("record"), bytes = auth.Encode(ch, n);
+      status_lcm.publish(ch, bytes.data(), static_cast<unsigned>(bytes.size()));
     };
     const int64_t t0 = io::MonotonicUs();
     const int64_t flush_us = static_cast<int64_t>(flush_interval * 1e6);

@@ -175,7 +175,9 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     // Never truncate a recording: mocap-record takes the next free numbered name when the file
     // exists and appends to its own file when restarted; lcm-logger numbers its files (--increment).
     if (tool == "mocap-record") {
-      p.argv = {bin("mocap-record"), "--lcm-url", url, "--quiet", Join(opt.out_dir, site.logger_file)};
+      p.argv = {bin("mocap-record"), "--lcm-url", url, "--quiet"};
+      if (!site.auth_key_file.empty()) p.argv.insert(p.argv.end(), {"--key", site.auth_key_file});  // its status is signed
+      p.argv.push_back(Join(opt.out_dir, site.logger_file));
       p.restart_args = {"--append"};
       p.health_channel = channels::NodeStatus("record");
     } else {
@@ -267,6 +269,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     p.argv = {bin("mocap-bridge"), "--role", opt.role, "--site", site.name, "--lcm-url", url, "--broker", site.bridge_broker};
     if (!site.channel_prefix.empty()) p.argv.insert(p.argv.end(), {"--prefix", site.channel_prefix});
     if (!site.bridge_cafile.empty()) p.argv.insert(p.argv.end(), {"--cafile", site.bridge_cafile});
+    if (!site.auth_key_file.empty()) p.argv.insert(p.argv.end(), {"--key", site.auth_key_file});  // forwards only what is signed
     if (body_role) {
       const WearerConfig& w = *site.Find(opt.only_wearers[0]);
       p.name = "bridge-" + w.name;
@@ -289,6 +292,7 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     p.stop_stage = 1;
     p.argv = {bin("mocap-render"), "--lcm-url", url};
     if (!site.channel_prefix.empty()) p.argv.insert(p.argv.end(), {"--prefix", site.channel_prefix});
+    if (!site.auth_key_file.empty()) p.argv.insert(p.argv.end(), {"--key", site.auth_key_file});  // draws only what is signed
     std::istringstream in(site.render_args);
     for (std::string a; in >> a;) {
       // Relative output paths (after --png, --png-dir, --mp4) go to the output folder.

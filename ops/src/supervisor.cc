@@ -224,14 +224,12 @@ void Supervisor::Drain(Proc& p) {
 }
 
 void Supervisor::Reap(double now) {
-  while (true) {
+  // Only its own processes: the caller may have children of its own (RunCapture, a broker) whose
+  // exit it waits for itself.
+  for (Proc* p : procs_) {
+    if (p->pid <= 0) continue;
     int st = 0;
-    const pid_t pid = waitpid(-1, &st, WNOHANG);
-    if (pid <= 0) return;
-    Proc* p = nullptr;
-    for (auto* q : procs_)
-      if (q->pid == pid) p = q;
-    if (!p) continue;
+    if (waitpid(p->pid, &st, WNOHANG) != p->pid) continue;
     // The rest of its output first (blocking: the pipe ends when it and its children are gone).
     if (p->fd >= 0) {
       fcntl(p->fd, F_SETFL, 0);
