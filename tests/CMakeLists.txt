@@ -113,9 +113,12 @@ add_executable(mocap_demo_e2e_tests ops/demo_e2e_test.cc)
 target_link_libraries(mocap_demo_e2e_tests PRIVATE mocap_supervisor mocap::io GTest::gtest GTest::gtest_main)
 target_compile_definitions(mocap_demo_e2e_tests PRIVATE MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 mocap_warnings(mocap_demo_e2e_tests)
-add_dependencies(mocap_demo_e2e_tests mocap-demo mocap-sensord mocap-positiond mocap-fusiond mocap-render)
-add_test(NAME MocapDemo.EndToEndInPrivateNamespace COMMAND mocap_demo_e2e_tests)
-set_tests_properties(MocapDemo.EndToEndInPrivateNamespace PROPERTIES TIMEOUT 240)
+add_dependencies(mocap_demo_e2e_tests mocap-demo mocap-sensord mocap-positiond mocap-fusiond mocap-render mocap-launch
+                 mocap-bridge mocap-record)
+add_test(NAME MocapDemo.EndToEndInPrivateNamespace COMMAND mocap_demo_e2e_tests --gtest_filter=MocapDemo.ThreeWearers*)
+add_test(NAME MocapDemo.FieldSiteInNamespaces COMMAND mocap_demo_e2e_tests --gtest_filter=MocapDemo.FieldSite*)
+set_tests_properties(MocapDemo.EndToEndInPrivateNamespace PROPERTIES TIMEOUT 240 RESOURCE_LOCK demo)
+set_tests_properties(MocapDemo.FieldSiteInNamespaces PROPERTIES TIMEOUT 320 RESOURCE_LOCK demo)
 
 mocap_test(mocap_import_tests SOURCES ops/recording_import_test.cc ops/gait_eval_test.cc ops/real_recording_test.cc
   DEPS mocap_import mocap_gait_eval mocap::io)

@@ -2,13 +2,17 @@
 // (--role body: its channels up, its commands down) or the base station (--role base: every
 // wearer's channels onto the base's group, the base's commands down). See link/README.md.
 #include <mosquitto.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -63,6 +67,7 @@ class Bridge {
     std::set<ChannelClass> up = {ChannelClass::kState, ChannelClass::kControl};
     size_t stream_queue = 20000, control_queue = 1000, max_channels = 4096;
     int keepalive = 5;
+    int connect_timeout_s = 10, rto_min_ms = 20, rto_max_ms = 1000;
     std::string key_file;  // the site key: forward only what carries its valid MAC
   };
 
@@ -131,10 +136,20 @@ class Bridge {
   // One pass: connect when due, move what is queued while the socket takes it, read.
   void Step(int wait_ms) {
     const auto now = Clock::now();
-    if (!connected_ && now >= next_connect_) Connect(now);
+    if (probe_fd_ >= 0) PollProbe(now);
+    else if (!connected_ && !connecting_ && now >= next_connect_) Connect(now);
+    // A handshake (TCP, TLS, CONNACK) over a lossy radio may take a while: let it, up to a bound.
+    if (connecting_ && now >= connect_deadline_) {
+      Lost("connect " + o_.host + ":" + std::to_string(o_.port) + ": no CONNACK within " + std::to_string(o_.connect_timeout_s) + " s");
+    }
     if (connected_) Flush();
     if (!connected_ && !connecting_) {
-      poll(nullptr, 0, wait_ms);  // no connection: wait, do not spin
+      if (probe_fd_ >= 0) {
+        pollfd p{probe_fd_, POLLOUT, 0};
+        poll(&p, 1, wait_ms);  // the probe's answer, or the next pass
+      } else {
+        poll(nullptr, 0, wait_ms);  // no connection: wait, do not spin
+      }
       return;
     }
     {
@@ -231,17 +246,62 @@ class Bridge {
     }
   }
 
+  // libmosquitto's connect blocks until TCP (and TLS) are up. So first a probe, a non-blocking
+  // TCP connect polled from Step: a link that is gone costs this loop nothing; the SYN gets 3 s
+  // (the kernel sends it at 0, 1 and 2 s: over a radio losing 30% each way, 87% get through).
   void Connect(Clock::time_point now) {
-    const int r = mosquitto_connect(m_, o_.host.c_str(), o_.port, o_.keepalive);
+    addrinfo hints{}, *res = nullptr;
+    hints.ai_socktype = SOCK_STREAM;
+    if (getaddrinfo(o_.host.c_str(), std::to_string(o_.port).c_str(), &hints, &res) != 0 || !res) {
+      ConnectFailed(now, "cannot resolve " + o_.host);
+      return;
+    }
+    probe_fd_ = socket(res->ai_family, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+    const int r = probe_fd_ < 0 ? -1 : connect(probe_fd_, res->ai_addr, res->ai_addrlen);
+    const int err = errno;
+    freeaddrinfo(res);
+    if (probe_fd_ < 0 || (r != 0 && err != EINPROGRESS)) {
+      ConnectFailed(now, std::strerror(err));
+      return;
+    }
+    probe_deadline_ = now + std::chrono::seconds(3);
+  }
+
+  // The probe's answer (called from Step while it is out).
+  void PollProbe(Clock::time_point now) {
+    pollfd p{probe_fd_, POLLOUT, 0};
+    if (poll(&p, 1, 0) != 1) {
+      if (now >= probe_deadline_) ConnectFailed(now, "no answer within 3 s");
+      return;
+    }
+    int err = 0;
+    socklen_t len = sizeof err;
+    getsockopt(probe_fd_, SOL_SOCKET, SO_ERROR, &err, &len);
+    if (err != 0) {
+      ConnectFailed(now, std::strerror(err));
+      return;
+    }
+    close(probe_fd_);
+    probe_fd_ = -1;
+    const int r = mosquitto_connect(m_, o_.host.c_str(), o_.port, o_.keepalive);  // the link is there: quick
     if (r != MOSQ_ERR_SUCCESS) {
-      ++c_.connect_failures;
-      last_error_ = std::string("connect ") + o_.host + ":" + std::to_string(o_.port) + ": " + mosquitto_strerror(r);
-      Backoff(now);
+      ConnectFailed(now, mosquitto_strerror(r));
       return;
     }
     connecting_ = true;  // the CONNACK arrives through the loop
-    next_connect_ = now + std::chrono::milliseconds(backoff_ms_);
+    connect_deadline_ = now + std::chrono::seconds(o_.connect_timeout_s);
+    TuneSocket();
   }
+
+  void ConnectFailed(Clock::time_point now, const std::string& why) {
+    if (probe_fd_ >= 0) close(probe_fd_);
+    probe_fd_ = -1;
+    ++c_.connect_failures;
+    last_error_ = "connect " + o_.host + ":" + std::to_string(o_.port) + ": " + why;
+    Backoff(now);
+  }
+  int probe_fd_ = -1;
+  Clock::time_point probe_deadline_{};
 
   void Backoff(Clock::time_point now) {
     next_connect_ = now + std::chrono::milliseconds(backoff_ms_);
@@ -249,14 +309,41 @@ class Bridge {
   }
 
   void Lost(const std::string& why) {
-    if (connected_ || connecting_) {
+    if (connected_) {
       ++c_.disconnects;
-      last_error_ = why;
+      lost_at_ = Clock::now();
+      std::fprintf(stderr, "mocap-bridge: link lost: %s\n", why.c_str());
+    } else if (connecting_) {
+      ++c_.connect_failures;  // an attempt that did not get through
     }
+    if (connected_ || connecting_) last_error_ = why;
     connected_ = connecting_ = false;
     mosquitto_disconnect(m_);
     Backoff(Clock::now());
   }
+
+  // A lossy radio link (link/README.md, "Lossy links"): retransmit a thin stream after a linear, not
+  // a doubling, timeout; a retransmission timeout from o_.rto_min_ms (not Linux's 200 ms, made for
+  // the internet's round trips) and never beyond o_.rto_max_ms (so a link that comes back is found
+  // within that, not after minutes of backoff). Kernels without the options (before 6.15) keep
+  // their defaults: said once.
+  void TuneSocket() {
+    const int fd = mosquitto_socket(m_);
+    if (fd < 0) return;
+    const int one = 1;
+    setsockopt(fd, IPPROTO_TCP, TCP_THIN_LINEAR_TIMEOUTS, &one, sizeof one);
+    constexpr int kTcpRtoMaxMs = 44, kTcpRtoMinUs = 45;  // linux/tcp.h of 6.15
+    const int min_us = o_.rto_min_ms * 1000, max_ms = o_.rto_max_ms;
+    const bool ok = (o_.rto_min_ms <= 0 || setsockopt(fd, IPPROTO_TCP, kTcpRtoMinUs, &min_us, sizeof min_us) == 0) &&
+                    (o_.rto_max_ms <= 0 || setsockopt(fd, IPPROTO_TCP, kTcpRtoMaxMs, &max_ms, sizeof max_ms) == 0);
+    if (!ok && !rto_warned_) {
+      rto_warned_ = true;
+      std::fprintf(stderr, "mocap-bridge: this kernel cannot set a socket's retransmission timeouts (TCP_RTO_MIN_US, "
+                           "TCP_RTO_MAX_MS: Linux 6.15); its defaults stay (see link/README.md, \"Lossy links\")\n");
+    }
+  }
+  bool rto_warned_ = false;
+  Clock::time_point lost_at_{};
 
   static void OnConnect(struct mosquitto*, void* self, int rc) {
     auto* b = static_cast<Bridge*>(self);
@@ -269,10 +356,9 @@ class Bridge {
     }
     b->connected_ = true;
     b->backoff_ms_ = 100;
-    // A lossy radio link: retransmit a thin stream after a linear, not a doubling, timeout.
-    const int fd = mosquitto_socket(b->m_);
-    const int one = 1;
-    if (fd >= 0) setsockopt(fd, IPPROTO_TCP, TCP_THIN_LINEAR_TIMEOUTS, &one, sizeof one);
+    if (b->lost_at_ != Clock::time_point{})
+      std::fprintf(stderr, "mocap-bridge: link back %.2f s after it was lost\n",
+                   std::chrono::duration<double>(Clock::now() - b->lost_at_).count());
     ++b->c_.connects;
     const std::string sub = b->o_.role == "body" ? DownTopic(b->o_.site, b->o_.wearer, "#")
                                                  : "mocap/" + b->o_.site + "/up/+/#";
@@ -340,7 +426,7 @@ class Bridge {
   lcm::LCM* lcm_;
   struct mosquitto* m_ = nullptr;
   bool connected_ = false, connecting_ = false;
-  Clock::time_point next_connect_{};
+  Clock::time_point next_connect_{}, connect_deadline_{};
   int backoff_ms_ = 100;
   std::map<std::string, Message> state_;
   std::deque<std::string> state_order_;
@@ -384,6 +470,9 @@ int main(int argc, char** argv) {
   flags.AddString("key", 'k', &o.key_file, "FILE",
                   "the site key (64 hex digits, a file of mode 0600): forward only messages with its valid MAC, both\n"
                   "ways (the rest counted: refused_auth_up/down, auth_missing/bad_mac/replayed); sign its own status");
+  flags.AddInt("rto-min", 0, &o.rto_min_ms, "ms: the MQTT socket's shortest retransmission timeout, 0 = the kernel's (default 20)");
+  flags.AddInt("rto-max", 0, &o.rto_max_ms, "ms: its longest, so a returning link is found within it, 0 = the kernel's (default 1000)");
+  flags.AddInt("connect-timeout", 0, &o.connect_timeout_s, "s: a connection not accepted within this is tried again (default 10)");
   flags.AddString("up", 0, &up, "CLASSES", "body: the classes sent up, of state,control,stream (default state,control)");
   flags.AddDouble("stale", 0, &stale_s, "base: a wearer silent this many seconds is reported stale (default 2)");
   flags.AddDouble("duration", 0, &duration, "stop after this many seconds (default 0: until SIGINT/SIGTERM)");
@@ -416,6 +505,9 @@ int main(int argc, char** argv) {
     }
     if (!(duration >= 0) || !(status_s >= 0)) throw FlagError("--duration and --status: 0 or more seconds");
     if (!(stale_s > 0)) throw FlagError("--stale: a positive number of seconds");
+    if (o.rto_min_ms < 0 || o.rto_min_ms > 10000) throw FlagError("--rto-min: 0..10000 ms");
+    if (o.rto_max_ms != 0 && (o.rto_max_ms < 100 || o.rto_max_ms > 120000)) throw FlagError("--rto-max: 0 or 100..120000 ms");
+    if (o.connect_timeout_s < 1 || o.connect_timeout_s > 300) throw FlagError("--connect-timeout: 1..300 s");
     if (o.client_id.empty()) o.client_id = "bridge-" + o.role + (o.wearer.empty() ? "" : "-" + o.wearer);
   } catch (const std::exception& e) {
     std::cerr << "mocap-bridge: " << e.what() << "\n";

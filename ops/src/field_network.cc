@@ -117,6 +117,11 @@ void FieldNetwork::SetLoss(const std::string& name, double fraction) {
   Run(In(name, {"nft", "add", "rule", "inet", "mocaploss", "in", "iifname", "eth0", "numgen", "random", "mod", "100", "lt", n, "drop"}));
 }
 
+void FieldNetwork::TuneTcpForRadio(const std::string& name, int rto_min_ms, int rto_max_ms) {
+  Run(In(name, {"sysctl", "-q", "-w", "net.ipv4.tcp_rto_min_us=" + std::to_string(rto_min_ms * 1000),
+                "net.ipv4.tcp_rto_max_ms=" + std::to_string(rto_max_ms)}));
+}
+
 void FieldNetwork::SetLinkUp(const std::string& name, bool up) { Run(In(name, {"ip", "link", "set", "eth0", up ? "up" : "down"})); }
 
 void FieldNetwork::Enter(const std::string& name) const {

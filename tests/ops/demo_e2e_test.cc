@@ -58,3 +58,42 @@ TEST(MocapDemo, ThreeWearersOverMulticastNothingLostAccurateCleanExit) {
   EXPECT_GT(FileSize(dir + "/demo_map.png"), 10000);
   EXPECT_GT(FileSize(dir + "/site.conf"), 100);
 }
+
+// mocap-demo --field, the CI version of issue 16's field demo: three body computers, each a
+// network namespace of its own, reach the base's mosquitto (TLS, credentials, ACL) over links
+// that lose 10% of their packets each way; LCM authentication on; the broker restarts half-way;
+// an intruder tries eight ways in.
+TEST(MocapDemo, FieldSiteThroughTheBrokerWithLossARestartAndAnIntruder) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root for the network namespaces";
+  char t[] = "/tmp/mocap_field_XXXXXX";
+  const std::string dir = mkdtemp(t);
+  std::string out;
+  const int rc = mocap::ops::RunCapture({std::string(MOCAP_BIN_DIR) + "/mocap-demo", "--field", "--loss", "0.1", "--wearers", "3",
+                                         "--duration", "12", "--out", dir, "--no-render"},
+                                        &out, 300);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string json = mocap::io::ReadFile(dir + "/summary.json");
+  ASSERT_NE(json.find("\"field\": {"), std::string::npos) << json;
+  EXPECT_EQ(JsonNumber(json, "link_loss"), 0.1) << json;
+  EXPECT_EQ(JsonNumber(json, "broker_restarts"), 1) << json;
+  // Postures flow again within 3 s of the broker's return (measured 1.1-1.7 s: the bridges' backoff
+  // reaches 0.8-1.6 s while it is away).
+  EXPECT_LT(JsonNumber(json, "recovery_s"), 3.0) << json;
+  // Every body published postures (3 x 100 Hz x ~12 s) and away from the restart the base
+  // received at least as many as the link's own loss leaves (measured 0.99 at 10% loss).
+  EXPECT_GT(JsonNumber(json, "postures_published"), 3 * 100 * 12 * 0.5) << json;
+  EXPECT_GE(JsonNumber(json, "delivery_ratio_outside_restart"), 0.9) << json;
+  EXPECT_GT(JsonNumber(json, "latency_to_base_p50_ms"), 0) << json;
+  // Eight attempts, every one refused (and each judged from what the receivers counted).
+  size_t attempts = 0;
+  for (size_t at = json.find("\"attempt\""); at != std::string::npos; at = json.find("\"attempt\"", at + 1)) ++attempts;
+  EXPECT_EQ(attempts, 8u) << json;
+  EXPECT_EQ(json.find("\"refused\": false"), std::string::npos) << json;
+  EXPECT_GT(JsonNumber(json, "refused_by_body_bridges"), 0) << json;
+  // The bodies' fusion, through the uplink: as accurate as on one machine (bounds with margin).
+  EXPECT_LT(JsonNumber(json, "segment_rmse_deg"), 2.0) << json;
+  EXPECT_LT(JsonNumber(json, "joint_error_cm"), 1.0) << json;
+  EXPECT_EQ(JsonNumber(json, "messages_lost"), 0) << json;  // on each body computer, sensors -> fusion
+  EXPECT_NE(json.find("\"clean_exit\": true"), std::string::npos) << json;
+  EXPECT_GT(FileSize(dir + "/bodies/ann/demo.lcmlog"), 100000);
+}
