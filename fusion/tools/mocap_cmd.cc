@@ -1,4 +1,5 @@
 // mocap-cmd: sends one command to the running processes and prints their answers.
+#include <unistd.h>
 #include <poll.h>
 
 #include <chrono>
@@ -108,7 +109,9 @@ int main(int argc, char** argv) {
   link::MessageAuth auth;
   if (!key_file.empty()) {
     try {
-      auth = link::MessageAuth(link::ParseSiteKey(io::ReadSecretFile(key_file)), "mocap-cmd",
+      char host[256] = {};
+      gethostname(host, sizeof host - 1);  // (operators on several machines: a sender id each)
+      auth = link::MessageAuth(link::ParseSiteKey(io::ReadSecretFile(key_file)), std::string("mocap-cmd/") + host,
                                static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
                                                          std::chrono::system_clock::now().time_since_epoch())
                                                          .count()));

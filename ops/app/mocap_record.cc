@@ -3,6 +3,8 @@
 // (measured: 100 wearers x 15 sensors at 100 Hz, lcm-logger kept 41 % of the samples).
 #include <signal.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -85,7 +87,12 @@ int main(int argc, char** argv) {
     if (!(max_buffer_mb >= 1 && max_buffer_mb <= 4096)) throw FlagError("--max-buffer: 1..4096 MB");
     if (!key_file.empty()) {
       try {
-        auth = link::MessageAuth(link::ParseSiteKey(io::ReadSecretFile(key_file)), "record", static_cast<uint64_t>(io::NowUtime()));
+        // A sender id of its own on the site: each body computer records (one host name in a demo's
+        // namespaces, so the file's path too).
+        char host[256] = {};
+        gethostname(host, sizeof host - 1);
+        auth = link::MessageAuth(link::ParseSiteKey(io::ReadSecretFile(key_file)), std::string("record/") + host + "/" + file,
+                                 static_cast<uint64_t>(io::NowUtime()));
       } catch (const std::exception& e) {
         throw FlagError(std::string("--key: ") + e.what());
       }
