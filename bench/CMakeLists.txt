@@ -15,6 +15,6 @@ mocap_executable(mocap-bench-vmc SOURCES vmc_bench.cc DEPS mocap::body mocap::lc
 add_dependencies(mocap-bench-vmc mocap-vmc)
 mocap_executable(mocap-bench-export SOURCES export_bench.cc DEPS mocap::body mocap::lcmtypes mocap::io)
 add_dependencies(mocap-bench-export mocap-export)
-mocap_executable(mocap-bench-link SOURCES link_bench.cc DEPS mocap::link benchmark::benchmark)
+mocap_executable(mocap-bench-link SOURCES link_bench.cc DEPS mocap::link mocap_fusiond_lib mocap::lcmtypes benchmark::benchmark)
 mocap_executable(mocap-bench-bridge SOURCES bridge_bench.cc DEPS mocap::lcmtypes mocap::io)
 add_dependencies(mocap-bench-bridge mocap-bridge)

@@ -3,8 +3,11 @@
 // unshare -n): a broker on loopback, one body bridge per wearer (each on its own LCM group, as a
 // body computer), one base bridge; this process publishes every wearer's postures at 100 Hz on
 // its body group and receives them on the base group. Loss: an nft rule dropping that fraction
-// of the MQTT packets both ways (TCP retransmits them: loss becomes delay, and latest-wins keeps
-// a late link from queueing). Prints per row: postures published, delivered at the base, the
+// of the body computers' MQTT packets both ways (TCP retransmits them: loss becomes delay, and
+// latest-wins keeps a late link from queueing); the base's bridge reaches the broker on a listener
+// of its own without loss (in the field it runs beside the broker). TCP tuned as a body computer
+// on a radio link is (link/README.md, "Lossy links": rto_min 20 ms, rto_max 1 s) unless
+// --kernel-defaults. Prints per row: postures published, delivered at the base, the
 // ratio, latency p50/p99 (publish -> base) and as a ratio to direct LCM in the same run.
 // Bounded: at most 200 wearers, 60 s per row.
 #include <signal.h>
@@ -48,6 +51,7 @@ int Sh(const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c
 int main(int argc, char** argv) {
   double seconds = 5;
   std::string losses = "0,0.1,0.3";
+  bool kernel_defaults = false;
   mocap::FlagParser flags("mocap-bench-bridge",
                           "N wearers' postures (default 10 50 100) at 100 Hz through mocap-bridge and one mosquitto, with\n"
                           "--loss of the MQTT packets dropped both ways; delivery and latency against direct LCM.\n"
@@ -57,6 +61,7 @@ int main(int argc, char** argv) {
   flags.AddExit(mocap::exit_code::kFailure, "a process failed to start");
   flags.AddExit(mocap::exit_code::kUsage, "bad flags");
   flags.AddDouble("seconds", 0, &seconds, "measured seconds per row, 1..60 (default 5)");
+  flags.AddBool("kernel-defaults", 0, &kernel_defaults, "keep Linux's TCP retransmission timeouts (200 ms .. 120 s) and the bridges'");
   flags.AddString("loss", 0, &losses, "LIST", "fractions of MQTT packets dropped, comma-separated, 0..0.5 (default 0,0.1,0.3)");
   std::vector<int> counts;
   std::vector<double> loss;
@@ -84,10 +89,12 @@ int main(int argc, char** argv) {
   const std::string bridge = self.substr(0, self.rfind('/')) + "/mocap-bridge";
   const std::string dir = "/tmp/mocap_bench_bridge_" + std::to_string(getpid());
   Sh("mkdir -p " + dir);
-  std::ofstream(dir + "/m.conf") << "listener 18841 127.0.0.1\nallow_anonymous true\nmax_queued_messages 1000\nset_tcp_nodelay true\n";
+  std::ofstream(dir + "/m.conf") << "listener 18841 127.0.0.1\nlistener 18842 127.0.0.1\nallow_anonymous true\nmax_queued_messages 1000\n"
+                                     "set_tcp_nodelay true\n";
+  if (!kernel_defaults) Sh("sysctl -q -w net.ipv4.tcp_rto_min_us=20000 net.ipv4.tcp_rto_max_ms=1000");  // (this namespace's)
   std::printf("postures at 100 Hz per wearer through mocap-bridge (a body bridge per wearer) and one mosquitto on "
-              "loopback, %.0f s per row; %s\n",
-              seconds, mocap::bench::Machine().c_str());
+              "loopback, %.0f s per row; TCP %s; %s\n",
+              seconds, kernel_defaults ? "as Linux sets it" : "tuned for radio (rto_min 20 ms, rto_max 1 s)", mocap::bench::Machine().c_str());
   std::printf("%8s %6s | %9s | %10s %10s %8s | %8s %8s | %10s %10s\n", "wearers", "loss", "connect s", "published",
               "delivered", "ratio", "p50 ms", "p99 ms", "p50/LCM", "p99/LCM");
   for (int n : counts)
@@ -106,14 +113,20 @@ int main(int argc, char** argv) {
       usleep(300000);
       const std::string base_url = "udpm://239.255.77.1:7900?ttl=0&recv_buf_size=8388608";
       std::vector<pid_t> procs;
-      procs.push_back(mocap::bench::Spawn({bridge, "--role", "base", "--site", "b", "-l", base_url, "--broker", "127.0.0.1:18841",
-                                           "--status", "0.5"},
+      const std::vector<std::string> rto = kernel_defaults ? std::vector<std::string>{"--rto-min", "0", "--rto-max", "0"}
+                                                           : std::vector<std::string>{};
+      auto with_rto = [&](std::vector<std::string> a) {
+        a.insert(a.end(), rto.begin(), rto.end());
+        return a;
+      };
+      procs.push_back(mocap::bench::Spawn(with_rto({bridge, "--role", "base", "--site", "b", "-l", base_url, "--broker", "127.0.0.1:18842",
+                                           "--status", "0.5"}),
                                           dir + "/base.txt"));
       std::vector<std::string> body_urls;
       for (int i = 0; i < n; ++i) {
         body_urls.push_back("udpm://239.255.77.2:" + std::to_string(7901 + i) + "?ttl=0");
-        procs.push_back(mocap::bench::Spawn({bridge, "--role", "body", "--wearer", "w" + std::to_string(i), "--site", "b", "-l",
-                                             body_urls.back(), "--broker", "127.0.0.1:18841", "--status", "0.5"},
+        procs.push_back(mocap::bench::Spawn(with_rto({bridge, "--role", "body", "--wearer", "w" + std::to_string(i), "--site", "b", "-l",
+                                             body_urls.back(), "--broker", "127.0.0.1:18841", "--status", "0.5"}),
                                             dir + "/body" + std::to_string(i) + ".txt"));
       }
       // Measure a running site, not its start: wait (at most 60 s) until every bridge says it is
