@@ -182,6 +182,12 @@ class Bridge {
     switch (cls) {
       case ChannelClass::kState: {
         auto it = state_.find(channel);
+        if (it != state_.end() && connected_) {
+          // The older one is still here because this process was not run in between (a loaded
+          // machine), not because the link is full: hand it to the socket first if it takes it.
+          Flush();
+          it = state_.find(channel);
+        }
         if (it != state_.end()) {
           ++c_.superseded;  // latest wins: the older one is never sent
           it->second = std::move(m);
