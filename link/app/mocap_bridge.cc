@@ -65,7 +65,7 @@ class Bridge {
     int port = 1883;
     std::string cafile, certfile, keyfile, username, password_file;
     std::set<ChannelClass> up = {ChannelClass::kState, ChannelClass::kControl};
-    size_t stream_queue = 20000, control_queue = 1000, max_channels = 4096;
+    size_t stream_queue = 20000, control_queue = 1000, max_channels = 4096, state_depth = 2;
     int keepalive = 5;
     int connect_timeout_s = 10, rto_min_ms = 20, rto_max_ms = 1000;
     std::string key_file;  // the site key: forward only what carries its valid MAC
@@ -173,7 +173,11 @@ class Bridge {
     return s;
   }
   bool connected() const { return connected_; }
-  size_t queued() const { return state_.size() + stream_.size() + control_.size(); }
+  size_t queued() const {
+    size_t n = stream_.size() + control_.size();
+    for (const auto& [ch, q] : state_) n += q.size();
+    return n;
+  }
   std::string last_error() const { return last_error_; }
 
  private:
@@ -181,20 +185,23 @@ class Bridge {
     Message m{std::move(topic), std::string(reinterpret_cast<const char*>(data), size), cls == ChannelClass::kControl ? 1 : 0};
     switch (cls) {
       case ChannelClass::kState: {
+        // Latest wins, over the newest o_.state_depth of a channel: two postures that arrive
+        // together because this process was not run in between (a loaded machine) both go; under
+        // backpressure the older ones are superseded, never sent.
         auto it = state_.find(channel);
-        if (it != state_.end() && connected_) {
-          // The older one is still here because this process was not run in between (a loaded
-          // machine), not because the link is full: hand it to the socket first if it takes it.
-          Flush();
-          it = state_.find(channel);
-        }
         if (it != state_.end()) {
-          ++c_.superseded;  // latest wins: the older one is never sent
-          it->second = std::move(m);
+          auto& q = it->second;
+          if (q.size() >= o_.state_depth) {
+            ++c_.superseded;
+            q.pop_front();  // (its place in state_order_ passes to the one behind it)
+          } else {
+            state_order_.push_back(channel);
+          }
+          q.push_back(std::move(m));
         } else if (state_.size() >= o_.max_channels) {
           ++c_.dropped_full;
         } else {
-          state_.emplace(channel, std::move(m));
+          state_[channel].push_back(std::move(m));
           state_order_.push_back(channel);
         }
         break;
@@ -242,9 +249,10 @@ class Bridge {
         const std::string ch = state_order_.front();
         state_order_.pop_front();
         auto it = state_.find(ch);
-        if (it == state_.end()) continue;
-        const Message m = std::move(it->second);
-        state_.erase(it);
+        if (it == state_.end() || it->second.empty()) continue;
+        const Message m = std::move(it->second.front());
+        it->second.pop_front();
+        if (it->second.empty()) state_.erase(it);
         if (!Publish(m)) return;
       } else {
         return;
@@ -434,7 +442,7 @@ class Bridge {
   bool connected_ = false, connecting_ = false;
   Clock::time_point next_connect_{}, connect_deadline_{};
   int backoff_ms_ = 100;
-  std::map<std::string, Message> state_;
+  std::map<std::string, std::deque<Message>> state_;
   std::deque<std::string> state_order_;
   std::deque<Message> stream_, control_;
   Counters c_;
@@ -476,6 +484,10 @@ int main(int argc, char** argv) {
   flags.AddString("key", 'k', &o.key_file, "FILE",
                   "the site key (64 hex digits, a file of mode 0600): forward only messages with its valid MAC, both\n"
                   "ways (the rest counted: refused_auth_up/down, auth_missing/bad_mac/replayed); sign its own status");
+  int state_depth = 2;
+  flags.AddInt("state-depth", 0, &state_depth,
+               "the newest N messages of a state channel (postures, fixes, health) held while the link is busy;\n"
+               "older ones are superseded, counted, never sent; 1 = only the newest, 1..100 (default 2)");
   flags.AddInt("rto-min", 0, &o.rto_min_ms, "ms: the MQTT socket's shortest retransmission timeout, 0 = the kernel's (default 20)");
   flags.AddInt("rto-max", 0, &o.rto_max_ms, "ms: its longest, so a returning link is found within it, 0 = the kernel's (default 1000)");
   flags.AddInt("connect-timeout", 0, &o.connect_timeout_s, "s: a connection not accepted within this is tried again (default 10)");
@@ -512,6 +524,8 @@ int main(int argc, char** argv) {
     if (!(duration >= 0) || !(status_s >= 0)) throw FlagError("--duration and --status: 0 or more seconds");
     if (!(stale_s > 0)) throw FlagError("--stale: a positive number of seconds");
     if (o.rto_min_ms < 0 || o.rto_min_ms > 10000) throw FlagError("--rto-min: 0..10000 ms");
+    if (state_depth < 1 || state_depth > 100) throw FlagError("--state-depth: 1..100");
+    o.state_depth = static_cast<size_t>(state_depth);
     if (o.rto_max_ms != 0 && (o.rto_max_ms < 100 || o.rto_max_ms > 120000)) throw FlagError("--rto-max: 0 or 100..120000 ms");
     if (o.connect_timeout_s < 1 || o.connect_timeout_s > 300) throw FlagError("--connect-timeout: 1..300 s");
     if (o.client_id.empty()) o.client_id = "bridge-" + o.role + (o.wearer.empty() ? "" : "-" + o.wearer);
