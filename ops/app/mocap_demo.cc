@@ -631,7 +631,9 @@ int main(int argc, char** argv) {
   int rc_render = 0;
   if (!no_render && postures > 0) {
     std::printf("== rendering %s\n", log_path.c_str());
-    const std::string at = std::to_string(std::max(1.0, startup + duration - 3 - 1));
+    // (--png-at counts from the first posture: a field site's bodies check their plans first and
+    // post their first postures a few seconds into the start-up, and stop at its end)
+    const std::string at = std::to_string(std::max(1.0, fd ? duration - 2 : startup + duration - 3 - 1));
     // The video: the whole site from above (every wearer stays in view); the picture: behind the
     // first wearer, close enough to see the posture; the map: the last frame from above.
     std::vector<std::string> key;
