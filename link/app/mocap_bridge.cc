@@ -319,7 +319,7 @@ class Bridge {
 
   void Backoff(Clock::time_point now) {
     next_connect_ = now + std::chrono::milliseconds(backoff_ms_);
-    backoff_ms_ = std::min(backoff_ms_ * 2, 2000);  // 0.1, 0.2, ... 2 s: back within 2 s of the broker
+    backoff_ms_ = std::min(backoff_ms_ * 2, 1000);  // 0.1, 0.2, 0.4, 0.8, 1 s: an attempt a second while it is away
   }
 
   void Lost(const std::string& why) {
@@ -464,7 +464,7 @@ int main(int argc, char** argv) {
                    "mocap/<site>/down/<wearer>/# and down/_all/# onto the local group. --role base: every\n"
                    "wearer's up/ topics onto the base's group (a wearer's channel only from its own topic),\n"
                    "and the base's MOCAP/CMD down to the wearer it names (or _all). Reconnects with backoff\n"
-                   "(0.1 s doubling to 2 s); what it drops it counts. TLS (--cafile) and a credential\n"
+                   "(0.1 s doubling to 1 s); what it drops it counts. TLS (--cafile) and a credential\n"
                    "(--username, --password-file). Status on MOCAP/NODE/bridge-<name> and stderr.");
   flags.AddExit(exit_code::kOk, "stopped (signal or --duration)");
   flags.AddExit(exit_code::kFailure, "cannot open LCM or set up the MQTT client");

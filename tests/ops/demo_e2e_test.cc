@@ -76,9 +76,11 @@ TEST(MocapDemo, FieldSiteThroughTheBrokerWithLossARestartAndAnIntruder) {
   ASSERT_NE(json.find("\"field\": {"), std::string::npos) << json;
   EXPECT_EQ(JsonNumber(json, "link_loss"), 0.1) << json;
   EXPECT_EQ(JsonNumber(json, "broker_restarts"), 1) << json;
-  // Postures flow again within 3 s of the broker's return (measured 1.1-1.7 s: the bridges' backoff
-  // reaches 0.8-1.6 s while it is away).
-  EXPECT_LT(JsonNumber(json, "recovery_s"), 3.0) << json;
+  // Postures flow again soon after the broker's return: the first wearer's within 3 s, every
+  // wearer's within 6 (measured 0.6-1.7 s alone, 3.4 s for the last wearer with the suite running
+  // beside it: the connections' SYNs cross the 10% loss with a 1 s first retransmission).
+  EXPECT_LT(JsonNumber(json, "recovery_first_s"), 3.0) << json;
+  EXPECT_LT(JsonNumber(json, "recovery_s"), 6.0) << json;
   // Every body published postures (3 x 100 Hz x ~12 s) and away from the restart the base
   // received at least as many as the link's own loss leaves (measured 0.99 at 10% loss).
   EXPECT_GT(JsonNumber(json, "postures_published"), 3 * 100 * 12 * 0.5) << json;
