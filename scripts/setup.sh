@@ -10,7 +10,7 @@ PKGS=(build-essential cmake ninja-build pkg-config iproute2 zlib1g-dev
       libgeographiclib-dev libgtest-dev libbenchmark-dev gpsd libgps-dev
       libopencv-highgui-dev xvfb xauth x11-utils systemd python3
       liblo-dev libassimp-dev libtinygltf-dev python3-numpy
-      libsodium-dev libmosquitto-dev mosquitto mosquitto-clients openssl nftables)
+      libsodium-dev libmosquitto-dev mosquitto mosquitto-clients openssl nftables procps util-linux)
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; fi
 if ! dpkg -s "${PKGS[@]}" >/dev/null 2>&1; then

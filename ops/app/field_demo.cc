@@ -106,12 +106,15 @@ double Percentile(std::vector<double> v, double q) {
 FieldDemo::FieldDemo(Options o) : o_(std::move(o)) {
   net_ = std::make_unique<ops::FieldNetwork>("mocapfield0");
   net_->AddHost("base", kBrokerIp);
-  net_->TuneTcpForRadio("base");  // (the broker's retransmissions to the bodies)
+  bool tuned = net_->TuneTcpForRadio("base");  // (the broker's retransmissions to the bodies)
   for (size_t i = 0; i < o_.wearers.size(); ++i) {
     net_->AddHost(Body(o_.wearers[i]), "10.77.0." + std::to_string(10 + i));
     net_->SetLoss(Body(o_.wearers[i]), o_.loss);
-    net_->TuneTcpForRadio(Body(o_.wearers[i]));
+    tuned = net_->TuneTcpForRadio(Body(o_.wearers[i])) && tuned;
   }
+  if (!tuned)
+    std::fprintf(stderr, "mocap-demo: this kernel lacks net.ipv4.tcp_rto_min_us / tcp_rto_max_ms (Linux 6.11 / 6.15): TCP keeps "
+                         "its own retransmission timeouts; links recover more slowly\n");
   net_->AddHost("intruder", "10.77.0.250");
   cred_ = ops::MakeFieldCredentials(o_.out + "/field", o_.site_name, o_.wearers, kBrokerIp, kBrokerPort);
   net_->Enter("base");

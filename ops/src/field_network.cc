@@ -117,9 +117,15 @@ void FieldNetwork::SetLoss(const std::string& name, double fraction) {
   Run(In(name, {"nft", "add", "rule", "inet", "mocaploss", "in", "iifname", "eth0", "numgen", "random", "mod", "100", "lt", n, "drop"}));
 }
 
-void FieldNetwork::TuneTcpForRadio(const std::string& name, int rto_min_ms, int rto_max_ms) {
-  Run(In(name, {"sysctl", "-q", "-w", "net.ipv4.tcp_rto_min_us=" + std::to_string(rto_min_ms * 1000),
-                "net.ipv4.tcp_rto_max_ms=" + std::to_string(rto_max_ms)}));
+bool FieldNetwork::TuneTcpForRadio(const std::string& name, int rto_min_ms, int rto_max_ms) {
+  // (A kernel without the settings keeps its own: the site works, it recovers more slowly.)
+  bool ok = true;
+  for (const std::string& kv : {"net.ipv4.tcp_rto_min_us=" + std::to_string(rto_min_ms * 1000),
+                                "net.ipv4.tcp_rto_max_ms=" + std::to_string(rto_max_ms)}) {
+    std::string out;
+    ok = RunCapture(In(name, {"sysctl", "-q", "-w", kv}), &out, 10) == 0 && ok;
+  }
+  return ok;
 }
 
 void FieldNetwork::SetLinkUp(const std::string& name, bool up) { Run(In(name, {"ip", "link", "set", "eth0", up ? "up" : "down"})); }

@@ -38,8 +38,8 @@ class FieldNetwork {
   /// What a host on a lossy radio link should set (link/README.md, "Lossy links"): TCP's shortest
   /// retransmission timeout (Linux: 200 ms, made for the internet) and its longest (120 s: a link
   /// back after an outage would wait that long) for every connection of the host, handshakes
-  /// included (sysctl in its namespace; Linux 6.11+ / 6.15+).
-  void TuneTcpForRadio(const std::string& name, int rto_min_ms = 20, int rto_max_ms = 1000);
+  /// included (sysctl in its namespace; Linux 6.11+ / 6.15+). False when the kernel has not both.
+  bool TuneTcpForRadio(const std::string& name, int rto_min_ms = 20, int rto_max_ms = 1000);
   /// The link up or down (the radio out of range): eth0's carrier, as the host sees it.
   void SetLinkUp(const std::string& name, bool up);
 
