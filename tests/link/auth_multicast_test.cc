@@ -7,6 +7,7 @@
 // start, naming the key. Stock tools: lcm-logger records the signed traffic and mocap-export
 // reads its postures (the decoders ignore the trailer).
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -125,6 +126,35 @@ TEST(AuthLive, TheSiteKeyRefusesStrangersOnTheGroup) {
   EXPECT_EQ(test::Wait(exp, 60), 0) << test::Slurp(d + "/export.txt");
   EXPECT_EQ(test::Slurp(d + "/export.txt").find("undecodable"), std::string::npos) << test::Slurp(d + "/export.txt");
   EXPECT_NE(test::Slurp(d + "/p.csv").find(",ann,l_shank,"), std::string::npos);
+
+  // lcm-logplayer plays the signed log back with every trailer intact: a receiver with the key that
+  // starts now takes each signed message once; one that saw them live refuses every one (replays).
+  for (int i = 0; i < 50; ++i) lcm.handleTimeout(10);  // (what is still queued)
+  Verifier live(ParseSiteKey(kKey)), fresh(ParseSiteKey(kKey));
+  size_t n = 0;
+  for (const std::string& b : tap.marg) live.Verify("MOCAP/ann/l_shank/MARG", reinterpret_cast<const uint8_t*>(b.data()), b.size(), &n);
+  const uint64_t live_valid = live.counts().valid;
+  ASSERT_GT(live_valid, 50u);
+  const size_t before = tap.marg.size();
+  const test::Proc player = test::Spawn("lcm-logplayer", {"-l", url, "-s", "4", d + "/session.lcmlog"}, d + "/player.txt");
+  int rc = -3;  // (pumping the group while it plays; bounded: 60 s)
+  for (int i = 0, st = 0; i < 6000 && rc == -3; ++i) {
+    lcm.handleTimeout(10);
+    if (waitpid(player.pid, &st, WNOHANG) == player.pid) rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  }
+  if (rc == -3) rc = test::Wait(player, 1);
+  EXPECT_EQ(rc, 0) << test::Slurp(d + "/player.txt");
+  for (int i = 0; i < 50; ++i) lcm.handleTimeout(10);
+  ASSERT_GT(tap.marg.size(), before + 50) << "lcm-logplayer played the samples";
+  for (size_t i = before; i < tap.marg.size(); ++i) {
+    const auto* b = reinterpret_cast<const uint8_t*>(tap.marg[i].data());
+    fresh.Verify("MOCAP/ann/l_shank/MARG", b, tap.marg[i].size(), &n);
+    live.Verify("MOCAP/ann/l_shank/MARG", b, tap.marg[i].size(), &n);
+  }
+  EXPECT_GE(fresh.counts().valid, live_valid - 5) << "the trailers survived the log and the player";
+  EXPECT_GE(fresh.counts().replayed, 1u) << "the replayed sample is in the log too";
+  EXPECT_EQ(live.counts().valid, live_valid) << "nothing of the playback is new to a receiver that saw it";
+  EXPECT_GT(live.counts().replayed, 50u);
 }
 
 }  // namespace
