@@ -200,11 +200,24 @@ std::vector<ops::ProcessSpec> FieldDemo::Plan(const std::string& site_file, doub
 }
 
 void FieldDemo::Tick(double since_epoch) {
+  // The last wearer's radio goes silent: every packet of its link lost, as out of range (the TCP
+  // connection is not told; keepalives find out), then back at the site's loss.
+  if (o_.outage_s > 0 && !outage_started_ && since_epoch >= o_.outage_at_s) {
+    outage_started_ = true;
+    net_->SetLoss(Body(o_.wearers.back()), 1.0);
+    outage_start_utime_ = io::NowUtime();
+  }
+  if (outage_started_ && !outage_ended_ && io::NowUtime() >= outage_start_utime_ + static_cast<int64_t>(o_.outage_s * 1e6)) {
+    outage_ended_ = true;
+    net_->SetLoss(Body(o_.wearers.back()), o_.loss);
+    outage_end_utime_ = io::NowUtime();
+  }
   if (o_.intrude_at_s > 0 && !intruded_ && since_epoch >= o_.intrude_at_s) {
     intruded_ = true;
     intruder_ = std::thread(&FieldDemo::Intrude, this);
   }
-  if (o_.restart_at_s > 0 && !restarted_ && since_epoch >= o_.restart_at_s) {
+  const bool after_outage = o_.outage_s <= 0 || (outage_ended_ && io::NowUtime() >= outage_end_utime_ + 3000000);
+  if (o_.restart_at_s > 0 && !restarted_ && since_epoch >= o_.restart_at_s && after_outage) {
     restarted_ = true;
     const int64_t t0 = MonoUs();
     stop_utime_ = io::NowUtime();
@@ -327,6 +340,7 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
   struct Link {
     int64_t published = 0, delivered = 0, unsigned_at_body = 0;
     int64_t published_outage = 0, delivered_outage = 0;  // published while the broker was away or coming back
+    int64_t published_in_link_outage = 0;
     std::vector<double> body_ms, base_ms;  // publish -> recorded on the body (direct LCM) / at the base
     int64_t superseded = 0, dropped = 0, refused_auth = 0, fusion_missing = 0, fusion_bad_mac = 0;
     bool spoof_command_acked = false, stolen_command_seen = false;
@@ -346,7 +360,11 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
   }
   // The outage: from the broker's stop to every wearer's postures flowing again.
   const int64_t outage_end = back_utime_ + static_cast<int64_t>((std::isfinite(recovery) ? recovery : 0) * 1e6);
-  auto in_outage = [&](int64_t t) { return stop_utime_ > 0 && t >= stop_utime_ && t <= outage_end; };
+  // ... and the last wearer's link outage, from its start to 3 s after its end.
+  auto in_outage = [&](int64_t t, const std::string& w) {
+    return (stop_utime_ > 0 && t >= stop_utime_ && t <= outage_end) ||
+           (outage_start_utime_ > 0 && w == o_.wearers.back() && t >= outage_start_utime_ && t <= outage_end_utime_ + 3000000);
+  };
   auto posture_wearer = [](const std::string& ch) -> std::string {
     if (ch.size() < 14 || ch.compare(0, 6, "MOCAP/") != 0 || ch.compare(ch.size() - 8, 8, "/POSTURE") != 0) return "";
     return ch.substr(6, ch.size() - 14);
@@ -372,7 +390,8 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
           }
           if (!DecodeLcm(&p, ev.data.data(), n)) continue;
           ++L.published;
-          L.published_outage += in_outage(p.publish_utime);
+          L.published_outage += in_outage(p.publish_utime, w);
+          L.published_in_link_outage += outage_start_utime_ > 0 && p.publish_utime >= outage_start_utime_ && p.publish_utime < outage_end_utime_;
           L.body_ms.push_back((ev.timestamp - p.publish_utime) * 1e-3);
         } else if (ch.size() > 7 && ch.compare(ch.size() - 7, 7, "/HEALTH") == 0 && valid) {
           sensor_health_t h;
@@ -408,6 +427,11 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
   // The base: what arrived, with a valid MAC (the rest refused, as the renderer refuses it).
   int64_t base_refused = 0;
   bool stolen_posture_at_base = false, spoof_posture_accepted = false;
+  // The outage: the base reported the wearer stale (its bridge's link_age_ms beyond --stale, 2 s),
+  // and the wearer's postures came back after the link did.
+  const std::string out_w = o_.wearers.back();
+  bool stale_reported = false;
+  int64_t max_link_age_ms = 0, resumed_utime = 0;
   LastStatus base_st;
   try {
     io::LcmLogReader log(base_log);
@@ -416,7 +440,14 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
     while (log.Next(&ev)) {
       const std::string w = posture_wearer(ev.channel);
       if (w.empty()) {
-        if (ev.channel == channels::NodeStatus("bridge-base")) base_st.Take(ev.channel, ev.data);
+        if (ev.channel == channels::NodeStatus("bridge-base")) {
+          base_st.Take(ev.channel, ev.data);
+          if (outage_start_utime_ > 0 && ev.timestamp > outage_start_utime_ && ev.timestamp < outage_end_utime_ + 1000000) {
+            const int64_t age = base_st.Get(ev.channel, "link_age_ms/" + out_w);
+            max_link_age_ms = std::max(max_link_age_ms, age);
+            if (age > 2000 && base_st.Get(ev.channel, "wearers_stale") > 0) stale_reported = true;
+          }
+        }
         continue;
       }
       size_t n = 0;
@@ -428,9 +459,10 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
         continue;
       }
       if (p.seq == kSpoofSeq) spoof_posture_accepted = true;
+      if (w == out_w && outage_end_utime_ > 0 && !resumed_utime && ev.timestamp > outage_end_utime_) resumed_utime = ev.timestamp;
       if (!links.count(w)) continue;
       ++links[w].delivered;
-      links[w].delivered_outage += in_outage(p.publish_utime);
+      links[w].delivered_outage += in_outage(p.publish_utime, w);
       links[w].base_ms.push_back((ev.timestamp - p.publish_utime) * 1e-3);
     }
   } catch (const std::exception& e) {
@@ -491,15 +523,24 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
   const int restarts = broker_restarts_;
   const double down = down_s_, loss = o_.loss;
   const std::vector<std::string> wearers = o_.wearers;
+  const double outage_s = o_.outage_s;
+  const int64_t body_during = links[out_w].published_in_link_outage;
+  const double resumed_s = resumed_utime && outage_end_utime_ ? (resumed_utime - outage_end_utime_) * 1e-6 : NAN;
+  outage_line_ = outage_s > 0
+                     ? "   " + out_w + "'s link silent " + std::to_string(static_cast<int>(outage_s)) + " s: the base reported it stale: " +
+                           (stale_reported ? "yes" : "NO") + " (link age up to " + std::to_string(max_link_age_ms) + " ms); its body went on (" +
+                           std::to_string(body_during) + " postures published meanwhile); postures at the base again " +
+                           std::to_string(resumed_s).substr(0, 5) + " s after the link's return\n"
+                     : "";
   write_ = [=](Json* j) {
     j->Key("field").BeginObject();
     j->Key("link_loss").Number(loss, 3).Key("body_computers").Integer(static_cast<int64_t>(wearers.size()));
     j->Key("postures_published").Integer(published).Key("postures_delivered").Integer(delivered);
     j->Key("delivery_ratio").Number(published ? static_cast<double>(delivered) / published : NAN, 5);
-    // Outside the broker's restart: what the lossy link alone delivers.
+    // Outside the broker's restart and the link outage: what the lossy links alone deliver.
     const int64_t po = published - published_outage, dlv = delivered - delivered_outage;
-    j->Key("delivery_ratio_outside_restart").Number(po ? static_cast<double>(dlv) / po : NAN, 5);
-    j->Key("postures_published_during_restart").Integer(published_outage).Key("postures_delivered_during_restart").Integer(delivered_outage);
+    j->Key("delivery_ratio_outside_outages").Number(po ? static_cast<double>(dlv) / po : NAN, 5);
+    j->Key("postures_published_during_outages").Integer(published_outage).Key("postures_delivered_during_outages").Integer(delivered_outage);
     j->Key("postures_superseded").Integer(superseded).Key("postures_dropped").Integer(dropped);
     j->Key("latency_to_base_p50_ms").Number(b50, 3).Key("latency_to_base_p99_ms").Number(b99, 3);
     j->Key("latency_on_body_p50_ms").Number(d50, 3).Key("latency_on_body_p99_ms").Number(d99, 3);
@@ -508,6 +549,11 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
     j->Key("recovery_s").Number(recovery, 3).Key("recovery_first_s").Number(recovery_first, 3);
     j->Key("refused_at_base").Integer(base_refused).Key("refused_by_body_bridges").Integer(bridges_refused);
     j->Key("base_bridge_refused_topic").Integer(base_topic).Key("base_bridge_refused_channel").Integer(base_channel);
+    if (outage_s > 0) {
+      j->Key("link_outage").BeginObject().Key("wearer").String(out_w).Key("seconds").Number(outage_s, 3);
+      j->Key("stale_reported").Bool(stale_reported).Key("max_link_age_ms").Integer(max_link_age_ms);
+      j->Key("postures_published_meanwhile").Integer(body_during).Key("resumed_s").Number(resumed_s, 3).EndObject();
+    }
     j->Key("intrusions").BeginArray();
     for (const Judged& x : judged)
       j->BeginObject().Key("attempt").String(x.attempt).Key("how").String(x.how).Key("refused").Bool(x.refused).Key("evidence").String(x.evidence).EndObject();
@@ -525,14 +571,14 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
   char b[512];
   std::snprintf(b, sizeof b,
                 "   field: %zu body computers, %.0f%% loss each way: postures published %lld, delivered %lld (%.4f; %lld superseded, "
-                "%lld dropped); outside the broker's restart %.4f\n   latency to the base p50 %.2f ms / p99 %.2f ms (%.1fx / %.1fx direct LCM on the body)\n"
+                "%lld dropped); outside the outages %.4f\n   latency to the base p50 %.2f ms / p99 %.2f ms (%.1fx / %.1fx direct LCM on the body)\n"
                 "   broker restarts %d (down %.2f s): postures from every wearer again %.2f s after its return\n"
                 "   intrusions: %d of %zu refused\n",
                 o_.wearers.size(), 100 * o_.loss, (long long)published, (long long)delivered,
                 published ? static_cast<double>(delivered) / published : NAN, (long long)superseded, (long long)dropped,
                 published > published_outage ? static_cast<double>(delivered - delivered_outage) / (published - published_outage) : NAN, b50, b99,
                 b50 / d50, b99 / d99, broker_restarts_, down_s_, recovery, refused_n, attempts_.size());
-  report_ = b + rep.str();
+  report_ = b + outage_line_ + rep.str();
 }
 
 }  // namespace mocap::demo

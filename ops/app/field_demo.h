@@ -33,6 +33,8 @@ class FieldDemo {
     double restart_at_s = 0;        // since the wearers' epoch; 0 = no broker restart
     double broker_down_s = 1.0;     // how long the broker stays away
     double intrude_at_s = 0;        // since the epoch; 0 = no intruder
+    double outage_at_s = 0;         // since the epoch: the last wearer's radio link goes silent (all
+    double outage_s = 0;            // its packets lost) for this long; 0 = no outage
   };
   /// Builds the network, the credentials and the broker's files, starts the broker and moves the
   /// calling thread into the base station's namespace (call it before any thread is started).
@@ -75,7 +77,8 @@ class FieldDemo {
   ops::FieldCredentials cred_;
   pid_t broker_ = -1;
   int broker_restarts_ = 0;
-  bool restarted_ = false, intruded_ = false;
+  bool restarted_ = false, intruded_ = false, outage_started_ = false, outage_ended_ = false;
+  int64_t outage_start_utime_ = 0, outage_end_utime_ = 0;
   double down_s_ = 0;
   std::mutex mu_;
   int64_t back_us_ = 0, stop_utime_ = 0, back_utime_ = 0;                         // the new broker accepts connections (steady clock)
@@ -87,7 +90,7 @@ class FieldDemo {
   };
   std::vector<Attempt> attempts_;
   std::thread intruder_;
-  std::string report_;
+  std::string report_, outage_line_;
   std::function<void(Json*)> write_;
   int intrusions_ = 0, intrusions_refused_ = 0;
 };

@@ -341,7 +341,7 @@ int main(int argc, char** argv) {
   std::string out = "demo_out", bin_dir = ops::SelfDir();
   std::string score_log;
   bool no_isolate = false, no_render = false, field = false, no_restart = false, no_intruder = false;
-  double loss = 0.1;
+  double loss = 0.1, outage = 0;
   FlagParser flags("mocap-demo",
                    "The end-to-end demo: N simulated wearers (walking and running on circles through an\n"
                    "outdoor site; 15 simulated sensors each with drawn low-cost MEMS errors and a random\n"
@@ -369,6 +369,10 @@ int main(int argc, char** argv) {
                 "gains \"field\" (link figures, recovery, every intrusion attempt and whether it was refused)");
   flags.AddDouble("loss", 0, &loss, "--field: the fraction of each body's radio packets lost, each way, 0..0.5 (default 0.1)");
   flags.AddBool("no-broker-restart", 0, &no_restart, "--field: keep the broker up");
+  flags.AddDouble("outage", 0, &outage,
+                  "--field: the last wearer's radio link silent (every packet lost) for this many seconds, from 6 s\n"
+                  "after the start; the broker restart then comes 3 s after it; --duration must leave 12 s after it\n"
+                  "(default 0: none)");
   flags.AddBool("no-intruder", 0, &no_intruder, "--field: no intrusion attempts");
   flags.AddString("bin-dir", 0, &bin_dir, "DIR", "where the mocap executables are (default: beside mocap-demo)");
   flags.AddString("score", 0, &score_log, "LOG",
@@ -380,6 +384,8 @@ int main(int argc, char** argv) {
     if (n_wearers < 1 || n_wearers > 50) throw FlagError("--wearers: want 1..50");
     if (!(duration >= 8 && duration <= 3600)) throw FlagError("--duration: want 8..3600 s");
     if (!(loss >= 0 && loss <= 0.5)) throw FlagError("--loss: want 0..0.5");
+    if (!(outage >= 0 && outage <= 600)) throw FlagError("--outage: want 0..600 s");
+    if (outage > 0 && duration < kStand + 2 + outage + 12) throw FlagError("--outage: --duration must be at least the outage + 18 s");
     if (field && no_isolate) throw FlagError("--field builds its own network in a private namespace: not with --no-isolate");
   } catch (const std::exception& e) {
     std::cerr << "mocap-demo: " << e.what() << "\n";
@@ -409,8 +415,11 @@ int main(int argc, char** argv) {
     fo.bin_dir = bin_dir;
     for (const auto& w : ws) fo.wearers.push_back(w.name);
     fo.loss = loss;
-    fo.restart_at_s = no_restart ? 0 : std::max(kStand + 3.5, duration / 2);
     fo.intrude_at_s = no_intruder ? 0 : kStand + 1;
+    // (with an outage: the outage after the intruder, the restart after the outage)
+    fo.outage_s = outage;
+    fo.outage_at_s = kStand + 2;
+    fo.restart_at_s = no_restart ? 0 : outage > 0 ? fo.outage_at_s + outage + 3 : std::max(kStand + 3.5, duration / 2);
     try {
       std::printf("== mocap-demo --field: a network namespace per body computer, the base's, an intruder's; CA, credentials, broker\n");
       std::fflush(stdout);

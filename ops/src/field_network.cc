@@ -105,16 +105,17 @@ std::vector<std::string> FieldNetwork::In(const std::string& name, std::vector<s
 
 void FieldNetwork::SetLoss(const std::string& name, double fraction) {
   if (!(fraction >= 0 && fraction <= 1)) throw std::invalid_argument("field network: loss must be in 0..1");
-  std::string out;
-  RunCapture(In(name, {"nft", "delete", "table", "inet", "mocaploss"}), &out, 10);  // (none yet: fine)
   const long pct = std::lround(100 * fraction);
-  if (pct == 0) return;
-  Run(In(name, {"nft", "add", "table", "inet", "mocaploss"}));
-  Run(In(name, {"nft", "add", "chain", "inet", "mocaploss", "out", "{ type filter hook output priority 0; }"}));
-  Run(In(name, {"nft", "add", "chain", "inet", "mocaploss", "in", "{ type filter hook input priority 0; }"}));
-  const std::string n = std::to_string(pct);
-  Run(In(name, {"nft", "add", "rule", "inet", "mocaploss", "out", "oifname", "eth0", "numgen", "random", "mod", "100", "lt", n, "drop"}));
-  Run(In(name, {"nft", "add", "rule", "inet", "mocaploss", "in", "iifname", "eth0", "numgen", "random", "mod", "100", "lt", n, "drop"}));
+  // One nft transaction (the old rules go and the new come at once: no moment without either).
+  std::string script = "add table inet mocaploss; flush table inet mocaploss";
+  if (pct > 0) {
+    const std::string some = pct < 100 ? " numgen random mod 100 lt " + std::to_string(pct) : "";  // (100%: every packet)
+    script += "; add chain inet mocaploss out { type filter hook output priority 0; }"
+              "; add chain inet mocaploss in { type filter hook input priority 0; }"
+              "; add rule inet mocaploss out oifname \"eth0\"" + some + " drop"
+              "; add rule inet mocaploss in iifname \"eth0\"" + some + " drop";
+  }
+  Run(In(name, {"nft", script}));
 }
 
 bool FieldNetwork::TuneTcpForRadio(const std::string& name, int rto_min_ms, int rto_max_ms) {

@@ -62,14 +62,14 @@ TEST(MocapDemo, ThreeWearersOverMulticastNothingLostAccurateCleanExit) {
 // mocap-demo --field, the CI version of issue 16's field demo: three body computers, each a
 // network namespace of its own, reach the base's mosquitto (TLS, credentials, ACL) over links
 // that lose 10% of their packets each way; LCM authentication on; the broker restarts half-way;
-// an intruder tries eight ways in.
+// an intruder tries eight ways in; one wearer's radio goes silent for 10 s.
 TEST(MocapDemo, FieldSiteThroughTheBrokerWithLossARestartAndAnIntruder) {
   if (geteuid() != 0) GTEST_SKIP() << "needs root for the network namespaces";
   char t[] = "/tmp/mocap_field_XXXXXX";
   const std::string dir = mkdtemp(t);
   std::string out;
   const int rc = mocap::ops::RunCapture({std::string(MOCAP_BIN_DIR) + "/mocap-demo", "--field", "--loss", "0.1", "--wearers", "3",
-                                         "--duration", "12", "--out", dir, "--no-render"},
+                                         "--duration", "28", "--outage", "10", "--out", dir, "--no-render"},
                                         &out, 300);
   ASSERT_EQ(rc, 0) << out;
   const std::string json = mocap::io::ReadFile(dir + "/summary.json");
@@ -83,8 +83,14 @@ TEST(MocapDemo, FieldSiteThroughTheBrokerWithLossARestartAndAnIntruder) {
   EXPECT_LT(JsonNumber(json, "recovery_s"), 6.0) << json;
   // Every body published postures (3 x 100 Hz x ~12 s) and away from the restart the base
   // received at least as many as the link's own loss leaves (measured 0.99 at 10% loss).
-  EXPECT_GT(JsonNumber(json, "postures_published"), 3 * 100 * 12 * 0.5) << json;
-  EXPECT_GE(JsonNumber(json, "delivery_ratio_outside_restart"), 0.9) << json;
+  EXPECT_GT(JsonNumber(json, "postures_published"), 3 * 100 * 28 * 0.5) << json;
+  EXPECT_GE(JsonNumber(json, "delivery_ratio_outside_outages"), 0.9) << json;
+  // The silent link: the base said the wearer was stale, its body computer went on fusing (about
+  // 1 000 postures in the 10 s), and its postures reached the base again soon after the link's
+  // return (measured 0.004-1.6 s).
+  EXPECT_NE(json.find("\"stale_reported\": true"), std::string::npos) << json;
+  EXPECT_GT(JsonNumber(json, "postures_published_meanwhile"), 500) << json;
+  EXPECT_LT(JsonNumber(json, "resumed_s"), 6.0) << json;
   EXPECT_GT(JsonNumber(json, "latency_to_base_p50_ms"), 0) << json;
   // Eight attempts, every one refused (and each judged from what the receivers counted).
   size_t attempts = 0;
