@@ -3,7 +3,7 @@
 mocap_library(ops SOURCES src/site_config.cc DEPS mocap::common)
 
 add_library(mocap_supervisor STATIC src/supervisor.cc src/field_network.cc)
-target_link_libraries(mocap_supervisor PUBLIC mocap::ops PRIVATE mocap::io)
+target_link_libraries(mocap_supervisor PUBLIC mocap::ops PRIVATE mocap::io mocap::lcmtypes)
 mocap_warnings(mocap_supervisor)
 
 mocap_executable(mocap-launch SOURCES app/mocap_launch.cc DEPS mocap_supervisor mocap::io)

@@ -101,7 +101,7 @@ if(MOCAP_HAVE_HIGHGUI)
 endif()
 add_dependencies(mocap_render_cli_tests mocap-render)
 
-mocap_test(mocap_ops_tests SOURCES ops/ops_test.cc DEPS mocap_supervisor mocap::io)
+mocap_test(mocap_ops_tests SOURCES ops/ops_test.cc DEPS mocap_supervisor mocap::io mocap::lcmtypes)
 target_compile_definitions(mocap_ops_tests PRIVATE MOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MOCAP_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}" MOCAP_BUILD_DIR="${PROJECT_BINARY_DIR}"
   MOCAP_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}")

@@ -159,7 +159,9 @@ int main(int argc, char** argv) {
     }
     ops::Supervisor* sup_ptr = nullptr;
     so.tick = [&](double) {
-      if (rx && sup_ptr) rx->Drain([&](const std::string& ch, const uint8_t*, int) { sup_ptr->Heard(ch); }, 100000);
+      if (rx && sup_ptr) rx->Drain([&](const std::string& ch, const uint8_t* data, int size) {
+          if (size >= 0) sup_ptr->Heard(ch, data, static_cast<size_t>(size));
+        }, 100000);
     };
     SetSiteStart();  // now, for the run (the checks had one too)
     ops::Supervisor sup(plan, so);

@@ -1,6 +1,9 @@
 #include "mocap/ops/supervisor.h"
 
+#include "mocap/common/lcm_decode.h"
 #include "mocap/io/netns.h"
+#include "mocap/node_status_t.hpp"
+#include "mocap/sensor_health_t.hpp"
 
 #include <fcntl.h>
 #include <sched.h>
@@ -35,6 +38,7 @@ struct Supervisor::Proc {
   double heard = -1;  // last Heard on health_channel (supervisor seconds)
   int watchdog_kills = 0;
   bool watchdog_killed = false;  // this run was ended by the watchdog
+  int64_t dropped = -1;          // what its newest health message says it dropped or refused (-1: none heard)
 };
 
 namespace {
@@ -289,6 +293,7 @@ std::vector<ProcessStatus> Supervisor::status() const {
     s.watchdog_kills = p->watchdog_kills;
     if (opt_.watchdog_s > 0 && !p->spec.health_channel.empty() && p->pid > 0)
       s.silent_s = now - std::max(p->started, p->heard);
+    s.dropped = p->dropped;
     out.push_back(s);
   }
   return out;
@@ -297,18 +302,52 @@ std::vector<ProcessStatus> Supervisor::status() const {
 std::string Supervisor::FormatTable(const std::vector<ProcessStatus>& st) {
   std::ostringstream o;
   char b[256];
-  std::snprintf(b, sizeof b, "%-24s %8s %-8s %8s %9s %8s %8s  %s\n", "PROCESS", "PID", "STATE", "RESTARTS", "UPTIME_S",
-                "SILENT_S", "WATCHDOG", "LAST EXIT");
+  std::snprintf(b, sizeof b, "%-24s %8s %-8s %8s %9s %8s %8s %9s  %s\n", "PROCESS", "PID", "STATE", "RESTARTS", "UPTIME_S",
+                "SILENT_S", "WATCHDOG", "DROPPED", "LAST EXIT");
   o << b;
   for (const auto& s : st) {
     char silent[16] = "-";
     if (s.silent_s >= 0) std::snprintf(silent, sizeof silent, "%.1f", s.silent_s);
-    std::snprintf(b, sizeof b, "%-24s %8s %-8s %8d %9.0f %8s %8d  %s\n", s.name.c_str(),
+    const std::string dropped = s.dropped >= 0 ? std::to_string(s.dropped) : "-";
+    std::snprintf(b, sizeof b, "%-24s %8s %-8s %8d %9.0f %8s %8d %9s  %s\n", s.name.c_str(),
                   s.pid > 0 ? std::to_string(s.pid).c_str() : "-", s.state.c_str(), s.restarts, s.uptime_s, silent,
-                  s.watchdog_kills, s.last_exit.empty() ? "-" : s.last_exit.c_str());
+                  s.watchdog_kills, dropped.c_str(), s.last_exit.empty() ? "-" : s.last_exit.c_str());
     o << b;
   }
   return o.str();
+}
+
+namespace {
+int64_t DroppedIn(const void* data, size_t size) {
+  // A sensor's health: what it lost and the input it rejected.
+  sensor_health_t h;
+  if (size >= 8 && DecodeLcm(&h, data, size) && h.samples_dropped >= 0 && h.malformed_input >= 0 && !h.wearer.empty())
+    return h.samples_dropped + h.malformed_input;
+  // A node's status: every counter named for what was dropped, lost, superseded, refused or malformed.
+  node_status_t n;
+  if (!DecodeLcm(&n, data, size)) return -1;
+  static const char* kWords[] = {"drop", "lost", "supersed", "refused", "malformed", "auth_missing", "auth_bad_mac",
+                                 "auth_replayed", "auth_too_many"};
+  int64_t sum = 0;
+  for (size_t i = 0; i < n.counter_names.size() && i < n.counter_values.size(); ++i)
+    for (const char* w : kWords)
+      if (n.counter_names[i].find(w) != std::string::npos && n.counter_values[i] > 0) {
+        sum += n.counter_values[i];
+        break;
+      }
+  return sum;
+}
+}  // namespace
+
+void Supervisor::Heard(const std::string& channel, const void* data, size_t size) {
+  const auto it = listeners_.find(channel);
+  if (it == listeners_.end()) return;
+  Heard(channel);
+  if (it->second.health.empty()) return;
+  const int64_t d = DroppedIn(data, size);
+  if (d >= 0)
+    for (Proc* p : it->second.health)
+      if (p->pid > 0) p->dropped = d;
 }
 
 void Supervisor::Heard(const std::string& channel) {

@@ -13,6 +13,8 @@
 #include "mocap/io/line_reader.h"
 #include "mocap/ops/site_config.h"
 #include "mocap/ops/supervisor.h"
+#include "mocap/node_status_t.hpp"
+#include "mocap/sensor_health_t.hpp"
 
 using namespace mocap;
 
@@ -305,6 +307,57 @@ TEST(Supervisor, WatchdogRestartsAStoppedDaemonAndLeavesAHeardOneAlone) {
   EXPECT_EQ(st[2].restarts, 0);
   EXPECT_NE(ops::Supervisor::FormatTable(st).find("WATCHDOG"), std::string::npos);
   EXPECT_NE(kill(first_pid, 0), 0);  // the stopped one is gone, not left behind
+}
+
+// The status table's DROPPED: what each process's newest health message says it dropped, lost,
+// superseded, refused or rejected (a bridge's node status, a sensor's health).
+TEST(Supervisor, TheStatusTableShowsWhatEachProcessDropped) {
+  std::vector<ops::ProcessSpec> specs(3);
+  for (int i = 0; i < 3; ++i) specs[i].argv = {"sleep", "60"};
+  specs[0].name = "bridge";
+  specs[0].health_channel = "MOCAP/NODE/bridge-body-ann";
+  specs[1].name = "ann/l_foot";
+  specs[1].health_channel = "MOCAP/ann/l_foot/HEALTH";
+  specs[2].name = "quiet";
+  specs[2].health_channel = "MOCAP/NODE/quiet";
+  node_status_t n{};
+  n.node = "bridge-body-ann";
+  n.counter_names = {"sent", "superseded", "dropped_full", "dropped_disconnected", "refused_auth_up", "auth_valid", "connects"};
+  n.counter_values = {1000, 5, 2, 3, 4, 900, 1};
+  n.num_counters = 7;
+  sensor_health_t h{};
+  h.wearer = "ann";
+  h.sensor_id = "imu-1";
+  h.samples_published = 5000;
+  h.samples_dropped = 7;
+  h.malformed_input = 2;
+  std::string nb(static_cast<size_t>(n.getEncodedSize()), '\0'), hb(static_cast<size_t>(h.getEncodedSize()), '\0');
+  n.encode(nb.data(), 0, static_cast<int>(nb.size()));
+  h.encode(hb.data(), 0, static_cast<int>(hb.size()));
+  ops::SupervisorOptions so;
+  so.echo = false;
+  so.status_period_s = 0;
+  so.duration_s = 1.5;
+  ops::Supervisor* self = nullptr;
+  std::vector<ops::ProcessStatus> seen;
+  so.tick = [&](double t) {
+    if (self->status()[0].pid <= 0 || self->status()[1].pid <= 0) return;
+    self->Heard(specs[0].health_channel, nb.data(), nb.size());
+    self->Heard(specs[1].health_channel, hb.data(), hb.size());
+    self->Heard(specs[2].health_channel, "garbage", 7);  // heard, but nothing it can read: no figure
+    if (t > 0.5) seen = self->status();
+  };
+  ops::Supervisor sup(specs, so);
+  self = &sup;
+  std::atomic<bool> stop{false};
+  sup.Run(stop);
+  ASSERT_EQ(seen.size(), 3u);
+  EXPECT_EQ(seen[0].dropped, 5 + 2 + 3 + 4);  // superseded, dropped twice, refused; not sent/valid/connects
+  EXPECT_EQ(seen[1].dropped, 7 + 2);
+  EXPECT_EQ(seen[2].dropped, -1);
+  const std::string table = ops::Supervisor::FormatTable(seen);
+  EXPECT_NE(table.find("DROPPED"), std::string::npos) << table;
+  EXPECT_NE(table.find(" 14 "), std::string::npos) << table;
 }
 
 // A source starts only once its consumers are heard (start_after_heard), or at the gate's timeout.

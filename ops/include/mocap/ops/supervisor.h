@@ -47,6 +47,7 @@ struct ProcessStatus {
   int last_code = -1;     // exit code of the last run (-1: killed by a signal or never ended)
   int watchdog_kills = 0;  // runs ended by the watchdog
   double silent_s = -1;    // since its health channel was last heard (-1: no watchdog)
+  int64_t dropped = -1;    // DROPPED: from its newest health message (-1: none heard)
 };
 
 class Supervisor {
@@ -60,6 +61,10 @@ class Supervisor {
   /// A message arrived on `channel`: the process whose health_channel it is lives; processes
   /// waiting for it (start_after_heard) may start.
   void Heard(const std::string& channel);
+  /// The same, with the message: a health channel's node_status_t or sensor_health_t gives the
+  /// process's DROPPED figure in the status table (what it says it dropped, lost, superseded,
+  /// refused or rejected as malformed).
+  void Heard(const std::string& channel, const void* data, size_t size);
   static std::string FormatTable(const std::vector<ProcessStatus>& st);
 
  private:
