@@ -44,8 +44,9 @@ target_compile_definitions(mocap_fusion_tests PRIVATE
   TRIAL36_TOTAL_9D=1.07 TRIAL36_INCL_9D=0.57 TRIAL36_INCL_6D=0.57)
 
 mocap_test(mocap_tools_tests SOURCES tools/mocap_filter_cli_test.cc DEPS mocap::common ZLIB::ZLIB)
-target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_FILE:mocap-filter>")
-add_dependencies(mocap_tools_tests mocap-filter)
+target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_FILE:mocap-filter>"
+  MOCAP_FILTER_EVAL_BIN="$<TARGET_FILE:mocap-filter-eval>")
+add_dependencies(mocap_tools_tests mocap-filter mocap-filter-eval)
 
 mocap_test(mocap_sensor_tests SOURCES sensor/simulator_test.cc sensor/calibration_test.cc sensor/device_clock_test.cc sensor/xsens_export_test.cc sensor/xio_recording_test.cc sensor/ximu3_protocol_test.cc sensor/iio_test.cc
   sensor/simulated_wearer_test.cc

@@ -19,6 +19,7 @@
 #include "mocap/common/csv.h"
 #include "mocap/common/number.h"
 #include "mocap/fusion/orientation_error.h"
+#include "mocap/common/json.h"
 #include "mocap/io/progress.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/render/plot.h"
@@ -82,6 +83,24 @@ std::vector<fusion::OrientationError> Run(const fusion::FilterOptions& fo, const
   return e;
 }
 
+// Another filter's output for a trial (--from): DIR/<trial>.9d.csv or .6d.csv, a header line
+// and then t,qw,qx,qy,qz per input row (body to BROAD's ENU frame), scored as mocap's own.
+std::vector<fusion::OrientationError> Read(const std::string& dir, const Trial& tr, bool six_d) {
+  io::LineReader in(dir + "/" + tr.name + (six_d ? ".6d.csv" : ".9d.csv"));
+  std::string line, err;
+  in.Next(&line);
+  std::vector<fusion::OrientationError> e;
+  double v[5];
+  while (in.Next(&line)) {
+    if (!csv::ParseNumbers(line, 5, v, &err)) throw std::runtime_error(in.path() + ":" + std::to_string(in.line_number()) + ": " + err);
+    if (e.size() >= tr.t.size()) throw std::runtime_error(in.path() + ": more rows than the trial's " + std::to_string(tr.t.size()));
+    e.push_back(fusion::ComputeOrientationError(Normalized(Quat{v[1], v[2], v[3], v[4]}), tr.ref[e.size()]));
+  }
+  if (e.size() != tr.t.size())
+    throw std::runtime_error(in.path() + ": " + std::to_string(e.size()) + " rows, the trial has " + std::to_string(tr.t.size()));
+  return e;
+}
+
 std::vector<std::string> ListTrials(const std::string& dir) {
   std::vector<std::string> names;
   DIR* d = opendir(dir.c_str());
@@ -108,7 +127,7 @@ int TrialNumber(const std::string& name) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string data = "../shared/data/broad", png = "broad_eval.png", json;
+  std::string data = "../shared/data/broad", png = "broad_eval.png", json, from, label;
   int threads = 2;
     fusion::FilterOptions fo;
   FlagParser flags("mocap-filter-eval",
@@ -124,6 +143,10 @@ int main(int argc, char** argv) {
   flags.AddString("png", 0, &png, "FILE", "error-over-time picture ('' = none)");
   flags.AddString("json", 0, &json, "FILE", "also write the figures as JSON");
   flags.AddInt("threads", 'j', &threads, "trials evaluated in parallel");
+  flags.AddString("from", 0, &from, "DIR",
+                  "score another filter's output instead of running one: DIR/<trial>.9d.csv and .6d.csv, a header\n"
+                  "and t,qw,qx,qy,qz per input row (body to ENU); tools/compare_vqf.py writes them for VQF");
+  flags.AddString("label", 0, &label, "NAME", "the scored filter's name in the table and JSON (default: --filter, or 'from DIR')");
   fusion::AddFilterFlags(&flags, &fo, /*io_flags=*/false);
   flags.SetEpilog(fusion::FilterFlagsEpilog());
   std::vector<Trial> trials;
@@ -151,8 +174,8 @@ int main(int argc, char** argv) {
       Trial& tr = trials[i];
       try {
         Load(data, &tr);
-        tr.err9 = Run(fo, tr, false);
-        tr.err6 = Run(fo, tr, true);
+        tr.err9 = from.empty() ? Run(fo, tr, false) : Read(from, tr, false);
+        tr.err6 = from.empty() ? Run(fo, tr, true) : Read(from, tr, true);
         tr.r9 = fusion::Rmse(tr.err9, tr.movement);
         tr.r6 = fusion::Rmse(tr.err6, tr.movement);
       } catch (const std::exception& e) {
@@ -184,7 +207,8 @@ int main(int argc, char** argv) {
       {"mean, disturbed (24-36)", [](int n) { return n >= 20; }},
       {"mean, magnet (28-36)", [](int n) { return n >= 28; }},
   };
-  std::printf("filter %s; errors in degrees (RMSE over movement samples)\n", fo.filter.c_str());
+  if (label.empty()) label = from.empty() ? fo.filter : "from " + from;
+  std::printf("filter %s; errors in degrees (RMSE over movement samples)\n", label.c_str());
   std::printf("%-46s %8s %8s %8s | %8s %8s\n", "trial", "9D tot", "9D head", "9D incl", "6D incl", "6D tot");
   auto row = [](const std::string& name, double a, double b, double c, double d, double e) {
     std::printf("%-46s %8.3f %8.3f %8.3f | %8.3f %8.3f\n", name.c_str(), a, b, c, d, e);
@@ -192,19 +216,13 @@ int main(int argc, char** argv) {
   for (const auto& tr : trials)
     row(tr.name, tr.r9.total * kRad2Deg, tr.r9.heading * kRad2Deg, tr.r9.inclination * kRad2Deg,
         tr.r6.inclination * kRad2Deg, tr.r6.total * kRad2Deg);
-  std::string js = "{\n  \"filter\": \"" + fo.filter + "\",\n  \"trials\": [\n";
-  for (size_t i = 0; i < trials.size(); ++i) {
-    const auto& tr = trials[i];
-    char b[512];
-    std::snprintf(b, sizeof b,
-                  "    {\"name\": \"%s\", \"total_9d\": %.4f, \"heading_9d\": %.4f, \"inclination_9d\": %.4f, "
-                  "\"total_6d\": %.4f, \"inclination_6d\": %.4f}%s\n",
-                  tr.name.c_str(), tr.r9.total * kRad2Deg, tr.r9.heading * kRad2Deg, tr.r9.inclination * kRad2Deg,
-                  tr.r6.total * kRad2Deg, tr.r6.inclination * kRad2Deg, i + 1 < trials.size() ? "," : "");
-    js += b;
-  }
-  js += "  ],\n  \"groups\": [\n";
-  bool first_group = true;
+  Json js;
+  js.BeginObject().Key("filter").String(label).Key("trials").BeginArray();
+  for (const auto& tr : trials)
+    js.BeginObject().Key("name").String(tr.name).Key("total_9d").Number(tr.r9.total * kRad2Deg, 4)
+        .Key("heading_9d").Number(tr.r9.heading * kRad2Deg, 4).Key("inclination_9d").Number(tr.r9.inclination * kRad2Deg, 4)
+        .Key("total_6d").Number(tr.r6.total * kRad2Deg, 4).Key("inclination_6d").Number(tr.r6.inclination * kRad2Deg, 4).EndObject();
+  js.EndArray().Key("groups").BeginArray();
   for (const auto& g : groups) {
     double s[5] = {0, 0, 0, 0, 0};
     int n = 0;
@@ -217,18 +235,12 @@ int main(int argc, char** argv) {
     if (n == 0) continue;
     for (double& v : s) v = v / n * kRad2Deg;
     row(g.name + " (" + std::to_string(n) + ")", s[0], s[1], s[2], s[3], s[4]);
-    char b[512];
-    std::snprintf(b, sizeof b,
-                  "%s    {\"name\": \"%s\", \"trials\": %d, \"total_9d\": %.4f, \"heading_9d\": %.4f, "
-                  "\"inclination_9d\": %.4f, \"inclination_6d\": %.4f, \"total_6d\": %.4f}",
-                  first_group ? "" : ",\n", g.name.c_str(), n, s[0], s[1], s[2], s[3], s[4]);
-    js += b;
-    first_group = false;
+    js.BeginObject().Key("name").String(g.name).Key("trials").Integer(n).Key("total_9d").Number(s[0], 4)
+        .Key("heading_9d").Number(s[1], 4).Key("inclination_9d").Number(s[2], 4).Key("inclination_6d").Number(s[3], 4)
+        .Key("total_6d").Number(s[4], 4).EndObject();
   }
-  js += "\n  ]\n}\n";
-  if (!json.empty()) {
-    std::ofstream(json) << js;
-  }
+  js.EndArray().EndObject();
+  if (!json.empty()) std::ofstream(json) << js.str();
 
   if (!png.empty()) {
     std::vector<cv::Mat> panels;

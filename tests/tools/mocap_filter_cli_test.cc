@@ -1,12 +1,14 @@
 // Drives the real mocap-filter executable on files: the fixed I/O contract, gzip, stdin, 6D, frames
 // and the errors for malformed rows.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <zlib.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 
@@ -207,3 +209,41 @@ TEST(MocapFilterCli, PaperFilterRunsBothForms) {
 }
 
 }  // namespace
+
+// mocap-filter-eval --from scores another filter's output exactly as it scores mocap's own: mocap's
+// output for the bundled BROAD trial, written by mocap-filter (ENU), scores as mocap-filter-eval's
+// own run of it; a file that is short of the trial's rows is an error naming it.
+TEST(MocapFilterEval, ScoresAnotherFiltersOutputAsItsOwn) {
+  const std::string data = std::string(MOCAP_TEST_DATA_DIR) + "/broad", trial = "36_disturbed_attached_magnet_5cm";
+  const std::string from = TempDir() + "/from";
+  mkdir(from.c_str(), 0755);
+  const Result r9 = RunCli("-q --frame ENU -i " + data + "/" + trial + ".csv.gz -o " + from + "/" + trial + ".9d.csv");
+  const Result r6 = RunCli("-q --frame ENU --6d -i " + data + "/" + trial + ".csv.gz -o " + from + "/" + trial + ".6d.csv");
+  ASSERT_EQ(r9.exit_code, 0) << r9.err;
+  ASSERT_EQ(r6.exit_code, 0) << r6.err;
+  auto eval = [&](const std::string& extra, const std::string& json) {
+    const std::string cmd = std::string(MOCAP_FILTER_EVAL_BIN) + " --data " + data + " --png '' --json " + json + " " + extra + " >" +
+                            TempDir() + "/eval.out 2>&1";
+    const int st = std::system(cmd.c_str());
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  };
+  const std::string own = TempDir() + "/own.json", other = TempDir() + "/from.json";
+  ASSERT_EQ(eval("", own), 0) << Slurp(TempDir() + "/eval.out");
+  ASSERT_EQ(eval("--from " + from + " --label again", other), 0) << Slurp(TempDir() + "/eval.out");
+  auto number = [](const std::string& json, const std::string& key) {
+    const size_t at = json.find("\"" + key + "\": ");
+    return at == std::string::npos ? NAN : std::stod(json.substr(at + key.size() + 4));
+  };
+  const std::string a = Slurp(own), b = Slurp(other);
+  EXPECT_NE(b.find("\"filter\": \"again\""), std::string::npos) << b;
+  for (const char* k : {"total_9d", "heading_9d", "inclination_9d", "inclination_6d"})
+    EXPECT_NEAR(number(b, k), number(a, k), 0.002) << k;  // (the CSV's 9 decimals)
+  // A file short of the trial's rows: refused, named.
+  {
+    std::ifstream in(from + "/" + trial + ".6d.csv");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream(from + "/" + trial + ".6d.csv") << text.substr(0, text.rfind('\n', text.size() / 2) + 1);
+  }
+  EXPECT_EQ(eval("--from " + from, other), 1);
+  EXPECT_NE(Slurp(TempDir() + "/eval.out").find(trial + ".6d.csv"), std::string::npos) << Slurp(TempDir() + "/eval.out");
+}
