@@ -126,13 +126,20 @@ TEST(Bridge, BothWaysLatestWinsAndBackAfterTheBrokerRestarts) {
     body.publish("MOCAP/ann/POSTURE", p.data(), static_cast<unsigned>(p.size()));
     if (i % 100 == 0) base.handleTimeout(0);
   }
-  const int64_t newest = seq;
   kill(broker.pid, SIGCONT);
+  // The burst is larger than the bridge's receive buffer (8 MB granted of 16): a loaded machine that
+  // runs the bridge late loses some of it in the kernel, the burst's last among them at worst. So the
+  // posture that must come through is the next one, published once the bridge has caught up: the
+  // newest, after everything the stall held back.
+  Pump(base, 300);
+  const std::string last = Posture("ann", ++seq);
+  body.publish("MOCAP/ann/POSTURE", last.data(), static_cast<unsigned>(last.size()));
+  const int64_t newest = seq;
   ASSERT_TRUE(PumpUntil(body, base, [&] {
     return SeqOf(at_base.got["MOCAP/ann/POSTURE"].back()) == newest;
   }, 30000)) << test::Slurp(Dir() + "/body.txt");
   const size_t during = at_base.got["MOCAP/ann/POSTURE"].size() - before;
-  EXPECT_LT(during, 20000u) << "nothing superseded";
+  EXPECT_LT(during, 20001u) << "nothing superseded";
   std::printf("broker stalled: %zu of 20000 postures delivered, the newest among them\n", during);
 
   // ann's link goes away (her bridge stopped): the base reports her stale, then she is back.
