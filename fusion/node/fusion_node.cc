@@ -43,6 +43,9 @@ std::string FusionConfig::KeysHelp() {
          "                        message published carries a MAC (link/auth.h), every message received must carry\n"
          "                        a valid one from a sender not replaying, else it is dropped and counted\n"
          "                        (node status auth_*); commands without one are refused. Empty = off (default)\n"
+         "  node_name             this process's name in its node status (MOCAP/NODE/<name>) and command answers,\n"
+         "                        [A-Za-z0-9_-]{1,32}; a body computer's is fusiond-<wearer>, so that the base's\n"
+         "                        group can tell them apart (default fusiond)\n"
          "  wearers               space-separated wearer names to serve; empty = every wearer seen (default)\n"
          "  rate_hz               posture rate, Hz, 1..1000 (default 100)\n"
          "  height                default standing height of a wearer, m (default 1.75)\n"
@@ -139,6 +142,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   if (key == "lcm_url") lcm_url = v;
   else if (key == "channel_prefix") channel_prefix = v;
   else if (key == "auth_key_file") auth_key_file = v;
+  else if (key == "node_name") node_name = v;
   else if (key == "wearers") {
     wearers.clear();
     std::istringstream in(v);
@@ -233,6 +237,7 @@ void FusionConfig::Validate() const {
   auto bad = [](const std::string& k, const std::string& why) { throw std::invalid_argument(k + ": " + why); };
   for (const auto& n : wearers)
     if (!channels::IsValidWearerName(n)) bad("wearers", "'" + n + "' is not [A-Za-z0-9_-]{1,32}");
+  if (!channels::IsValidWearerName(node_name)) bad("node_name", "'" + node_name + "' is not [A-Za-z0-9_-]{1,32}");
   if (!(rate_hz >= 1 && rate_hz <= 1000)) bad("rate_hz", "must be in 1..1000");
   if (posture_instant != "complete" && posture_instant != "newest")
     bad("posture_instant", "'" + posture_instant + "' is not complete or newest");
@@ -295,7 +300,7 @@ body::BodyDimensions FusionConfig::DimensionsOf(const std::string& name) const {
 std::string FusionConfig::Dump() const {
   std::ostringstream o;
   o << "# mocap-fusiond effective configuration\nlcm_url = " << lcm_url << "\nchannel_prefix = " << channel_prefix << "\nauth_key_file = " << auth_key_file
-    << "\nwearers =";
+    << "\nnode_name = " << node_name << "\nwearers =";
   for (const auto& w : wearers) o << " " << w;
   o << "\nrate_hz = " << rate_hz << "\nheight = " << height;
   for (const auto& [n, h] : wearer_height) o << "\nwearer." << n << ".height = " << h;
@@ -646,7 +651,7 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
     if (c.wearer.empty() && !HasLiveSegment(w, SampleClock(w))) continue;
     command_ack_t ack;
     ack.command_id = c.command_id;
-    ack.node = "fusiond";
+    ack.node = cfg_.node_name;
     ack.wearer = name;
     ack.ok = true;
     double heading = 0;
@@ -941,7 +946,7 @@ void FusionNode::PublishNodeStatus(int64_t wall) {
   const Totals t = totals();
   node_status_t n;
   n.utime = wall;
-  n.node = "fusiond";
+  n.node = cfg_.node_name;
   n.pid = sink_ ? 0 : static_cast<int32_t>(getpid());  // offline: deterministic output
   const bool trouble = t.receiver.kernel_drops > 0 || t.wearers_refused > 0 || t.receiver.partials_evicted > 0 ||
                        !state_error_.empty() || auth_.refused() > 0;
@@ -986,7 +991,7 @@ void FusionNode::PublishNodeStatus(int64_t wall) {
   }
   n.num_counters = static_cast<int32_t>(n.counter_names.size());
   n.last_error = state_error_;
-  Publish(channels::NodeStatus("fusiond", cfg_.channel_prefix), n);
+  Publish(channels::NodeStatus(cfg_.node_name, cfg_.channel_prefix), n);
 }
 
 void FusionNode::Advance() {

@@ -31,6 +31,7 @@ struct FusionConfig {
   /// The site key's file (link/auth.h): every message published carries a MAC, every message
   /// received must (else dropped and counted). "" = off (the lab).
   std::string auth_key_file;
+  std::string node_name = "fusiond";  // MOCAP/NODE/<node_name>, command answers' node
   std::vector<std::string> wearers;  // empty = every wearer seen on the network
   double rate_hz = 100;              // posture rate, 1..1000
   double height = 1.75;              // default standing height of a wearer, m

@@ -417,7 +417,7 @@ void FieldDemo::Analyze(const std::string& base_log, int64_t* samples_published,
       std::fprintf(stderr, "mocap-demo: %s\n", e.what());
     }
     for (const auto& [ch, n] : published) *samples_published += n;
-    const std::string bridge = channels::NodeStatus("bridge-body-" + w), fusion = channels::NodeStatus("fusiond");
+    const std::string bridge = channels::NodeStatus("bridge-body-" + w), fusion = channels::NodeStatus("fusiond-" + w);
     L.superseded = st.Get(bridge, "superseded");
     L.dropped = st.Get(bridge, "dropped_full") + st.Get(bridge, "dropped_disconnected");
     L.refused_auth = st.Get(bridge, "refused_auth_up") + st.Get(bridge, "refused_auth_down");

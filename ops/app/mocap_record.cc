@@ -66,7 +66,10 @@ int main(int argc, char** argv) {
   flags.AddDouble("flush-interval", 0, &flush_interval, "write to the file at least this often, s, 0.01..10");
   flags.AddDouble("max-buffer", 0, &max_buffer_mb, "MB held while the disk refuses writes, 1..4096; beyond: dropped, counted");
   flags.AddBool("quiet", 'q', &quiet, "no status line");
-  std::string key_file;
+  std::string key_file, node_name = "record";
+  flags.AddString("node-name", 0, &node_name, "NAME",
+                  "its name in its node status, MOCAP/NODE/<NAME> ([A-Za-z0-9_-]{1,32}; a body computer's: record-<wearer>,\n"
+                  "so that the base's group can tell them apart) (default record)");
   flags.AddString("key", 'k', &key_file, "FILE",
                   "the site key (64 hex digits, a file of mode 0600): sign MOCAP/NODE/record (a field site's bridges\n"
                   "forward only signed messages); what it records it records as received");
@@ -85,6 +88,7 @@ int main(int argc, char** argv) {
     if (!(duration >= 0)) throw FlagError("--duration: must be >= 0");
     if (!(flush_interval >= 0.01 && flush_interval <= 10)) throw FlagError("--flush-interval: 0.01..10 s");
     if (!(max_buffer_mb >= 1 && max_buffer_mb <= 4096)) throw FlagError("--max-buffer: 1..4096 MB");
+    if (!channels::IsValidWearerName(node_name)) throw FlagError("--node-name: '" + node_name + "' is not [A-Za-z0-9_-]{1,32}");
     if (!key_file.empty()) {
       try {
         // A sender id of its own on the site: each body computer records (one host name in a demo's
@@ -149,7 +153,7 @@ int main(int argc, char** argv) {
       const auto& c = rx.counters();
       node_status_t n;
       n.utime = io::NowUtime();
-      n.node = "record";
+      n.node = node_name;
       n.pid = static_cast<int32_t>(getpid());
       n.state = reported_error.empty() ? 1 : 3;  // sensor_health_t.STATE_OK / STATE_ERROR
       const std::vector<std::pair<std::string, int64_t>> nc = {
@@ -169,7 +173,7 @@ int main(int argc, char** argv) {
       }
       n.num_counters = static_cast<int32_t>(nc.size());
       n.last_error = reported_error.empty() ? "" : "cannot write " + log.path() + ": " + reported_error;
-      const std::string ch = channels::NodeStatus("record"), bytes = auth.Encode(ch, n);
+      const std::string ch = channels::NodeStatus(node_name), bytes = auth.Encode(ch, n);
       status_lcm.publish(ch, bytes.data(), static_cast<unsigned>(bytes.size()));
     };
     const int64_t t0 = io::MonotonicUs();

@@ -177,9 +177,12 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     if (tool == "mocap-record") {
       p.argv = {bin("mocap-record"), "--lcm-url", url, "--quiet"};
       if (!site.auth_key_file.empty()) p.argv.insert(p.argv.end(), {"--key", site.auth_key_file});  // its status is signed
+      // A body computer's recorder has a name of its own: the base's group hears every body's.
+      const std::string node = body_role ? "record-" + opt.only_wearers[0] : "record";
+      if (body_role) p.argv.insert(p.argv.end(), {"--node-name", node});
       p.argv.push_back(Join(opt.out_dir, site.logger_file));
       p.restart_args = {"--append"};
-      p.health_channel = channels::NodeStatus("record");
+      p.health_channel = channels::NodeStatus(node);
     } else {
       p.argv = {"lcm-logger", "--lcm-url=" + url, "--increment", "--quiet", Join(opt.out_dir, site.logger_file)};
     }
@@ -259,7 +262,10 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
       if (fused_here(w))
         for (const auto& x : w.body_sets) add_set(&p, x.key, x.value, x.where);
     for (const auto& x : site.fusion_sets) add_set(&p, x.key, x.value, x.where);
-    p.health_channel = channels::NodeStatus("fusiond", site.channel_prefix);
+    // A body computer's fusiond has a name of its own: the base's group hears every body's status.
+    const std::string node = body_role ? "fusiond-" + opt.only_wearers[0] : "fusiond";
+    if (body_role) add_set(&p, "node_name", node, "");
+    p.health_channel = channels::NodeStatus(node, site.channel_prefix);
     out.push_back(p);
   }
   if (!opt.role.empty()) {

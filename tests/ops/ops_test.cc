@@ -163,6 +163,20 @@ TEST(SiteConfig, FieldRolesSplitTheSiteBetweenBodyComputersAndTheBase) {
   EXPECT_NE(ab.find("--username body-ann --password-file ann.pw"), std::string::npos) << ab;
   EXPECT_NE(ab.find("--cafile /etc/mocap/ca.crt"), std::string::npos) << ab;
   EXPECT_NE(Arg(ann[ann.size() - 2]).find("wearers=ann"), std::string::npos);
+  // Its fusiond and recorder have names of their own (the base hears every body's node status):
+  // their statuses and the launcher's watchdog channels say so.
+  po.logger = true;
+  for (const auto& p : ops::Plan(s, po)) {
+    if (p.name == "fusiond") {
+      EXPECT_NE(Arg(p).find("node_name=fusiond-ann"), std::string::npos) << Arg(p);
+      EXPECT_EQ(p.health_channel, "MOCAP/NODE/fusiond-ann");
+    }
+    if (p.name == "logger") {
+      EXPECT_NE(Arg(p).find("--node-name record-ann"), std::string::npos) << Arg(p);
+      EXPECT_EQ(p.health_channel, "MOCAP/NODE/record-ann");
+    }
+  }
+  po.logger = false;
   // bob's: no fusiond (fused at the base), his samples go up.
   po.only_wearers = {"bob"};
   const auto bob = ops::Plan(s, po);
@@ -180,6 +194,7 @@ TEST(SiteConfig, FieldRolesSplitTheSiteBetweenBodyComputersAndTheBase) {
   for (const auto& p : base) {
     if (p.name == "fusiond") {
       EXPECT_NE(Arg(p).find("wearers=bob"), std::string::npos) << Arg(p);
+      EXPECT_EQ(p.health_channel, "MOCAP/NODE/fusiond");  // the base's own keeps the plain name
     }
   }
   // What is refused: a body computer without its wearer, a field role without a broker.
