@@ -110,8 +110,11 @@ TEST(LiveRecording, SevenXimu3DaemonsInStepGiveTheOfflineWalk) {
               static_cast<long long>(hi - lo));
   EXPECT_GT(samples, 7 * 400);
   EXPECT_LE(hi - lo, 1);  // rounding only
-  EXPECT_EQ(a.left.swings, b.left.swings);
-  EXPECT_EQ(a.right.swings, b.right.swings);
+  // The swings in the 7 s window: the same, or one apart where a swing straddles the window's end
+  // (the live fusiond's first posture, the window's origin, comes a few samples later on a loaded
+  // machine: 3 against 4 once under the sanitizers); the knees below are compared frame by frame.
+  EXPECT_NEAR(a.left.swings, b.left.swings, 1);
+  EXPECT_NEAR(a.right.swings, b.right.swings, 1);
   EXPECT_NEAR(a.left.knee_peak_max, b.left.knee_peak_max, 3);
   EXPECT_NEAR(a.right.knee_peak_max, b.right.knee_peak_max, 3);
   EXPECT_NEAR(a.left.knee_min, b.left.knee_min, 2);
