@@ -44,10 +44,6 @@ constexpr int64_t kSpoofSeq = 777000777, kStolenSeq = 777000778;  // the intrude
 constexpr int64_t kSpoofCommandId = 777001, kStolenCommandId = 777002;
 constexpr int kSpoofCopies = 20;  // each LCM spoof is sent this often (the radio loses some)
 
-int64_t MonoUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
 std::string Body(const std::string& w) { return "body-" + w; }
 
 template <class Msg>
@@ -219,14 +215,14 @@ void FieldDemo::Tick(double since_epoch) {
   const bool after_outage = o_.outage_s <= 0 || (outage_ended_ && io::NowUtime() >= outage_end_utime_ + 3000000);
   if (o_.restart_at_s > 0 && !restarted_ && since_epoch >= o_.restart_at_s && after_outage) {
     restarted_ = true;
-    const int64_t t0 = MonoUs();
+    const int64_t t0 = io::MonotonicUs();
     stop_utime_ = io::NowUtime();
     StopBroker();
     usleep(static_cast<useconds_t>(o_.broker_down_s * 1e6));
     StartBroker();
     ++broker_restarts_;
     std::lock_guard<std::mutex> l(mu_);
-    back_us_ = MonoUs();
+    back_us_ = io::MonotonicUs();
     back_utime_ = io::NowUtime();
     down_s_ = (back_us_ - t0) * 1e-6;
   }
@@ -234,7 +230,7 @@ void FieldDemo::Tick(double since_epoch) {
 
 void FieldDemo::PostureAtBase(const std::string& wearer) {
   std::lock_guard<std::mutex> l(mu_);
-  if (back_us_ > 0 && !first_after_.count(wearer) && first_after_.size() < 1000) first_after_[wearer] = MonoUs();
+  if (back_us_ > 0 && !first_after_.count(wearer) && first_after_.size() < 1000) first_after_[wearer] = io::MonotonicUs();
 }
 
 void FieldDemo::Intrude() {
