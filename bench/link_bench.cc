@@ -19,22 +19,26 @@
 
 namespace {
 
-mocap::link::SiteKey Key() {
+mocap::link::SiteKey Key(int64_t mac) {
   mocap::link::SiteKey k;
   for (size_t i = 0; i < k.bytes.size(); ++i) k.bytes[i] = static_cast<uint8_t>(i * 13 + 1);
+  k.mac = mac == 0 ? mocap::link::Mac::kSipHash : mocap::link::Mac::kBlake2b;
   return k;
+}
+std::string Label(const benchmark::State& st) {
+  return std::to_string(st.range(0)) + " B " + mocap::link::MacName(Key(st.range(1)).mac);
 }
 
 void BM_Sign(benchmark::State& st) {
-  mocap::link::Signer s(Key(), 1, 1);
+  mocap::link::Signer s(Key(st.range(1)), 1, 1);
   const std::string payload(static_cast<size_t>(st.range(0)), 'x');
   for (auto _ : st) benchmark::DoNotOptimize(s.Sign("MOCAP/ann/l_shank/MARG", payload));
-  st.SetLabel(std::to_string(st.range(0)) + " B");
+  st.SetLabel(Label(st));
 }
 
 void BM_Verify(benchmark::State& st) {
-  mocap::link::Signer s(Key(), 1, 1);
-  mocap::link::Verifier v(Key());
+  mocap::link::Signer s(Key(st.range(1)), 1, 1);
+  mocap::link::Verifier v(Key(st.range(1)));
   const std::string payload(static_cast<size_t>(st.range(0)), 'x');
   // Fresh messages (a replay would stop at the window), signed outside the timing.
   std::vector<std::string> msgs;
@@ -50,17 +54,20 @@ void BM_Verify(benchmark::State& st) {
     const std::string& m = msgs[i++];
     benchmark::DoNotOptimize(v.Verify("MOCAP/ann/l_shank/MARG", reinterpret_cast<const uint8_t*>(m.data()), m.size(), &n));
   }
-  st.SetLabel(std::to_string(st.range(0)) + " B");
+  st.SetLabel(Label(st));
 }
 
 // 100 wearers x 15 sensors, standing still (the filters' full work per sample all the same).
+// Arg: 0 no key, 1 the site key with siphash (the default), 2 with blake2b.
 void BM_FusiondRound(benchmark::State& st) {
   using namespace mocap;
   const bool auth = st.range(0) != 0;
   constexpr int kWearers = 100;
   const std::string key_file = "/tmp/mocap_bench_link_key";
+  const std::string key_text = std::string(st.range(0) == 2 ? "blake2b " : "siphash ") +
+                               "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f";
   {
-    std::ofstream(key_file) << "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
+    std::ofstream(key_file) << key_text << "\n";
     chmod(key_file.c_str(), 0600);
   }
   struct Clock : fusion::NodeClock {
@@ -85,7 +92,7 @@ void BM_FusiondRound(benchmark::State& st) {
     for (int s = 0; s < body::kSegments; ++s) {
       const std::string wearer = "w" + std::to_string(w);
       sensors.push_back({channels::Marg(wearer, static_cast<Segment>(s)), wearer + "-" + std::to_string(s), static_cast<int8_t>(s),
-                         std::make_unique<link::Signer>(link::ParseSiteKey("000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f"),
+                         std::make_unique<link::Signer>(link::ParseSiteKey(key_text),
                                                         1000 + sensors.size(), 1)});
     }
   std::vector<std::string> round(sensors.size());
@@ -118,14 +125,14 @@ void BM_FusiondRound(benchmark::State& st) {
     node.Advance();
   }
   st.SetItemsProcessed(st.iterations() * static_cast<int64_t>(sensors.size()));
-  st.SetLabel(auth ? "with the site key" : "without a key");
+  st.SetLabel(!auth ? "without a key" : st.range(0) == 1 ? "with the site key, siphash" : "with the site key, blake2b");
 }
 
 }  // namespace
 
-BENCHMARK(BM_FusiondRound)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Sign)->Arg(130)->Arg(2000);
-BENCHMARK(BM_Verify)->Arg(130)->Arg(2000);
+BENCHMARK(BM_FusiondRound)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Sign)->ArgsProduct({{130, 2000}, {0, 1}});
+BENCHMARK(BM_Verify)->ArgsProduct({{130, 2000}, {0, 1}});
 int main(int argc, char** argv) {
   return mocap::bench::GoogleBenchmarkMain(argc, argv, "mocap-bench-link",
                                            "The site key's cost (Google Benchmark): sign and verify one LCM message\n"

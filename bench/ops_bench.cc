@@ -146,33 +146,34 @@ FusionTotals ParseFusionStop(const std::string& text) {
 }
 
 
-int Scale(double seconds, std::vector<int> ns, bool nice_generator, int shards, bool auth) {
-  if (ns.empty()) ns = {10, 50, 100, 200};
-  const std::string bin = ops::SelfDir();
-  std::fprintf(stderr, "simulating the template wearer ...\n");
-  const Template tpl = MakeTemplate();
-  std::printf("%d mocap-fusiond, N wearers x 15 sensors at 100 Hz from one load generator, %.0f s each, loopback\n"
-              "multicast in a private namespace (%s)%s\n", shards, seconds, Machine().c_str(),
-              auth ? "; every sample signed with a site key, fusiond verifying" : "");
-  // --auth: a site key of this run's own (mode 0600); the generator signs, fusiond verifies.
-  const std::string key_file = "/tmp/mocap_bench_ops_" + std::to_string(getpid()) + ".key";
-  std::unique_ptr<link::Signer> signer;
-  if (auth) {
-    const std::string hex = "3c1d5e7f9a0b2c4d6e8f1a3b5c7d9e0f3c1d5e7f9a0b2c4d6e8f1a3b5c7d9e0f";
-    {
-      std::ofstream(key_file) << hex << "\n";
-    }
-    chmod(key_file.c_str(), 0600);
-    signer = std::make_unique<link::Signer>(link::ParseSiteKey(hex), link::SenderId("bench-generator"),
-                                            static_cast<uint64_t>(io::NowUtime()));
-  }
-  std::printf("%5s %11s %11s %11s %9s %9s %8s %9s %9s %9s %9s\n", "N", "offered/s", "sent/s", "handled/s", "lost",
-              "lost %", "gaps", "fus. CPU", "gen. CPU", "p50 ms", "p99 ms");
-  for (int n : ns) {
-    if (n < 1 || n > 1000) {
-      std::fprintf(stderr, "N = %d: want 1..1000\n", n);
-      return 2;
-    }
+struct ScaleRow {
+  int n = 0;
+  int64_t sent = 0;
+  FusionTotals ft;
+  double wall = 0, fus_cpu = 0, gen_cpu = 0;
+  double UsPerSample() const { return ft.received > 0 ? 1e6 * fus_cpu / static_cast<double>(ft.received) : NAN; }
+};
+
+struct ScaleSetup {
+  double seconds;
+  bool nice_generator;
+  int shards;
+  std::string bin, key_file;
+  const Template* tpl;
+};
+
+// One run: K fusiond processes for N wearers, the generator for `seconds`; `signer` set: every
+// sample signed and fusiond given the key.
+ScaleRow RunScale(const ScaleSetup& su, int n, link::Signer* signer) {
+  const double seconds = su.seconds;
+  const int shards = su.shards;
+  const bool nice_generator = su.nice_generator;
+  const std::string& bin = su.bin;
+  const std::string& key_file = su.key_file;
+  const Template& tpl = *su.tpl;
+  const bool auth = signer != nullptr;
+  ScaleRow row;
+  row.n = n;
     // K fusiond processes, each serving every K-th wearer (the `wearers` key).
     std::vector<pid_t> fus;
     std::vector<std::string> errs;
@@ -197,7 +198,7 @@ int Scale(double seconds, std::vector<int> ns, bool nice_generator, int shards, 
     if (!lcm.good()) {
       std::fprintf(stderr, "cannot open LCM\n");
       for (pid_t p : fus) kill(p, SIGKILL);
-      return 1;
+      return row;
     }
     const int sensors = n * kNumSegments;
     std::vector<marg_sample_t> msg(static_cast<size_t>(sensors));
@@ -273,17 +274,82 @@ int Scale(double seconds, std::vector<int> ns, bool nice_generator, int shards, 
       ft.p50 = std::isnan(ft.p50) ? t.p50 : std::max(ft.p50, t.p50);
       ft.p99 = std::isnan(ft.p99) ? t.p99 : std::max(ft.p99, t.p99);
     }
-    const double offered = sensors * 100.0;
-    const long long lost = ft.received < 0 ? -1 : sent - ft.received;
-    std::printf("%5d %11.0f %11.0f %11.0f %9lld %8.3f%% %8lld %8.0f%% %8.0f%% %9.2f %9.2f\n", n, offered, sent / wall,
-                ft.received / wall, lost, 100.0 * static_cast<double>(lost) / std::max<int64_t>(1, sent), ft.lost,
-                100 * fus_cpu / wall, 100 * gen_cpu / wall, ft.p50, ft.p99);
-    std::fflush(stdout);
+  row.sent = sent;
+  row.ft = ft;
+  row.wall = wall;
+  row.fus_cpu = fus_cpu;
+  row.gen_cpu = gen_cpu;
+  return row;
+}
+
+void PrintScaleRow(const ScaleRow& r, const char* key) {
+  const double offered = r.n * kNumSegments * 100.0;
+  const long long lost = r.ft.received < 0 ? -1 : r.sent - r.ft.received;
+  std::printf("%5d %8s %11.0f %11.0f %11.0f %9lld %8.3f%% %8lld %8.1f%% %9.2f %8.1f%% %9.2f %9.2f\n", r.n, key, offered,
+              r.sent / r.wall, r.ft.received / r.wall, lost, 100.0 * static_cast<double>(lost) / std::max<int64_t>(1, r.sent),
+              r.ft.lost, 100 * r.fus_cpu / r.wall, r.UsPerSample(), 100 * r.gen_cpu / r.wall, r.ft.p50, r.ft.p99);
+  std::fflush(stdout);
+}
+
+// auth: 0 no key, 1 every run with the key, 2 each N without and with it alternately `repeat`
+// times, then the medians and the ratio.
+int Scale(double seconds, std::vector<int> ns, bool nice_generator, int shards, int auth, link::Mac mac, int repeat) {
+  if (ns.empty()) ns = {10, 50, 100, 200};
+  ScaleSetup su{seconds, nice_generator, shards, ops::SelfDir(), "/tmp/mocap_bench_ops_" + std::to_string(getpid()) + ".key", nullptr};
+  std::fprintf(stderr, "simulating the template wearer ...\n");
+  const Template tpl = MakeTemplate();
+  su.tpl = &tpl;
+  std::printf("%d mocap-fusiond, N wearers x 15 sensors at 100 Hz from one load generator, %.0f s each, loopback\n"
+              "multicast in a private namespace (%s)%s%s\n", shards, seconds, Machine().c_str(),
+              auth ? "; samples signed with a site key, fusiond verifying, MAC " : "", auth ? link::MacName(mac) : "");
+  // A site key of this run's own (mode 0600); the generator signs, fusiond verifies.
+  std::unique_ptr<link::Signer> signer;
+  if (auth) {
+    const std::string text = std::string(link::MacName(mac)) + " 3c1d5e7f9a0b2c4d6e8f1a3b5c7d9e0f3c1d5e7f9a0b2c4d6e8f1a3b5c7d9e0f";
+    {
+      std::ofstream(su.key_file) << text << "\n";
+    }
+    chmod(su.key_file.c_str(), 0600);
+    signer = std::make_unique<link::Signer>(link::ParseSiteKey(text), link::SenderId("bench-generator"),
+                                            static_cast<uint64_t>(io::NowUtime()));
   }
+  std::printf("%5s %8s %11s %11s %11s %9s %9s %8s %9s %9s %9s %9s %9s\n", "N", "key", "offered/s", "sent/s", "handled/s",
+              "lost", "lost %", "gaps", "fus. CPU", "us/sample", "gen. CPU", "p50 ms", "p99 ms");
+  int rc = 0;
+  for (int n : ns) {
+    if (n < 1 || n > 1000) {
+      std::fprintf(stderr, "N = %d: want 1..1000\n", n);
+      return 2;
+    }
+    if (auth != 2) {
+      const ScaleRow r = RunScale(su, n, signer.get());
+      if (r.ft.received < 0) rc = 1;
+      PrintScaleRow(r, auth ? link::MacName(mac) : "none");
+      continue;
+    }
+    std::vector<double> without, with, cpu_without, cpu_with;
+    for (int k = 0; k < repeat; ++k)
+      for (int key = 0; key < 2; ++key) {
+        const ScaleRow r = RunScale(su, n, key ? signer.get() : nullptr);
+        if (r.ft.received < 0) rc = 1;
+        PrintScaleRow(r, key ? link::MacName(mac) : "none");
+        (key ? with : without).push_back(r.UsPerSample());
+        (key ? cpu_with : cpu_without).push_back(100 * r.fus_cpu / r.wall);
+      }
+    const double a = Percentile(without, 0.5), b = Percentile(with, 0.5);
+    std::vector<double> pair;  // each pair's ratio: the two runs of a pair saw the same machine
+    for (size_t k = 0; k < with.size(); ++k) pair.push_back(with[k] / without[k]);
+    std::printf("N = %d, median of %d pairs: fusiond %.3f us CPU per sample without a key, %.3f with (%s): %.3fx (%+.1f %%); "
+                "%.1f %% / %.1f %% of a core; the pairs' own ratios: median %+.1f %%, range %+.1f..%+.1f %%\n", n, repeat, a, b,
+                link::MacName(mac), b / a, 100 * (b / a - 1), Percentile(cpu_without, 0.5), Percentile(cpu_with, 0.5),
+                100 * (Percentile(pair, 0.5) - 1), 100 * (Percentile(pair, 0) - 1), 100 * (Percentile(pair, 1) - 1));
+  }
+  if (auth) unlink(su.key_file.c_str());
   std::printf("offered: N x 15 x 100; sent: what the generator managed; handled: samples fusiond received and\n"
               "filtered; lost = sent - handled (kernel socket or LCM queue drops); gaps: sequence gaps fusiond saw;\n"
-              "CPU: %% of one core over the run; latency: fusiond's, sample acquisition -> posture published\n");
-  return 0;
+              "CPU: %% of one core over the run; us/sample: fusiond's CPU per sample handled (start and drain\n"
+              "included); latency: fusiond's, sample acquisition -> posture published\n");
+  return rc;
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -354,9 +420,12 @@ int Latency(double seconds) {
 int main(int argc, char** argv) {
   const std::string usage =
       "usage: mocap-bench-ops replay  [--seconds S (60)] [--repeat K (5)]\n"
-      "       mocap-bench-ops scale   [--seconds S (10)] [--no-nice] [--shards K] [--auth] [N ...]\n"
+      "       mocap-bench-ops scale   [--seconds S (10)] [--no-nice] [--shards K] [--auth | --auth-compare]\n"
+      "                               [--mac siphash|blake2b] [--repeat K] [N ...]\n"
       "                               (default N = 10 50 100 200; K fusiond processes share the wearers;\n"
-      "                               the generator runs at nice 10 unless --no-nice)\n"
+      "                               the generator runs at nice 10 unless --no-nice; --auth-compare runs\n"
+      "                               each N without and with the key alternately, --repeat pairs (5),\n"
+      "                               and prints the medians and their ratio)\n"
       "       mocap-bench-ops latency [--seconds S (20)]\n"
       "scale and latency run in a private network namespace (root).\n";
   double seconds = -1;
@@ -366,11 +435,15 @@ int main(int argc, char** argv) {
   FlagParser flags("mocap-bench-ops", usage);
   flags.SetUsage("mocap-bench-ops replay|scale|latency [options] [N ...]");
   flags.AddDouble("seconds", 0, &seconds, "length of each run, 1..600 s (default: replay 60, scale 10, latency 20)");
-  flags.AddInt("repeat", 0, &repeat, "replay: runs, 1..50");
+  flags.AddInt("repeat", 0, &repeat, "replay: runs; scale --auth-compare: pairs of runs; 1..50");
   flags.AddBool("no-nice", 0, &no_nice, "scale: run the generator at normal priority");
   flags.AddInt("shards", 0, &shards, "scale: fusiond processes sharing the wearers, 1..16");
   bool auth = false;
   flags.AddBool("auth", 0, &auth, "scale: every sample signed with a site key and fusiond verifying (link/auth.h)");
+  bool auth_compare = false;
+  flags.AddBool("auth-compare", 0, &auth_compare, "scale: each N without and with the key, alternately, --repeat pairs; medians and the ratio");
+  std::string mac_name = "siphash";
+  flags.AddString("mac", 0, &mac_name, "MAC", "scale: the site key's MAC, siphash or blake2b");
   flags.AddExit(exit_code::kOk, "done");
   flags.AddExit(exit_code::kFailure, "a run failed (no namespace, a daemon did not start)");
   flags.AddExit(exit_code::kUsage, "bad flags");
@@ -408,5 +481,10 @@ int main(int argc, char** argv) {
     std::cerr << "mocap-bench-ops: cannot make a private network namespace (" << why << "); run as root\n";
     return 1;
   }
-  return mode == "scale" ? Scale(seconds, ns, nice_generator, shards, auth) : Latency(seconds);
+  if (mac_name != "siphash" && mac_name != "blake2b") {
+    std::cerr << "mocap-bench-ops: --mac: siphash or blake2b\n";
+    return 2;
+  }
+  const link::Mac mac = mac_name == "siphash" ? link::Mac::kSipHash : link::Mac::kBlake2b;
+  return mode == "scale" ? Scale(seconds, ns, nice_generator, shards, auth_compare ? 2 : auth ? 1 : 0, mac, repeat) : Latency(seconds);
 }

@@ -12,9 +12,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   SiteKey key;
   key.bytes.fill(7);
   static Verifier v(key, 1024);  // across inputs: the sender table stays bounded
+  SiteKey key_b = key;
+  key_b.mac = Mac::kBlake2b;
+  static Verifier vb(key_b, 1024);
   size_t n = 0;
   if (v.Verify("MOCAP/ann/POSTURE", data, size, &n) == Verdict::kValid) mocap::fuzz::Finding("a forged message verified");
-  if (v.senders() > 1024) mocap::fuzz::Finding("the sender table grew past its bound");
+  if (vb.Verify("MOCAP/ann/POSTURE", data, size, &n) == Verdict::kValid) mocap::fuzz::Finding("a forged message verified (blake2b)");
+  if (v.senders() > 1024 || vb.senders() > 1024) mocap::fuzz::Finding("the sender table grew past its bound");
   // A valid message made of the input, then its replay.
   Signer s(key, 42, 1000000 + size);
   const std::string m = s.Sign("MOCAP/CMD", std::string_view(reinterpret_cast<const char*>(data), size));

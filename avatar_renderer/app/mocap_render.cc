@@ -389,7 +389,7 @@ int main(int argc, char** argv) {
   flags.AddBool("window", 0, &window, "show the frames in a window (q or Esc closes it)");
   std::string key_file;
   flags.AddString("key", 'k', &key_file, "FILE",
-                  "the site key (64 hex digits, a file of mode 0600): draw only postures, fixes and health with its valid\n"
+                  "the site key ([siphash|blake2b] 64 hex digits, a file of mode 0600): draw only postures, fixes and health with its valid\n"
                   "MAC (the rest counted); for a field site's base, where the radio network can reach the group");
   flags.AddDouble("speed", 0, &speed, "with --window, from a log: playback speed, x real time (0 = as fast as possible)");
   Renderer::Options ro;

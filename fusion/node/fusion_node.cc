@@ -39,7 +39,7 @@ namespace mocap::fusion {
 std::string FusionConfig::KeysHelp() {
   return "  lcm_url               LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)\n"
          "  channel_prefix        text before MOCAP/ in every channel (default none)\n"
-         "  auth_key_file         the site key (64 hex digits, a file only its owner may read: mode 0600): every\n"
+         "  auth_key_file         the site key ([siphash|blake2b] 64 hex digits, a file only its owner may read: mode 0600): every\n"
          "                        message published carries a MAC (link/auth.h), every message received must carry\n"
          "                        a valid one from a sender not replaying, else it is dropped and counted\n"
          "                        (node status auth_*); commands without one are refused. Empty = off (default)\n"

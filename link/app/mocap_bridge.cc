@@ -482,7 +482,7 @@ int main(int argc, char** argv) {
   flags.AddString("username", 'u', &o.username, "NAME", "the broker credential's user name");
   flags.AddString("password-file", 0, &o.password_file, "FILE", "its password (a file of mode 0600)");
   flags.AddString("key", 'k', &o.key_file, "FILE",
-                  "the site key (64 hex digits, a file of mode 0600): forward only messages with its valid MAC, both\n"
+                  "the site key ([siphash|blake2b] 64 hex digits, a file of mode 0600): forward only messages with its valid MAC, both\n"
                   "ways (the rest counted: refused_auth_up/down, auth_missing/bad_mac/replayed); sign its own status");
   int state_depth = 2;
   flags.AddInt("state-depth", 0, &state_depth,

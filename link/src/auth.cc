@@ -22,31 +22,9 @@ uint64_t FromBe64(const uint8_t* p) {
   return v;
 }
 
-// Keyed BLAKE2b-256 (libsodium's crypto_generichash with the site key): the key's block is
-// absorbed once per process (the keyed state below) and copied per message.
+constexpr char kSipDomain[] = "mocap-auth-v2 siphash-2-4-128";
 static_assert(sizeof(crypto_generichash_state) <= 512, "the keyed state's storage");
-
-void Keyed(const SiteKey& key, unsigned char* storage) {
-  auto* st = reinterpret_cast<crypto_generichash_state*>(storage);
-  crypto_generichash_init(st, key.bytes.data(), key.bytes.size(), kMacSize);
-}
-const crypto_generichash_state& State(const unsigned char* storage) {
-  return *reinterpret_cast<const crypto_generichash_state*>(storage);
-}
-
-void Mac(const crypto_generichash_state& keyed, std::string_view channel, const uint8_t* payload, size_t n,
-         const uint8_t* ids, uint8_t* mac) {
-  crypto_generichash_state st = keyed;
-  const uint8_t zero = 0;
-  crypto_generichash_update(&st, reinterpret_cast<const uint8_t*>(kDomain), sizeof kDomain - 1);
-  crypto_generichash_update(&st, &zero, 1);
-  crypto_generichash_update(&st, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
-  crypto_generichash_update(&st, &zero, 1);
-  crypto_generichash_update(&st, payload, n);
-  crypto_generichash_update(&st, ids, 16);
-  crypto_generichash_final(&st, mac, kMacSize);
-  sodium_memzero(&st, sizeof st);
-}
+static_assert(crypto_shorthash_siphashx24_KEYBYTES <= 512 && crypto_shorthash_siphashx24_BYTES == 16, "siphash's sizes");
 
 void Init() {
   if (sodium_init() < 0) throw std::runtime_error("libsodium cannot initialise");
@@ -54,12 +32,73 @@ void Init() {
 
 }  // namespace
 
+const char* MacName(Mac m) { return m == Mac::kSipHash ? "siphash" : "blake2b"; }
+size_t MacSize(Mac m) { return m == Mac::kSipHash ? crypto_shorthash_siphashx24_BYTES : 32; }
+size_t TrailerSize(Mac m) { return 4 + 8 + 8 + MacSize(m); }
+const char* TrailerMagic(Mac m) { return m == Mac::kSipHash ? "MCS1" : "MCA1"; }
+
+namespace detail {
+
+MacKey::MacKey(const SiteKey& key) : mac_(key.mac) {
+  Init();
+  if (mac_ == Mac::kSipHash) {
+    crypto_generichash(state_, crypto_shorthash_siphashx24_KEYBYTES, reinterpret_cast<const uint8_t*>(kSipDomain),
+                       sizeof kSipDomain - 1, key.bytes.data(), key.bytes.size());
+    scratch_.reserve(512);
+  } else {
+    crypto_generichash_init(reinterpret_cast<crypto_generichash_state*>(state_), key.bytes.data(), key.bytes.size(), 32);
+  }
+}
+
+MacKey::~MacKey() {
+  sodium_memzero(state_, sizeof state_);
+  if (!scratch_.empty()) sodium_memzero(scratch_.data(), scratch_.size());
+}
+
+void MacKey::Compute(std::string_view channel, const uint8_t* payload, size_t n, const uint8_t* ids, uint8_t* out) {
+  if (mac_ == Mac::kSipHash) {
+    // One-shot: channel 0x00 payload ids, gathered into one buffer (kept across messages).
+    scratch_.resize(channel.size() + 1 + n + 16);
+    uint8_t* p = scratch_.data();
+    std::memcpy(p, channel.data(), channel.size());
+    p[channel.size()] = 0;
+    std::memcpy(p + channel.size() + 1, payload, n);
+    std::memcpy(p + channel.size() + 1 + n, ids, 16);
+    crypto_shorthash_siphashx24(out, scratch_.data(), scratch_.size(), state_);
+    return;
+  }
+  // Keyed BLAKE2b-256: the key's block absorbed once (the state above), copied per message.
+  crypto_generichash_state st = *reinterpret_cast<const crypto_generichash_state*>(state_);
+  const uint8_t zero = 0;
+  crypto_generichash_update(&st, reinterpret_cast<const uint8_t*>(kDomain), sizeof kDomain - 1);
+  crypto_generichash_update(&st, &zero, 1);
+  crypto_generichash_update(&st, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
+  crypto_generichash_update(&st, &zero, 1);
+  crypto_generichash_update(&st, payload, n);
+  crypto_generichash_update(&st, ids, 16);
+  crypto_generichash_final(&st, out, 32);
+  sodium_memzero(&st, sizeof st);
+}
+
+}  // namespace detail
+
 SiteKey ParseSiteKey(std::string_view text) {
-  while (!text.empty() && (text.back() == '\n' || text.back() == '\r' || text.back() == ' ' || text.back() == '\t'))
-    text.remove_suffix(1);
-  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
-  if (text.size() != 64) throw std::invalid_argument("a site key is 64 hexadecimal digits (got " + std::to_string(text.size()) + " characters)");
+  auto space = [](char c) { return c == '\n' || c == '\r' || c == ' ' || c == '\t'; };
+  while (!text.empty() && space(text.back())) text.remove_suffix(1);
+  while (!text.empty() && space(text.front())) text.remove_prefix(1);
   SiteKey k;
+  size_t end = 0;
+  while (end < text.size() && !space(text[end]) && text[end] != ':') ++end;
+  if (end < text.size()) {  // a MAC's name first
+    const std::string_view name = text.substr(0, end);
+    if (name == "siphash") k.mac = Mac::kSipHash;
+    else if (name == "blake2b") k.mac = Mac::kBlake2b;
+    else throw std::invalid_argument("a site key is an optional MAC name (siphash or blake2b) and 64 hexadecimal digits: the word before the digits is neither");
+    text.remove_prefix(end);
+    if (!text.empty() && text[0] == ':') text.remove_prefix(1);
+    while (!text.empty() && space(text.front())) text.remove_prefix(1);
+  }
+  if (text.size() != 64) throw std::invalid_argument("a site key is 64 hexadecimal digits (got " + std::to_string(text.size()) + " characters)");
   for (size_t i = 0; i < 32; ++i) {
     int v = 0;
     for (size_t j = 0; j < 2; ++j) {
@@ -84,21 +123,21 @@ uint64_t SenderId(std::string_view role) {
 }
 
 Signer::Signer(const SiteKey& key, uint64_t sender_id, uint64_t first_counter)
-    : sender_(sender_id), counter_(first_counter) {
-  Init();
-  Keyed(key, keyed_);
-}
+    : key_(key), sender_(sender_id), counter_(first_counter) {}
 
-Signer::~Signer() { sodium_memzero(keyed_, sizeof keyed_); }
+Signer::~Signer() = default;
 
 std::string Signer::Sign(std::string_view channel, std::string_view payload) {
-  std::string out(payload);
-  uint8_t t[kTrailerSize];
-  std::memcpy(t, kTrailerMagic, 4);
+  const size_t trailer = TrailerSize(key_.mac());
+  std::string out;
+  out.reserve(payload.size() + trailer);
+  out.append(payload);
+  uint8_t t[4 + 8 + 8 + 32];
+  std::memcpy(t, TrailerMagic(key_.mac()), 4);
   Be64(sender_, t + 4);
   Be64(counter_++, t + 12);
-  Mac(State(keyed_), channel, reinterpret_cast<const uint8_t*>(payload.data()), payload.size(), t + 4, t + 20);
-  out.append(reinterpret_cast<const char*>(t), kTrailerSize);
+  key_.Compute(channel, reinterpret_cast<const uint8_t*>(payload.data()), payload.size(), t + 4, t + 20);
+  out.append(reinterpret_cast<const char*>(t), trailer);
   return out;
 }
 
@@ -113,23 +152,21 @@ const char* VerdictName(Verdict v) {
   return "?";
 }
 
-Verifier::Verifier(const SiteKey& key, size_t max_senders) : max_senders_(max_senders) {
-  Init();
-  Keyed(key, keyed_);
-}
+Verifier::Verifier(const SiteKey& key, size_t max_senders) : key_(key), max_senders_(max_senders) {}
 
-Verifier::~Verifier() { sodium_memzero(keyed_, sizeof keyed_); }
+Verifier::~Verifier() = default;
 
 Verdict Verifier::Verify(std::string_view channel, const uint8_t* m, size_t size, size_t* payload_size, uint64_t* sender) {
-  if (size < kTrailerSize || std::memcmp(m + size - kTrailerSize, kTrailerMagic, 4) != 0) {
+  const size_t trailer = TrailerSize(key_.mac());
+  if (size < trailer || std::memcmp(m + size - trailer, TrailerMagic(key_.mac()), 4) != 0) {
     ++counts_.missing;
     return Verdict::kMissing;
   }
-  const size_t n = size - kTrailerSize;
+  const size_t n = size - trailer;
   const uint8_t* t = m + n;
-  uint8_t mac[kMacSize];
-  Mac(State(keyed_), channel, m, n, t + 4, mac);
-  if (sodium_memcmp(mac, t + 20, kMacSize) != 0) {
+  uint8_t mac[32];
+  key_.Compute(channel, m, n, t + 4, mac);
+  if (sodium_memcmp(mac, t + 20, MacSize(key_.mac())) != 0) {
     ++counts_.bad_mac;
     return Verdict::kBadMac;
   }

@@ -254,9 +254,10 @@ void FieldDemo::Intrude() {
   c.command_id = kSpoofCommandId;
   c.wearer = victim;
   c.command = command_t::CMD_RESET_FILTERS;
-  // The command with a forged trailer (the format is public; the key is not).
-  std::string forged = Encoded(c) + std::string(link::kTrailerMagic, 4) + std::string(16, '\x01');
-  for (size_t i = 0; i < link::kMacSize; ++i) forged.push_back(static_cast<char>(0x5a ^ i));
+  // The command with a forged trailer (the format and the site's MAC are public; the key is not).
+  const link::Mac mac = link::ParseSiteKey(io::ReadSecretFile(cred_.site_key)).mac;
+  std::string forged = Encoded(c) + std::string(link::TrailerMagic(mac), 4) + std::string(16, '\x01');
+  for (size_t i = 0; i < link::MacSize(mac); ++i) forged.push_back(static_cast<char>(0x5a ^ i));
   const std::vector<std::pair<std::string, std::string>> spoofs = {
       {"lcm_spoofed_posture", LcmDatagram(channels::Posture(victim), Encoded(p), 1)},
       {"lcm_spoofed_fix", LcmDatagram(channels::Fix(victim), Encoded(f), 2)},

@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
                   "its name in its node status, MOCAP/NODE/<NAME> ([A-Za-z0-9_-]{1,32}; a body computer's: record-<wearer>,\n"
                   "so that the base's group can tell them apart) (default record)");
   flags.AddString("key", 'k', &key_file, "FILE",
-                  "the site key (64 hex digits, a file of mode 0600): sign MOCAP/NODE/record (a field site's bridges\n"
+                  "the site key ([siphash|blake2b] 64 hex digits, a file of mode 0600): sign MOCAP/NODE/record (a field site's bridges\n"
                   "forward only signed messages); what it records it records as received");
   std::string file;
   io::UdpmAddress addr;

@@ -81,7 +81,7 @@ const KeyDoc kKeys[] = {
     {"source", "gpsd | nmea | uwb | sim (default sim)"},
     {"lcm_url", "LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)"},
     {"channel_prefix", "text before MOCAP/ in every channel (default none)"},
-    {"auth_key_file", "the site key (64 hex digits in a file of mode 0600): every message published carries a MAC (default none: off)"},
+    {"auth_key_file", "the site key ([siphash|blake2b] 64 hex digits in a file of mode 0600): every message published carries a MAC (default none: off)"},
     {"duration", "stop after this many seconds, 0 = until SIGINT/SIGTERM (default 0)"},
     {"health_period", "seconds between node_status_t messages (default 1)"},
     {"lost_timeout", "no usable fix for this long: publish FIX_NONE (each health period) and report lost, s (default 2)"},

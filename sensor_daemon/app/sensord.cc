@@ -58,7 +58,7 @@ const KeyDoc kKeys[] = {
     {"rate_hz", "sample rate, Hz, 1..1000 (default 100)"},
     {"lcm_url", "LCM URL (default $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0)"},
     {"channel_prefix", "text before MOCAP/ in every channel (default none)"},
-    {"auth_key_file", "the site key (64 hex digits in a file of mode 0600): every message published carries a MAC, commands without a valid one are refused and counted (default none: off)"},
+    {"auth_key_file", "the site key ([siphash|blake2b] 64 hex digits in a file of mode 0600): every message published carries a MAC, commands without a valid one are refused and counted (default none: off)"},
     {"publish_raw", "also publish marg_raw_sample_t on .../RAW (default false)"},
     {"record_raw", "also write every raw sample to this CSV file (replay / mocap-calibrate input) (default none)"},
     {"queue_size", "samples buffered between acquisition and publishing, 10..100000 (default 2000)"},

@@ -83,7 +83,7 @@ TEST(AuthLive, TheSiteKeyRefusesStrangersOnTheGroup) {
   // Each sample carries a trailer, and the stock decoder reads it.
   marg_sample_t m;
   ASSERT_GT(m.decode(tap.marg[10].data(), 0, static_cast<int>(tap.marg[10].size())), 0);
-  EXPECT_EQ(static_cast<size_t>(m.getEncodedSize()) + kTrailerSize, tap.marg[10].size());
+  EXPECT_EQ(static_cast<size_t>(m.getEncodedSize()) + TrailerSize(Mac::kSipHash), tap.marg[10].size());
   EXPECT_EQ(m.wearer, "ann");
 
   // The strangers: an unsigned sample, a replay of a signed one, one signed with another key.

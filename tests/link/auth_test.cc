@@ -13,11 +13,23 @@
 namespace mocap::link {
 namespace {
 
-SiteKey Key(uint8_t seed) {
+SiteKey Key(uint8_t seed, Mac mac = Mac::kSipHash) {
   SiteKey k;
   for (size_t i = 0; i < k.bytes.size(); ++i) k.bytes[i] = static_cast<uint8_t>(seed + 7 * i);
+  k.mac = mac;
   return k;
 }
+
+}  // namespace
+void PrintTo(Mac m, std::ostream* os) { *os << MacName(m); }
+namespace {
+
+// Every behaviour, for each of the site's MACs.
+class AuthMac : public testing::TestWithParam<Mac> {
+ protected:
+  static SiteKey Key(uint8_t seed) { return link::Key(seed, GetParam()); }
+  static size_t kTrailerSize() { return TrailerSize(GetParam()); }
+};
 
 Verdict Check(Verifier& v, const std::string& ch, const std::string& m, size_t* n = nullptr) {
   size_t len = 0;
@@ -26,12 +38,12 @@ Verdict Check(Verifier& v, const std::string& ch, const std::string& m, size_t* 
   return r;
 }
 
-TEST(Auth, ValidMessagesPassWithTheirPayload) {
+TEST_P(AuthMac, ValidMessagesPassWithTheirPayload) {
   Signer s(Key(1), SenderId("sensord/ann/l_foot"), 1000);
   Verifier v(Key(1));
   const std::string payload = "hello posture";
   const std::string m = s.Sign("MOCAP/ann/l_foot/MARG", payload);
-  EXPECT_EQ(m.size(), payload.size() + kTrailerSize);
+  EXPECT_EQ(m.size(), payload.size() + kTrailerSize());
   size_t n = 0;
   EXPECT_EQ(Check(v, "MOCAP/ann/l_foot/MARG", m, &n), Verdict::kValid);
   EXPECT_EQ(n, payload.size());
@@ -40,12 +52,12 @@ TEST(Auth, ValidMessagesPassWithTheirPayload) {
   EXPECT_EQ(v.counts().valid, 1u);
 }
 
-TEST(Auth, TamperingAnyPartFailsTheMac) {
+TEST_P(AuthMac, TamperingAnyPartFailsTheMac) {
   Signer s(Key(1), 42, 5);
   Verifier v(Key(1));
   const std::string m = s.Sign("MOCAP/CMD", "capture");
   for (size_t i = 0; i < m.size(); ++i) {
-    if (i >= m.size() - kTrailerSize && i < m.size() - kTrailerSize + 4) continue;  // the magic: "missing"
+    if (i >= m.size() - kTrailerSize() && i < m.size() - kTrailerSize() + 4) continue;  // the magic: "missing"
     std::string t = m;
     t[i] = static_cast<char>(t[i] ^ 0x01);
     EXPECT_EQ(Check(v, "MOCAP/CMD", t), Verdict::kBadMac) << "byte " << i;
@@ -61,7 +73,7 @@ TEST(Auth, TamperingAnyPartFailsTheMac) {
   EXPECT_EQ(Check(v, "MOCAP/CMD", m), Verdict::kValid);
 }
 
-TEST(Auth, ReplaysAndOldCountersAreRefusedReorderingIsNot) {
+TEST_P(AuthMac, ReplaysAndOldCountersAreRefusedReorderingIsNot) {
   Signer s(Key(3), 7, 100);
   Verifier v(Key(3));
   std::vector<std::string> m;
@@ -83,7 +95,7 @@ TEST(Auth, ReplaysAndOldCountersAreRefusedReorderingIsNot) {
   EXPECT_EQ(Check(v, "C", back.Sign("C", "clock went back")), Verdict::kReplayed);
 }
 
-TEST(Auth, MissingTrailerAndTheSenderBound) {
+TEST_P(AuthMac, MissingTrailerAndTheSenderBound) {
   Verifier v(Key(4), 3);
   EXPECT_EQ(Check(v, "C", "plain LCM message without a trailer, long enough to hold one..........."), Verdict::kMissing);
   EXPECT_EQ(Check(v, "C", "short"), Verdict::kMissing);
@@ -96,12 +108,48 @@ TEST(Auth, MissingTrailerAndTheSenderBound) {
   EXPECT_EQ(v.senders(), 3u);
 }
 
+INSTANTIATE_TEST_SUITE_P(Macs, AuthMac, testing::Values(Mac::kSipHash, Mac::kBlake2b),
+                         [](const testing::TestParamInfo<Mac>& i) { return std::string(MacName(i.param)); });
+
+TEST(Auth, TheTwoMacsHaveTheirTrailersAndRefuseEachOther) {
+  EXPECT_EQ(TrailerSize(Mac::kSipHash), 36u);
+  EXPECT_EQ(TrailerSize(Mac::kBlake2b), 52u);
+  Signer sip(Key(1, Mac::kSipHash), 9, 1), blake(Key(1, Mac::kBlake2b), 9, 1);
+  const std::string a = sip.Sign("MOCAP/CMD", "capture"), b = blake.Sign("MOCAP/CMD", "capture");
+  EXPECT_EQ(a.substr(a.size() - 36, 4), "MCS1");
+  EXPECT_EQ(b.substr(b.size() - 52, 4), "MCA1");
+  // The same key under the other MAC: a receiver takes only its site's MAC (nothing to downgrade to).
+  Verifier vsip(Key(1, Mac::kSipHash)), vblake(Key(1, Mac::kBlake2b));
+  EXPECT_EQ(Check(vsip, "MOCAP/CMD", b), Verdict::kMissing);
+  EXPECT_EQ(Check(vblake, "MOCAP/CMD", a), Verdict::kMissing);
+  // A siphash trailer relabelled as blake2b's (and padded to its length) fails the MAC.
+  std::string relabelled = a;
+  relabelled.replace(a.size() - 36, 4, "MCA1");
+  relabelled += std::string(16, '\0');
+  EXPECT_EQ(Check(vblake, "MOCAP/CMD", relabelled), Verdict::kBadMac);
+  EXPECT_EQ(Check(vsip, "MOCAP/CMD", a), Verdict::kValid);
+  EXPECT_EQ(Check(vblake, "MOCAP/CMD", b), Verdict::kValid);
+}
+
 TEST(Auth, KeyTextAndSenderIds) {
   const std::string hex = "00112233445566778899aabbccddeeff00112233445566778899AABBCCDDEEFF";
   const SiteKey k = ParseSiteKey(hex + "\n");
   EXPECT_EQ(k.bytes[0], 0x00);
   EXPECT_EQ(k.bytes[1], 0x11);
   EXPECT_EQ(k.bytes[31], 0xff);
+  EXPECT_EQ(k.mac, Mac::kSipHash);  // digits alone: the default MAC
+  EXPECT_EQ(ParseSiteKey("blake2b " + hex).mac, Mac::kBlake2b);
+  EXPECT_EQ(ParseSiteKey("  blake2b:" + hex + "\n").mac, Mac::kBlake2b);
+  EXPECT_EQ(ParseSiteKey("siphash\t" + hex).mac, Mac::kSipHash);
+  EXPECT_EQ(ParseSiteKey("blake2b " + hex).bytes, k.bytes);
+  EXPECT_THROW(ParseSiteKey("md5 " + hex), std::invalid_argument);
+  EXPECT_THROW(ParseSiteKey("blake2b"), std::invalid_argument);
+  try {
+    ParseSiteKey(hex.substr(0, 20) + " " + hex.substr(20));  // a space inside the digits
+    ADD_FAILURE() << "a key with a space inside parsed";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).find("00112233"), std::string::npos) << "the message must not echo the key";
+  }
   EXPECT_THROW(ParseSiteKey(hex.substr(1)), std::invalid_argument);
   EXPECT_THROW(ParseSiteKey("zz" + hex.substr(2)), std::invalid_argument);
   EXPECT_THROW(ParseSiteKey(""), std::invalid_argument);

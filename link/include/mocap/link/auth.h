@@ -2,12 +2,21 @@
 // LCM message authentication with a site key (pure: no I/O, no clock; the caller gives the
 // counter's start).
 //
-// An authenticated message is the LCM payload followed by a 52-byte trailer:
-//   "MCA1"          4 bytes, the trailer's magic
+// An authenticated message is the LCM payload followed by a trailer:
+//   magic           4 bytes: "MCS1" (SipHash-2-4-128) or "MCA1" (BLAKE2b-256), the site's MAC
 //   sender id       8 bytes, big-endian: who signed (a stable id per process role, SenderId())
 //   counter         8 bytes, big-endian: strictly increasing per sender
-//   MAC            32 bytes: keyed BLAKE2b-256 (libsodium's crypto_generichash) under the site key over
-//                  "mocap-auth-v1" 0x00 channel 0x00 payload sender id counter
+//   MAC             16 bytes (siphash) or 32 (blake2b), under a key derived from the site key:
+//     siphash: libsodium's crypto_shorthash_siphashx24 (SipHash-2-4, 128-bit output) under
+//              BLAKE2b("mocap-auth-v2 siphash-2-4-128", key = site key)[0..16) over
+//              channel 0x00 payload sender id counter                       (36-byte trailer)
+//     blake2b: libsodium's crypto_generichash (keyed BLAKE2b-256) under the site key over
+//              "mocap-auth-v1" 0x00 channel 0x00 payload sender id counter  (52-byte trailer)
+// The site chooses one in its key file ("siphash <hex>" or "blake2b <hex>"; digits alone:
+// siphash); a receiver accepts only its own, so there is nothing to downgrade to. SipHash is
+// the default because it is a PRF built for short messages (Aumasson & Bernstein, "SipHash: a
+// fast short-input PRF", INDOCRYPT 2012, which proposes it as a MAC) and a 130-byte MARG sample
+// costs a third of BLAKE2b's (link/README.md has the figures).
 // lcm-gen's decoders read the payload and ignore what follows it, so stock LCM tools
 // (lcm-logger, lcm-logplayer, lcm-spy, Python) still decode authenticated traffic; a receiver
 // with the key verifies and strips the trailer. The MAC covers the channel, so a message cannot be
@@ -27,20 +36,47 @@
 #include <string_view>
 #include <memory>
 #include <unordered_map>
+#include <vector>
 
 namespace mocap::link {
 
-constexpr size_t kMacSize = 32;
-constexpr size_t kTrailerSize = 4 + 8 + 8 + kMacSize;
-constexpr char kTrailerMagic[4] = {'M', 'C', 'A', '1'};
+/// The site's MAC (see the top of this file).
+enum class Mac { kSipHash, kBlake2b };
+const char* MacName(Mac m);
+/// Bytes of the MAC itself, and of the whole trailer (magic, sender id, counter, MAC).
+size_t MacSize(Mac m);
+size_t TrailerSize(Mac m);
+/// The trailer's 4-byte magic.
+const char* TrailerMagic(Mac m);
 
 struct SiteKey {
   std::array<uint8_t, 32> bytes{};
+  Mac mac = Mac::kSipHash;
 };
 
-/// The key from its text form: 64 hexadecimal digits (a trailing newline or spaces allowed).
+/// The key from its text form: an optional MAC name ("siphash" or "blake2b", then spaces or a
+/// ':') and 64 hexadecimal digits (leading and trailing spaces and newlines allowed).
 /// Throws std::invalid_argument saying what is wrong (never the key's digits).
 SiteKey ParseSiteKey(std::string_view text);
+
+namespace detail {
+/// A key prepared for one MAC (the sub-key or the keyed state derived once per process).
+class MacKey {
+ public:
+  explicit MacKey(const SiteKey& key);
+  ~MacKey();
+  MacKey(const MacKey&) = delete;
+  MacKey& operator=(const MacKey&) = delete;
+  Mac mac() const { return mac_; }
+  /// The MAC of channel, payload and the 16 bytes of sender id and counter (`ids`) into `out`.
+  void Compute(std::string_view channel, const uint8_t* payload, size_t n, const uint8_t* ids, uint8_t* out);
+
+ private:
+  Mac mac_;
+  alignas(64) unsigned char state_[512];  // siphash: the 16-byte sub-key; blake2b: the keyed state
+  std::vector<uint8_t> scratch_;          // siphash's one-shot input
+};
+}  // namespace detail
 
 /// A stable 64-bit sender id for a process role ("sensord/ann/l_foot", "fusiond/base").
 uint64_t SenderId(std::string_view role);
@@ -55,9 +91,10 @@ class Signer {
   std::string Sign(std::string_view channel, std::string_view payload);
   uint64_t sender_id() const { return sender_; }
   uint64_t next_counter() const { return counter_; }
+  Mac mac() const { return key_.mac(); }
 
  private:
-  alignas(64) unsigned char keyed_[512];  // libsodium's keyed hash state, the key absorbed once
+  detail::MacKey key_;
   uint64_t sender_, counter_;
 };
 
@@ -81,13 +118,14 @@ class Verifier {
   };
   const Counts& counts() const { return counts_; }
   size_t senders() const { return window_.size(); }
+  Mac mac() const { return key_.mac(); }
 
  private:
   struct Window {
     uint64_t highest = 0;
     uint64_t seen = 0;  // bit i: highest - i was accepted
   };
-  alignas(64) unsigned char keyed_[512];
+  detail::MacKey key_;
   size_t max_senders_;
   std::unordered_map<uint64_t, Window> window_;
   Counts counts_;
