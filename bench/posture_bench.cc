@@ -127,7 +127,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     const Quat mount = Normalized(Quat{n01(rng), n01(rng), n01(rng), n01(rng)});
     // 20 s in the reference pose, the move into the clip's first frame, the clip.
     motions.push_back(std::make_unique<MountedMotion>(
-        std::make_unique<WornJoint>(*clips.back(), standing[i] * Conj(A[i]), kHold, kTransition, clips.back()->InitialVelocity()),
+        std::make_unique<WornJoint>(*clips.back(), standing[i] * Conj(A[i]), kHold, kTransition),
         mount));
     SimulatorConfig cfg;
     cfg.errors = std::getenv("MOCAP_BENCH_IDEAL") ? ErrorModel::Ideal() : ErrorModel::LowCostMems(seed * 100 + i);
@@ -289,7 +289,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     // The true root (the Hips joint) through the same timeline as the sensors.
     BvhMotion hips_clip(clip, joint[static_cast<int>(Segment::kPelvis)], {0, 0, 0});
     const WornJoint hips(hips_clip, standing[static_cast<int>(Segment::kPelvis)] * Conj(A[static_cast<int>(Segment::kPelvis)]), kHold,
-                         kTransition, hips_clip.InitialVelocity());
+                         kTransition);
     auto true_points = [&](double t) {
       body::SegmentArray q;
       for (size_t w = 0; w < worn.size(); ++w) q[worn[w]] = motions[w]->frame().At(t).q_WS * A[worn[w]];

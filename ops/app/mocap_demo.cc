@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <deque>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -117,13 +118,18 @@ struct WearerScore {
   // What a user sees (issue 14's scores, truth from the simulator).
   std::vector<double> stature_est_m;       // standing, after the capture: head top over the lower toe
   double stature_true_m = NAN;             // the clip's, standing
-  std::vector<double> stance_height_cm;    // |est toe height - true toe height| while the true toe stands
-  std::vector<double> stance_speed_cm_s;   // est toe horizontal speed while the true toe stands
+  std::vector<double> stance_height_cm;    // |est - true height| of a standing foot's contact point
+  std::vector<double> stance_speed_cm_s;   // est horizontal speed of a standing foot's contact point
   std::vector<double> root_jitter_cm;      // |second difference| of the root per posture, moving
   double root_z_se = 0;
   long root_z_n = 0;
-  // The previous postures' est toes and roots (for speeds and second differences).
-  std::array<Vec3, 2> last_toe{};
+  // The previous postures' est contact points and roots (for speeds and second differences).
+  struct Past {
+    double t;
+    std::array<Vec3, body::kContactPoints> p;
+    std::array<bool, body::kContactPoints> planted;
+  };
+  std::deque<Past> history;  // the last postures' est contact points, and which stood in the truth
   double last_t = NAN;
   std::array<Vec3, 3> roots{};  // the last three roots, newest last
   long roots_n = 0;
@@ -174,16 +180,11 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
   if (!key_file.empty()) verifier = std::make_unique<link::Verifier>(link::ParseSiteKey(io::ReadSecretFile(key_file)));
   std::map<std::string, const DemoWearer*> by_name;
   std::map<std::string, body::BodyModel> bodies;  // each wearer's, for the joint error
-  // The true toes (the joint at each foot's outboard end) and head top, from the clip.
-  std::map<std::string, std::array<std::unique_ptr<sensor::Motion>, 2>> toes;
   for (const auto& w : ws) {
     by_name[w.name] = &w;
     (*score)[w.name].name = w.name;
     (*score)[w.name].gait = w.gait;
     bodies.emplace(w.name, body::BodyModel(w.sim->fit().dims));
-    const auto& fit = w.sim->fit();
-    toes[w.name][0] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kLeftFoot)], {0, 0, 0});
-    toes[w.name][1] = w.sim->JointMotion(fit.outboard[static_cast<int>(Segment::kRightFoot)], {0, 0, 0});
     (*score)[w.name].stature_true_m = w.sim->clip_stature();
   }
   io::LcmLogReader log(log_path);
@@ -210,15 +211,38 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
       if (t < kStand) s.stature_est_m.push_back(std::max(toe[0].z, toe[1].z) - p.p_w_outboard[hd][2]);
       const Vec3 root{p.p_w_root[0], p.p_w_root[1], p.p_w_root[2]};
       if (t >= w.sim->gait_start()) {
+        // A foot in contact: its lowest contact point (heel or toe, body::ContactPoints) in the
+        // simulator's truth within 2 cm of the ground and moving at under 10 cm/s; scored at the
+        // same point of the estimate (its height, and its horizontal speed over 30 ms).
+        const body::BodyModel& body = bodies.at(p.wearer);
+        auto true_points = [&](double tt) {
+          const body::SegmentArray q = w.sim->Truth(tt);
+          return body::ContactPoints(body, q, body.Forward(q, w.sim->Root(tt)));
+        };
+        const auto tp = true_points(t), tm = true_points(t - 0.005), tn = true_points(t + 0.005);
+        body::SegmentArray q_est;
+        for (int i = 0; i < kNumSegments; ++i) q_est[i] = Normalized(Quat{p.q_ws[i][0], p.q_ws[i][1], p.q_ws[i][2], p.q_ws[i][3]});
+        const auto ep = body::ContactPoints(body, q_est, body.Forward(q_est, IsFinite(root) ? root : Vec3{0, 0, 0}));
+        std::array<bool, body::kContactPoints> planted{};
         for (int k = 0; k < 2; ++k) {
-          const sensor::MotionState tt = toes.at(p.wearer)[static_cast<size_t>(k)]->At(t);
-          const Vec3 v = (toes.at(p.wearer)[static_cast<size_t>(k)]->At(t + 0.005).p_W -
-                          toes.at(p.wearer)[static_cast<size_t>(k)]->At(t - 0.005).p_W) / 0.01;
-          if (std::hypot(v.x, v.y) > 0.25 || std::fabs(v.z) > 0.25) continue;  // the true toe is not standing
-          if (std::isfinite(root.z)) s.stance_height_cm.push_back(100 * std::fabs(toe[k].z - tt.p_W.z));
-          if (std::isfinite(s.last_t) && t > s.last_t && std::isfinite(root.x))
-            s.stance_speed_cm_s.push_back(100 * std::hypot(toe[k].x - s.last_toe[k].x, toe[k].y - s.last_toe[k].y) / (t - s.last_t));
+          const int c = -tp[2 * k].z < -tp[2 * k + 1].z ? 2 * k : 2 * k + 1;
+          const Vec3 v = (tn[c] - tm[c]) / 0.01;
+          if (-tp[c].z > 0.02 || std::hypot(v.x, v.y) > 0.10 || std::fabs(v.z) > 0.10) continue;  // not standing
+          if (!IsFinite(root)) continue;
+          s.stance_height_cm.push_back(100 * std::fabs(ep[c].z - tp[c].z));
+          // The speed over the last 30 ms or more (postures come at uneven instants, a few ms
+          // apart at times: a tenth of a millimetre over 3 ms would read as 3 cm/s), the point
+          // standing at both ends.
+          for (auto it = s.history.rbegin(); it != s.history.rend(); ++it)
+            if (t - it->t >= 0.03) {
+              if (it->planted[c] && t - it->t < 0.06)
+                s.stance_speed_cm_s.push_back(100 * std::hypot(ep[c].x - it->p[c].x, ep[c].y - it->p[c].y) / (t - it->t));
+              break;
+            }
+          planted[c] = true;
         }
+        s.history.push_back({t, ep, planted});
+        while (s.history.size() > 16) s.history.pop_front();
         if (IsFinite(root)) {
           const Vec3 r = w.sim->Root(t);
           s.root_z_se += (root.z - r.z) * (root.z - r.z);
@@ -227,7 +251,6 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
           if (++s.roots_n >= 3) s.root_jitter_cm.push_back(100 * Norm(s.roots[2] - 2.0 * s.roots[1] + s.roots[0]));
         }
       }
-      s.last_toe = toe;
       s.last_t = t;
     }
     if (t < w.sim->gait_start()) continue;  // scored while moving

@@ -46,25 +46,46 @@ Vec3 RootPosition(const BvhClip& clip, int frame) {
 
 }  // namespace
 
-WornJoint::WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity)
-    : gait_(std::move(gait)), ref_(q_ref), stand_(stand), transition_(transition), v0_(start_velocity) {
+double TransitionClock::Turn(double t, double* rate) const {
+  const double turn = turn_end() - stand;
+  const double u = std::clamp((t - stand) / turn, 0.0, 1.0);
+  if (rate) *rate = u > 0 && u < 1 ? 0.5 * M_PI / turn * std::sin(M_PI * u) : 0.0;
+  return 0.5 * (1 - std::cos(M_PI * u));
+}
+
+double TransitionClock::GaitTime(double t, double* rate, double* rate_dot) const {
+  const double up = gait_start() - turn_end();
+  if (t >= gait_start()) {
+    if (rate) *rate = 1;
+    if (rate_dot) *rate_dot = 0;
+    return t - gait_start() + 0.5 * up;  // the speed-up covers half its length of gait time
+  }
+  const double tau = std::max(0.0, t - turn_end()), x = M_PI * tau / up;
+  if (rate) *rate = 0.5 * (1 - std::cos(x));
+  if (rate_dot) *rate_dot = 0.5 * M_PI / up * std::sin(x);
+  return 0.5 * tau - up / (2 * M_PI) * std::sin(x);
+}
+
+WornJoint::WornJoint(BvhMotion gait, const Quat& q_ref, double stand, double transition)
+    : gait_(std::move(gait)), ref_(q_ref), clock_{stand, transition} {
   const Quat q1 = gait_.At(0).q_WS;
   r_ = ToRotationVector(Conj(q_ref) * (Dot(q_ref, q1) < 0 ? -1.0 * q1 : q1));
 }
 
 MotionState WornJoint::At(double t) const {
-  // The point covers v0 * transition / 2 while it speeds up (the integral of the raised cosine),
-  // ending where the gait starts: position, velocity and acceleration agree.
-  const Vec3 p0 = gait_.At(0).p_W;
-  if (t < stand_) return {ref_, {}, {}, p0 - (0.5 * transition_) * v0_};
-  if (t < stand_ + transition_) {
-    const double u = (t - stand_) / transition_;
-    const double a = 0.5 * M_PI / transition_ * std::sin(M_PI * u);
-    const double covered = transition_ * (0.5 * u - std::sin(M_PI * u) / (2 * M_PI));
-    return {Normalized(ref_ * FromRotationVector(u * r_)), (1.0 / transition_) * r_, a * v0_,
-            p0 - (0.5 * transition_ - covered) * v0_};
+  if (t < clock_.turn_end()) {  // standing, then turning in place where the gait begins
+    double rate = 0;
+    const double u = clock_.Turn(t, &rate);
+    return {Normalized(ref_ * FromRotationVector(u * r_)), rate * r_, {}, gait_.At(0).p_W};
   }
-  return gait_.At(t - stand_ - transition_);
+  // The gait at its gait time g(t): rates scale by g', the acceleration is g'^2 a + g'' v.
+  double rate = 1, rate_dot = 0;
+  const double g = clock_.GaitTime(t, &rate, &rate_dot);
+  const MotionState m = gait_.At(g);
+  if (rate == 1 && rate_dot == 0) return m;
+  const double h = 1e-3;
+  const Vec3 v = g >= h ? (1.0 / (2 * h)) * (gait_.At(g + h).p_W - gait_.At(g - h).p_W) : (1.0 / h) * (gait_.At(g + h).p_W - m.p_W);
+  return {m.q_WS, rate * m.w_S, rate * rate * m.a_W + rate_dot * v, m.p_W};
 }
 
 MotionState MountedMotion::At(double t) const {
@@ -99,6 +120,68 @@ double ClipStanceHeight(const BvhClip& clip, const CmuFit& fit, int first, int e
   return lowest[static_cast<size_t>(0.3 * static_cast<double>(lowest.size() - 1))];
 }
 
+std::vector<Vec3> ClipStanceSlide(const BvhClip& clip, const CmuFit& fit, int first, int frames, double floor_height) {
+  const int n = static_cast<int>(clip.frames.size());
+  if (first < 1 || frames < 1 || first + frames + 1 >= n) throw std::invalid_argument("ClipStanceSlide: frames out of the clip");
+  const body::BodyModel body(fit.dims);
+  auto points = [&](int f) {
+    const auto pose = ForwardKinematics(clip, f);
+    body::SegmentArray q;
+    for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit.joint[i]].q_WJ * fit.A[i]);
+    return body::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
+  };
+  constexpr double kGround = 0.02;  // m above the floor: on the ground
+  constexpr double kSpread = 0.005;  // m: a point this much above the lowest weighs e^-1 as much
+  constexpr double kMoving = 0.5;   // m/s: a point this fast is not on the ground
+  constexpr double kSlow = 0.03;    // m/s: a point this fast weighs half as much as a still one
+  std::vector<Vec3> slide(static_cast<size_t>(frames) + 1, Vec3{0, 0, 0});
+  std::vector<double> height(static_cast<size_t>(frames) + 1, NAN);  // the contact's, above the floor
+  auto cur = points(first);
+  for (int k = 0; k <= frames; ++k) {
+    const auto next = points(first + k + 1);
+    // Frame k's ground contact: its contact points within kGround of the floor, weighted towards
+    // the lowest and the slowest; the slide over k -> k+1 is their horizontal displacement.
+    double low = 1e9;
+    for (const Vec3& v : cur) low = std::min(low, -v.z - floor_height);
+    Vec3 step{0, 0, 0};
+    double wsum = 0, hsum = 0;
+    for (size_t c = 0; c < cur.size(); ++c) {
+      const double h = -cur[c].z - floor_height;
+      if (h > kGround) continue;
+      const Vec3 d = next[c] - cur[c];
+      const double sp2 = (d.x * d.x + d.y * d.y) / (clip.frame_time * clip.frame_time);
+      if (sp2 > kMoving * kMoving) continue;  // a heel landing or a toe leaving: not standing yet
+      const double w = std::exp(-(h - low) / kSpread) / (1 + sp2 / (kSlow * kSlow));
+      step = step + w * Vec3{d.x, d.y, 0};
+      hsum += w * h;
+      wsum += w;
+    }
+    if (wsum > 0) height[static_cast<size_t>(k)] = hsum / wsum;
+    if (k < frames)
+      slide[static_cast<size_t>(k) + 1] = slide[static_cast<size_t>(k)] + (wsum > 0 ? (1.0 / wsum) * step : Vec3{0, 0, 0});
+    cur = next;
+  }
+  // The vertical: the contact exactly on the floor (the root lowered by its height); frames with
+  // no contact (a run's flight) take the value between the contacts around them (the cycle wraps).
+  std::vector<int> known;
+  for (int k = 0; k <= frames; ++k)
+    if (std::isfinite(height[static_cast<size_t>(k)])) known.push_back(k);
+  if (known.empty()) return slide;  // never on the ground: only the floor's mean (ClipStanceHeight)
+  for (int k = 0; k <= frames; ++k) {
+    double h = height[static_cast<size_t>(k)];
+    if (!std::isfinite(h)) {
+      const auto after = std::upper_bound(known.begin(), known.end(), k);
+      const int b = after == known.end() ? known.front() + frames : *after;
+      const int a = after == known.begin() ? known.back() - frames : *(after - 1);
+      const double ha = height[static_cast<size_t>((a % frames + frames) % frames)];
+      const double hb = height[static_cast<size_t>(b % frames)];
+      h = ha + (hb - ha) * static_cast<double>(k - a) / static_cast<double>(b - a);
+    }
+    slide[static_cast<size_t>(k)].z = -h;
+  }
+  return slide;
+}
+
 CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
   if (frame < 0 || frame >= static_cast<int>(clip.frames.size())) throw std::runtime_error("FitCmuSkeleton: no such frame");
   const auto pose = ForwardKinematics(clip, frame);
@@ -125,7 +208,15 @@ CmuFit FitCmuSkeleton(const BvhClip& clip, int frame) {
   const auto J = [&](Segment s) { return pose[f.joint[static_cast<int>(s)]].p_W; };
   f.dims.hip_half_width = 0.5 * Norm(J(Segment::kLeftThigh) - J(Segment::kRightThigh));
   f.dims.shoulder_half_width = 0.5 * Norm(J(Segment::kLeftUpperArm) - J(Segment::kRightUpperArm));
-  f.dims.foot_drop = 0.3 * f.dims.length[static_cast<int>(Segment::kLeftFoot)];
+  // The ankle's height above the sole: the clip's ankle over its toe base (the foot's outboard
+  // joint, on the sole when the foot is flat) in its rest pose (frame 0, the T-pose ClipStature
+  // measures), both feet's mean, within the foot's length.
+  {
+    const auto rest = ForwardKinematics(clip, 0);
+    const int lf = static_cast<int>(Segment::kLeftFoot), rf = static_cast<int>(Segment::kRightFoot);
+    const double drop = 0.5 * ((rest[f.outboard[lf]].p_W.z - rest[f.joint[lf]].p_W.z) + (rest[f.outboard[rf]].p_W.z - rest[f.joint[rf]].p_W.z));
+    f.dims.foot_drop = std::clamp(drop, 0.0, 0.9 * f.dims.length[lf]);
+  }
   const body::BodyModel body(f.dims);
   for (int i = 0; i < kNumSegments; ++i) {
     const Vec3 bone_W = pose[f.outboard[i]].p_W - pose[start[i]].p_W;
@@ -192,11 +283,40 @@ void WearerScript::Validate() const {
 }
 
 SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script, double cycle_min_s, double cycle_max_s)
-    : script_(script), fit_(FitCmuSkeleton(clip)), cycle_(FindGaitCycle(clip, cycle_min_s, cycle_max_s)) {
+    : script_(script), clock_{script.stand_s, script.transition_s}, fit_(FitCmuSkeleton(clip)),
+      cycle_(FindGaitCycle(clip, cycle_min_s, cycle_max_s)) {
   script_.Validate();
   standing_ = script_.standing.Pose();
   const int first = cycle_.first, P = cycle_.frames;
-  const Vec3 p0 = RootPosition(clip, first), p1 = RootPosition(clip, first + P);
+  // The ground: the clip's feet stand a little above its floor (ClipStanceHeight); the gait is
+  // lowered by that much so that they stand on the site's ground. And its standing feet slide
+  // (ClipStanceSlide): the root's path is moved back by the slide so that they stand still.
+  const double ground_shift = ClipStanceHeight(clip, fit_, first, first + P);
+  // The cycle as it is played (every rotation channel made exactly periodic: the ends' mismatch
+  // spread over the cycle; frames k = -1 .. P + 1), in which the slide is measured.
+  auto periodic = [&](int k, int i, int code) {
+    const auto& a0 = clip.frames[first];
+    const auto& aP = clip.frames[first + P];
+    const double drift = code >= 3 ? WrapDeg(aP[i] - a0[i]) : aP[i] - a0[i];
+    return clip.frames[first + k][i] - static_cast<double>(k) / P * drift;
+  };
+  BvhClip played;
+  played.joints = clip.joints;
+  played.frame_time = clip.frame_time;
+  played.num_channels = clip.num_channels;
+  for (int k = -1; k <= P + 1; ++k) {
+    std::vector<double> f = clip.frames[first + k];
+    for (size_t j = 0; j < clip.joints.size(); ++j)
+      for (size_t c = 0; c < clip.joints[j].channels.size(); ++c) {
+        const int code = clip.joints[j].channels[c];
+        const int i = clip.joints[j].first_channel + static_cast<int>(c);
+        if (!(j == 0 && code < 3)) f[i] = periodic(k, i, code);
+      }
+    played.frames.push_back(std::move(f));
+  }
+  const std::vector<Vec3> slide = ClipStanceSlide(played, fit_, 1, P, ground_shift);
+  auto root_at = [&](int k) { return RootPosition(clip, first + k) - slide[static_cast<size_t>(k)]; };
+  const Vec3 p0 = root_at(0), p1 = root_at(P);
   const Vec3 d{p1.x - p0.x, p1.y - p0.y, 0};
   const double D = Norm(d);
   if (!(D > 0.05)) throw std::invalid_argument("SimulatedWearer: the clip's cycle does not travel (not a walk or a run)");
@@ -221,20 +341,46 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
     }
     gait_.num_channels = next;
   }
-  // The ground: the clip's feet stand a little above its floor (ClipStanceHeight); the gait is
-  // lowered by that much so that they stand on the site's ground.
-  const double ground_shift = ClipStanceHeight(clip, fit_, first, first + P);
   const long frames = static_cast<long>(std::ceil(script_.gait_s / clip.frame_time)) + 1;
   gait_.frames.assign(static_cast<size_t>(frames), std::vector<double>(gait_.num_channels, 0.0));
-  const double s0 = 0.5 * speed_ * script_.transition_s;
+  // The gait begins where a foot stands flat and still (the turn into its first pose and the
+  // speed-up from rest start from a standing foot, as people start walking; a run's first frame
+  // may be in flight): the cycle's frame k0 where the slower foot's heel and toe are both on the
+  // floor and move least.
+  int k0 = 0;
+  {
+    const body::BodyModel body(fit_.dims);
+    auto points = [&](int k) {
+      const auto pose = ForwardKinematics(played, k + 1);
+      body::SegmentArray q;
+      for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit_.joint[i]].q_WJ * fit_.A[i]);
+      return body::ContactPoints(body, q, body.Forward(q, RootPosition(played, k + 1) - slide[static_cast<size_t>(k)]));
+    };
+    double best = std::numeric_limits<double>::infinity();
+    auto prev = points(0), cur = points(1);
+    for (int k = 1; k < P; ++k) {
+      const auto next = points(k + 1);
+      for (int foot = 0; foot < 2; ++foot) {
+        double worst = 0;
+        bool down = true;
+        for (int c = 2 * foot; c < 2 * foot + 2; ++c) {
+          down = down && -cur[c].z - ground_shift < 0.02;
+          const Vec3 v = next[c] - prev[c];
+          worst = std::max(worst, std::hypot(v.x, v.y) / (2 * clip.frame_time));
+        }
+        if (down && worst < best) best = worst, k0 = k;
+      }
+      prev = cur;
+      cur = next;
+    }
+  }
   const Quat q_NC = ClipToNed();
+  const Vec3 o0 = root_at(k0) - p0;
+  const double s0 = -(std::cos(psi_d) * o0.x + std::sin(psi_d) * o0.y);  // the gait's first frame over the start
   for (long n = 0; n < frames; ++n) {
-    const long m = n / P;
-    const int k = static_cast<int>(n % P);
+    const long m = (n + k0) / P;
+    const int k = static_cast<int>((n + k0) % P);
     const double u = static_cast<double>(k) / P;
-    const auto& a = clip.frames[first + k];
-    const auto& a0 = clip.frames[first];
-    const auto& aP = clip.frames[first + P];
     auto& out = gait_.frames[static_cast<size_t>(n)];
     for (size_t j = 0; j < clip.joints.size(); ++j) {
       const BvhJoint& sj = clip.joints[j];
@@ -243,13 +389,11 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
       for (size_t c = 0; c < sj.channels.size(); ++c) {
         const int code = sj.channels[c];
         if (j == 0 && code < 3) continue;  // the root's position: below
-        const int i = sj.first_channel + static_cast<int>(c);
-        const double drift = code >= 3 ? WrapDeg(aP[i] - a0[i]) : aP[i] - a0[i];
-        out[gc++] = a[i] - u * drift;  // exactly periodic: the ends' mismatch spread over the cycle
+        out[gc++] = periodic(k, sj.first_channel + static_cast<int>(c), code);
       }
     }
     // The root along the path: along-track and cross-track offsets of the cycle, repeated.
-    const Vec3 pk = RootPosition(clip, first + k);
+    const Vec3 pk = root_at(k);
     const Vec3 o = pk - p0 + static_cast<double>(m) * d;
     const double along = std::cos(psi_d) * o.x + std::sin(psi_d) * o.y;
     const double cross = -std::sin(psi_d) * o.x + std::cos(psi_d) * o.y;
@@ -287,15 +431,10 @@ double SimulatedWearer::PathHeading(double s) const {
   return script_.heading + (script_.turn_radius != 0 ? s / script_.turn_radius : 0.0);
 }
 
-double SimulatedWearer::TransitionDistance(double t) const {
-  const double u = std::clamp((t - script_.stand_s) / script_.transition_s, 0.0, 1.0);
-  return 0.5 * speed_ * script_.transition_s * (u - std::sin(M_PI * u) / M_PI);
-}
-
 int SimulatedWearer::GaitFrame(double t, double* w) const {
   // As BvhMotion plays it: forwards, then backwards after the end.
   const double dur = gait_.duration();
-  double tau = std::fmod(t - gait_start(), 2 * dur);
+  double tau = std::fmod(clock_.GaitTime(t), 2 * dur);
   if (tau > dur) tau = 2 * dur - tau;
   const size_t f = std::min(static_cast<size_t>(tau / gait_.frame_time), gait_.frames.size() - 2);
   *w = std::clamp(tau / gait_.frame_time - static_cast<double>(f), 0.0, 1.0);
@@ -320,8 +459,7 @@ std::unique_ptr<Motion> SimulatedWearer::JointMotion(int joint, Vec3 point_J) co
   Quat ref = gait.At(0).q_WS;
   for (int i = 0; i < kNumSegments; ++i)
     if (fit_.joint[i] == joint) ref = ReferenceJoint(i);
-  const Vec3 v0 = gait.InitialVelocity();
-  return std::make_unique<WornJoint>(std::move(gait), ref, script_.stand_s, script_.transition_s, v0);
+  return std::make_unique<WornJoint>(std::move(gait), ref, script_.stand_s, script_.transition_s);
 }
 
 std::unique_ptr<Motion> SimulatedWearer::SensorMotion(Segment s, const Quat& mount) const {
@@ -331,8 +469,8 @@ std::unique_ptr<Motion> SimulatedWearer::SensorMotion(Segment s, const Quat& mou
 
 body::SegmentArray SimulatedWearer::Truth(double t) const {
   body::SegmentArray out;
-  if (t < gait_start()) {
-    const double u = std::clamp((t - script_.stand_s) / script_.transition_s, 0.0, 1.0);
+  if (t < clock_.turn_end()) {
+    const double u = clock_.Turn(t);
     const auto pose0 = u > 0 ? ForwardKinematics(gait_, 0) : std::vector<JointPose>{};
     for (int i = 0; i < kNumSegments; ++i) {
       const Quat ref = ReferenceJoint(i);
@@ -360,10 +498,10 @@ body::SegmentArray SimulatedWearer::Truth(double t) const {
 Quat SimulatedWearer::SegmentTruth(Segment s, double t) const { return Truth(t)[static_cast<int>(s)]; }
 
 Vec3 SimulatedWearer::Root(double t) const {
-  if (t < gait_start()) {
-    const Vec3 h = PathPoint(TransitionDistance(t), 0);
-    const double u = std::clamp((t - script_.stand_s) / script_.transition_s, 0.0, 1.0);
-    return {h.x, h.y, stand_root_z_ + 0.5 * (1 - std::cos(M_PI * u)) * (root0_.z - stand_root_z_)};
+  if (t < clock_.turn_end()) {  // over the start; in the turn the hips settle where the gait has them
+    const double u = clock_.Turn(t);
+    return {script_.start_W.x + u * (root0_.x - script_.start_W.x), script_.start_W.y + u * (root0_.y - script_.start_W.y),
+            stand_root_z_ + u * (root0_.z - stand_root_z_)};
   }
   double w;
   const int f = GaitFrame(t, &w);

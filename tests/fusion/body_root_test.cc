@@ -263,8 +263,13 @@ Scores Score(const Trace& tr) {
   for (size_t k = 2; k < tr.t.size(); ++k) {
     if (tr.t[k] < from) continue;
     for (int j = 0; j < 4; ++j) {
-      // A point that stands (as mocap-demo scores it: the true point slower than 0.25 m/s).
-      if (k + 1 >= tr.t.size() || Norm(tr.pts_true[k + 1][j] - tr.pts_true[k - 1][j]) * kRate / 2 >= 0.25) continue;
+      // A point that stands, as mocap-demo scores it: in the truth, the lower point of its foot,
+      // within 2 cm of the ground and slower than 10 cm/s (each axis).
+      if (k + 1 >= tr.t.size()) continue;
+      const int other = j ^ 1;
+      if (-tr.pts_true[k][other].z < -tr.pts_true[k][j].z || -tr.pts_true[k][j].z > 0.02) continue;
+      const Vec3 tv = (0.5 * kRate) * (tr.pts_true[k + 1][j] - tr.pts_true[k - 1][j]);
+      if (std::hypot(tv.x, tv.y) > 0.10 || std::fabs(tv.z) > 0.10) continue;
       h.push_back(100 * std::fabs(tr.pts[k][j].z - tr.pts_true[k][j].z));
       v.push_back(100 * std::hypot(tr.pts[k][j].x - tr.pts[k - 1][j].x, tr.pts[k][j].y - tr.pts[k - 1][j].y) * kRate);
       vt.push_back(100 * std::hypot(tr.pts_true[k][j].x - tr.pts_true[k - 1][j].x, tr.pts_true[k][j].y - tr.pts_true[k - 1][j].y) * kRate);

@@ -103,9 +103,10 @@ TEST(SimulatedWearer, FollowsTheStraightPathAtTheGaitsSpeed) {
   const SimulatedWearer w(Clip("walk"), Script(M_PI / 2, 0), 0.9, 1.4);  // facing east
   EXPECT_GT(w.speed(), 0.9);
   EXPECT_LT(w.speed(), 1.6);
-  const double t = w.gait_start() + 10 * w.cycle().frames * w.gait().frame_time;  // ten cycles in
+  const double t = w.gait_start() + 10 * w.cycle().frames * w.gait().frame_time;  // ten cycles in (and the
+  // speed-up before: 0.15 of the transition of gait time)
   const Vec3 p = w.Root(t);
-  const double expected = 0.5 * w.speed() * 2 + 10 * w.speed() * w.cycle().frames * w.gait().frame_time;
+  const double expected = 0.35 * w.speed() * 2 + 10 * w.speed() * w.cycle().frames * w.gait().frame_time;
   EXPECT_NEAR(p.y - (-4), expected, 0.02);  // east along the path
   EXPECT_NEAR(p.x, 10, 0.15);               // the hips sway sideways, a few cm
   // The pelvis faces the way it walks (its forward axis, averaged over a cycle).
@@ -184,3 +185,55 @@ TEST(SimulatedWearer, TheFittedBodyKeepsTheClipsStature) {
 
 }  // namespace
 }  // namespace mocap::sensor
+
+namespace {
+// The horizontal speed of each contact point (body::ContactPoints of the truth) while it is the
+// lowest, within 1 cm of the ground and slower than 0.5 m/s, over the gait: its median and 90th
+// percentile, cm/s.
+std::pair<double, double> StandingContactSpeed(const SimulatedWearer& w) {
+  const body::BodyModel body(w.fit().dims);
+  auto points = [&](double t) { const auto q = w.Truth(t); return body::ContactPoints(body, q, body.Forward(q, w.Root(t))); };
+  std::vector<double> v;
+  const double dt = 0.01;
+  for (double t = w.gait_start() + 1; t < w.gait_start() + 15; t += dt) {
+    const auto a = points(t - 0.5 * dt), b = points(t + 0.5 * dt), c = points(t);
+    double low = 1e9;
+    for (const Vec3& p : c) low = std::min(low, -p.z);
+    for (size_t k = 0; k < c.size(); ++k)
+      if (-c[k].z < low + 0.002 && -c[k].z < 0.01) {
+        const double speed = std::hypot(b[k].x - a[k].x, b[k].y - a[k].y) / dt;
+        if (speed < 0.5) v.push_back(100 * speed);  // (faster: a heel landing, a toe leaving)
+      }
+  }
+  std::sort(v.begin(), v.end());
+  if (v.empty()) return {NAN, NAN};
+  return {v[v.size() / 2], v[static_cast<size_t>(0.9 * (v.size() - 1))]};
+}
+}  // namespace
+
+// A standing foot does not slide: the clip's own stance slide (marker and retargeting error) is
+// taken out of the simulated root's path (ClipStanceSlide), so the truth's lowest contact point
+// stands still; and the slide removed is the few percent the clip has.
+TEST(SimulatedWearer, TheStandingFootDoesNotSlide) {
+  for (const char* gait : {"walk", "run"}) {
+    const bool walk = gait[0] == 'w';
+    const SimulatedWearer w(Clip(gait), Script(0.3, walk ? 0 : 40), walk ? 0.9 : 0.55, walk ? 1.4 : 0.9);
+    const auto [median, p90] = StandingContactSpeed(w);
+    std::printf("%s: the standing contact point's speed median %.2f cm/s, p90 %.2f cm/s, gait speed %.3f m/s\n", gait,
+                median, p90, w.speed());
+    // (A run's stance is short and begins and ends on a fast heel and toe: its tail is those.)
+    EXPECT_LT(median, walk ? 1.0 : 2.5) << gait;
+    if (walk) {
+      EXPECT_LT(p90, 5.0) << gait;
+    }
+    // The slide removed: a few percent of the cycle's travel.
+    const GaitCycle c = FindGaitCycle(Clip(gait), walk ? 0.9 : 0.55, walk ? 1.4 : 0.9);
+    const double floor = ClipStanceHeight(Clip(gait), w.fit(), c.first, c.first + c.frames);
+    const auto slide = ClipStanceSlide(Clip(gait), w.fit(), c.first, c.frames, floor);
+    const double removed = std::hypot(slide.back().x, slide.back().y);
+    const double travel = w.speed() * c.frames * Clip(gait).frame_time;
+    std::printf("%s: slide removed %.3f m per cycle of %.3f m\n", gait, removed, travel);
+    EXPECT_GT(removed, 0.005 * travel) << gait;
+    EXPECT_LT(removed, 0.1 * travel) << gait;
+  }
+}

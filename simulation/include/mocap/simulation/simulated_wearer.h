@@ -49,6 +49,18 @@ double ClipStature(const sensor::BvhClip& clip);
 /// the shoe, 2-5 cm up.
 double ClipStanceHeight(const sensor::BvhClip& clip, const CmuFit& fit, int first, int end);
 
+/// How far the clip's standing foot slides and how high it stands over frames [first, first +
+/// frames]: element k's N and E are the horizontal displacement, m, of the ground contact
+/// accumulated from `first` to `first + k` (element 0's are zero), its D minus the contact's
+/// height above the floor at `floor_height` (ClipStanceHeight). Each frame's contact is the body
+/// model's contact points (heel, toe) within 2 cm of the floor and slower than 0.5 m/s, weighted towards the lowest and
+/// the slowest; a frame with none on the ground (a run's flight) adds no slide and takes the
+/// height between the contacts around it. Recorded stance feet slide a few percent of the
+/// distance travelled and sink into the floor and rise from it by a centimetre or two (marker
+/// and retargeting error: the CMU walk slides 5 %, the run 3 %); a real standing foot does
+/// neither, so the simulator takes both out of the root's path.
+std::vector<Vec3> ClipStanceSlide(const sensor::BvhClip& clip, const CmuFit& fit, int first, int frames, double floor_height);
+
 /// A gait cycle: frames [first, first + frames) of a clip, chosen where the pose and the joint
 /// rates at both ends match best (mean over the rotation channels).
 struct GaitCycle {
@@ -58,20 +70,37 @@ struct GaitCycle {
 /// Throws std::invalid_argument when the clip is shorter than min_s + 2 frames.
 GaitCycle FindGaitCycle(const sensor::BvhClip& clip, double min_s, double max_s);
 
-/// A joint frame (and a point on it) through a wearer's timeline: `stand` s in the reference pose
-/// q_ref, `transition` s turning at a constant rate into the gait's first frame while speeding up
-/// from rest to `start_velocity` (raised cosine: no acceleration at either end), then the gait.
+/// The move from standing into the gait, as every part of a simulated wearer makes it: for the
+/// first 70 % of `transition` s the pose turns in place from the standing one into the gait's
+/// first frame (a raised cosine: no rate at either end); in the last 30 % the gait plays from its
+/// start with its speed rising from 0 to 1 (a raised cosine: a brisk start, as people start, not
+/// seconds of slow motion), so that every point moves as the gait moves it (the standing feet
+/// stand, the hips go over them) and nothing jumps; from `stand + transition` the gait plays at
+/// its own speed, `0.15 transition` s into it.
+struct TransitionClock {
+  double stand = 0, transition = 0;
+  double turn_end() const { return stand + 0.3 * transition; }  // the gait's speed-up begins
+  double gait_start() const { return stand + transition; }      // at full speed
+  /// The turn's progress (0 standing .. 1 the gait's first pose) at t, and its rate, 1/s.
+  double Turn(double t, double* rate = nullptr) const;
+  /// Gait time at t >= turn_end(), s; its rate (0..1) and the rate's derivative, 1/s.
+  double GaitTime(double t, double* rate = nullptr, double* rate_dot = nullptr) const;
+};
+
+/// A joint frame (and a point on it) through a wearer's timeline (TransitionClock): `stand` s in
+/// the reference pose q_ref, where the gait's first frame puts it; the turn into the gait's
+/// first frame in place; the gait speeding up from rest; the gait.
 class WornJoint final : public sensor::Motion {
  public:
-  WornJoint(sensor::BvhMotion gait, const Quat& q_ref, double stand, double transition, Vec3 start_velocity);
+  WornJoint(sensor::BvhMotion gait, const Quat& q_ref, double stand, double transition);
   sensor::MotionState At(double t) const override;
-  double duration() const override { return stand_ + transition_ + gait_.duration(); }
+  double duration() const override { return clock_.gait_start() + gait_.duration() - 0.35 * clock_.transition; }
 
  private:
   sensor::BvhMotion gait_;
   Quat ref_;
-  double stand_, transition_;
-  Vec3 v0_, r_;
+  TransitionClock clock_;
+  Vec3 r_;
 };
 
 /// A sensor mounted on a moving frame: q_WS = q_WF * mount (rates in the sensor frame).
@@ -126,19 +155,20 @@ class SimulatedWearer {
   body::SegmentArray Truth(double t) const;
   /// The root (the hips) at t, NED site frame, m, and its velocity. The ground is start_W's z: the
   /// body model's soles (body::ContactPoints) stand on it in the reference pose, and in the gait
-  /// its stance points do (the clip lowered by its toes' height above its floor); between the two
-  /// the hips move smoothly (raised cosine over the transition).
+  /// its standing contact points do (ClipStanceHeight, ClipStanceSlide: they neither slide nor
+  /// sink); standing, the hips are over start_W; in the turn (TransitionClock) they settle where
+  /// the gait's first frame has them, then go with the gait.
   Vec3 Root(double t) const;
   Vec3 RootVelocity(double t) const;
 
  private:
   Quat ReferenceJoint(int segment) const;
-  int GaitFrame(double t, double* w) const;  // gait frame f and weight w of f + 1 at t (t >= gait_start)
+  int GaitFrame(double t, double* w) const;  // gait frame f and weight w of f + 1 at t (t >= clock_.turn_end())
   Vec3 PathPoint(double s, double lateral) const;
   double PathHeading(double s) const;
-  double TransitionDistance(double t) const;  // distance along the path at t in the transition
 
   WearerScript script_;
+  TransitionClock clock_;
   CmuFit fit_;
   GaitCycle cycle_;
   sensor::BvhClip gait_;
