@@ -197,7 +197,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
   positioning::SimulatedFix fix = gnss.Next();
   constexpr int64_t kEpoch = 1'700'000'000'000'000;
   auto utime_of = [](double t) { return kEpoch + static_cast<int64_t>(std::llround(t * 1e6)); };
-  const double t_end = kHold + kTransition + clips[0]->duration();
+  const double t_end = motions[0]->duration();  // the clip's end (after the move into it: simulation::TransitionClock)
   bool captured = false;
   marg_sample_t m;
   m.wearer = wearer;

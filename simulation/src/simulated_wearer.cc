@@ -58,7 +58,7 @@ double TransitionClock::GaitTime(double t, double* rate, double* rate_dot) const
   if (t >= gait_start()) {
     if (rate) *rate = 1;
     if (rate_dot) *rate_dot = 0;
-    return t - gait_start() + 0.5 * up;  // the speed-up covers half its length of gait time
+    return t - gait_start() + gait_lead();  // the speed-up covers half its length of gait time
   }
   const double tau = std::max(0.0, t - turn_end()), x = M_PI * tau / up;
   if (rate) *rate = 0.5 * (1 - std::cos(x));

@@ -81,6 +81,7 @@ struct TransitionClock {
   double stand = 0, transition = 0;
   double turn_end() const { return stand + 0.3 * transition; }  // the gait's speed-up begins
   double gait_start() const { return stand + transition; }      // at full speed
+  double gait_lead() const { return 0.5 * (gait_start() - turn_end()); }  // gait time at gait_start(), s
   /// The turn's progress (0 standing .. 1 the gait's first pose) at t, and its rate, 1/s.
   double Turn(double t, double* rate = nullptr) const;
   /// Gait time at t >= turn_end(), s; its rate (0..1) and the rate's derivative, 1/s.
@@ -94,7 +95,7 @@ class WornJoint final : public sensor::Motion {
  public:
   WornJoint(sensor::BvhMotion gait, const Quat& q_ref, double stand, double transition);
   sensor::MotionState At(double t) const override;
-  double duration() const override { return clock_.gait_start() + gait_.duration() - 0.35 * clock_.transition; }
+  double duration() const override { return clock_.gait_start() + gait_.duration() - clock_.gait_lead(); }
 
  private:
   sensor::BvhMotion gait_;
