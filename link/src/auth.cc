@@ -44,7 +44,6 @@ MacKey::MacKey(const SiteKey& key) : mac_(key.mac) {
   if (mac_ == Mac::kSipHash) {
     crypto_generichash(state_, crypto_shorthash_siphashx24_KEYBYTES, reinterpret_cast<const uint8_t*>(kSipDomain),
                        sizeof kSipDomain - 1, key.bytes.data(), key.bytes.size());
-    scratch_.reserve(512);
   } else {
     crypto_generichash_init(reinterpret_cast<crypto_generichash_state*>(state_), key.bytes.data(), key.bytes.size(), 32);
   }
@@ -57,14 +56,17 @@ MacKey::~MacKey() {
 
 void MacKey::Compute(std::string_view channel, const uint8_t* payload, size_t n, const uint8_t* ids, uint8_t* out) {
   if (mac_ == Mac::kSipHash) {
-    // One-shot: channel 0x00 payload ids, gathered into one buffer (kept across messages).
-    scratch_.resize(channel.size() + 1 + n + 16);
-    uint8_t* p = scratch_.data();
+    // One-shot: channel 0x00 payload ids, gathered into one buffer (on the stack for a sample's
+    // size, else kept across messages).
+    const size_t len = channel.size() + 1 + n + 16;
+    uint8_t small[512];
+    if (len > sizeof small && scratch_.size() < len) scratch_.resize(len);
+    uint8_t* p = len <= sizeof small ? small : scratch_.data();
     std::memcpy(p, channel.data(), channel.size());
     p[channel.size()] = 0;
     std::memcpy(p + channel.size() + 1, payload, n);
     std::memcpy(p + channel.size() + 1 + n, ids, 16);
-    crypto_shorthash_siphashx24(out, scratch_.data(), scratch_.size(), state_);
+    crypto_shorthash_siphashx24(out, p, len, state_);
     return;
   }
   // Keyed BLAKE2b-256: the key's block absorbed once (the state above), copied per message.
@@ -166,7 +168,8 @@ Verdict Verifier::Verify(std::string_view channel, const uint8_t* m, size_t size
   const uint8_t* t = m + n;
   uint8_t mac[32];
   key_.Compute(channel, m, n, t + 4, mac);
-  if (sodium_memcmp(mac, t + 20, MacSize(key_.mac())) != 0) {
+  const bool same = key_.mac() == Mac::kSipHash ? crypto_verify_16(mac, t + 20) == 0 : crypto_verify_32(mac, t + 20) == 0;  // constant time
+  if (!same) {
     ++counts_.bad_mac;
     return Verdict::kBadMac;
   }
