@@ -199,6 +199,14 @@ add_test(NAME Export.BvhAndCsvReadBackByAnIndependentReader
                  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_CURRENT_SOURCE_DIR}/data ${CMAKE_CURRENT_BINARY_DIR}/export_readback)
 set_tests_properties(Export.BvhAndCsvReadBackByAnIndependentReader PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "1 passed, 0 failed")
 
+# tools/tune_filter.py's cross-validation on a small subset (BROAD trial 36 cut in three trials):
+# folds, held-out figures and the choice as the tool promises them.
+add_test(NAME Tools.TuneFilterCrossValidates
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/tune_filter_cv.py
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_CURRENT_SOURCE_DIR}/data ${CMAKE_CURRENT_BINARY_DIR}/tune_filter_cv
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(Tools.TuneFilterCrossValidates PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "OK: 3 folds")
+
 # mocap-vmc over real multicast, in a private network namespace (as the sensord multicast test).
 add_executable(mocap_vmc_live_tests interchange/vmc_live_test.cc)
 target_link_libraries(mocap_vmc_live_tests PRIVATE mocap::interchange mocap::lcmtypes mocap::io PkgConfig::LIBLO
