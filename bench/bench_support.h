@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "mocap/common/stats.h"
 #include "mocap/io/netns.h"
 
 namespace mocap::bench {
@@ -62,11 +63,7 @@ inline pid_t Spawn(const std::vector<std::string>& argv, const std::string& err_
   return pid;
 }
 
-inline double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5))];
-}
+using mocap::Percentile;  // (mocap/common/stats.h)
 inline double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? NAN : v[v.size() / 2];

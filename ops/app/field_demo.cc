@@ -23,6 +23,7 @@
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
 #include "mocap/common/lcm_decode.h"
+#include "mocap/common/stats.h"
 #include "mocap/io/clock.h"
 #include "mocap/io/lcm_log.h"
 #include "mocap/io/line_reader.h"
@@ -90,12 +91,6 @@ struct LastStatus {
   }
 };
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
-  return v[k];
-}
 
 }  // namespace
 

@@ -30,6 +30,7 @@
 #include "mocap/command_ack_t.hpp"
 #include "mocap/link/auth.h"
 #include "mocap/common/number.h"
+#include "mocap/common/stats.h"
 #include "mocap/body_posture_t.hpp"
 #include "mocap/command_t.hpp"
 #include "mocap/common/channels.h"
@@ -101,12 +102,6 @@ std::string SiteText(const std::vector<DemoWearer>& ws, double gait_seconds) {
 }
 
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
-  return v[k];
-}
 
 struct WearerScore {
   std::string name, gait;

@@ -1,5 +1,7 @@
 #include "mocap/ops/gait_eval.h"
 
+#include "mocap/common/stats.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -16,14 +18,7 @@ double Median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double x = p / 100 * static_cast<double>(v.size() - 1);
-  const size_t i = static_cast<size_t>(std::floor(x));
-  const size_t j = std::min(i + 1, v.size() - 1);
-  return v[i] + (x - static_cast<double>(i)) * (v[j] - v[i]);
-}
+double Percentile(std::vector<double> v, double p) { return InterpolatedPercentile(std::move(v), p / 100); }
 
 double Correlation(const std::vector<double>& a, const std::vector<double>& b) {
   const size_t n = std::min(a.size(), b.size());
