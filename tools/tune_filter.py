@@ -213,8 +213,7 @@ def main():
                           "held_out_J_start": J0t, "held_out_total_9d": ft["total_9d"], "held_out_total_9d_start": f0t["total_9d"]})
             log(f"fold {i + 1}/{len(groups)} held out {label}: total 9D {ft['total_9d']:.3f} deg tuned, "
                 f"{f0t['total_9d']:.3f} with the starting parameters; {len(changed)} parameters moved")
-        _, cv = objective(held, names, w)
-        Jcv, _ = objective(held, names, w)
+        Jcv, cv = objective(held, names, w)
         result["cross_validated"] = {"J": Jcv, **cv}
         result["folds"] = folds
         wins = Jcv < J0 - 1e-4

@@ -96,7 +96,6 @@ Vec3 BvhMotion::PaddedPoint(long k) const {
   return p_[static_cast<size_t>(k)];
 }
 
-Vec3 BvhMotion::InitialVelocity() const { return (1.0 / dt_) * (p_[1] - p_[0]); }
 
 double BvhMotion::Fold(double t) const {
   const double d = duration();

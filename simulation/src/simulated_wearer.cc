@@ -44,6 +44,16 @@ Vec3 RootPosition(const BvhClip& clip, int frame) {
   return kUnit * Rotate(ClipToNed(), pos);
 }
 
+// The body model's contact points (body::ContactPoints) posed from a clip frame, the root at the
+// clip's root position moved by `root_shift`, NED, m.
+std::array<Vec3, body::kContactPoints> ClipContactPoints(const BvhClip& clip, const CmuFit& fit, const body::BodyModel& body,
+                                                         int frame, Vec3 root_shift = {0, 0, 0}) {
+  const auto pose = ForwardKinematics(clip, frame);
+  body::SegmentArray q;
+  for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit.joint[i]].q_WJ * fit.A[i]);
+  return body::ContactPoints(body, q, body.Forward(q, RootPosition(clip, frame) + root_shift));
+}
+
 }  // namespace
 
 double TransitionClock::Turn(double t, double* rate) const {
@@ -107,12 +117,8 @@ double ClipStanceHeight(const BvhClip& clip, const CmuFit& fit, int first, int e
   first = std::max(first, 0);
   end = std::min(end, static_cast<int>(clip.frames.size()));
   for (int f = first; f < end; ++f) {
-    const auto pose = ForwardKinematics(clip, f);
-    body::SegmentArray q;
-    for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit.joint[i]].q_WJ * fit.A[i]);
-    const auto pts = body::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
     double h = 1e9;
-    for (const Vec3& v : pts) h = std::min(h, -v.z);
+    for (const Vec3& v : ClipContactPoints(clip, fit, body, f)) h = std::min(h, -v.z);
     lowest.push_back(h);
   }
   if (lowest.empty()) throw std::invalid_argument("ClipStanceHeight: no frames");
@@ -124,12 +130,7 @@ std::vector<Vec3> ClipStanceSlide(const BvhClip& clip, const CmuFit& fit, int fi
   const int n = static_cast<int>(clip.frames.size());
   if (first < 1 || frames < 1 || first + frames + 1 >= n) throw std::invalid_argument("ClipStanceSlide: frames out of the clip");
   const body::BodyModel body(fit.dims);
-  auto points = [&](int f) {
-    const auto pose = ForwardKinematics(clip, f);
-    body::SegmentArray q;
-    for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit.joint[i]].q_WJ * fit.A[i]);
-    return body::ContactPoints(body, q, body.Forward(q, RootPosition(clip, f)));
-  };
+  auto points = [&](int f) { return ClipContactPoints(clip, fit, body, f); };
   constexpr double kGround = 0.02;  // m above the floor: on the ground
   constexpr double kSpread = 0.005;  // m: a point this much above the lowest weighs e^-1 as much
   constexpr double kMoving = 0.5;   // m/s: a point this fast is not on the ground
@@ -350,12 +351,7 @@ SimulatedWearer::SimulatedWearer(const BvhClip& clip, const WearerScript& script
   int k0 = 0;
   {
     const body::BodyModel body(fit_.dims);
-    auto points = [&](int k) {
-      const auto pose = ForwardKinematics(played, k + 1);
-      body::SegmentArray q;
-      for (int i = 0; i < kNumSegments; ++i) q[i] = Normalized(pose[fit_.joint[i]].q_WJ * fit_.A[i]);
-      return body::ContactPoints(body, q, body.Forward(q, RootPosition(played, k + 1) - slide[static_cast<size_t>(k)]));
-    };
+    auto points = [&](int k) { return ClipContactPoints(played, fit_, body, k + 1, -1.0 * slide[static_cast<size_t>(k)]); };
     double best = std::numeric_limits<double>::infinity();
     auto prev = points(0), cur = points(1);
     for (int k = 1; k < P; ++k) {

@@ -74,7 +74,7 @@ class MacKey {
  private:
   Mac mac_;
   alignas(64) unsigned char state_[512];  // siphash: the 16-byte sub-key; blake2b: the keyed state
-  std::vector<uint8_t> scratch_;          // siphash's one-shot input
+  std::vector<uint8_t> scratch_;          // siphash's one-shot input beyond 512 bytes (shorter: on the stack)
 };
 }  // namespace detail
 

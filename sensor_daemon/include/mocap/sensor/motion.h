@@ -79,8 +79,6 @@ class BvhMotion final : public Motion {
   BvhMotion(std::vector<Quat> q_W, std::vector<Vec3> p_W, double dt, double smoothing_s = 0.02);
   MotionState At(double t) const override;
   double duration() const override { return (q_.size() - 1) * dt_; }
-  /// Velocity of the point at the start, m/s (a clip may begin in motion).
-  Vec3 InitialVelocity() const;
 
  private:
   void Init(double smoothing_s);
