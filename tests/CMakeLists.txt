@@ -55,6 +55,7 @@ target_compile_definitions(mocap_sensor_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${P
 
 mocap_test(mocap_body_root_tests SOURCES fusion/body_root_test.cc DEPS mocap::fusion mocap::sensor mocap::simulation mocap::positioning mocap::io)
 target_compile_definitions(mocap_body_root_tests PRIVATE MOCAP_SENSOR_DATA_DIR="${PROJECT_SOURCE_DIR}/sensor_daemon/data")
+mocap_test(mocap_stress_tests SOURCES fusion/stress_suite_test.cc DEPS mocap::fusion mocap::sensor mocap::simulation)
 
 mocap_test(mocap_sensord_tests SOURCES sensor/sensord_test.cc DEPS mocap::sensor mocap::lcmtypes mocap::io util)
 target_compile_definitions(mocap_sensord_tests PRIVATE MOCAP_SENSORD_BIN="$<TARGET_FILE:mocap-sensord>")
@@ -169,7 +170,8 @@ foreach(_b mocap-sensord mocap-calibrate mocap-fusiond mocap-filter mocap-filter
            mocap-positiond mocap-nmea-replay mocap-render mocap-launch mocap-demo mocap-record mocap-replay
            mocap-import mocap-gait-eval mocap-vmc mocap-bench-vmc mocap-bench-export mocap-bridge
            mocap-bench-filter mocap-bench-calibration mocap-bench-sensord mocap-posture-bench mocap-bench-root
-           mocap-bench-render mocap-bench-ops mocap-bench-attack mocap-bench-link mocap-bench-bridge)
+           mocap-bench-render mocap-bench-ops mocap-bench-attack mocap-bench-link mocap-bench-bridge
+           mocap-bench-stress)
   if(TARGET ${_b})
     list(APPEND _cli_bins "$<TARGET_FILE:${_b}>")
     list(APPEND _cli_targets ${_b})

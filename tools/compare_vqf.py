@@ -91,12 +91,20 @@ def main():
     ap.add_argument("--out", default="vqf_out")
     ap.add_argument("--bin", default="build/bin")
     ap.add_argument("--reps", type=int, default=5, help="timing repetitions of each side, interleaved (default 5)")
+    ap.add_argument("--stress", action="store_true",
+                    help="the stress suite instead of BROAD: mocap-bench-stress writes its trials into OUT/suite, VQF runs on them, "
+                         "mocap-bench-stress scores both (table per condition, OUT/stress.json, OUT/stress.png)")
+    ap.add_argument("--trials", type=int, default=4, help="--stress: trials per condition (default 4)")
+    ap.add_argument("--scale", type=float, default=1.0, help="--stress: length of each trial's motion, relative (default 1)")
+    ap.add_argument("--param", "-p", action="append", default=[], help="--stress: a mocap filter parameter NAME=VALUE (repeatable)")
     a = ap.parse_args()
     try:
         import vqf  # noqa: F401
     except ImportError:
         sys.exit("compare_vqf: the vqf package is missing: pip install vqf")
     os.makedirs(a.out, exist_ok=True)
+    if a.stress:
+        return stress(a)
     names = trials(a.data)
     for i, n in enumerate(names):
         print("\r[%2d/%d] VQF on %s" % (i + 1, len(names), n), end="", file=sys.stderr, flush=True)
@@ -135,6 +143,56 @@ def main():
           % (gm["trials"], gm["total_9d"], gv["total_9d"], gm["inclination_9d"], gv["inclination_9d"], gm["inclination_6d"], gv["inclination_6d"]))
     json.dump({"trials": rows, "groups": {"mocap": m["groups"], "vqf": v["groups"]}, "speed": speed},
               open(os.path.join(a.out, "comparison.json"), "w"), indent=2)
+
+
+def stress(a):
+    suite, vout = os.path.join(a.out, "suite"), os.path.join(a.out, "vqf")
+    os.makedirs(suite, exist_ok=True)
+    os.makedirs(vout, exist_ok=True)
+    bench = os.path.join(a.bin, "mocap-bench-stress")
+    common = ["--trials", str(a.trials), "--scale", str(a.scale)]
+    subprocess.run([bench, *common, "--write", suite], check=True, stdout=subprocess.DEVNULL)
+    names = trials(suite)
+    for i, n in enumerate(names):
+        print("\r[%2d/%d] VQF on %s   " % (i + 1, len(names), n), end="", file=sys.stderr, flush=True)
+        t, gyr, acc, mag = load(os.path.join(suite, n + ".csv.gz"))
+        q9, q6 = run_vqf(t, gyr, acc, mag)
+        write(os.path.join(vout, n + ".9d.csv"), t, q9)
+        write(os.path.join(vout, n + ".6d.csv"), t, q6)
+    print(file=sys.stderr)
+    params = [x for p in a.param for x in ("-p", p)]
+    js = os.path.join(a.out, "stress.json")
+    subprocess.run([bench, *common, *params, "--from", vout, "--label", "VQF", "--json", js], check=True)
+    d = json.load(open(js))
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    cs = d["conditions"]
+    x = np.arange(len(cs))
+    fig, ax = plt.subplots(1, 2, figsize=(13, 4.5))
+    w = 0.2
+    for k, (key, lab) in enumerate((("total_9d", "mocap 9D"), ("other_total_9d", "VQF 9D"),
+                                    ("heading_aligned_9d", "mocap 9D heading (offset removed)"),
+                                    ("heading_aligned_6d", "mocap 6D heading (offset removed)"))):
+        ax[0].bar(x + (k - 1.5) * w, [c[key] for c in cs], w, label=lab)
+    ax[0].set_ylabel("RMSE, deg")
+    ax[0].set_title("stress suite: mocap against VQF (mean of %d trials per condition)" % d["trials_per_condition"])
+    for k, (key, lab) in enumerate((("inclination_9d", "mocap 9D"), ("other_inclination_9d", "VQF 9D"),
+                                    ("inclination_6d", "mocap 6D"), ("other_inclination_6d", "VQF 6D"))):
+        ax[1].bar(x + (k - 1.5) * w, [c[key] for c in cs], w, label=lab)
+    ax[1].set_ylabel("inclination RMSE, deg")
+    ax[1].set_title("inclination")
+    for a_ in ax:
+        a_.set_xticks(x)
+        a_.set_xticklabels([c["condition"] for c in cs], rotation=40, ha="right")
+        a_.legend(fontsize=8)
+        a_.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(os.path.join(a.out, "stress.png"), dpi=90)
+    print("wrote", os.path.join(a.out, "stress.png"), file=sys.stderr)
 
 
 if __name__ == "__main__":

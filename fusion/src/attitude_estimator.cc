@@ -132,6 +132,8 @@ void AttitudeEstimator::Reset() {
   for (int i = 0; i < 6; ++i) s_.P[7 * i] = i < 3 ? bias_var_init_ : scale_var_init_;
   s_.tau_eff = params_.tau_acc;
   s_.c_dt = -1;
+  s_.mag_ref_c = 1.0;
+  s_.mag_on_home = true;
   flags_ = kFlagInitialising;
 }
 
@@ -245,15 +247,41 @@ void AttitudeEstimator::SlowUpdate() {
     RUm[3 * r + 1] = Rm[3 * r + 1] * um.y;
     RUm[3 * r + 2] = Rm[3 * r + 2] * um.z;
   }
-  for (int i = 0; i < 9; ++i) {
-    Lp(s_.R_lp1[i], Rm[i], k);
-    Lp(s_.RU_lp1[i], RUm[i], k);
-    if (starting) {
-      s_.R_lp2[i] = s_.R_lp1[i];
-      s_.RU_lp2[i] = s_.RU_lp1[i];
-    } else {
-      Lp(s_.R_lp2[i], s_.R_lp1[i], k);
-      Lp(s_.RU_lp2[i], s_.RU_lp1[i], k);
+  if (params_.acc_butterworth && !starting) {
+    // The same Butterworth as the tilt's, at the block rate (direct form I).
+    const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
+    const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
+    const double C = std::tan(M_PI * std::min(fc * T, 0.45));
+    const double D = C * C + std::sqrt(2.0) * C + 1.0;
+    const double b0 = C * C / D, b1 = 2.0 * b0, b2 = b0;
+    const double a1 = 2.0 * (C * C - 1.0) / D, a2 = (1.0 - std::sqrt(2.0) * C + C * C) / D;
+    auto step = [&](double x, double& y1, double& x1, double& x2, double& y2) {
+      const double y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+      x2 = x1;
+      x1 = x;
+      y2 = y1;
+      y1 = y;
+    };
+    for (int i = 0; i < 9; ++i) {
+      if (!s_.R_bw_started) {
+        s_.R_x1[i] = s_.R_x2[i] = s_.R_y2[i] = s_.R_lp2[i];
+        s_.RU_x1[i] = s_.RU_x2[i] = s_.RU_y2[i] = s_.RU_lp2[i];
+      }
+      step(Rm[i], s_.R_lp2[i], s_.R_x1[i], s_.R_x2[i], s_.R_y2[i]);
+      step(RUm[i], s_.RU_lp2[i], s_.RU_x1[i], s_.RU_x2[i], s_.RU_y2[i]);
+    }
+    s_.R_bw_started = true;
+  } else {
+    for (int i = 0; i < 9; ++i) {
+      Lp(s_.R_lp1[i], Rm[i], k);
+      Lp(s_.RU_lp1[i], RUm[i], k);
+      if (starting) {
+        s_.R_lp2[i] = s_.R_lp1[i];
+        s_.RU_lp2[i] = s_.RU_lp1[i];
+      } else {
+        Lp(s_.R_lp2[i], s_.R_lp1[i], k);
+        Lp(s_.RU_lp2[i], s_.RU_lp1[i], k);
+      }
     }
   }
 
@@ -292,7 +320,18 @@ void AttitudeEstimator::SlowUpdate() {
           H[6 * m + 3 + j] = params_.scale_estimation ? -hs : 0.0;
         }
       const double z[3] = {-s_.block_c[0] / T, -s_.block_c[1] / T, -s_.block_heading / T};
-      const double r[3] = {bias_var_motion_ / T, bias_var_motion_ / T, bias_var_heading_ / T};
+      // The tilt corrections' noise is the linear acceleration the low-pass lets through: the
+      // measurement is trusted less in proportion to the recent linear acceleration (m/s^2 RMS,
+      // against 1 m/s^2); shaken without rotating, a constant weight lets the bias loop ring.
+      // The tilt corrections answer a change of the bias only through the tilt low-pass, a delay
+      // of tau: a bias loop faster than that overshoots and rings (shaken from the start, with
+      // the bias still uncertain, it diverged). The measurement is weighted so that one update
+      // moves the bias by at most T / (2 tau) of the innovation: the loop's time constant is at
+      // least twice the filter's delay. (Neutral on BROAD and the stress suite.)
+      const double g = std::min(1.0, T / (2.0 * s_.tau_eff));
+      const double pmax = std::max({s_.P[0], s_.P[7], s_.P[14]});
+      const double rm = std::max(bias_var_motion_ / T, pmax * (1.0 / g - 1.0));
+      const double r[3] = {rm, rm, bias_var_heading_ / T};
       // The heading row only in steady state: the field trusted without a break for tau_mag (the
       // correction is not still recovering from a disturbance or the start), and the innovation
       // within 3 sigma of what the bias uncertainty and the measurement noise allow.
@@ -353,7 +392,9 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
   // Heading error in NED: the horizontal field should point north (+x).
   const Quat& qh = s_.q_heading;  // (c, 0, 0, s): cos(d) = c^2 - s^2, sin(d) = 2cs
   const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
-  const double nx = cd * m_T.x - sd * m_T.y, ny = sd * m_T.x + cd * m_T.y;
+  const double nx0 = cd * m_T.x - sd * m_T.y, ny0 = sd * m_T.x + cd * m_T.y;
+  // ... relative to the direction the reference is held to (north unless re-referenced)
+  const double nx = s_.mag_ref_c * nx0 + s_.mag_ref_s * ny0, ny = s_.mag_ref_c * ny0 - s_.mag_ref_s * nx0;
   // atan2 only for large errors: for |ny/nx| < 0.4 (22 deg) the odd series of atan to x^9 is
   // exact to x^11/11 < 4e-6 rad, and odd, so it adds no bias to the heading.
   double err;
@@ -431,6 +472,17 @@ void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
   bool disturbed = off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_ref, s_.mag_dip_cos_ref,
                        s_.mag_dip_sin_ref);
   const double k_ref = dt / (params_.mag_ref_tau + dt);
+  if (disturbed && !s_.mag_on_home &&
+      !off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_home_norm, s_.mag_home_h, s_.mag_home_z)) {
+    // Back in the home field: north again (the heading returns to it with tau_mag).
+    s_.mag_norm_ref = s_.mag_home_norm;
+    s_.mag_dip_cos_ref = s_.mag_home_h;
+    s_.mag_dip_sin_ref = s_.mag_home_z;
+    s_.mag_ref_c = 1.0;
+    s_.mag_ref_s = 0.0;
+    s_.mag_on_home = true;
+    disturbed = false;
+  }
   if (disturbed) {
     // A new, steady field while moving becomes the reference after mag_new_time.
     if (off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_cand, s_.mag_h_cand, s_.mag_z_cand)) {
@@ -446,6 +498,24 @@ void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
       const bool converged = s_.mag_heading_gain_n * s_.c_dt > params_.tau_mag;
       const double need = converged ? params_.mag_new_time : params_.mag_new_first_time;
       if (s_.mag_cand_time >= need) {
+        if (converged) {
+          // The heading has converged: the new field is held to the direction it has now, so the
+          // heading goes on from the gyro instead of turning to it (a magnet on the table, a
+          // field that turns with the place: it is not north). The first reference stays home.
+          if (s_.mag_on_home) {
+            s_.mag_home_norm = s_.mag_norm_ref;
+            s_.mag_home_h = s_.mag_dip_cos_ref;
+            s_.mag_home_z = s_.mag_dip_sin_ref;
+          }
+          const Quat& qh = s_.q_heading;
+          const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
+          const double nx = cd * m_T.x - sd * m_T.y, ny = sd * m_T.x + cd * m_T.y, h = std::hypot(nx, ny);
+          if (h > 0) {
+            s_.mag_ref_c = nx / h;
+            s_.mag_ref_s = ny / h;
+            s_.mag_on_home = false;
+          }
+        }
         s_.mag_norm_ref = s_.mag_norm_cand;
         s_.mag_dip_cos_ref = s_.mag_h_cand;
         s_.mag_dip_sin_ref = s_.mag_z_cand;
@@ -531,9 +601,35 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     // pair with the same delay rejects more at 1 Hz but tracks the drift worse: BROAD inclination
     // 0.85 deg against 0.78 deg.)
     const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
-    const double k = dt / (0.5 * tau + dt);
-    Lp(s_.acc_lp1, a_I, k);
-    Lp(s_.acc_lp2, s_.acc_lp1, k);
+    if (params_.acc_butterworth) {
+      if (tau != s_.bw_tau || dt != s_.bw_dt) {
+        // Bilinear transform with prewarping, cut-off fc = sqrt(2) / (2 pi tau).
+        const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
+        const double C = std::tan(M_PI * std::min(fc * dt, 0.45));
+        const double D = C * C + std::sqrt(2.0) * C + 1.0;
+        s_.bw_b0 = C * C / D;
+        s_.bw_b1 = 2.0 * s_.bw_b0;
+        s_.bw_b2 = s_.bw_b0;
+        s_.bw_a1 = 2.0 * (C * C - 1.0) / D;
+        s_.bw_a2 = (1.0 - std::sqrt(2.0) * C + C * C) / D;
+        if (s_.bw_tau == 0)  // first use: a filter that has seen the start's mean forever
+          s_.acc_x1 = s_.acc_x2 = s_.acc_y1 = s_.acc_y2 = s_.acc_lp2;
+        s_.bw_tau = tau;
+        s_.bw_dt = dt;
+      }
+      // Direct form I: the time constant may change between samples (a recovery) without a jump.
+      const Vec3 y = s_.bw_b0 * a_I + s_.bw_b1 * s_.acc_x1 + s_.bw_b2 * s_.acc_x2 - s_.bw_a1 * s_.acc_y1 -
+                     s_.bw_a2 * s_.acc_y2;
+      s_.acc_x2 = s_.acc_x1;
+      s_.acc_x1 = a_I;
+      s_.acc_y2 = s_.acc_y1;
+      s_.acc_y1 = y;
+      s_.acc_lp2 = y;
+    } else {
+      const double k = dt / (0.5 * tau + dt);
+      Lp(s_.acc_lp1, a_I, k);
+      Lp(s_.acc_lp2, s_.acc_lp1, k);
+    }
   }
 
   // 3. Heading, with the tilt of the previous sample (this sample's tilt step is ~1e-5 rad), so it

@@ -23,6 +23,7 @@ const std::vector<Entry>& Table() {
       {{"acc_adapt_gyr", "deg/s", "rotation rate that halves the tilt time constant (0 = off)"}, &AttitudeParams::acc_adapt_gyr},
       {{"acc_adapt_acc", "m/s^2", "linear acceleration that doubles the tilt time constant (0 = off)"}, &AttitudeParams::acc_adapt_acc},
       {{"acc_adapt_tau", "s", "smoothing of the rotation rate and linear acceleration for the adaptation"}, &AttitudeParams::acc_adapt_tau},
+      {{"acc_butterworth", "bool", "specific force low-pass: second-order Butterworth (else two first-order stages)"}, nullptr, &AttitudeParams::acc_butterworth},
       {{"tau_mag", "s", "heading correction time constant"}, &AttitudeParams::tau_mag},
       {{"saturation_recovery_time", "s", "fast convergence after a saturated gyro sample"}, &AttitudeParams::saturation_recovery_time},
       {{"saturation_tau_acc", "s", "tilt time constant during that recovery"}, &AttitudeParams::saturation_tau_acc},

@@ -38,4 +38,25 @@ ErrorRmse Rmse(const std::vector<OrientationError>& errors, const std::vector<bo
   return r;
 }
 
+double MeanHeadingOffset(const std::vector<Quat>& est, const std::vector<Quat>& ref, const std::vector<bool>& use) {
+  double sc = 0, ss = 0;
+  for (size_t i = 0; i < est.size() && i < ref.size(); ++i) {
+    if (i < use.size() && !use[i]) continue;
+    if (!IsFinite(est[i]) || !IsFinite(ref[i])) continue;
+    const Quat q = Normalized(est[i]) * Conj(Normalized(ref[i]));
+    const double h = 2.0 * std::atan2(q.z, q.w);
+    sc += std::cos(h);
+    ss += std::sin(h);
+  }
+  return sc == 0 && ss == 0 ? 0.0 : std::atan2(ss, sc);
+}
+
+std::vector<OrientationError> HeadingAlignedErrors(const std::vector<Quat>& est, const std::vector<Quat>& ref,
+                                                   const std::vector<bool>& use) {
+  const Quat r = FromRotationVector({0, 0, -MeanHeadingOffset(est, ref, use)});
+  std::vector<OrientationError> e(std::min(est.size(), ref.size()));
+  for (size_t i = 0; i < e.size(); ++i) e[i] = ComputeOrientationError(r * est[i], ref[i]);
+  return e;
+}
+
 }  // namespace mocap::fusion

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <stdexcept>
 
 namespace mocap::sensor {
@@ -184,6 +185,103 @@ SegmentedMotion SegmentedMotion::CalibrationSession() {
   segs.push_back({60.0, {}, true});
   segs.push_back({8.0, {}, false});
   return SegmentedMotion(q0, segs);
+}
+
+}  // namespace mocap::sensor
+
+namespace mocap::sensor {
+
+RandomMotion::RandomMotion(const Options& o) : o_(o) {
+  if (!(o.duration > 0) || !(o.rest_start >= 0) || !(o.ramp > 0) || !(o.rate_band_hz > 0.02) ||
+      !(o.translation_band_hz > 0.02) || !(o.pause_every >= 0) || !(o.pause_length >= 0))
+    throw std::invalid_argument("RandomMotion: invalid options");
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  const double rate_axis = o.rate_rms_dps * M_PI / 180 / std::sqrt(3.0);
+  for (int k = 0; k < 3; ++k) {
+    for (int i = 0; i < 6; ++i)  // RMS of a sum of n sines of amplitude a: a sqrt(n / 2)
+      rate_[k].push_back({rate_axis / std::sqrt(3.0), 2 * M_PI * (0.02 + (o.rate_band_hz - 0.02) * u01(rng)),
+                          2 * M_PI * u01(rng)});
+    for (int i = 0; i < 4; ++i)
+      pos_[k].push_back({o.translation_m / std::sqrt(2.0), 2 * M_PI * (0.02 + (o.translation_band_hz - 0.02) * u01(rng)),
+                         2 * M_PI * u01(rng)});
+  }
+  for (double t = o.rest_start; t < o.duration;) {
+    const double end = o.pause_every > 0 ? std::min(o.duration, t + o.pause_every) : o.duration;
+    on_.push_back(t);
+    off_.push_back(end);
+    t = end + o.pause_length;
+  }
+  const size_t n = static_cast<size_t>(std::ceil(o.duration / dt_)) + 1;
+  q_.reserve(n + 1);
+  Quat q = Normalized(o.q0);
+  q_.push_back(q);
+  for (size_t i = 0; i < n; ++i) {
+    q = Normalized(q * FromRotationVector(dt_ * Rate((i + 0.5) * dt_)));
+    q_.push_back(q);
+  }
+}
+
+void RandomMotion::Envelope(double t, double* e, double* de, double* dde) const {
+  *e = *de = *dde = 0;
+  for (size_t i = 0; i < on_.size(); ++i) {
+    const double a = on_[i], b = off_[i];
+    if (t < a || t >= b) continue;
+    const double r = std::min(o_.ramp, 0.5 * (b - a));
+    const double k = M_PI / r;
+    if (t < a + r) {
+      const double x = k * (t - a);
+      *e = 0.5 * (1 - std::cos(x));
+      *de = 0.5 * k * std::sin(x);
+      *dde = 0.5 * k * k * std::cos(x);
+    } else if (t > b - r) {
+      const double x = k * (b - t);
+      *e = 0.5 * (1 - std::cos(x));
+      *de = -0.5 * k * std::sin(x);
+      *dde = 0.5 * k * k * std::cos(x);
+    } else {
+      *e = 1;
+    }
+    return;
+  }
+}
+
+Vec3 RandomMotion::Rate(double t) const {
+  double e, de, dde;
+  Envelope(t, &e, &de, &dde);
+  if (e == 0) return {};
+  double w[3];
+  for (int k = 0; k < 3; ++k) {
+    w[k] = 0;
+    for (const Wave& s : rate_[k]) w[k] += s.a * std::sin(s.w * t + s.phi);
+  }
+  return e * Vec3{w[0], w[1], w[2]};
+}
+
+MotionState RandomMotion::At(double t) const {
+  t = std::clamp(t, 0.0, o_.duration);
+  const double x = t / dt_;
+  const size_t i = std::min(static_cast<size_t>(x), q_.size() - 2);
+  MotionState m;
+  m.q_WS = Slerp(q_[i], q_[i + 1], x - i);
+  m.w_S = Rate(t);
+  double e, de, dde;
+  Envelope(t, &e, &de, &dde);
+  double p[3], a[3];
+  for (int k = 0; k < 3; ++k) {
+    double s = 0, ds = 0, dds = 0;
+    for (const Wave& w : pos_[k]) {
+      s += w.a * std::sin(w.w * t + w.phi);
+      ds += w.a * w.w * std::cos(w.w * t + w.phi);
+      dds -= w.a * w.w * w.w * std::sin(w.w * t + w.phi);
+    }
+    // still (e = 0) the sensor is at start_W: it is put back there for every pause
+    p[k] = e * s;
+    a[k] = dde * s + 2 * de * ds + e * dds;
+  }
+  m.p_W = o_.start_W + Vec3{p[0], p[1], p[2]};
+  m.a_W = {a[0], a[1], a[2]};
+  return m;
 }
 
 }  // namespace mocap::sensor

@@ -1,5 +1,6 @@
 #include "mocap/sensor/simulator.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace mocap::sensor {
@@ -9,6 +10,20 @@ Vec3 SiteField::FieldNed() const {
   return strength_uT * Vec3{std::cos(d) * std::cos(c), std::cos(d) * std::sin(c), std::sin(d)};
 }
 
+Vec3 SiteField::FieldNedAt(Vec3 p_W) const {
+  const Vec3 b = FieldNed();
+  if (twist_deg_per_m == 0.0) return b;
+  const double a = twist_deg_per_m * M_PI / 180.0 * Dot(p_W, twist_axis_W);
+  const double c = std::cos(a), s = std::sin(a);
+  return {c * b.x - s * b.y, s * b.x + c * b.y, b.z};
+}
+
+Vec3 MagneticDipole::FieldAt(Vec3 moment, Vec3 r) {
+  const double n = Norm(r), d = std::max(n, 0.01);
+  const Vec3 u = n > 0 ? (1.0 / n) * r : Vec3{0, 0, 1};
+  return (0.1 / (d * d * d)) * (3.0 * Dot(moment, u) * u - moment);
+}
+
 MargSimulator::MargSimulator(const Motion& motion, const SimulatorConfig& config)
     : motion_(motion), config_(config), gen_(config.errors, config.seed) {}
 
@@ -16,15 +31,29 @@ MargSimulator::Truth MargSimulator::TruthAt(double t) const {
   Truth tr;
   tr.motion = motion_.At(t);
   const Quat& q = tr.motion.q_WS;
-  Vec3 field_W = config_.site.FieldNed();
+  const Vec3 p = tr.motion.p_W;
+  Vec3 field_W = config_.site.FieldNedAt(p);
   Vec3 field_S_extra;
   for (const auto& d : config_.disturbances)
     if (t >= d.t0 && t < d.t1) {
       field_W += d.field_W;
       field_S_extra += d.field_S;
     }
+  for (const auto& m : config_.dipoles) {
+    if (!(t >= m.t0 && t < m.t1)) continue;
+    if (m.attached)
+      field_S_extra += MagneticDipole::FieldAt(m.moment, -1.0 * m.p_W);
+    else
+      field_W += MagneticDipole::FieldAt(m.moment, p - (m.p_W + (m.t0 > -1e299 ? t - m.t0 : t) * m.velocity_W));
+  }
+  Vec3 extra_force_S;
+  for (const auto& v : config_.vibrations)
+    if (t >= v.t0 && t < v.t1) extra_force_S += std::sin(2 * M_PI * v.frequency_hz * (t - v.t0)) * v.amplitude_S;
+  for (const auto& k : config_.taps)
+    if (t >= k.t0 && t < k.t0 + k.duration_s)
+      extra_force_S += k.peak_m_s2 * std::sin(2 * M_PI * (t - k.t0) / k.duration_s) * k.direction_S;
   tr.gyro = tr.motion.w_S;
-  tr.specific_force = RotateInverse(q, tr.motion.a_W - Vec3{0, 0, kGravity});
+  tr.specific_force = RotateInverse(q, tr.motion.a_W - Vec3{0, 0, kGravity}) + extra_force_S;
   tr.field = RotateInverse(q, field_W) + field_S_extra;
   return tr;
 }

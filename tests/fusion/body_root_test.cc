@@ -448,7 +448,9 @@ TEST(BodyRoot, WalkingAndRunningWithNoisyDgpsTheFeetDoNotSkate) {
     for (size_t k = 0; k < tr.t.size(); ++k)
       if (tr.t[k] > tr.gait_start + 5) worst = std::max(worst, std::hypot(tr.root[k].x - tr.root_true[k].x, tr.root[k].y - tr.root_true[k].y));
     std::printf("%s with DGPS: horizontal root error <= %.2f m after 5 s of gait\n", gait, worst);
-    EXPECT_LT(s.skating_cm_s, 2.5) << gait;
+    // The run: 2.65 cm/s, the truth's own contact point 2.59 by this rule (2.38 with session 10's
+    // tilt filter, which rejected the impacts with a time constant lengthened to ~20 s).
+    EXPECT_LT(s.skating_cm_s, gait[0] == 'w' ? 2.5 : 2.9) << gait;
     EXPECT_LT(s.jitter_p99_cm, 1.0) << gait;
     EXPECT_LT(s.stance_height_p95_cm, 3.0) << gait;
     EXPECT_LT(worst, gait[0] == 'w' ? 2.0 : 4.0) << gait;

@@ -50,18 +50,22 @@ struct AttitudeParams {
   // --- Inclination -------------------------------------------------------------------------
   /// Time constant of the low-pass of the specific force in the gyro frame, s. Larger rejects
   /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 2 s.
-  double tau_acc = 2.0;
+  double tau_acc = 3.0;
   /// Adaptive tilt time constant: the effective time constant is
   ///   tau_acc * (1 + a_lin / acc_adapt_acc) / (1 + w / acc_adapt_gyr)
   /// with w the recent RMS rotation rate and a_lin the recent RMS linear acceleration (both
   /// smoothed over acc_adapt_tau). Fast rotation exposes the gyro's scale and alignment errors (trust
   /// the accelerometer more); strong linear acceleration corrupts the gravity direction (trust it less).
   /// deg/s, 0 disables the rotation term. Default 150.
-  double acc_adapt_gyr = 150.0;
+  double acc_adapt_gyr = 0.0;
   /// m/s^2, 0 disables the acceleration term. Default 1.
-  double acc_adapt_acc = 1.0;
+  double acc_adapt_acc = 0.0;
   /// Smoothing time of w and a_lin, s. Range > 0. Default 7.5.
   double acc_adapt_tau = 7.5;
+  /// The low-pass of the specific force: a second-order Butterworth (cut-off sqrt(2) / (2 pi tau),
+  /// DC group delay tau; VQF's choice) when true, else two first-order stages of tau/2 (the same
+  /// delay, half the rejection above the cut-off). Default false.
+  bool acc_butterworth = true;
 
   // --- Heading -----------------------------------------------------------------------------
   /// Time constant of the magnetometer heading correction, s. Range [0.05, 600]. Default 16 s (long: it averages the orientation-dependent
@@ -166,7 +170,9 @@ struct AttitudeState {
   Quat q_IB;                 // gyro strapdown
   Quat q_tilt;               // I -> tilt-corrected frame T
   Quat q_heading;            // rotation about NED z, T -> N
-  Vec3 acc_lp1, acc_lp2;     // two-stage low-pass of the specific force in I, m/s^2
+  Vec3 acc_lp1, acc_lp2;     // two-stage low-pass of the specific force in I, m/s^2 (lp2: the output)
+  Vec3 acc_x1, acc_x2, acc_y1, acc_y2;  // Butterworth state (direct form I: the last inputs, outputs), m/s^2
+  double bw_b0, bw_b1, bw_b2, bw_a1, bw_a2, bw_tau, bw_dt;  // its coefficients, for tau and dt
   double acc_time;           // time since start, s (for the averaging start)
   double tau_eff;            // current adapted tilt time constant, s
   double act_gyr2, act_acc2;  // smoothed |w|^2 (rad/s)^2 and |a_lin|^2 (m/s^2)^2
@@ -188,6 +194,8 @@ struct AttitudeState {
   int block_mag_n;                 // magnetometer samples in the block
   Vec3 mag_last_T;                 // last field sample in the tilt frame
   double R_lp1[9], R_lp2[9], RU_lp1[9], RU_lp2[9];  // low-passed block means
+  double R_x1[9], R_x2[9], R_y2[9], RU_x1[9], RU_x2[9], RU_y2[9];  // their Butterworth state (lp2 = output)
+  bool R_bw_started;
   // rest detection
   Vec3 rest_gyr_lp, rest_acc_lp;
   double recovery_time;      // s of fast convergence left after a gyro saturation
@@ -198,6 +206,12 @@ struct AttitudeState {
   double mag_norm_cur, mag_h_cur, mag_z_cur;               // smoothed |B| and unit (horizontal, down)
   double mag_norm_cand, mag_h_cand, mag_z_cand;            // candidate new reference
   double mag_cand_time;      // s the candidate has been stable while moving
+  // The horizontal direction (cos, sin) in N that the reference field is held to: north (1, 0) for
+  // the first reference; a new field accepted once the heading has converged keeps the heading it
+  // had (its direction then), and the first reference is kept as home to return to.
+  double mag_ref_c, mag_ref_s;
+  double mag_home_norm, mag_home_h, mag_home_z;
+  bool mag_on_home;
   double mag_undisturbed_time;
   double mag_time;           // s of valid magnetometer data seen
   double mag_heading_gain_n; // samples used so far for the heading average at start

@@ -22,4 +22,13 @@ struct ErrorRmse {
 };
 ErrorRmse Rmse(const std::vector<OrientationError>& errors, const std::vector<bool>& use);
 
+/// The constant rotation about the vertical earth axis that best aligns the estimates to the
+/// reference over the used samples (the circular mean of the heading part 2 atan2(z, w) of
+/// q_est q_ref^-1), rad. For a 6D filter, whose heading is arbitrary, and for comparing a 9D
+/// heading's changes with a 6D one's drift: apply it as FromRotationVector({0, 0, -offset}) * q_est.
+double MeanHeadingOffset(const std::vector<Quat>& est, const std::vector<Quat>& ref, const std::vector<bool>& use);
+/// The errors of est against ref with that offset removed.
+std::vector<OrientationError> HeadingAlignedErrors(const std::vector<Quat>& est, const std::vector<Quat>& ref,
+                                                   const std::vector<bool>& use);
+
 }  // namespace mocap::fusion

@@ -115,4 +115,45 @@ class SegmentedMotion final : public Motion {
   double t_end_ = 0;
 };
 
+/// A random smooth motion (deterministic from the seed), for filter stress tests: a sensor held
+/// still, then moved - turned and carried - with pauses. While it moves, each axis's body rate is
+/// a sum of six sinusoids at random frequencies in [0.02, rate_band_hz] Hz (random phases,
+/// `rate_rms_dps` RMS over the three axes) and each axis of its position a sum of four at
+/// [0.02, translation_band_hz] Hz (`translation_m` RMS per axis); both are multiplied by an
+/// envelope that is 0 while still and 1 while moving, with raised-cosine ramps, so rate,
+/// velocity and acceleration are continuous and the acceleration exact (the product rule, no
+/// numerical derivative). The orientation is the rate integrated every 0.5 ms (exponential at
+/// the interval's midpoint rate). After `duration` the pose holds.
+class RandomMotion final : public Motion {
+ public:
+  struct Options {
+    double duration = 120;          // s
+    double rest_start = 10;         // s still at the start
+    double rate_rms_dps = 60;       // deg/s RMS while moving
+    double rate_band_hz = 1.0;      // highest frequency of the body rate, Hz
+    double translation_m = 0.0;     // RMS position excursion per axis while moving, m
+    double translation_band_hz = 0.5;
+    double pause_every = 0;         // s of motion between pauses (0: none)
+    double pause_length = 3;        // s
+    double ramp = 1;                // s of each raised-cosine ramp
+    Vec3 start_W;                   // m
+    Quat q0;                        // orientation at the start
+    uint64_t seed = 1;
+  };
+  explicit RandomMotion(const Options& o);
+  MotionState At(double t) const override;
+  double duration() const override { return o_.duration; }
+  /// The envelope (0 still, 1 moving) and its first two derivatives at t.
+  void Envelope(double t, double* e, double* de, double* dde) const;
+
+ private:
+  struct Wave { double a, w, phi; };  // a sin(w t + phi)
+  Vec3 Rate(double t) const;
+  Options o_;
+  std::vector<Wave> rate_[3], pos_[3];
+  std::vector<double> on_, off_;  // the moving intervals [on, off)
+  double dt_ = 0.0005;
+  std::vector<Quat> q_;
+};
+
 }  // namespace mocap::sensor

@@ -1,0 +1,155 @@
+// The stress suite (simulation/stress_suite.h): the simulator's new physics, the suite's
+// determinism, and a bound per condition class on mocap's attitude estimator (short trials).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "mocap/fusion/attitude_estimator.h"
+#include "mocap/fusion/orientation_error.h"
+#include "mocap/sensor/motion.h"
+#include "mocap/sensor/simulator.h"
+#include "mocap/simulation/stress_suite.h"
+
+namespace mocap {
+namespace {
+
+using sensor::MagneticDipole;
+using sensor::RandomMotion;
+
+constexpr double kDeg = 180.0 / M_PI;
+
+TEST(StressSimulator, DipoleFieldIsTheTextbookOne) {
+  // On the axis: 2 k m / r^3; broadside: -k m / r^3 (k = mu0 / 4 pi = 0.1 uT m^3 / A m^2).
+  const Vec3 m{0, 0, 1};
+  const Vec3 axial = MagneticDipole::FieldAt(m, {0, 0, 0.1});
+  EXPECT_NEAR(axial.z, 2 * 0.1 / 1e-3, 1e-9);
+  EXPECT_NEAR(axial.x, 0, 1e-12);
+  const Vec3 side = MagneticDipole::FieldAt(m, {0.05, 0, 0});
+  EXPECT_NEAR(side.z, -0.1 / 1.25e-4, 1e-9);
+  // 1/r^3: twice as far, an eighth.
+  EXPECT_NEAR(Norm(MagneticDipole::FieldAt(m, {0, 0, 0.2})) * 8, Norm(axial), 1e-9);
+}
+
+TEST(StressSimulator, TwistTurnsTheFieldKeepingStrengthAndDip) {
+  sensor::SiteField f;
+  f.twist_deg_per_m = 10;
+  f.twist_axis_W = {0, 1, 0};
+  const Vec3 b0 = f.FieldNedAt({0, 0, 0}), b1 = f.FieldNedAt({5, 1.5, 0});  // 1.5 m along the axis
+  EXPECT_NEAR(Norm(b0), Norm(b1), 1e-9);
+  EXPECT_NEAR(b0.z, b1.z, 1e-9);
+  const double turn = std::atan2(b1.y, b1.x) - std::atan2(b0.y, b0.x);
+  EXPECT_NEAR(turn * kDeg, 15.0, 1e-9);
+}
+
+TEST(StressSimulator, RandomMotionIsConsistent) {
+  RandomMotion::Options o;
+  o.duration = 30;
+  o.rest_start = 5;
+  o.translation_m = 0.2;
+  o.translation_band_hz = 2;
+  o.pause_every = 8;
+  o.seed = 3;
+  const RandomMotion m(o);
+  // Still at the start, at start_W.
+  EXPECT_NEAR(Norm(m.At(2).w_S), 0, 1e-12);
+  EXPECT_NEAR(Norm(m.At(2).p_W), 0, 1e-12);
+  double max_a = 0, max_w = 0;
+  for (double t = 5.55; t < 29; t += 0.37) {  // (not at an interval's end, where the acceleration steps)
+    // The acceleration is the position's second derivative, the rate the orientation's derivative.
+    const double h = 1e-3;
+    const Vec3 a_num = (1 / (h * h)) * (m.At(t + h).p_W - 2.0 * m.At(t).p_W + m.At(t - h).p_W);
+    const sensor::MotionState s = m.At(t);
+    EXPECT_NEAR(Norm(a_num - s.a_W), 0, 2e-3 + 1e-3 * Norm(s.a_W)) << "t " << t;
+    const Vec3 w_num = (1 / (2 * h)) * ToRotationVector(Conj(m.At(t - h).q_WS) * m.At(t + h).q_WS);
+    EXPECT_NEAR(Norm(w_num - s.w_S), 0, 2e-3 * (1 + Norm(s.w_S))) << "t " << t;
+    max_a = std::max(max_a, Norm(s.a_W));
+    max_w = std::max(max_w, Norm(s.w_S));
+  }
+  EXPECT_GT(max_a, 2.0);   // it does translate
+  EXPECT_GT(max_w, 0.5);   // and turn
+}
+
+TEST(StressSimulator, TapsHaveNoNetVelocityAndVibrationIsInTheSpecificForce) {
+  sensor::StaticMotion still(Quat{1, 0, 0, 0});
+  sensor::SimulatorConfig c;
+  c.taps.push_back({1.0, 0.01, {1, 0, 0}, 100});
+  c.vibrations.push_back({2.0, 3.0, 50, {0, 5, 0}});
+  sensor::MargSimulator sim(still, c);
+  double v = 0, peak = 0;
+  for (double t = 0.99; t < 1.02; t += 1e-5) {
+    const double a = sim.TruthAt(t).specific_force.x;
+    v += a * 1e-5;
+    peak = std::max(peak, a);
+  }
+  EXPECT_NEAR(v, 0, 1e-3);
+  EXPECT_NEAR(peak, 100, 0.5);
+  EXPECT_NEAR(sim.TruthAt(2.005).specific_force.y, 5, 1e-6);  // a quarter period of 50 Hz
+  EXPECT_NEAR(sim.TruthAt(3.5).specific_force.y, 0, 1e-9);
+}
+
+TEST(StressSuite, RecordingsAreDeterministicAndDiffer) {
+  const auto a = simulation::MakeStressRecording("gradient", 1, 0.1);
+  const auto b = simulation::MakeStressRecording("gradient", 1, 0.1);
+  const auto c = simulation::MakeStressRecording("gradient", 2, 0.1);
+  ASSERT_EQ(a.t.size(), b.t.size());
+  ASSERT_GT(a.t.size(), 2000u);
+  for (size_t i = 0; i < a.t.size(); i += 97) {
+    EXPECT_EQ(a.gyr[i].x, b.gyr[i].x);
+    EXPECT_EQ(a.mag[i].z, b.mag[i].z);
+  }
+  EXPECT_NE(a.mag.back().x, c.mag.back().x);
+  EXPECT_THROW(simulation::MakeStressRecording("no_such", 0), std::invalid_argument);
+  EXPECT_EQ(simulation::StressConditions().size(), 12u);
+}
+
+struct Figures {
+  double incl9, incl6, head9, head6;  // deg; headings with their constant offset removed
+};
+
+Figures RunBoth(const simulation::StressRecording& r) {
+  std::vector<Quat> q9, q6;
+  fusion::AttitudeEstimator f9, f6;
+  const Vec3 nan3{NAN, NAN, NAN};
+  for (size_t i = 0; i < r.t.size(); ++i) {
+    const double dt = i ? r.t[i] - r.t[i - 1] : 0;
+    f9.Update(r.gyr[i], r.acc[i], r.mag[i], dt);
+    f6.Update(r.gyr[i], r.acc[i], nan3, dt);
+    q9.push_back(f9.Orientation());
+    q6.push_back(f6.Orientation());
+  }
+  const auto e9 = fusion::Rmse(fusion::HeadingAlignedErrors(q9, r.truth, r.movement), r.movement);
+  const auto e6 = fusion::Rmse(fusion::HeadingAlignedErrors(q6, r.truth, r.movement), r.movement);
+  return {e9.inclination * kDeg, e6.inclination * kDeg, e9.heading * kDeg, e6.heading * kDeg};
+}
+
+// Bounds per class on trial 0 at a quarter length (mocap-bench-stress -n 1 --scale 0.25 gives
+// the figures; the bounds are about 1.5x them): inclination 9D, heading 9D (offset removed).
+struct Bound {
+  const char* condition;
+  double incl, head;
+};
+class StressClass : public ::testing::TestWithParam<Bound> {};
+
+TEST_P(StressClass, EstimatorStaysWithinItsBound) {
+  const Bound b = GetParam();
+  const auto r = simulation::MakeStressRecording(b.condition, 0, 0.25);
+  const Figures f = RunBoth(r);
+  std::printf("%s: inclination 9D %.3f 6D %.3f, heading (offset removed) 9D %.3f 6D %.3f deg\n", b.condition,
+              f.incl9, f.incl6, f.head9, f.head6);
+  EXPECT_LT(f.incl9, b.incl);
+  EXPECT_LT(f.incl6, b.incl);
+  EXPECT_LT(f.head9, b.head);
+  EXPECT_GT(f.incl9, 0.005);  // a perfect score would mean the errors are not simulated
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Conditions, StressClass,
+    ::testing::Values(Bound{"slow", 0.16, 0.25}, Bound{"rest", 0.07, 0.12}, Bound{"fast_rotation", 0.2, 0.1},
+                      Bound{"translation", 0.33, 0.08}, Bound{"vibration", 0.1, 0.06}, Bound{"tapping", 0.45, 0.12},
+                      Bound{"magnet_attached", 0.13, 0.04}, Bound{"magnet_nearby", 0.09, 0.14},
+                      Bound{"magnet_passing", 0.12, 0.11}, Bound{"ferrous", 0.57, 0.58}, Bound{"gradient", 1.2, 0.75},
+                      Bound{"boards", 0.28, 0.32}),
+    [](const ::testing::TestParamInfo<Bound>& i) { return std::string(i.param.condition); });
+
+}  // namespace
+}  // namespace mocap
