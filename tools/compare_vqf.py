@@ -178,7 +178,8 @@ def stress(a):
                                     ("heading_aligned_9d", "mocap 9D heading (offset removed)"),
                                     ("heading_aligned_6d", "mocap 6D heading (offset removed)"))):
         ax[0].bar(x + (k - 1.5) * w, [c[key] for c in cs], w, label=lab)
-    ax[0].set_ylabel("RMSE, deg")
+    ax[0].set_ylabel("RMSE, deg (log)")
+    ax[0].set_yscale("log")
     ax[0].set_title("stress suite: mocap against VQF (mean of %d trials per condition)" % d["trials_per_condition"])
     for k, (key, lab) in enumerate((("inclination_9d", "mocap 9D"), ("other_inclination_9d", "VQF 9D"),
                                     ("inclination_6d", "mocap 6D"), ("other_inclination_6d", "VQF 6D"))):

@@ -103,6 +103,7 @@ void AttitudeParams::Validate() const {
   Require(mag_new_first_time > 0, "mag_new_first_time", "> 0 s", mag_new_first_time);
   Require(mag_new_min_gyr >= 0, "mag_new_min_gyr", ">= 0 deg/s", mag_new_min_gyr);
   Require(mag_heading_th >= 0 && mag_heading_th < 180, "mag_heading_th", "in [0, 180) deg", mag_heading_th);
+  Require(mag_consistency >= 0 && mag_consistency < 90, "mag_consistency", "in [0, 90) deg", mag_consistency);
   Require(mag_start_time >= 0, "mag_start_time", ">= 0 s", mag_start_time);
 }
 
@@ -123,6 +124,7 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
   mag_cos_dip_th_ = std::cos(params_.mag_dip_th * kDeg);
   mag_new_min_gyr2_ = params_.mag_new_min_gyr * params_.mag_new_min_gyr * d2;
   mag_heading_th_ = params_.mag_heading_th * kDeg;
+  mag_consistency_ = params_.mag_consistency * kDeg;
   Reset();
 }
 
@@ -180,6 +182,15 @@ void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc) {
                      Dot(s_.rest_gyr_lp, s_.rest_gyr_lp) < bias_clip_ * bias_clip_;
   s_.rest_time = still ? s_.rest_time + s_.c_dt : 0.0;
   s_.rest = still && s_.rest_time >= params_.rest_min_time;
+  // The bias at rest is the mean of the gyro since it became still, not the low-pass, which still
+  // holds the motion before (a slowing turn ends with a tail of a few deg/s in it).
+  if (still) {
+    s_.rest_gyr_sum += gyr;
+    s_.rest_gyr_n += 1.0;
+  } else {
+    s_.rest_gyr_sum = {};
+    s_.rest_gyr_n = 0.0;
+  }
 }
 
 // Kalman update of x = [bias, gain] (6 states) with M measurements z = H (x_true - x) + v,
@@ -217,6 +228,17 @@ void KalmanUpdate6(double* P, const double* H, const double* z, const double* r,
       P[6 * i + j] -= v;
     }
 }
+}  // namespace
+
+namespace {
+// The field's consistency (UpdateMag): per 1 s window, the change of the mean heading innovation
+// that the corrections applied and the rotation do not explain, beyond 3 sigma of its noise; a
+// rotation explains up to 10 % of the angle turned (the orientation-dependent residue of the
+// magnetometer's calibration, the gyro's scale and alignment errors); averaged over 10 s.
+constexpr double kConsWindow = 1.0, kConsRotation = 0.1, kConsTau = 10.0;
+// The heading row of the bias filter: trusted less as the innovation varies about its 5 s mean
+// beyond 1 deg RMS (a field that is not uniform says nothing true about the gyro's bias).
+constexpr double kRowTau = 5.0, kRowSigma = 1.0 * M_PI / 180.0;
 }  // namespace
 
 void AttitudeEstimator::SlowUpdate() {
@@ -296,7 +318,7 @@ void AttitudeEstimator::SlowUpdate() {
     if (s_.rest) {
       // z = low-passed gyro - bias, H = [I 0].
       const double H[18] = {1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
-      const Vec3 e = s_.rest_gyr_lp - s_.bias;
+      const Vec3 e = (1.0 / s_.rest_gyr_n) * s_.rest_gyr_sum - s_.bias;
       const double z[3] = {e.x, e.y, e.z};
       const double r[3] = {bias_var_rest_ / T, bias_var_rest_ / T, bias_var_rest_ / T};
       KalmanUpdate6<3>(s_.P, H, z, r, &s_.bias, &s_.gain);
@@ -331,7 +353,8 @@ void AttitudeEstimator::SlowUpdate() {
       const double g = std::min(1.0, T / (2.0 * s_.tau_eff));
       const double pmax = std::max({s_.P[0], s_.P[7], s_.P[14]});
       const double rm = std::max(bias_var_motion_ / T, pmax * (1.0 / g - 1.0));
-      const double r[3] = {rm, rm, bias_var_heading_ / T};
+      const double rh = bias_var_heading_ / T * (1.0 + s_.mag_e2_lp / (kRowSigma * kRowSigma));
+      const double r[3] = {rm, rm, rh};
       // The heading row only in steady state: the field trusted without a break for tau_mag (the
       // correction is not still recovering from a disturbance or the start), and the innovation
       // within 3 sigma of what the bias uncertainty and the measurement noise allow.
@@ -428,9 +451,45 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
     }
   }
   s_.mag_heading_gain_n += 1.0;
-  double k = std::max(s_.c_k_mag, 1.0 / s_.mag_heading_gain_n);
+  // A field whose direction changes from place to place (steel, a building, a lab's floor) shows
+  // as a heading innovation that moves while the sensor is carried, more than the rotation and
+  // the corrections explain; a uniform field's moves only with the rotation (the calibration's
+  // residue) and the gyro's drift. The correction slows with the unexplained part: the heading
+  // then rests on the gyro, and 9D does not become worse than 6D.
+  if (s_.mag_undisturbed_time <= params_.mag_min_undisturbed_time + dt) {
+    // back from a disturbance: the heading error it left is an offset, not variation
+    s_.mag_e_lp = err;
+    s_.cons_sum = s_.cons_sum2 = s_.cons_n = s_.cons_corr = s_.cons_rot = s_.cons_time = 0.0;
+    s_.cons_prev_valid = false;
+  } else {
+    const double kc = dt / (kRowTau + dt), d = err - s_.mag_e_lp;
+    Lp(s_.mag_e_lp, err, kc);
+    Lp(s_.mag_e2_lp, d * d, kc);
+  }
+  s_.cons_sum += err;
+  s_.cons_sum2 += err * err;
+  s_.cons_n += 1.0;
+  s_.cons_rot += std::sqrt(Dot(gyr, gyr)) * dt;
+  s_.cons_time += dt;
+  if (s_.cons_time >= kConsWindow) {
+    const double mean = s_.cons_sum / s_.cons_n;
+    const double var = std::max(0.0, s_.cons_sum2 / s_.cons_n - mean * mean);
+    if (s_.cons_prev_valid) {
+      const double change = std::fabs(mean - s_.cons_prev_mean + s_.cons_corr);
+      const double allowed = kConsRotation * s_.cons_rot + 3.0 * std::sqrt(2.0 * var / s_.cons_n);
+      const double u = std::max(0.0, change - allowed);
+      Lp(s_.cons_u2, u * u, s_.cons_time / (kConsTau + s_.cons_time));
+    }
+    s_.cons_prev_mean = mean;
+    s_.cons_prev_valid = true;
+    s_.cons_sum = s_.cons_sum2 = s_.cons_n = s_.cons_corr = s_.cons_rot = s_.cons_time = 0.0;
+  }
+  double k_mag = s_.c_k_mag;
+  if (mag_consistency_ > 0) k_mag /= 1.0 + s_.cons_u2 / (mag_consistency_ * mag_consistency_);
+  double k = std::max(k_mag, 1.0 / s_.mag_heading_gain_n);
   if (s_.recovery_time > 0) k = std::max(k, dt / (params_.saturation_tau_mag + dt));
   s_.block_heading += -k * err;
+  s_.cons_corr += k * err;
   ++s_.block_heading_n;
   // q_heading has only w and z: the product with a z rotation is a 2D rotation of (w, z).
   const Quat r = RotZ(-k * err);
@@ -577,7 +636,7 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   // confident rest the attitude is held: the rotation is zero, only noise would be integrated.
   const Vec3 u = gyr - s_.bias;
   const Vec3 w{s_.gain.x * u.x, s_.gain.y * u.y, s_.gain.z * u.z};
-  const Vec3 dev = s_.rest_gyr_lp - s_.bias;
+  const Vec3 dev = s_.rest && s_.rest_gyr_n > 0 ? (1.0 / s_.rest_gyr_n) * s_.rest_gyr_sum - s_.bias : s_.rest_gyr_lp - s_.bias;
   const bool hold = s_.rest && params_.rest_hold && Dot(dev, dev) < 0.01 * rest_th_gyr2_;
   if (!hold) {
     s_.q_IB = s_.q_IB * FromRotationVector(dt * w);

@@ -54,6 +54,7 @@ const std::vector<Entry>& Table() {
       {{"mag_new_time", "s", "a steady new field becomes the reference after this (moving)"}, &AttitudeParams::mag_new_time},
       {{"mag_new_first_time", "s", "same, before the heading first converged"}, &AttitudeParams::mag_new_first_time},
       {{"mag_new_min_gyr", "deg/s", "'moving' for mag_new_time: gyro rate above this"}, &AttitudeParams::mag_new_min_gyr},
+      {{"mag_consistency", "deg", "unexplained heading-innovation change per second that doubles tau_mag (0 = off)"}, &AttitudeParams::mag_consistency},
       {{"mag_heading_th", "deg", "reject a field whose heading disagrees by more (0 = off)"}, &AttitudeParams::mag_heading_th},
       {{"mag_start_time", "s", "the start's heading average ends at the first motion after this long (0 = off)"}, &AttitudeParams::mag_start_time},
   };

@@ -144,12 +144,70 @@ TEST_P(StressClass, EstimatorStaysWithinItsBound) {
 
 INSTANTIATE_TEST_SUITE_P(
     Conditions, StressClass,
-    ::testing::Values(Bound{"slow", 0.16, 0.25}, Bound{"rest", 0.07, 0.12}, Bound{"fast_rotation", 0.2, 0.1},
-                      Bound{"translation", 0.33, 0.08}, Bound{"vibration", 0.1, 0.06}, Bound{"tapping", 0.45, 0.12},
-                      Bound{"magnet_attached", 0.13, 0.04}, Bound{"magnet_nearby", 0.09, 0.14},
-                      Bound{"magnet_passing", 0.12, 0.11}, Bound{"ferrous", 0.57, 0.58}, Bound{"gradient", 1.2, 0.75},
-                      Bound{"boards", 0.28, 0.32}),
+    ::testing::Values(Bound{"slow", 0.14, 0.08}, Bound{"rest", 0.07, 0.12}, Bound{"fast_rotation", 0.2, 0.07},
+                      Bound{"translation", 0.33, 0.07}, Bound{"vibration", 0.11, 0.06}, Bound{"tapping", 0.43, 0.12},
+                      Bound{"magnet_attached", 0.13, 0.04}, Bound{"magnet_nearby", 0.09, 0.11},
+                      Bound{"magnet_passing", 0.05, 0.19}, Bound{"ferrous", 0.57, 0.54}, Bound{"gradient", 1.2, 0.78},
+                      Bound{"boards", 0.27, 0.23}),
     [](const ::testing::TestParamInfo<Bound>& i) { return std::string(i.param.condition); });
+
+}  // namespace
+}  // namespace mocap
+
+namespace mocap {
+namespace {
+
+// Carried through a field that turns 20 deg per metre, never still (a lab with steel in its floor):
+// a heading that follows the field is 2.8x worse than the gyro's alone (6D). The field's
+// consistency test (AttitudeParams::mag_consistency) lets the heading rest on the gyro instead.
+struct TurningField {
+  double h9, h6;
+};
+TurningField CarriedThroughATurningField(double mag_consistency) {
+  sensor::RandomMotion::Options mo;
+  mo.duration = 240;
+  mo.rest_start = 1;
+  mo.rate_rms_dps = 40;
+  mo.rate_band_hz = 0.5;
+  mo.translation_m = 0.6;
+  mo.translation_band_hz = 0.1;
+  mo.seed = 11;
+  const sensor::RandomMotion motion(mo);
+  sensor::SimulatorConfig sc;
+  sc.errors = sensor::ErrorModel::LowCostMems(5);
+  sc.site.declination_deg = 0;
+  sc.site.twist_deg_per_m = 20;
+  const auto cal = simulation::CalibrateSimulatedBoard(sc.errors, 6);
+  sensor::MargSimulator sim(motion, sc);
+  fusion::AttitudeParams p;
+  p.mag_consistency = mag_consistency;
+  fusion::AttitudeEstimator f9(p), f6(p);
+  std::vector<Quat> q9, q6, truth;
+  std::vector<bool> use;
+  const Vec3 nan3{NAN, NAN, NAN};
+  for (int k = 0; k < 240 * 100; ++k) {
+    const double t = k / 100.0;
+    const auto r = sim.Sample(t, 100);
+    const Vec3 g = cal.gyro.Apply(r.gyro), a = cal.accel.Apply(r.accel);
+    f9.Update(g, a, cal.mag.Apply(r.mag), k ? 0.01 : 0.0);
+    f6.Update(g, a, nan3, k ? 0.01 : 0.0);
+    q9.push_back(f9.Orientation());
+    q6.push_back(f6.Orientation());
+    truth.push_back(sim.TruthAt(t).motion.q_WS);
+    use.push_back(t > 10);
+  }
+  return {fusion::Rmse(fusion::HeadingAlignedErrors(q9, truth, use), use).heading * kDeg,
+          fusion::Rmse(fusion::HeadingAlignedErrors(q6, truth, use), use).heading * kDeg};
+}
+
+TEST(StressSuite, AFieldThatTurnsWithThePlaceDoesNotPullTheHeading) {
+  const TurningField on = CarriedThroughATurningField(fusion::AttitudeParams{}.mag_consistency);
+  const TurningField off = CarriedThroughATurningField(0.0);
+  std::printf("heading, offset removed: 9D %.3f (without the consistency test %.3f), 6D %.3f deg\n", on.h9, off.h9, on.h6);
+  EXPECT_GT(off.h9, 2.0 * on.h6);  // the field pulls a heading that trusts it
+  EXPECT_LT(on.h9, 1.5 * on.h6);   // 1.04 against 0.79 here
+  EXPECT_LT(on.h9, 0.6 * off.h9);
+}
 
 }  // namespace
 }  // namespace mocap

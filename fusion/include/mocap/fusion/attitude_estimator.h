@@ -132,8 +132,8 @@ struct AttitudeParams {
   // --- Magnetic disturbance rejection -------------------------------------------------------
   /// Reject the magnetometer while the field is off its reference. Default true.
   bool mag_rejection = true;
-  /// Disturbed when ||B| - |B_ref|| > mag_norm_th * |B_ref|. Dimensionless. Default 0.2.
-  double mag_norm_th = 0.2;
+  /// Disturbed when ||B| - |B_ref|| > mag_norm_th * |B_ref|. Dimensionless. Default 0.1 (VQF's).
+  double mag_norm_th = 0.1;
   /// ... or when the dip differs from the reference dip by more than this, deg. Default 7.
   double mag_dip_th = 7.0;
   /// The field must have been undisturbed this long before it is used again, s. Default 0.2.
@@ -149,6 +149,11 @@ struct AttitudeParams {
   double mag_new_first_time = 5.0;
   /// ... "moves" means a gyro rate above this, deg/s. Default 20.
   double mag_new_min_gyr = 20.0;
+  /// The field's consistency: a heading innovation that changes, per 1 s, by more than the
+  /// corrections and the rotation explain (a field whose direction changes from place to place)
+  /// slows the heading correction: tau_mag * (1 + (u / mag_consistency)^2) with u the RMS
+  /// unexplained change, deg per second, over 10 s. 0 disables. Default 0.5.
+  double mag_consistency = 0.5;
   /// Reject samples whose heading disagrees with the gyro-propagated heading by more than this
   /// once converged, deg (a disturbance with the right magnitude and dip). 0 disables. Default 0.
   double mag_heading_th = 0.0;
@@ -198,6 +203,8 @@ struct AttitudeState {
   bool R_bw_started;
   // rest detection
   Vec3 rest_gyr_lp, rest_acc_lp;
+  Vec3 rest_gyr_sum;         // sum of the gyro since the still condition began (the bias at rest)
+  double rest_gyr_n;
   double recovery_time;      // s of fast convergence left after a gyro saturation
   double rest_time;          // s spent below the rest thresholds
   bool rest;
@@ -210,6 +217,11 @@ struct AttitudeState {
   // the first reference; a new field accepted once the heading has converged keeps the heading it
   // had (its direction then), and the first reference is kept as home to return to.
   double mag_ref_c, mag_ref_s;
+  double mag_e_lp, mag_e2_lp;  // the heading innovation's mean and variance about it, rad, rad^2
+  // The field's consistency over 1 s windows: the innovation's change that neither the corrections
+  // nor the rotation explain (a field that turns from place to place).
+  double cons_sum, cons_sum2, cons_n, cons_corr, cons_rot, cons_time, cons_prev_mean, cons_u2;
+  bool cons_prev_valid;
   double mag_home_norm, mag_home_h, mag_home_z;
   bool mag_on_home;
   double mag_undisturbed_time;
@@ -295,7 +307,7 @@ class AttitudeEstimator {
   // Derived once from params_ (units converted).
   double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_, scale_var_init_;
   double acc_adapt_gyr_, acc_adapt_acc_, max_gyr_;
-  double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_;
+  double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_, mag_consistency_;
 };
 
 }  // namespace mocap::fusion
