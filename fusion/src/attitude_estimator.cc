@@ -544,15 +544,26 @@ void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
   }
   if (disturbed) {
     // A new, steady field while moving becomes the reference after mag_new_time.
+    // The candidate's horizontal direction in N (the heading meanwhile rests on the gyro).
+    const Quat& qh0 = s_.q_heading;
+    const double cd0 = qh0.w * qh0.w - qh0.z * qh0.z, sd0 = 2.0 * qh0.w * qh0.z;
+    const double dx = cd0 * m_T.x - sd0 * m_T.y, dy = sd0 * m_T.x + cd0 * m_T.y, dn = std::hypot(dx, dy);
     if (off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_cand, s_.mag_h_cand, s_.mag_z_cand)) {
       s_.mag_norm_cand = s_.mag_norm_cur;
       s_.mag_h_cand = s_.mag_h_cur;
       s_.mag_z_cand = s_.mag_z_cur;
       s_.mag_cand_time = 0.0;
+      s_.mag_cand_dx = dn > 0 ? dx / dn : 1.0;
+      s_.mag_cand_dy = dn > 0 ? dy / dn : 0.0;
     } else {
       Lp(s_.mag_norm_cand, s_.mag_norm_cur, k_ref);
       Lp(s_.mag_h_cand, s_.mag_h_cur, k_ref);
       Lp(s_.mag_z_cand, s_.mag_z_cur, k_ref);
+      if (dn > 0) {  // mean over the time it stood (a running mean up to mag_ref_tau)
+        const double km = std::max(k_ref, dt / std::max(s_.mag_cand_time, dt));
+        Lp(s_.mag_cand_dx, dx / dn, km);
+        Lp(s_.mag_cand_dy, dy / dn, km);
+      }
       if (Dot(gyr, gyr) > mag_new_min_gyr2_) s_.mag_cand_time += dt;
       const bool converged = s_.mag_heading_gain_n * s_.c_dt > params_.tau_mag;
       const double need = converged ? params_.mag_new_time : params_.mag_new_first_time;
@@ -566,12 +577,10 @@ void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
             s_.mag_home_h = s_.mag_dip_cos_ref;
             s_.mag_home_z = s_.mag_dip_sin_ref;
           }
-          const Quat& qh = s_.q_heading;
-          const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
-          const double nx = cd * m_T.x - sd * m_T.y, ny = sd * m_T.x + cd * m_T.y, h = std::hypot(nx, ny);
+          const double h = std::hypot(s_.mag_cand_dx, s_.mag_cand_dy);
           if (h > 0) {
-            s_.mag_ref_c = nx / h;
-            s_.mag_ref_s = ny / h;
+            s_.mag_ref_c = s_.mag_cand_dx / h;
+            s_.mag_ref_s = s_.mag_cand_dy / h;
             s_.mag_on_home = false;
           }
         }

@@ -221,6 +221,9 @@ StressRecording MakeStressRecording(const std::string& condition, int index, dou
   rec.t.reserve(n);
   for (long k = 0; k < n; ++k) {
     const double t = k / rec.rate_hz;
+    // A set/reset pulse every second, as boards with a flipping (AMR) magnetometer pulse it: a
+    // field above the flip threshold (a magnet within a few cm) inverts it until the next pulse.
+    if (k % std::lround(rec.rate_hz) == 0) sim.SetReset();
     const RawSample r = sim.Sample(t, rec.rate_hz);
     rec.t.push_back(t);
     rec.gyr.push_back(cal.gyro.Apply(r.gyro));

@@ -217,6 +217,7 @@ struct AttitudeState {
   // the first reference; a new field accepted once the heading has converged keeps the heading it
   // had (its direction then), and the first reference is kept as home to return to.
   double mag_ref_c, mag_ref_s;
+  double mag_cand_dx, mag_cand_dy;  // the candidate field's mean horizontal direction in N while it stood
   double mag_e_lp, mag_e2_lp;  // the heading innovation's mean and variance about it, rad, rad^2
   // The field's consistency over 1 s windows: the innovation's change that neither the corrections
   // nor the rotation explain (a field that turns from place to place).
