@@ -314,6 +314,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     const body_posture_t* prev = nullptr;
     std::array<Vec3, 3> roots{};
     long nroots = 0;
+    std::array<double, 3> root_t{};
     for (const body_posture_t& p : postures) {
       const double t = (p.utime - kEpoch) * 1e-6;
       const int lf = static_cast<int>(Segment::kLeftFoot), rf = static_cast<int>(Segment::kRightFoot), hd = static_cast<int>(Segment::kHead);
@@ -348,7 +349,8 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
         vz += dz * dz;
         ++nz;
         roots = {roots[1], roots[2], root};
-        if (++nroots >= 3) jitter.push_back(100 * Norm(roots[2] - 2.0 * roots[1] + roots[0]));
+        root_t = {root_t[1], root_t[2], t};
+        if (++nroots >= 3) jitter.push_back(100 * Norm(SecondDifference(root_t[0], roots[0], root_t[1], roots[1], root_t[2], roots[2])));
       }
       prev = &p;
     }

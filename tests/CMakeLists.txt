@@ -18,7 +18,7 @@ function(mocap_test name)
 endfunction()
 
 mocap_test(mocap_common_tests SOURCES
-  common/quat_test.cc common/channels_test.cc common/csv_flags_test.cc common/json_test.cc
+  common/quat_test.cc common/channels_test.cc common/csv_flags_test.cc common/json_test.cc common/stats_test.cc
   DEPS mocap::common)
 
 mocap_test(mocap_lcmtypes_tests SOURCES lcmtypes/lcmtypes_test.cc DEPS mocap::lcmtypes)

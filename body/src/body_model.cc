@@ -36,6 +36,93 @@ BodyDimensions BodyDimensions::FromHeight(double h) {
   return d;
 }
 
+std::optional<Sex> SexFromName(const std::string& name) {
+  if (name == "female") return Sex::kFemale;
+  if (name == "male") return Sex::kMale;
+  if (name == "unspecified") return Sex::kUnspecified;
+  return std::nullopt;
+}
+
+const char* SexName(Sex s) {
+  switch (s) {
+    case Sex::kFemale: return "female";
+    case Sex::kMale: return "male";
+    default: return "unspecified";
+  }
+}
+
+BodyDimensions BodyDimensions::FromStature(double h, Sex sex) {
+  BodyDimensions d = FromHeight(h);  // validates h; widths and ankle height (Winter)
+  d.sex = sex;
+  if (sex == Sex::kUnspecified) return d;
+  const bool f = sex == Sex::kFemale;
+  // de Leva (1996) Table 4, mm, and the sample's mean stature.
+  const double ref = f ? 1735.0 : 1741.0;
+  const double thigh = f ? 368.5 : 422.2, shank = f ? 432.3 : 434.0, foot = f ? 228.3 : 258.1;
+  const double upper_arm = f ? 275.1 : 281.7, forearm = f ? 264.3 : 268.9, hand = f ? 170.1 : 187.9;
+  const double trunk = f ? 614.8 : 603.3, lower_trunk = f ? 181.5 : 145.7, head = f ? 243.7 : 242.9;
+  const double k = h / (ref / 1000.0) / 1000.0;  // mm of the table -> m of this wearer
+  auto L = [&](Segment s, double mm) { d.length[static_cast<int>(s)] = mm * k; };
+  for (Segment s : {Segment::kLeftThigh, Segment::kRightThigh}) L(s, thigh);
+  for (Segment s : {Segment::kLeftShank, Segment::kRightShank}) L(s, shank);
+  for (Segment s : {Segment::kLeftFoot, Segment::kRightFoot}) L(s, foot);
+  for (Segment s : {Segment::kLeftUpperArm, Segment::kRightUpperArm}) L(s, upper_arm);
+  for (Segment s : {Segment::kLeftForearm, Segment::kRightForearm}) L(s, forearm);
+  for (Segment s : {Segment::kLeftHand, Segment::kRightHand}) L(s, hand);
+  L(Segment::kPelvis, lower_trunk);
+  L(Segment::kChest, trunk - lower_trunk);
+  L(Segment::kHead, head);
+  // The vertical chain to the stature exactly.
+  const Segment vertical[] = {Segment::kLeftShank, Segment::kLeftThigh, Segment::kPelvis, Segment::kChest, Segment::kHead};
+  double sum = 0;
+  for (Segment s : vertical) sum += d.length[static_cast<int>(s)];
+  const double scale = (h - d.foot_drop) / sum;
+  for (Segment s : {Segment::kLeftShank, Segment::kRightShank, Segment::kLeftThigh, Segment::kRightThigh,
+                    Segment::kPelvis, Segment::kChest, Segment::kHead})
+    d.length[static_cast<int>(s)] *= scale;
+  return d;
+}
+
+SegmentInertia InertiaOf(Segment s, Sex sex) {
+  // de Leva (1996) Table 4: mass %, centre of mass % from the inboard end (see the header).
+  struct Row {
+    double mass_f, mass_m, com_f, com_m;
+  };
+  Row r{};
+  switch (s) {
+    case Segment::kHead: r = {6.68, 6.94, 100 - 48.41, 100 - 50.02}; break;
+    case Segment::kPelvis: r = {12.47, 11.17, 100 - 49.20, 100 - 61.15}; break;
+    case Segment::kChest: r = {30.10, 32.29, 50.4, 49.3}; break;  // upper + middle trunk, from OMPH
+    case Segment::kLeftUpperArm:
+    case Segment::kRightUpperArm: r = {2.55, 2.71, 57.54, 57.72}; break;
+    case Segment::kLeftForearm:
+    case Segment::kRightForearm: r = {1.38, 1.62, 45.59, 45.74}; break;
+    case Segment::kLeftHand:
+    case Segment::kRightHand: r = {0.56, 0.61, 34.27, 36.24}; break;
+    case Segment::kLeftThigh:
+    case Segment::kRightThigh: r = {14.78, 14.16, 36.12, 40.95}; break;
+    case Segment::kLeftShank:
+    case Segment::kRightShank: r = {4.81, 4.33, 44.16, 44.59}; break;
+    case Segment::kLeftFoot:
+    case Segment::kRightFoot: r = {1.29, 1.37, 40.14, 44.15}; break;
+    default: break;
+  }
+  const double w = sex == Sex::kFemale ? 1.0 : sex == Sex::kMale ? 0.0 : 0.5;
+  return {(w * r.mass_f + (1 - w) * r.mass_m) / 100.0, (w * r.com_f + (1 - w) * r.com_m) / 100.0};
+}
+
+Vec3 BodyModel::CenterOfMass(const Joints& j) const {
+  Vec3 sum;
+  double m = 0;
+  for (Segment s : kAll) {
+    const int i = Index(s);
+    const SegmentInertia in = InertiaOf(s, dims_.sex);
+    sum += in.mass_fraction * (j.inboard[i] + in.com_fraction * (j.outboard[i] - j.inboard[i]));
+    m += in.mass_fraction;
+  }
+  return (1.0 / m) * sum;
+}
+
 void BodyDimensions::Validate() const {
   for (int i = 0; i < kSegments; ++i)
     if (!(length[i] > 0))
@@ -45,6 +132,7 @@ void BodyDimensions::Validate() const {
   if (!(shoulder_half_width > 0)) throw std::invalid_argument("body.shoulder_half_width must be > 0 m");
   if (!(foot_drop >= 0)) throw std::invalid_argument("body.foot_drop must be >= 0 m");
   if (!(hip_drop >= 0 && hip_drop < 0.5)) throw std::invalid_argument("body.hip_drop must be in [0, 0.5) m");
+  if (!(mass_kg == 0 || (mass_kg >= 2 && mass_kg <= 500))) throw std::invalid_argument("body.mass must be 0 (unknown) or in [2, 500] kg");
 }
 
 std::optional<Segment> BodyModel::Parent(Segment s) {

@@ -50,6 +50,9 @@ std::string FusionConfig::KeysHelp() {
          "  rate_hz               posture rate, Hz, 1..1000 (default 100)\n"
          "  height                default standing height of a wearer, m (default 1.75)\n"
          "  wearer.<name>.height  standing height of one wearer, m (segment lengths from standard ratios)\n"
+         "  wearer.<name>.sex     female | male | unspecified: the segment lengths (and masses) from de Leva's\n"
+         "                        sex-specific table (1996) instead of Winter's unisex one (default unspecified)\n"
+         "  wearer.<name>.mass    body mass, kg, for the segment masses (0 = unknown, default)\n"
          "  wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width, .foot_drop, .hip_drop\n"
          "                        measured dimensions of one wearer, m (override the ratios)\n"
          "  wearer.<name>.mount.<segment>  w x y z: a known sensor mounting, the sensor's orientation in the\n"
@@ -211,6 +214,12 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
     const std::string name = key.substr(7, dot - 7), what = key.substr(dot + 1);
     if (what == "height") {
       wearer_height[name] = ParseDouble(v, w);
+    } else if (what == "sex") {
+      const auto sx = body::SexFromName(v);
+      if (!sx) throw std::invalid_argument(w + ": '" + v + "' is not female, male or unspecified");
+      wearer_sex[name] = *sx;
+    } else if (what == "mass") {
+      wearer_dims[name]["mass"] = ParseDouble(v, w);
     } else if (what.rfind("mount.", 0) == 0 && SegmentFromName(what.substr(6))) {
       std::istringstream in(v);
       std::string a[4], extra;
@@ -225,7 +234,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
                what == "shoulder_half_width" || what == "foot_drop" || what == "hip_drop") {
       wearer_dims[name][what] = ParseDouble(v, w);
     } else {
-      throw std::invalid_argument(w + ": unknown key (wearer.<name>.height, .length.<segment>, .hip_half_width, "
+      throw std::invalid_argument(w + ": unknown key (wearer.<name>.height, .sex, .mass, .length.<segment>, .hip_half_width, "
                                       ".shoulder_half_width, .foot_drop, .hip_drop, .mount.<segment>)");
     }
   } else {
@@ -284,7 +293,9 @@ void FusionConfig::Validate() const {
 
 body::BodyDimensions FusionConfig::DimensionsOf(const std::string& name) const {
   const auto h = wearer_height.find(name);
-  body::BodyDimensions d = body::BodyDimensions::FromHeight(h != wearer_height.end() ? h->second : height);
+  const auto sx = wearer_sex.find(name);
+  body::BodyDimensions d = body::BodyDimensions::FromStature(h != wearer_height.end() ? h->second : height,
+                                                             sx != wearer_sex.end() ? sx->second : body::Sex::kUnspecified);
   const auto it = wearer_dims.find(name);
   if (it == wearer_dims.end()) return d;
   for (const auto& [what, v] : it->second) {
@@ -292,6 +303,7 @@ body::BodyDimensions FusionConfig::DimensionsOf(const std::string& name) const {
     else if (what == "shoulder_half_width") d.shoulder_half_width = v;
     else if (what == "foot_drop") d.foot_drop = v;
     else if (what == "hip_drop") d.hip_drop = v;
+    else if (what == "mass") d.mass_kg = v;
     else d.length[static_cast<int>(*SegmentFromName(what.substr(7)))] = v;
   }
   return d;
@@ -304,6 +316,7 @@ std::string FusionConfig::Dump() const {
   for (const auto& w : wearers) o << " " << w;
   o << "\nrate_hz = " << rate_hz << "\nheight = " << height;
   for (const auto& [n, h] : wearer_height) o << "\nwearer." << n << ".height = " << h;
+  for (const auto& [n, sx] : wearer_sex) o << "\nwearer." << n << ".sex = " << body::SexName(sx);
   for (const auto& [n, d] : wearer_dims)
     for (const auto& [what, v] : d) o << "\nwearer." << n << "." << what << " = " << v;
   for (const auto& [n, m] : wearer_mounts)
@@ -936,6 +949,7 @@ void FusionNode::PublishHealth(int64_t wall) {
     int8_t rs = 0;
     RootOf(w, now, sg, &rs);
     h.root_state = rs;
+    h.root_replacements = static_cast<int32_t>(std::min<int64_t>(w.root_replacements, INT32_MAX));
     Publish(channels::WearerHealth(name, cfg_.channel_prefix), h);
     w.postures_in_period = 0;
     w.latency_ms.clear();

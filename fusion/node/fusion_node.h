@@ -36,6 +36,7 @@ struct FusionConfig {
   double rate_hz = 100;              // posture rate, 1..1000
   double height = 1.75;              // default standing height of a wearer, m
   std::map<std::string, double> wearer_height;  // wearer.<name>.height
+  std::map<std::string, body::Sex> wearer_sex;   // wearer.<name>.sex (the anthropometric table)
   /// Measured dimensions, m: wearer.<name>.length.<segment>, .hip_half_width, .shoulder_half_width,
   /// .foot_drop (override the ratios of the height).
   std::map<std::string, std::map<std::string, double>> wearer_dims;

@@ -115,7 +115,7 @@ struct WearerScore {
   double stature_true_m = NAN;             // the clip's, standing
   std::vector<double> stance_height_cm;    // |est - true height| of a standing foot's contact point
   std::vector<double> stance_speed_cm_s;   // est horizontal speed of a standing foot's contact point
-  std::vector<double> root_jitter_cm;      // |second difference| of the root per posture, moving
+  std::vector<double> root_jitter_cm;      // |second difference| of the root per posture (uneven instants allowed), moving
   double root_z_se = 0;
   long root_z_n = 0;
   // The previous postures' est contact points and roots (for speeds and second differences).
@@ -127,6 +127,7 @@ struct WearerScore {
   std::deque<Past> history;  // the last postures' est contact points, and which stood in the truth
   double last_t = NAN;
   std::array<Vec3, 3> roots{};  // the last three roots, newest last
+  std::array<double, 3> root_t{};  // their instants, s
   long roots_n = 0;
   double StatureErrorCm() const { return 100 * std::fabs(Percentile(stature_est_m, 0.5) - stature_true_m); }
   double StanceHeightP95Cm() const { return Percentile(stance_height_cm, 0.95); }
@@ -243,7 +244,9 @@ bool ScoreLog(const std::string& log_path, const std::vector<DemoWearer>& ws, in
           s.root_z_se += (root.z - r.z) * (root.z - r.z);
           ++s.root_z_n;
           s.roots = {s.roots[1], s.roots[2], root};
-          if (++s.roots_n >= 3) s.root_jitter_cm.push_back(100 * Norm(s.roots[2] - 2.0 * s.roots[1] + s.roots[0]));
+          s.root_t = {s.root_t[1], s.root_t[2], t};
+          if (++s.roots_n >= 3)
+            s.root_jitter_cm.push_back(100 * Norm(SecondDifference(s.root_t[0], s.roots[0], s.root_t[1], s.roots[1], s.root_t[2], s.roots[2])));
         }
       }
       s.last_t = t;
@@ -489,10 +492,12 @@ int main(int argc, char** argv) {
   std::mutex mu;
   std::map<std::string, int64_t> published;                      // sensor channel -> samples published
   std::map<std::string, std::pair<int64_t, int64_t>> fusion_rx;  // wearer -> received, sequence gaps
+  std::map<std::string, int64_t> root_replacements;               // wearer -> the body root placed again
   struct Rx {
     std::mutex* mu;
     std::map<std::string, int64_t>* published;
     std::map<std::string, std::pair<int64_t, int64_t>>* fusion_rx;
+    std::map<std::string, int64_t>* replacements;
     void Handle(const lcm::ReceiveBuffer* rb, const std::string& ch) {
       std::lock_guard<std::mutex> l(*mu);
       channels::SegmentChannel sc;
@@ -501,10 +506,13 @@ int main(int argc, char** argv) {
         if (DecodeLcm(&h, rb->data, rb->data_size)) (*published)[ch] = h.samples_published;
       } else {
         wearer_health_t h;
-        if (DecodeLcm(&h, rb->data, rb->data_size)) (*fusion_rx)[h.wearer] = {h.samples_received, h.samples_lost};
+        if (DecodeLcm(&h, rb->data, rb->data_size)) {
+          (*fusion_rx)[h.wearer] = {h.samples_received, h.samples_lost};
+          (*replacements)[h.wearer] = h.root_replacements;
+        }
       }
     }
-  } rx{&mu, &published, &fusion_rx};
+  } rx{&mu, &published, &fusion_rx, &root_replacements};
   lcm.subscribe("MOCAP/.*/HEALTH", &Rx::Handle, &rx)->setQueueCapacity(100000);
   // The node status channels heard: the sources start once fusion and the recorder listen
   // (ProcessSpec::start_after_heard), handed to the supervisor on its tick.
@@ -707,7 +715,13 @@ int main(int argc, char** argv) {
     WearerScoreFields(s, &js);
     js.Key("stature_error_cm").Number(s.StatureErrorCm(), 4).Key("stance_foot_height_p95_cm").Number(s.StanceHeightP95Cm(), 4);
     js.Key("stance_skating_cm_s").Number(s.SkatingCmS(), 4).Key("root_jitter_p99_cm").Number(s.RootJitterP99Cm(), 4);
-    js.Key("root_vertical_error_m").Number(s.RootVerticalErrorM(), 4).EndObject();
+    js.Key("root_vertical_error_m").Number(s.RootVerticalErrorM(), 4);
+    {
+      std::lock_guard<std::mutex> l(mu);
+      const auto r = root_replacements.find(w.name);
+      js.Key("root_replacements").Integer(r != root_replacements.end() ? r->second : -1);  // -1: no health heard
+    }
+    js.EndObject();
   }
   js.EndArray().EndObject();
   const std::string json = js.str();

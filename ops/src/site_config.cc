@@ -117,13 +117,17 @@ SiteConfig ParseSiteConfig(const std::string& text, const std::string& file) {
         wc.bridge_password_file = v;
       } else if (StartsWith(rest, "sim.") && rest.size() > 4) {
         wc.sim_sets.push_back({rest, v, w});
-      } else if (rest == "height" || StartsWith(rest, "length.") || rest == "hip_half_width" ||
+      } else if (rest == "height" || rest == "mass" || rest == "sex" || StartsWith(rest, "length.") || rest == "hip_half_width" ||
                  rest == "shoulder_half_width" || rest == "foot_drop" || rest == "hip_drop" || StartsWith(rest, "mount.")) {
-        if (!StartsWith(rest, "mount.")) ParseDouble(v, w);  // a mounting is checked by fusiond's own key check
+        if (rest == "sex") {
+          if (v != "female" && v != "male" && v != "unspecified") Bad(w, "'" + v + "' is not female, male or unspecified");
+        } else if (!StartsWith(rest, "mount.")) {
+          ParseDouble(v, w);  // a mounting is checked by fusiond's own key check
+        }
         wc.body_sets.push_back({k, v, w});
       } else {
         Bad(w, "unknown key (wearer keys: sensors, sensor.<segment>.<key>, sensor_defaults.<key>, positioning.source, "
-               "positioning.<key>, fusion_at, bridge.username, bridge.password_file, sim.<key>, height, length.<segment>, hip_half_width, shoulder_half_width, foot_drop, hip_drop, "
+               "positioning.<key>, fusion_at, bridge.username, bridge.password_file, sim.<key>, height, sex, mass, length.<segment>, hip_half_width, shoulder_half_width, foot_drop, hip_drop, "
                "mount.<segment>)");
       }
     } else {

@@ -126,6 +126,71 @@ TEST(BodyModel, TheBodyFromAStatureIsWintersTable) {
   }
 }
 
+// de Leva (1996) Table 4, by sex: the limbs are the table's lengths scaled by stature (its sample's
+// mean stature 1735 mm female, 1741 mm male), the vertical chain is scaled to the stature exactly.
+TEST(BodyModel, TheBodyFromStatureAndSexIsDeLevasTable) {
+  const struct {
+    Sex sex;
+    double ref_mm, thigh, shank, foot, upper_arm, forearm, hand, trunk, lower_trunk, head;
+  } rows[] = {{Sex::kFemale, 1735, 368.5, 432.3, 228.3, 275.1, 264.3, 170.1, 614.8, 181.5, 243.7},
+              {Sex::kMale, 1741, 422.2, 434.0, 258.1, 281.7, 268.9, 187.9, 603.3, 145.7, 242.9}};
+  auto len = [](const BodyDimensions& d, Segment s) { return d.length[static_cast<int>(s)]; };
+  for (const auto& r : rows)
+    for (double H : {1.55, 1.75, 1.95}) {
+      const BodyDimensions d = BodyDimensions::FromStature(H, r.sex);
+      const double k = H / r.ref_mm;  // m per table mm
+      SCOPED_TRACE(std::string(SexName(r.sex)) + " " + std::to_string(H));
+      EXPECT_NEAR(len(d, Segment::kLeftFoot), r.foot * k, 1e-12);
+      EXPECT_NEAR(len(d, Segment::kRightUpperArm), r.upper_arm * k, 1e-12);
+      EXPECT_NEAR(len(d, Segment::kLeftForearm), r.forearm * k, 1e-12);
+      EXPECT_NEAR(len(d, Segment::kRightHand), r.hand * k, 1e-12);
+      // The vertical chain keeps the table's proportions among its segments ...
+      const double c = len(d, Segment::kLeftThigh) / (r.thigh * k);
+      EXPECT_NEAR(len(d, Segment::kRightShank) / (r.shank * k), c, 1e-12);
+      EXPECT_NEAR(len(d, Segment::kPelvis) / (r.lower_trunk * k), c, 1e-12);
+      EXPECT_NEAR(len(d, Segment::kChest) / ((r.trunk - r.lower_trunk) * k), c, 1e-12);
+      EXPECT_NEAR(len(d, Segment::kHead) / (r.head * k), c, 1e-12);
+      EXPECT_NEAR(c, r.sex == Sex::kFemale ? 1.004 : 0.983, 0.003);  // the spine's curves
+      // ... and stands exactly as tall as the wearer.
+      const BodyModel body(d);
+      const Joints j = body.Forward(Identity(), {0, 0, 0});
+      EXPECT_NEAR(j.outboard[static_cast<int>(Segment::kLeftFoot)].z - j.outboard[static_cast<int>(Segment::kHead)].z, H, 1e-9);
+      EXPECT_EQ(d.sex, r.sex);
+    }
+  // The women's thighs are shorter, their trunks longer: different bodies of one stature.
+  EXPECT_LT(BodyDimensions::FromStature(1.7, Sex::kFemale).length[static_cast<int>(Segment::kLeftThigh)],
+            BodyDimensions::FromStature(1.7, Sex::kMale).length[static_cast<int>(Segment::kLeftThigh)] - 0.04);
+  // Unspecified: Winter's.
+  EXPECT_EQ(BodyDimensions::FromStature(1.7, Sex::kUnspecified).length, BodyDimensions::FromHeight(1.7).length);
+  EXPECT_EQ(SexFromName("female"), Sex::kFemale);
+  EXPECT_FALSE(SexFromName("f").has_value());
+}
+
+TEST(BodyModel, MassesSumToOneAndTheStandingCentreOfMassIsAtHalfTheStatureAndAbove) {
+  for (Sex sex : {Sex::kFemale, Sex::kMale, Sex::kUnspecified}) {
+    double m = 0;
+    for (int i = 0; i < kSegments; ++i) m += InertiaOf(static_cast<Segment>(i), sex).mass_fraction;
+    EXPECT_NEAR(m, 1.0, 0.001) << SexName(sex);
+    const BodyModel body(BodyDimensions::FromStature(1.75, sex));
+    const Joints j = body.Forward(Identity(), {0, 0, 0});
+    const double sole = j.outboard[static_cast<int>(Segment::kLeftFoot)].z;
+    const Vec3 com = body.CenterOfMass(j);
+    const double height = (sole - com.z) / 1.75;  // z down
+    std::printf("%s: standing centre of mass at %.3f of the stature\n", SexName(sex), height);
+    EXPECT_GT(height, 0.53);  // 0.55-0.57 measured in standing adults
+    EXPECT_LT(height, 0.59);
+    EXPECT_NEAR(com.y, 0, 1e-9);  // on the midline
+    // Raising both arms forward to horizontal moves it forward and up.
+    SegmentArray q = Identity();
+    for (Segment s : {Segment::kLeftUpperArm, Segment::kLeftForearm, Segment::kLeftHand, Segment::kRightUpperArm,
+                      Segment::kRightForearm, Segment::kRightHand})
+      q[static_cast<int>(s)] = FromRotationVector({0, M_PI / 2, 0});
+    const Vec3 raised = body.CenterOfMass(body.Forward(q, {0, 0, 0}));
+    EXPECT_GT(raised.x, com.x + 0.02);
+    EXPECT_LT(raised.z, com.z - 0.01);
+  }
+}
+
 TEST(BodyModel, ForwardKinematicsChainsFromTheRootInTheEarthFrame) {
   // Whole body leaning forward 30 deg about the hips (pelvis and everything above rotated about
   // east), root at (10, -5, -1): the head top is at root + R (0, 0, -(pelvis+chest+head)).

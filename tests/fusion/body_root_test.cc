@@ -17,6 +17,7 @@
 #include "mocap/body/joint_angles.h"
 #include "mocap/fusion/wearer_tracker.h"
 #include "mocap/io/line_reader.h"
+#include "mocap/common/stats.h"
 #include "mocap/positioning/root_filter.h"
 #include "mocap/simulation/simulated_wearer.h"
 #include "mocap/sensor/simulator.h"
@@ -274,8 +275,8 @@ Scores Score(const Trace& tr) {
       v.push_back(100 * std::hypot(tr.pts[k][j].x - tr.pts[k - 1][j].x, tr.pts[k][j].y - tr.pts[k - 1][j].y) * kRate);
       vt.push_back(100 * std::hypot(tr.pts_true[k][j].x - tr.pts_true[k - 1][j].x, tr.pts_true[k][j].y - tr.pts_true[k - 1][j].y) * kRate);
     }
-    jit.push_back(100 * Norm(tr.root[k] - 2.0 * tr.root[k - 1] + tr.root[k - 2]));
-    jit_true.push_back(100 * Norm(tr.root_true[k] - 2.0 * tr.root_true[k - 1] + tr.root_true[k - 2]));
+    jit.push_back(100 * Norm(SecondDifference(tr.t[k - 2], tr.root[k - 2], tr.t[k - 1], tr.root[k - 1], tr.t[k], tr.root[k])));
+    jit_true.push_back(100 * Norm(SecondDifference(tr.t[k - 2], tr.root_true[k - 2], tr.t[k - 1], tr.root_true[k - 1], tr.t[k], tr.root_true[k])));
     vz += (tr.root[k].z - tr.root_true[k].z) * (tr.root[k].z - tr.root_true[k].z);
     ++n;
   }

@@ -632,6 +632,26 @@ TEST(FusionNode, KnownMountingsNeedNoCapture) {
   EXPECT_THROW(bad.Set("wearer.ann.mount.l_shank", "1 0 0", "f:1"), std::invalid_argument);
   EXPECT_THROW(bad.Set("wearer.ann.mount.l_shank", "0 0 0 0", "f:1"), std::invalid_argument);
   EXPECT_THROW(bad.Set("wearer.ann.mount.l_knee", "1 0 0 0", "f:1"), std::invalid_argument);
+  // The wearer's sex picks the anthropometric table; a bad value names its key.
+  FusionConfig sexed;
+  sexed.Set("wearer.ann.height", "1.70", "f:1");
+  sexed.Set("wearer.ann.sex", "female", "f:2");
+  sexed.Set("wearer.ann.mass", "61", "f:3");
+  sexed.Set("wearer.bob.height", "1.70", "f:4");
+  sexed.Set("wearer.bob.sex", "male", "f:5");
+  const auto ann = sexed.DimensionsOf("ann"), bob = sexed.DimensionsOf("bob");
+  EXPECT_EQ(ann.sex, body::Sex::kFemale);
+  EXPECT_EQ(ann.mass_kg, 61);
+  EXPECT_LT(ann.length[static_cast<int>(Segment::kLeftThigh)], bob.length[static_cast<int>(Segment::kLeftThigh)] - 0.04);
+  EXPECT_NE(sexed.Dump().find("wearer.ann.sex = female"), std::string::npos);
+  try {
+    sexed.Set("wearer.cat.sex", "f", "f:6");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("wearer.cat.sex"), std::string::npos) << e.what();
+  }
+  sexed.Set("wearer.cat.mass", "1000", "f:7");
+  EXPECT_THROW(sexed.Validate(), std::invalid_argument);
 }
 
 }  // namespace

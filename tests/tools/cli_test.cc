@@ -147,6 +147,7 @@ TEST(Cli, HelpBlocksInTheReadmesAreTheExecutablesOwn) {
       std::string path;
       for (const auto& b : bins)
         if (Name(b) == prog) path = b;
+      if (path.empty() && prog.rfind("mocap-bench-", 0) == 0) continue;  // a bench not built (MOCAP_BUILD_BENCHMARKS=OFF)
       ASSERT_FALSE(path.empty()) << md << ": " << prog;
       EXPECT_EQ(block, Exec(path, "--help").out) << md << ": the help of " << prog
                                                  << " differs: run scripts/update-help-docs.py";

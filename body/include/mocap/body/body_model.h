@@ -32,6 +32,11 @@ namespace mocap::body {
 inline constexpr int kSegments = kNumSegments;
 using SegmentArray = std::array<Quat, kSegments>;
 
+/// A wearer's sex, for the anthropometric tables that differ by it (de Leva 1996).
+enum class Sex { kUnspecified, kFemale, kMale };
+std::optional<Sex> SexFromName(const std::string& name);  // "female" | "male" | "unspecified"
+const char* SexName(Sex s);
+
 /// Lengths of a wearer's body, m. Segment "length" is its inboard-to-outboard distance.
 struct BodyDimensions {
   std::array<double, kSegments> length{};  // indexed by Segment
@@ -50,9 +55,36 @@ struct BodyDimensions {
   /// 0.288 H (pelvis 0.072 H, chest 0.216 H), neck base to head top 0.182 H, shoulder width 0.259 H,
   /// hip joint spacing 0.11 H. Throws std::invalid_argument unless 0.5 m <= height <= 2.5 m.
   static BodyDimensions FromHeight(double height_m);
+  /// From stature and sex. kUnspecified: FromHeight (Winter, unisex). kFemale / kMale: de Leva,
+  /// "Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters", J. Biomech. 29(9):1223-1230,
+  /// 1996, Table 4 (segment lengths between joint centres of the Zatsiorsky-Seluyanov sample; mean
+  /// stature 1.735 m female, 1.741 m male), scaled by stature: thigh HJC-KJC 368.5 / 422.2 mm
+  /// (female / male), shank KJC-LMAL 432.3 / 434.0, foot HEEL-TTIP 228.3 / 258.1, upper arm
+  /// SJC-EJC 275.1 / 281.7, forearm EJC-WJC 264.3 / 268.9, hand WJC-DAC3 170.1 / 187.9 (to the
+  /// fingertip), pelvis = lower trunk OMPH-MIDH 181.5 / 145.7, chest = the rest of CERV-MIDH
+  /// (614.8 / 603.3), head VERT-CERV 243.7 / 242.9. The vertical chain (ankle height, shank,
+  /// thigh, pelvis, chest, head) is then scaled to sum to the stature exactly (the table's
+  /// segments, laid end to end, are 0.4 % shorter (female) and 1.7 % longer (male) than its
+  /// stature: the spine's curves); the ankle height and the widths are Winter's (unisex).
+  /// `sex` is kept in the result.
+  static BodyDimensions FromStature(double height_m, Sex sex);
+  Sex sex = Sex::kUnspecified;     // for the segment masses (SegmentInertia)
+  double mass_kg = 0;              // body mass, kg (0 = unknown): SegmentMass
   /// Throws std::invalid_argument naming the first non-positive length.
   void Validate() const;
 };
+
+/// A segment's share of the body's mass and where its centre of mass is: de Leva (1996) Table 4
+/// (female / male; kUnspecified: their mean), the centre of mass as a fraction of the way from the
+/// segment's inboard end to its outboard end: head from the neck base (VERT-CERV), pelvis from the
+/// hips (the lower trunk OMPH-MIDH), chest from the lumbar joint (the upper and middle trunk
+/// combined), the limbs from their proximal joint (hand WJC-DAC3; foot: the heel-to-toe figure
+/// applied from the ankle, an approximation). Fractions of one segment (one thigh); the 15 sum to 1.
+struct SegmentInertia {
+  double mass_fraction;
+  double com_fraction;
+};
+SegmentInertia InertiaOf(Segment s, Sex sex);
 
 struct Joints {
   std::array<Vec3, kSegments> inboard;   // p_W of each segment's inboard end, m
@@ -72,6 +104,9 @@ class BodyModel {
 
   /// Forward kinematics: segment orientations in W and the root position -> every joint, m.
   Joints Forward(const SegmentArray& q_WS, Vec3 p_W_root) const;
+  /// The whole body's centre of mass, W, m: the segments' centres (InertiaOf, dims().sex) weighted
+  /// by their masses. Standing upright it is 0.55-0.57 of the stature above the soles.
+  Vec3 CenterOfMass(const Joints& joints) const;
   /// Eq. 25: vertex v (segment frame, from the inboard end) of segment s in W.
   Vec3 Vertex(Segment s, const Quat& q_sensor, const Quat& q_offset, Vec3 v, const Joints& joints) const;
 

@@ -6,7 +6,19 @@
 #include <cstddef>
 #include <vector>
 
+#include "mocap/common/quat.h"
+
 namespace mocap {
+
+/// A path's second difference at three instants (t0 < t1 < t2), generalised to uneven spacing:
+/// twice the middle point's offset from the straight line between its neighbours at its instant,
+/// p0 - 2 p1 + p2 when evenly spaced. What is not motion, however the instants fall (a skipped
+/// posture would otherwise read as v dt of jitter). Zero if the instants do not increase.
+inline Vec3 SecondDifference(double t0, Vec3 p0, double t1, Vec3 p1, double t2, Vec3 p2) {
+  if (!(t2 > t0) || !(t1 >= t0) || !(t2 >= t1)) return {};
+  const double a = (t1 - t0) / (t2 - t0);
+  return -2.0 * (p1 - ((1.0 - a) * p0 + a * p2));
+}
 
 /// The q-quantile (q in [0, 1]) by nearest rank: the sorted sample's element at round(q (n - 1)).
 /// NaN for an empty sample.

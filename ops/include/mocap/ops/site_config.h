@@ -9,7 +9,7 @@
 //   render.enable (false), render.args            mocap-render arguments (live: -l is added)
 //   logger.enable (false), logger.file            record everything (logger.tool: auto = mocap-record on
 //   logger.tool (auto)                            udpm://, else lcm-logger; or either by name)
-//   wearer.<w>.height, wearer.<w>.length.<seg>, .hip_half_width, .shoulder_half_width, .foot_drop, .hip_drop
+//   wearer.<w>.height, .sex, .mass, wearer.<w>.length.<seg>, .hip_half_width, .shoulder_half_width, .foot_drop, .hip_drop
 //   wearer.<w>.sensors                            'all' or segment names: the wearer's sensors
 //   wearer.<w>.sensor.<seg>.<key>                 any mocap-sensord key for that sensor
 //                                                 (source, serial.device, calibration, sensor_id, ...)
