@@ -39,9 +39,9 @@
 #include "sensord.h"
 #include "mocap/io/line_reader.h"
 #include "mocap/sensor/bvh.h"
-#include "mocap/sensor/calibration_procedure.h"
 #include "mocap/sensor/motion.h"
 #include "mocap/simulation/simulated_wearer.h"
+#include "mocap/simulation/stress_suite.h"
 #include "mocap/sensor/simulator.h"
 #include "mocap/fusion/body_root.h"
 
@@ -68,24 +68,6 @@ struct ClipResult {
   double stature_error_cm = NAN, stance_foot_height_p95_cm = NAN, stance_skating_cm_s = NAN,
          root_jitter_p99_cm = NAN, root_vertical_error_m = NAN;
 };
-
-
-Calibration CalibrateBoard(const ErrorModel& e, uint64_t seed) {
-  const auto session = SegmentedMotion::CalibrationSession();
-  SimulatorConfig cfg;
-  cfg.errors = e;
-  cfg.seed = seed;
-  MargSimulator sim(session, cfg);
-  ProcedureOptions opt;
-  opt.lsb = e.lsb;
-  opt.field_strength_uT = cfg.site.strength_uT;
-  CalibrationProcedure p(opt);
-  p.Start();
-  for (long i = 0; !p.finished() && !p.failed() && i < kRate * (session.duration() + 5); ++i)
-    p.Feed(i / kRate, sim.Sample(i / kRate, kRate));
-  if (!p.finished()) throw std::runtime_error("calibration of a simulated board failed");
-  return p.result();
-}
 
 int g_trace = -1;  // segment index to trace (--trace NAME)
 std::string g_feet_csv;  // --feet-csv FILE: per posture, the feet's heights and contacts
@@ -136,7 +118,7 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
     const bool leg = s >= Segment::kLeftThigh;
     const double t_mid = kHold + kTransition + 0.4 * clips.back()->duration();
     if (leg) cfg.disturbances.push_back({t_mid, t_mid + std::min(3.0, 0.3 * clips.back()->duration()), {0, 15, 10}, {}});
-    cals.push_back(CalibrateBoard(cfg.errors, cfg.seed + 7));
+    cals.push_back(simulation::CalibrateSimulatedBoard(cfg.errors, cfg.seed + 7));
     sims.push_back(std::make_unique<MargSimulator>(*motions.back(), cfg));
   }
   // mocap-fusiond's own node, driven in-process by the samples' clock: the samples, fixes and the
