@@ -30,10 +30,13 @@ using test::TestClock;
 struct WalkResult {
   double knee_rotation_rms = 0, knee_flexion_rms = 0;  // deg, while walking (after the calibration)
   double stance_height_p95_cm = 0;
+  double root_z_range_cm = 0;  // the root's height, max - min, while walking
   int64_t postures = 0;
 };
 
-WalkResult Walk(const body::StandingPosture& standing, const std::string& functional_calibration) {
+// stall_at >= 0: from then for 0.12 s every sensor but the right thigh's is held back, then all
+// arrive at once (a starved machine), while the node's ticks go on.
+WalkResult Walk(const body::StandingPosture& standing, const std::string& functional_calibration, double stall_at = -1) {
   static const sensor::BvhClip clip = sensor::ParseBvh(io::ReadFile(std::string(MOCAP_SENSOR_DATA_DIR) + "/bvh/02_01.bvh"));
   simulation::WearerScript script;
   script.start_W = {2, 1, 0};
@@ -80,10 +83,15 @@ WalkResult Walk(const body::StandingPosture& standing, const std::string& functi
   const double t_end = script.stand_s + script.transition_s + 12;
   marg_sample_t m;
   m.wearer = "ann";
+  std::vector<std::pair<std::string, marg_sample_t>> held;
   for (long k = 0; k / 100.0 <= t_end; ++k) {
     const double t = k / 100.0;
     clock.t = static_cast<int64_t>(std::llround(t * 1e6)) + 300;
     const int64_t ut = epoch + static_cast<int64_t>(std::llround(t * 1e6));
+    if (!held.empty() && t >= stall_at + 0.12) {  // the held samples arrive, in order, before the next
+      for (const auto& [ch, x] : held) Hand(node, ch, x);
+      held.clear();
+    }
     for (int i = 0; i < kNumSegments; ++i) {
       const auto x = sims[static_cast<size_t>(i)]->TruthAt(t);
       const Vec3 g = k == 0 ? x.gyro : 100.0 * ToRotationVector(Conj(motions[static_cast<size_t>(i)]->At(t - 0.01).q_WS) * x.motion.q_WS);
@@ -98,8 +106,13 @@ WalkResult Walk(const body::StandingPosture& standing, const std::string& functi
       }
       m.temperature = 25;
       m.flags = 0;
-      Hand(node, channels::Marg("ann", static_cast<Segment>(i)), m);
+      const bool stalled = stall_at >= 0 && t >= stall_at && t < stall_at + 0.12 && static_cast<Segment>(i) != Segment::kRightThigh;
+      if (stalled)
+        held.emplace_back(channels::Marg("ann", static_cast<Segment>(i)), m);
+      else
+        Hand(node, channels::Marg("ann", static_cast<Segment>(i)), m);
     }
+
     if (k == 200) {
       command_t c;
       c.utime = ut;
@@ -113,6 +126,13 @@ WalkResult Walk(const body::StandingPosture& standing, const std::string& functi
   }
   WalkResult r;
   r.postures = static_cast<int64_t>(postures.size());
+  double zmin = 1e9, zmax = -1e9;
+  for (const body_posture_t& p : postures)
+    if ((p.utime - epoch) * 1e-6 > w.gait_start() + 1 && std::isfinite(p.p_w_root[2])) {
+      zmin = std::min(zmin, p.p_w_root[2]);
+      zmax = std::max(zmax, p.p_w_root[2]);
+    }
+  r.root_z_range_cm = 100 * (zmax - zmin);
   double rot = 0, flex = 0;
   long n = 0;
   std::vector<double> heights;
@@ -140,6 +160,20 @@ WalkResult Walk(const body::StandingPosture& standing, const std::string& functi
   std::sort(heights.begin(), heights.end());
   r.stance_height_p95_cm = heights.empty() ? NAN : heights[static_cast<size_t>(0.95 * static_cast<double>(heights.size() - 1))];
   return r;
+}
+
+// The sensors stall for 0.12 s mid-walk (all but one: the ticks' postures hold the late segments,
+// marked by their age), then their samples arrive at once, in order (a starved machine, a radio
+// link that buffers): the orientations, the root's height and the stance feet are as without.
+TEST(FusionNodeWearer, AStallOfTheSensorsDoesNotThrowTheRootOffTheGround) {
+  const WalkResult calm = Walk(body::StandingPosture::Neutral(), "", -1);
+  const WalkResult stall = Walk(body::StandingPosture::Neutral(), "", 10.1);
+  std::printf("root height range while walking: %.2f cm calm, %.2f cm with a stall; knee flexion RMS %.2f / %.2f deg; stance feet p95 %.2f / %.2f cm\n",
+              calm.root_z_range_cm, stall.root_z_range_cm, calm.knee_flexion_rms, stall.knee_flexion_rms,
+              calm.stance_height_p95_cm, stall.stance_height_p95_cm);
+  EXPECT_LT(stall.root_z_range_cm, calm.root_z_range_cm + 3.0);
+  EXPECT_LT(stall.stance_height_p95_cm, calm.stance_height_p95_cm + 1.0);
+  EXPECT_LT(stall.knee_flexion_rms, calm.knee_flexion_rms + 0.5);
 }
 
 TEST(FusionNodeWearer, TheKneesFunctionalCalibrationCorrectsAStandingRotation) {
