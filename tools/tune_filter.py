@@ -38,7 +38,7 @@ def condition(name):
     try:
         n = int(name.split("_")[0])
     except ValueError:
-        return name
+        return name.rsplit("_", 1)[0]  # a stress-suite trial (mocap-bench-stress --write): its class
     for label, r in CONDITIONS:
         if n in r:
             return label
