@@ -6,22 +6,25 @@
 // q_IB   strapdown integration of the bias-corrected gyro (Eq. 1 of the paper, exact exponential);
 //        "I" is an almost-inertial frame that drifts only with the residual gyro bias.
 // q_tilt tilt correction, a rotation about a horizontal axis. The specific force is rotated into I
-//        and low-pass filtered there, where gravity is (nearly) constant and a person's linear
-//        acceleration averages out; q_tilt keeps that filtered vector vertical. This is the
+//        and low-pass filtered there (a second-order Butterworth, DC delay tau_acc), where gravity
+//        is (nearly) constant and a person's linear acceleration averages out; q_tilt keeps that
+//        filtered vector vertical. This is the
 //        linear-acceleration rejection: a translation does not tilt the estimate, and there is no
 //        lag on rotations, which the gyro carries.
 // q_heading rotation about the NED down axis that turns the horizontal magnetometer reading north,
 //        applied with a first-order gain (time constant tau_mag), only while the field matches its
-//        reference in magnitude and dip (magnetic disturbance rejection).
+//        reference in magnitude and dip (magnetic disturbance rejection), slower while the field's
+//        direction changes more than the rotation explains (mag_consistency: a field that is not
+//        uniform); a new steady field is held to the direction it has, not turned to north.
 // Gyro bias and scale: a 6-state Kalman filter (bias per axis, gain per axis). At rest (detected
-// from gyro and accelerometer deviation) the low-passed gyro measures the bias directly, and the
+// from gyro and accelerometer deviation) the gyro's mean since it became still measures the bias, and the
 // attitude is held (zero-rate update: no angle random walk at rest). In motion the tilt corrections
 // measure the error of the rate the gyro integration used, in the earth's horizontal plane; through
 // the low-passed rotation (and rotation times rate) they observe bias and scale; while the field is
 // trusted, the heading corrections observe the bias about the vertical. Low-cost MEMS gyros have
 // scale errors of 0.2-3%; uncorrected, every fast turn tilts the estimate.
-// Cost: the Kalman filter, the tilt time-constant adaptation and the magnetic disturbance test run
-// every kSlowEvery samples on block sums.
+// Cost: the Kalman filter, the (optional) tilt time-constant adaptation and the magnetic
+// disturbance test run every kSlowEvery samples on block sums.
 //
 // Fast initialisation: the first sample gives the attitude (TRIAD); the low-pass filters and the
 // heading average the samples received so far until their time constants have passed, so the
@@ -49,16 +52,17 @@ struct AttitudeParams {
 
   // --- Inclination -------------------------------------------------------------------------
   /// Time constant of the low-pass of the specific force in the gyro frame, s. Larger rejects
-  /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 2 s.
+  /// linear acceleration better but exposes gyro bias longer. Range [0.05, 60]. Default 3 s (VQF's).
   double tau_acc = 3.0;
   /// Adaptive tilt time constant: the effective time constant is
   ///   tau_acc * (1 + a_lin / acc_adapt_acc) / (1 + w / acc_adapt_gyr)
   /// with w the recent RMS rotation rate and a_lin the recent RMS linear acceleration (both
   /// smoothed over acc_adapt_tau). Fast rotation exposes the gyro's scale and alignment errors (trust
   /// the accelerometer more); strong linear acceleration corrupts the gravity direction (trust it less).
-  /// deg/s, 0 disables the rotation term. Default 150.
+  /// deg/s, 0 disables the rotation term. Default 0 (off: fitted to BROAD, it lost to a fixed
+  /// time constant on every class of the stress suite; 150 was session 10's).
   double acc_adapt_gyr = 0.0;
-  /// m/s^2, 0 disables the acceleration term. Default 1.
+  /// m/s^2, 0 disables the acceleration term. Default 0 (off; 1 was session 10's).
   double acc_adapt_acc = 0.0;
   /// Smoothing time of w and a_lin, s. Range > 0. Default 7.5.
   double acc_adapt_tau = 7.5;
