@@ -231,6 +231,27 @@ void KalmanUpdate6(double* P, const double* H, const double* z, const double* r,
 }  // namespace
 
 namespace {
+// Second-order Butterworth low-pass, cut-off sqrt(2) / (2 pi tau) (DC group delay tau), for a
+// sample interval dt: bilinear transform with prewarping. y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2.
+struct Butterworth2 {
+  double b0, b1, b2, a1, a2;
+};
+Butterworth2 ButterworthLowPass(double tau, double dt) {
+  const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
+  const double C = std::tan(M_PI * std::min(fc * dt, 0.45));
+  const double D = C * C + std::sqrt(2.0) * C + 1.0;
+  const double b0 = C * C / D;
+  return {b0, 2.0 * b0, b0, 2.0 * (C * C - 1.0) / D, (1.0 - std::sqrt(2.0) * C + C * C) / D};
+}
+
+// The horizontal field (x, y) in N: the tilt-frame field turned by the heading q_heading = (c, 0, 0, s)
+// (cos(d) = c^2 - s^2, sin(d) = 2cs).
+inline void FieldInN(const Quat& qh, Vec3 m_T, double* nx, double* ny) {
+  const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
+  *nx = cd * m_T.x - sd * m_T.y;
+  *ny = sd * m_T.x + cd * m_T.y;
+}
+
 // The field's consistency (UpdateMag): per 1 s window, the change of the mean heading innovation
 // that the corrections applied and the rotation do not explain, beyond 3 sigma of its noise; a
 // rotation explains up to 10 % of the angle turned (the orientation-dependent residue of the
@@ -272,13 +293,9 @@ void AttitudeEstimator::SlowUpdate() {
   if (params_.acc_butterworth && !starting) {
     // The same Butterworth as the tilt's, at the block rate (direct form I).
     const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
-    const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
-    const double C = std::tan(M_PI * std::min(fc * T, 0.45));
-    const double D = C * C + std::sqrt(2.0) * C + 1.0;
-    const double b0 = C * C / D, b1 = 2.0 * b0, b2 = b0;
-    const double a1 = 2.0 * (C * C - 1.0) / D, a2 = (1.0 - std::sqrt(2.0) * C + C * C) / D;
+    const Butterworth2 c = ButterworthLowPass(tau, T);
     auto step = [&](double x, double& y1, double& x1, double& x2, double& y2) {
-      const double y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+      const double y = c.b0 * x + c.b1 * x1 + c.b2 * x2 - c.a1 * y1 - c.a2 * y2;
       x2 = x1;
       x1 = x;
       y2 = y1;
@@ -316,7 +333,7 @@ void AttitudeEstimator::SlowUpdate() {
       s_.P[7 * (i + 3)] = std::min(s_.P[7 * (i + 3)] + gs, scale_var_init_);
     }
     if (s_.rest) {
-      // z = low-passed gyro - bias, H = [I 0].
+      // z = the gyro's mean since it became still - bias, H = [I 0].
       const double H[18] = {1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
       const Vec3 e = (1.0 / s_.rest_gyr_n) * s_.rest_gyr_sum - s_.bias;
       const double z[3] = {e.x, e.y, e.z};
@@ -342,9 +359,6 @@ void AttitudeEstimator::SlowUpdate() {
           H[6 * m + 3 + j] = params_.scale_estimation ? -hs : 0.0;
         }
       const double z[3] = {-s_.block_c[0] / T, -s_.block_c[1] / T, -s_.block_heading / T};
-      // The tilt corrections' noise is the linear acceleration the low-pass lets through: the
-      // measurement is trusted less in proportion to the recent linear acceleration (m/s^2 RMS,
-      // against 1 m/s^2); shaken without rotating, a constant weight lets the bias loop ring.
       // The tilt corrections answer a change of the bias only through the tilt low-pass, a delay
       // of tau: a bias loop faster than that overshoots and rings (shaken from the start, with
       // the bias still uncertain, it diverged). The measurement is weighted so that one update
@@ -413,9 +427,9 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
       s_.mag_time > params_.mag_min_undisturbed_time)
     return;
   // Heading error in NED: the horizontal field should point north (+x).
-  const Quat& qh = s_.q_heading;  // (c, 0, 0, s): cos(d) = c^2 - s^2, sin(d) = 2cs
-  const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
-  const double nx0 = cd * m_T.x - sd * m_T.y, ny0 = sd * m_T.x + cd * m_T.y;
+  const Quat& qh = s_.q_heading;
+  double nx0, ny0;
+  FieldInN(qh, m_T, &nx0, &ny0);
   // ... relative to the direction the reference is held to (north unless re-referenced)
   const double nx = s_.mag_ref_c * nx0 + s_.mag_ref_s * ny0, ny = s_.mag_ref_c * ny0 - s_.mag_ref_s * nx0;
   // atan2 only for large errors: for |ny/nx| < 0.4 (22 deg) the odd series of atan to x^9 is
@@ -545,9 +559,9 @@ void AttitudeEstimator::MagDisturbance(Vec3 gyr, double dt) {
   if (disturbed) {
     // A new, steady field while moving becomes the reference after mag_new_time.
     // The candidate's horizontal direction in N (the heading meanwhile rests on the gyro).
-    const Quat& qh0 = s_.q_heading;
-    const double cd0 = qh0.w * qh0.w - qh0.z * qh0.z, sd0 = 2.0 * qh0.w * qh0.z;
-    const double dx = cd0 * m_T.x - sd0 * m_T.y, dy = sd0 * m_T.x + cd0 * m_T.y, dn = std::hypot(dx, dy);
+    double dx, dy;
+    FieldInN(s_.q_heading, m_T, &dx, &dy);
+    const double dn = std::hypot(dx, dy);
     if (off(s_.mag_norm_cur, s_.mag_h_cur, s_.mag_z_cur, s_.mag_norm_cand, s_.mag_h_cand, s_.mag_z_cand)) {
       s_.mag_norm_cand = s_.mag_norm_cur;
       s_.mag_h_cand = s_.mag_h_cur;
@@ -665,33 +679,30 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     s_.acc_lp2 = s_.acc_lp1;
     flags_ |= kFlagInitialising;
   } else {
-    // Two critically damped first-order stages of tau/2 each: DC group delay tau. (A Butterworth
-    // pair with the same delay rejects more at 1 Hz but tracks the drift worse: BROAD inclination
-    // 0.85 deg against 0.78 deg.)
+    // A second-order Butterworth with DC group delay tau (acc_butterworth, the default), or two
+    // critically damped first-order stages of tau/2 each (the same delay, half the rejection above
+    // the cut-off; with the adaptation it was session 10's filter).
     const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
     if (params_.acc_butterworth) {
-      if (tau != s_.bw_tau || dt != s_.bw_dt) {
-        // Bilinear transform with prewarping, cut-off fc = sqrt(2) / (2 pi tau).
-        const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
-        const double C = std::tan(M_PI * std::min(fc * dt, 0.45));
-        const double D = C * C + std::sqrt(2.0) * C + 1.0;
-        s_.bw_b0 = C * C / D;
-        s_.bw_b1 = 2.0 * s_.bw_b0;
-        s_.bw_b2 = s_.bw_b0;
-        s_.bw_a1 = 2.0 * (C * C - 1.0) / D;
-        s_.bw_a2 = (1.0 - std::sqrt(2.0) * C + C * C) / D;
+      if (tau != s_.bw_tau || dt != s_.bw_dt) {  // coefficients cached for (tau, dt)
+        const Butterworth2 c = ButterworthLowPass(tau, dt);
+        s_.bw_b0 = c.b0;
+        s_.bw_b1 = c.b1;
+        s_.bw_b2 = c.b2;
+        s_.bw_a1 = c.a1;
+        s_.bw_a2 = c.a2;
         if (s_.bw_tau == 0)  // first use: a filter that has seen the start's mean forever
-          s_.acc_x1 = s_.acc_x2 = s_.acc_y1 = s_.acc_y2 = s_.acc_lp2;
+          s_.acc_x1 = s_.acc_x2 = s_.acc_y2 = s_.acc_lp2;
         s_.bw_tau = tau;
         s_.bw_dt = dt;
       }
-      // Direct form I: the time constant may change between samples (a recovery) without a jump.
-      const Vec3 y = s_.bw_b0 * a_I + s_.bw_b1 * s_.acc_x1 + s_.bw_b2 * s_.acc_x2 - s_.bw_a1 * s_.acc_y1 -
+      // Direct form I (acc_lp2 is the last output): the time constant may change between samples
+      // (a recovery) without a jump.
+      const Vec3 y = s_.bw_b0 * a_I + s_.bw_b1 * s_.acc_x1 + s_.bw_b2 * s_.acc_x2 - s_.bw_a1 * s_.acc_lp2 -
                      s_.bw_a2 * s_.acc_y2;
       s_.acc_x2 = s_.acc_x1;
       s_.acc_x1 = a_I;
-      s_.acc_y2 = s_.acc_y1;
-      s_.acc_y1 = y;
+      s_.acc_y2 = s_.acc_lp2;
       s_.acc_lp2 = y;
     } else {
       const double k = dt / (0.5 * tau + dt);

@@ -68,7 +68,7 @@ struct AttitudeParams {
   double acc_adapt_tau = 7.5;
   /// The low-pass of the specific force: a second-order Butterworth (cut-off sqrt(2) / (2 pi tau),
   /// DC group delay tau; VQF's choice) when true, else two first-order stages of tau/2 (the same
-  /// delay, half the rejection above the cut-off). Default false.
+  /// delay, half the rejection above the cut-off). Default true.
   bool acc_butterworth = true;
 
   // --- Heading -----------------------------------------------------------------------------
@@ -180,7 +180,7 @@ struct AttitudeState {
   Quat q_tilt;               // I -> tilt-corrected frame T
   Quat q_heading;            // rotation about NED z, T -> N
   Vec3 acc_lp1, acc_lp2;     // two-stage low-pass of the specific force in I, m/s^2 (lp2: the output)
-  Vec3 acc_x1, acc_x2, acc_y1, acc_y2;  // Butterworth state (direct form I: the last inputs, outputs), m/s^2
+  Vec3 acc_x1, acc_x2, acc_y2;  // Butterworth state (direct form I: the last two inputs, the output before acc_lp2), m/s^2
   double bw_b0, bw_b1, bw_b2, bw_a1, bw_a2, bw_tau, bw_dt;  // its coefficients, for tau and dt
   double acc_time;           // time since start, s (for the averaging start)
   double tau_eff;            // current adapted tilt time constant, s
