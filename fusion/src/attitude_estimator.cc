@@ -84,6 +84,7 @@ void AttitudeParams::Validate() const {
   Require(bias_sigma_init > 0, "bias_sigma_init", "> 0 deg/s", bias_sigma_init);
   Require(bias_forgetting_time > 0, "bias_forgetting_time", "> 0 s", bias_forgetting_time);
   Require(bias_sigma_motion >= 0, "bias_sigma_motion", ">= 0 deg/s", bias_sigma_motion);
+  Require(bias_motion_acc >= 0, "bias_motion_acc", ">= 0 m/s^2", bias_motion_acc);
   Require(bias_sigma_heading >= 0, "bias_sigma_heading", ">= 0 deg/s", bias_sigma_heading);
   Require(bias_sigma_rest > 0, "bias_sigma_rest", "> 0 deg/s", bias_sigma_rest);
   Require(bias_clip > 0, "bias_clip", "> 0 deg/s", bias_clip);
@@ -366,7 +367,8 @@ void AttitudeEstimator::SlowUpdate() {
       // least twice the filter's delay. (Neutral on BROAD and the stress suite.)
       const double g = std::min(1.0, T / (2.0 * s_.tau_eff));
       const double pmax = std::max({s_.P[0], s_.P[7], s_.P[14]});
-      const double rm = std::max(bias_var_motion_ / T, pmax * (1.0 / g - 1.0));
+      double rm = std::max(bias_var_motion_ / T, pmax * (1.0 / g - 1.0));
+      if (params_.bias_motion_acc > 0) rm *= 1.0 + s_.act_acc2 / (params_.bias_motion_acc * params_.bias_motion_acc);
       const double rh = bias_var_heading_ / T * (1.0 + s_.mag_e2_lp / (kRowSigma * kRowSigma));
       const double r[3] = {rm, rm, rh};
       // The heading row only in steady state: the field trusted without a break for tau_mag (the

@@ -39,6 +39,7 @@ struct Trial {
   // results
   std::vector<fusion::OrientationError> err9, err6;
   fusion::ErrorRmse r9, r6;
+  double h9 = 0, h6 = 0;  // heading RMSE once each one's constant offset is removed (6D's is arbitrary), rad
 };
 
 void Load(const std::string& dir, Trial* tr) {
@@ -69,32 +70,32 @@ void Load(const std::string& dir, Trial* tr) {
     throw std::runtime_error(tr->name + ": IMU and truth have different row counts");
 }
 
-std::vector<fusion::OrientationError> Run(const fusion::FilterOptions& fo, const Trial& tr, bool six_d) {
+std::vector<Quat> Run(const fusion::FilterOptions& fo, const Trial& tr, bool six_d) {
   auto o = fo;
   o.frame = "ENU";  // BROAD's truth frame
   auto f = fusion::MakeFilter(o);
-  std::vector<fusion::OrientationError> e(tr.t.size());
+  std::vector<Quat> q(tr.t.size());
   const Vec3 nan3{NAN, NAN, NAN};
   for (size_t i = 0; i < tr.t.size(); ++i) {
     const double dt = i ? tr.t[i] - tr.t[i - 1] : 0.0;
     f->Update(tr.gyr[i], tr.acc[i], six_d ? nan3 : tr.mag[i], dt);
-    e[i] = fusion::ComputeOrientationError(f->Orientation(), tr.ref[i]);
+    q[i] = f->Orientation();
   }
-  return e;
+  return q;
 }
 
 // Another filter's output for a trial (--from): DIR/<trial>.9d.csv or .6d.csv, a header line
 // and then t,qw,qx,qy,qz per input row (body to BROAD's ENU frame), scored as mocap's own.
-std::vector<fusion::OrientationError> Read(const std::string& dir, const Trial& tr, bool six_d) {
+std::vector<Quat> Read(const std::string& dir, const Trial& tr, bool six_d) {
   io::LineReader in(dir + "/" + tr.name + (six_d ? ".6d.csv" : ".9d.csv"));
   std::string line, err;
   in.Next(&line);
-  std::vector<fusion::OrientationError> e;
+  std::vector<Quat> e;
   double v[5];
   while (in.Next(&line)) {
     if (!csv::ParseNumbers(line, 5, v, &err)) throw std::runtime_error(in.path() + ":" + std::to_string(in.line_number()) + ": " + err);
     if (e.size() >= tr.t.size()) throw std::runtime_error(in.path() + ": more rows than the trial's " + std::to_string(tr.t.size()));
-    e.push_back(fusion::ComputeOrientationError(Normalized(Quat{v[1], v[2], v[3], v[4]}), tr.ref[e.size()]));
+    e.push_back(Normalized(Quat{v[1], v[2], v[3], v[4]}));
   }
   if (e.size() != tr.t.size())
     throw std::runtime_error(in.path() + ": " + std::to_string(e.size()) + " rows, the trial has " + std::to_string(tr.t.size()));
@@ -174,10 +175,18 @@ int main(int argc, char** argv) {
       Trial& tr = trials[i];
       try {
         Load(data, &tr);
-        tr.err9 = from.empty() ? Run(fo, tr, false) : Read(from, tr, false);
-        tr.err6 = from.empty() ? Run(fo, tr, true) : Read(from, tr, true);
+        const std::vector<Quat> q9 = from.empty() ? Run(fo, tr, false) : Read(from, tr, false);
+        const std::vector<Quat> q6 = from.empty() ? Run(fo, tr, true) : Read(from, tr, true);
+        tr.err9.resize(q9.size());
+        tr.err6.resize(q6.size());
+        for (size_t k = 0; k < q9.size(); ++k) {
+          tr.err9[k] = fusion::ComputeOrientationError(q9[k], tr.ref[k]);
+          tr.err6[k] = fusion::ComputeOrientationError(q6[k], tr.ref[k]);
+        }
         tr.r9 = fusion::Rmse(tr.err9, tr.movement);
         tr.r6 = fusion::Rmse(tr.err6, tr.movement);
+        tr.h9 = fusion::Rmse(fusion::HeadingAlignedErrors(q9, tr.ref, tr.movement), tr.movement).heading;
+        tr.h6 = fusion::Rmse(fusion::HeadingAlignedErrors(q6, tr.ref, tr.movement), tr.movement).heading;
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> l(mu);
         failure = e.what();
@@ -209,35 +218,39 @@ int main(int argc, char** argv) {
   };
   if (label.empty()) label = from.empty() ? fo.filter : "from " + from;
   std::printf("filter %s; errors in degrees (RMSE over movement samples)\n", label.c_str());
-  std::printf("%-46s %8s %8s %8s | %8s %8s\n", "trial", "9D tot", "9D head", "9D incl", "6D incl", "6D tot");
-  auto row = [](const std::string& name, double a, double b, double c, double d, double e) {
-    std::printf("%-46s %8.3f %8.3f %8.3f | %8.3f %8.3f\n", name.c_str(), a, b, c, d, e);
+  std::printf("%-46s %8s %8s %8s | %8s %8s | %8s %8s\n", "trial", "9D tot", "9D head", "9D incl", "6D incl", "6D tot",
+              "9D h.al", "6D h.al");
+  auto row = [](const std::string& name, double a, double b, double c, double d, double e, double f, double g) {
+    std::printf("%-46s %8.3f %8.3f %8.3f | %8.3f %8.3f | %8.3f %8.3f\n", name.c_str(), a, b, c, d, e, f, g);
   };
   for (const auto& tr : trials)
     row(tr.name, tr.r9.total * kRad2Deg, tr.r9.heading * kRad2Deg, tr.r9.inclination * kRad2Deg,
-        tr.r6.inclination * kRad2Deg, tr.r6.total * kRad2Deg);
+        tr.r6.inclination * kRad2Deg, tr.r6.total * kRad2Deg, tr.h9 * kRad2Deg, tr.h6 * kRad2Deg);
   Json js;
   js.BeginObject().Key("filter").String(label).Key("trials").BeginArray();
   for (const auto& tr : trials)
     js.BeginObject().Key("name").String(tr.name).Key("total_9d").Number(tr.r9.total * kRad2Deg, 4)
         .Key("heading_9d").Number(tr.r9.heading * kRad2Deg, 4).Key("inclination_9d").Number(tr.r9.inclination * kRad2Deg, 4)
-        .Key("total_6d").Number(tr.r6.total * kRad2Deg, 4).Key("inclination_6d").Number(tr.r6.inclination * kRad2Deg, 4).EndObject();
+        .Key("total_6d").Number(tr.r6.total * kRad2Deg, 4).Key("inclination_6d").Number(tr.r6.inclination * kRad2Deg, 4)
+        .Key("heading_aligned_9d").Number(tr.h9 * kRad2Deg, 4).Key("heading_aligned_6d").Number(tr.h6 * kRad2Deg, 4).EndObject();
   js.EndArray().Key("groups").BeginArray();
   for (const auto& g : groups) {
-    double s[5] = {0, 0, 0, 0, 0};
+    double s[7] = {0, 0, 0, 0, 0, 0, 0};
     int n = 0;
     for (const auto& tr : trials) {
       if (!g.in(TrialNumber(tr.name))) continue;
       s[0] += tr.r9.total; s[1] += tr.r9.heading; s[2] += tr.r9.inclination;
       s[3] += tr.r6.inclination; s[4] += tr.r6.total;
+      s[5] += tr.h9; s[6] += tr.h6;
       ++n;
     }
     if (n == 0) continue;
     for (double& v : s) v = v / n * kRad2Deg;
-    row(g.name + " (" + std::to_string(n) + ")", s[0], s[1], s[2], s[3], s[4]);
+    row(g.name + " (" + std::to_string(n) + ")", s[0], s[1], s[2], s[3], s[4], s[5], s[6]);
     js.BeginObject().Key("name").String(g.name).Key("trials").Integer(n).Key("total_9d").Number(s[0], 4)
         .Key("heading_9d").Number(s[1], 4).Key("inclination_9d").Number(s[2], 4).Key("inclination_6d").Number(s[3], 4)
-        .Key("total_6d").Number(s[4], 4).EndObject();
+        .Key("total_6d").Number(s[4], 4)
+        .Key("heading_aligned_9d").Number(s[5], 4).Key("heading_aligned_6d").Number(s[6], 4).EndObject();
   }
   js.EndArray().EndObject();
   if (!json.empty()) std::ofstream(json) << js.str();

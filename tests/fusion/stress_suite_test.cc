@@ -209,5 +209,38 @@ TEST(StressSuite, AFieldThatTurnsWithThePlaceDoesNotPullTheHeading) {
   EXPECT_LT(on.h9, 0.6 * off.h9);
 }
 
+// Knocks (the tapping class, full length): the tilt corrections that follow an impact for
+// seconds are not the gyro's bias; with the in-motion bias measurement weighted by the recent
+// linear acceleration (bias_motion_acc = 8, off by default: a runner's feet skate more) the
+// inclination is better than without, on every trial but at most one, and on their mean
+// (mocap-bench-stress -n 4 -p bias_motion_acc=8 tapping: 0.536 -> 0.515 deg).
+TEST(StressSuite, KnocksDoNotTeachTheBiasWithTheAccelerationWeighting) {
+  fusion::AttitudeParams with, without;
+  with.bias_motion_acc = 8;
+  without.bias_motion_acc = 0;
+  double with_sum = 0, without_sum = 0;
+  int better = 0;
+  constexpr int kTrials = 4;
+  for (int k = 0; k < kTrials; ++k) {
+    const auto r = simulation::MakeStressRecording("tapping", k);
+    auto incl = [&](const fusion::AttitudeParams& p) {
+      fusion::AttitudeEstimator f(p);
+      std::vector<Quat> q;
+      for (size_t i = 0; i < r.t.size(); ++i) {
+        f.Update(r.gyr[i], r.acc[i], r.mag[i], i ? r.t[i] - r.t[i - 1] : 0);
+        q.push_back(f.Orientation());
+      }
+      return fusion::Rmse(fusion::HeadingAlignedErrors(q, r.truth, r.movement), r.movement).inclination * kDeg;
+    };
+    const double a = incl(with), b = incl(without);
+    std::printf("tapping_%d: inclination %.3f (without %.3f) deg\n", k, a, b);
+    with_sum += a;
+    without_sum += b;
+    better += a < b;
+  }
+  EXPECT_GE(better, kTrials - 1);
+  EXPECT_LT(with_sum, 0.97 * without_sum);
+}
+
 }  // namespace
 }  // namespace mocap

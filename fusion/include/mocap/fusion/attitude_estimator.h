@@ -106,6 +106,15 @@ struct AttitudeParams {
   /// Noise of the bias measurement from the tilt corrections in motion (1 sigma), deg/s. 0 disables
   /// bias estimation in motion. Default 0.3.
   double bias_sigma_motion = 0.3;
+  /// Linear acceleration makes that measurement noisier: its variance is multiplied by
+  /// 1 + a_lin^2 / bias_motion_acc^2, a_lin the recent RMS linear acceleration (smoothed over
+  /// acc_adapt_tau), m/s^2. An impact or a shake moves the filtered specific force, and the tilt
+  /// corrections that follow for seconds are not the gyro's bias. 0 disables. Default 0 (off):
+  /// at 8 the stress suite's knocks improve (tapping 0.640 -> 0.593 deg over 8 trials, VQF 0.610)
+  /// and BROAD is level (1.794 -> 1.793), but a running wearer's foot and shank sensors, always
+  /// accelerating, learn their bias too slowly: the stance feet skate 2.38 -> 2.99 cm/s
+  /// (BodyRoot run test; 2.71 at 16, 2.56 at 32). For sensors that are knocked, not run with.
+  double bias_motion_acc = 0.0;
   /// Noise of the bias measurement from the heading corrections while the field is trusted
   /// (1 sigma), deg/s: it observes the bias about the earth vertical, which the accelerometer cannot.
   /// Weak by default: on real recordings the heading corrections also carry the magnetometer's
