@@ -102,7 +102,7 @@ RawSample ErrorGenerator::Read(int64_t t_us, Vec3 gyro, Vec3 f, Vec3 field, doub
   last_t_us_ = t_us;
   RawSample r;
   r.device_time_us = t_us;
-  const Vec3 g = Apply(model_.gyro, gyro, &walk_gyro_, dt, rate_hz);
+  const Vec3 g = Apply(model_.gyro, gyro, &walk_gyro_, dt, rate_hz) + model_.gyro_g_sensitivity * f;
   const Vec3 a = Apply(model_.accel, f, &walk_accel_, dt, rate_hz);
   bool sat = false;
   for (int i = 0; i < 3; ++i) r.gyro[i] = ToCounts(g[i], model_.lsb.gyro, &sat);

@@ -119,6 +119,19 @@ StressRecording MakeStressRecording(const std::string& condition, int index, dou
   SimulatorConfig sc;
   sc.seed = seed + 2;
   sc.errors = ErrorModel::LowCostMems(seed + 3);
+  {
+    // The board's g-sensitivity: each element drawn with sigma 0.1 / sqrt(3) deg/s/g, so a gyro
+    // axis answers a 1 g specific force by ~0.1 deg/s in RMS over its directions (the MPU-9250's
+    // and BMI160's typical "linear acceleration sensitivity"). Without it the calibrated
+    // simulated gyro drifted 0.05-0.4 deg in two minutes alone (6D heading, offset removed),
+    // where BROAD's real gyros drift 2.5-2.8 deg in theirs (mocap-filter-eval, 6D h.al).
+    // Its own generator: the draws of everything else are as before.
+    std::mt19937_64 grng(seed * 7919 + 17);
+    std::normal_distribution<double> gn(0, 1);
+    const double sigma = 0.1 / std::sqrt(3.0) * M_PI / 180.0 / 9.80665;  // rad/s per m/s^2
+    for (auto& row : sc.errors.gyro_g_sensitivity.m)
+      for (double& v : row) v = sigma * gn(grng);
+  }
   sc.site.strength_uT = uni(40, 60);
   sc.site.dip_deg = uni(50, 72);
   sc.site.declination_deg = 0;  // the truth's north is magnetic north at the origin (as BROAD's frame)

@@ -87,6 +87,26 @@ TEST(StressSimulator, TapsHaveNoNetVelocityAndVibrationIsInTheSpecificForce) {
   EXPECT_NEAR(sim.TruthAt(3.5).specific_force.y, 0, 1e-9);
 }
 
+TEST(StressSimulator, GSensitivityAddsItsMatrixTimesTheSpecificForce) {
+  // A level board at rest (specific force (0, 0, -g) in NED) and one on its side (+y up): the
+  // gyro reads G f, f in the sensor frame, to a count.
+  for (const Quat q : {Quat{1, 0, 0, 0}, FromRotationVector({M_PI / 2, 0, 0})}) {
+    sensor::StaticMotion still(q);
+    sensor::SimulatorConfig c;
+    c.errors = sensor::ErrorModel::Ideal();
+    c.errors.gyro_g_sensitivity = Mat3{{{0.001, 0, 0.01}, {0, 0, -0.005}, {0.002, 0.003, 0}}};
+    sensor::MargSimulator sim(still, c);
+    const Vec3 f = sim.TruthAt(1.0).specific_force;
+    const Vec3 want = c.errors.gyro_g_sensitivity * f;
+    const sensor::RawSample r = sim.Sample(1.0, 100);
+    const double lsb = c.errors.lsb.gyro;
+    EXPECT_NEAR(r.gyro[0] * lsb, want.x, lsb);
+    EXPECT_NEAR(r.gyro[1] * lsb, want.y, lsb);
+    EXPECT_NEAR(r.gyro[2] * lsb, want.z, lsb);
+    EXPECT_GT(Norm(want), 0.02);  // not zero by accident
+  }
+}
+
 TEST(StressSuite, RecordingsAreDeterministicAndDiffer) {
   const auto a = simulation::MakeStressRecording("gradient", 1, 0.1);
   const auto b = simulation::MakeStressRecording("gradient", 1, 0.1);
@@ -144,11 +164,11 @@ TEST_P(StressClass, EstimatorStaysWithinItsBound) {
 
 INSTANTIATE_TEST_SUITE_P(
     Conditions, StressClass,
-    ::testing::Values(Bound{"slow", 0.14, 0.08}, Bound{"rest", 0.07, 0.12}, Bound{"fast_rotation", 0.2, 0.07},
-                      Bound{"translation", 0.33, 0.07}, Bound{"vibration", 0.11, 0.06}, Bound{"tapping", 0.43, 0.12},
-                      Bound{"magnet_attached", 0.13, 0.04}, Bound{"magnet_nearby", 0.09, 0.11},
-                      Bound{"magnet_passing", 0.05, 0.19}, Bound{"ferrous", 0.57, 0.54}, Bound{"gradient", 1.2, 0.78},
-                      Bound{"boards", 0.27, 0.23}),
+    ::testing::Values(Bound{"slow", 0.18, 0.06}, Bound{"rest", 0.14, 0.15}, Bound{"fast_rotation", 0.54, 0.27},
+                      Bound{"translation", 0.34, 0.14}, Bound{"vibration", 0.36, 0.31}, Bound{"tapping", 0.47, 0.16},
+                      Bound{"magnet_attached", 0.26, 0.23}, Bound{"magnet_nearby", 0.26, 0.26},
+                      Bound{"magnet_passing", 0.45, 1.25}, Bound{"ferrous", 0.62, 0.58}, Bound{"gradient", 1.35, 1.15},
+                      Bound{"boards", 0.26, 0.39}),
     [](const ::testing::TestParamInfo<Bound>& i) { return std::string(i.param.condition); });
 
 }  // namespace
@@ -213,7 +233,7 @@ TEST(StressSuite, AFieldThatTurnsWithThePlaceDoesNotPullTheHeading) {
 // seconds are not the gyro's bias; with the in-motion bias measurement weighted by the recent
 // linear acceleration (bias_motion_acc = 8, off by default: a runner's feet skate more) the
 // inclination is better than without, on every trial but at most one, and on their mean
-// (mocap-bench-stress -n 4 -p bias_motion_acc=8 tapping: 0.536 -> 0.515 deg).
+// (mocap-bench-stress -n 4 -p bias_motion_acc=8 tapping: 0.585 -> 0.569 deg).
 TEST(StressSuite, KnocksDoNotTeachTheBiasWithTheAccelerationWeighting) {
   fusion::AttitudeParams with, without;
   with.bias_motion_acc = 8;
@@ -239,7 +259,7 @@ TEST(StressSuite, KnocksDoNotTeachTheBiasWithTheAccelerationWeighting) {
     better += a < b;
   }
   EXPECT_GE(better, kTrials - 1);
-  EXPECT_LT(with_sum, 0.97 * without_sum);
+  EXPECT_LT(with_sum, 0.985 * without_sum);
 }
 
 }  // namespace

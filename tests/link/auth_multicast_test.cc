@@ -53,7 +53,7 @@ TEST(AuthLive, TheSiteKeyRefusesStrangersOnTheGroup) {
   if (!io::OnlyLoopbackInterfaces()) GTEST_SKIP() << "runs only in a private network namespace (see tests/CMakeLists.txt)";
   char dir[] = "/tmp/mocap_auth_live_XXXXXX";
   ASSERT_TRUE(mkdtemp(dir));
-  const std::string d = dir, url = "udpm://239.255.76.67:7721?ttl=0";
+  const std::string d = dir, url = "udpm://239.255.76.67:7721?ttl=0&recv_buf_size=4194304";
   const std::string key = WriteKey(d + "/site.key", kKey, 0600);
   const std::string loose = WriteKey(d + "/loose.key", kKey, 0644);
 
@@ -151,7 +151,14 @@ TEST(AuthLive, TheSiteKeyRefusesStrangersOnTheGroup) {
     fresh.Verify("MOCAP/ann/l_shank/MARG", b, tap.marg[i].size(), &n);
     live.Verify("MOCAP/ann/l_shank/MARG", b, tap.marg[i].size(), &n);
   }
-  EXPECT_GE(fresh.counts().valid, live_valid - 5) << "the trailers survived the log and the player";
+  // Every played sample that arrived verifies (multicast on a loaded machine may drop some of a
+  // 4x playback: CI lost 46 of 220 once; they are not counted, never miscounted), and most arrive.
+  const uint64_t played = tap.marg.size() - before;
+  const auto& fc = fresh.counts();
+  EXPECT_LE(fc.bad_mac, 1u) << "the trailers survived the log and the player (only the forged sample fails)";
+  EXPECT_LE(fc.missing, 1u) << "only the stranger's unsigned sample";
+  EXPECT_EQ(fc.valid + fc.replayed + fc.bad_mac + fc.missing, played);
+  EXPECT_GE(fc.valid, live_valid / 2);
   EXPECT_GE(fresh.counts().replayed, 1u) << "the replayed sample is in the log too";
   EXPECT_EQ(live.counts().valid, live_valid) << "nothing of the playback is new to a receiver that saw it";
   EXPECT_GT(live.counts().replayed, 50u);

@@ -35,6 +35,11 @@ struct ErrorModel {
   Vec3 hard_iron;           // uT, added to the field in the sensor frame
   Vec3 soft_iron_diag{1, 1, 1};
   Vec3 soft_iron_off;       // symmetric off-diagonal terms (xy, xz, yz)
+  /// The gyro's sensitivity to the specific force (g-sensitivity), rad/s per m/s^2, row i the
+  /// gyro axis i: the reading gains G f (f the true specific force, sensor frame). MEMS gyros
+  /// specify ~0.1 deg/s/g (MPU-9250, MPU-6050 datasheets: "linear acceleration sensitivity"); a
+  /// bias measured in one orientation is then wrong in another. Zero by default (LowCostMems too).
+  Mat3 gyro_g_sensitivity{{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}};
   double flip_threshold_uT = 3000.0;
   bool has_magnetometer = true;
   CountScale lsb;

@@ -4,7 +4,9 @@
 // and nearby at 1-10 cm or carried past, steel around the workspace, a field whose direction
 // turns across the space the sensor is carried through, taps, vibration, fast translation, long
 // rest, rotation near the gyro's range and many boards' error draws. Each trial is a board drawn
-// from its seed (sensor::ErrorModel::LowCostMems), calibrated by mocap-calibrate's own procedure
+// from its seed (sensor::ErrorModel::LowCostMems with a gyro g-sensitivity of ~0.1 deg/s/g per axis,
+// the datasheets' typical value: a bias found at rest is wrong once the board turns), calibrated
+// by mocap-calibrate's own procedure
 // in the simulator, then moved (sensor::RandomMotion) in its condition; the recording is what a
 // calibrated sensor delivers (SI units) with the truth beside it.
 #include <cstdint>
