@@ -289,17 +289,6 @@ Scores Score(const Trace& tr) {
   return s;
 }
 
-void Dump(const Trace& tr, const char* path) {
-  FILE* f = fopen(path, "w");
-  for (size_t k = 0; k < tr.t.size(); ++k) {
-    const auto& o = tr.out[k];
-    fprintf(f, "%.4f %.5f %.5f %d %d %d %d %d", tr.t[k], tr.root[k].z, tr.root_true[k].z, o.left_contact, o.right_contact, tr.truth[k][0], tr.truth[k][1], o.flight);
-    for (int j = 0; j < 4; ++j) fprintf(f, " %.4f %.4f %.3f", tr.pts[k][j].z, tr.pts_true[k][j].z, o.weight[j]);
-    fprintf(f, "\n");
-  }
-  fclose(f);
-}
-
 void Print(const char* what, const Scores& s) {
   std::printf("%s: contact events %ld true / %ld est, timing max %.0f p90 %.0f samples; stance height p95 %.2f cm, "
               "skating %.2f cm/s (the clip's own %.2f), jitter p99 %.3f cm (the clip's %.3f), vertical RMS %.2f cm\n",
@@ -330,9 +319,7 @@ TEST(BodyRoot, FootContactOfAWalkWithinTwoSamples) {
 TEST(BodyRoot, FootContactOfARunWithinTwoSamples) {
   Options o;
   o.gait = "run";
-  const Trace trace = Simulate(o);
-  if (getenv("DUMP")) Dump(trace, getenv("DUMP"));
-  const Scores s = Score(trace);
+  const Scores s = Score(Simulate(o));
   Print("run", s);
   EXPECT_GE(s.true_events, 90);
   EXPECT_LE(s.est_events, s.true_events + 12);
