@@ -130,6 +130,8 @@ std::string FusionConfig::KeysHelp() {
          "  root.contact_speed, root.release_speed, root.still_speed  m/s: a heel or toe slower than\n"
          "                        contact_speed over the ground begins a contact, faster than release_speed\n"
          "                        ends it, and counts fully in the root below still_speed (default 0.5, 0.8, 0.2)\n"
+         "  root.rise_speed       m/s: a point in contact rising faster than this has no weight in the root\n"
+         "                        (full below half of it; 0 = off) (default 0.2)\n"
          "  root.contact_height   m: a contact begins below this height above the ground (default 0.05)\n"
          "  root.ramp_time        s: a contact's weight rises or falls over this (default 0.03)\n"
          "  root.flight_force, root.landing_force  x g: the pelvis sensor's specific force below flight_force\n"
@@ -191,6 +193,7 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
   else if (key == "root.contact_speed") body_root.contact_speed = ParseDouble(v, w);
   else if (key == "root.release_speed") body_root.release_speed = ParseDouble(v, w);
   else if (key == "root.still_speed") body_root.still_speed = ParseDouble(v, w);
+  else if (key == "root.rise_speed") body_root.rise_speed = ParseDouble(v, w);
   else if (key == "root.contact_height") body_root.contact_height = ParseDouble(v, w);
   else if (key == "root.ramp_time") body_root.ramp_time = ParseDouble(v, w);
   else if (key == "root.flight_force") body_root.flight_force = ParseDouble(v, w);
@@ -331,7 +334,7 @@ std::string FusionConfig::Dump() const {
   if (body_root.ground_from_fixes) o << "fixes";
   else o << -body_root.ground_z;
   o << "\nroot.fix_time_constant = " << body_root.fix_time_constant << "\nroot.contact_speed = " << body_root.contact_speed
-    << "\nroot.release_speed = " << body_root.release_speed << "\nroot.still_speed = " << body_root.still_speed
+    << "\nroot.release_speed = " << body_root.release_speed << "\nroot.still_speed = " << body_root.still_speed << "\nroot.rise_speed = " << body_root.rise_speed
     << "\nroot.contact_height = " << body_root.contact_height << "\nroot.ramp_time = " << body_root.ramp_time
     << "\nroot.flight_force = " << body_root.flight_force << "\nroot.landing_force = " << body_root.landing_force
     << "\nroot.ground_time_constant = " << body_root.ground_time_constant

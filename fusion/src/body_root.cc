@@ -16,7 +16,12 @@ constexpr double kReplaceDistance = 1.0;  // m: an error beyond this (and 4 sigm
 constexpr double kReplaceAfter = 2.0;     // s: ... for this long places the wearer again
 constexpr double kPullTau = 1.0;       // s: the drift correction's rate is smoothed over this
 constexpr double kMaxFlight = 0.35;    // s: longer than a running flight (~0.1-0.2 s)
-constexpr double kVelocityTau = 0.1;  // s: the root's velocity is smoothed over this
+constexpr double kVelocityTau = 0.1;  // s: the root's velocity is smoothed over this ...
+// ... and its vertical part over this: the legs' kinematics at the end of a stance (a runner's
+// push-off) carry the leg's orientation errors times its rotation (a 2-3 deg pitch error at
+// 5 rad/s: 0.2 m/s, 3 cm over a flight), the trunk's accelerometer does not. In mocap-demo the
+// runner's landing feet 4.3 -> 1.1 cm off the ground (p95), vertical root error 2.6 -> 0.9 cm.
+constexpr double kVerticalVelocityTau = 0.3;
 }  // namespace
 
 void BodyRootParams::Validate() const {
@@ -24,6 +29,7 @@ void BodyRootParams::Validate() const {
   if (!(contact_speed > 0)) bad("root.contact_speed", "must be > 0 m/s");
   if (!(release_speed > contact_speed)) bad("root.release_speed", "must be > root.contact_speed");
   if (!(still_speed > 0 && still_speed <= contact_speed)) bad("root.still_speed", "must be in (0, root.contact_speed] m/s");
+  if (!(rise_speed >= 0 && rise_speed <= 10)) bad("root.rise_speed", "must be in [0, 10] m/s (0 = off)");
   if (!(ramp_time > 0 && ramp_time <= 0.5)) bad("root.ramp_time", "must be in (0, 0.5] s");
   if (!(contact_height > 0 && contact_height < 1)) bad("root.contact_height", "must be in (0, 1) m");
   if (!(velocity_window > 0 && velocity_window <= 0.1)) bad("root.velocity_window", "must be in (0, 0.1] s");
@@ -81,6 +87,15 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
   if (started_ && 1e-6 * static_cast<double>(t - t_) > kGap) Reset();
   const bool first = !started_;
   const double dt = first ? 0.0 : 1e-6 * static_cast<double>(t - t_);
+  // A new ground (from the fixes) moves the root and the anchors with it: a change of the frame,
+  // not motion (as motion it entered the root's velocity, the points seemed to rise or sink, and
+  // with rise_speed the root flew off).
+  if (started_ && ground_z_ != ground_applied_) {
+    const double d = ground_z_ - ground_applied_;
+    root_.z += d;
+    for (Vec3& a : anchor_) a.z += d;
+  }
+  ground_applied_ = ground_z_;
   if (first) {
     // Standing at the start: over the site origin (or where the root was), the lowest point on
     // the ground.
@@ -147,7 +162,12 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
     // The weight follows the contact over ramp_time (no step in the root when a contact begins
     // or ends), and within a contact the point's stillness: full below still_speed, falling to 0
     // at release_speed (a heel rising as the foot rolls off counts less and less).
-    const double target = contact[j] ? std::clamp((p_.release_speed - speed) / (p_.release_speed - p_.still_speed), 0.0, 1.0) : 0.0;
+    double target = contact[j] ? std::clamp((p_.release_speed - speed) / (p_.release_speed - p_.still_speed), 0.0, 1.0) : 0.0;
+    // A point that rises over the ground is leaving it (a toe at push-off, slower than
+    // release_speed for most of its rise): full weight below rise_speed / 2 upwards, none above
+    // rise_speed. Held by its weight it dragged the root down and a runner's flight began too low.
+    if (p_.rise_speed > 0 && contact[j])
+      target *= std::clamp((p_.rise_speed + u.z) / (0.5 * p_.rise_speed), 0.0, 1.0);  // NED: rising is -z
     const double ramp = first ? 1.0 : dt / p_.ramp_time;
     w[j] = std::clamp(target, w_[j] - ramp, w_[j] + ramp);
   }
@@ -188,7 +208,11 @@ BodyRoot::Out BodyRoot::Update(int64_t t, const body::SegmentArray& q, const bod
   // kVelocityTau; with no point in contact the prediction alone (a flight).
   if (first) v_ = {0, 0, 0};
   else if (wn <= 0) v_ = v_pred;
-  else v_ = v_pred + std::min(1.0, dt / kVelocityTau) * ((root - root_) / dt - v_pred);
+  else {
+    const Vec3 dv = (root - root_) / dt - v_pred;
+    const double kh = std::min(1.0, dt / kVelocityTau), kz = std::min(1.0, dt / kVerticalVelocityTau);
+    v_ = v_pred + Vec3{kh * dv.x, kh * dv.y, kz * dv.z};
+  }
   // The position source: the first estimate places the wearer; later ones set the rate at which
   // the drift is pulled out (error / fix_time_constant), applied every posture until the next:
   // no step at the fix rate.

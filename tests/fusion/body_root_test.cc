@@ -69,6 +69,7 @@ struct Options {
   body::StandingPosture standing = body::StandingPosture::Neutral();  // what the wearer stands in
   body::StandingPosture assumed = body::StandingPosture::Neutral();   // what the capture assumes
   double hinge_after = NAN;  // s of gait whose knee rates refine the knees' alignment (NaN: none)
+  double rise_speed = BodyRootParams{}.rise_speed;
   uint64_t seed = 1;
 };
 
@@ -106,6 +107,7 @@ Trace Simulate(const Options& o) {
   }
   BodyRootParams bp;
   bp.ground_from_fixes = o.ground_from_fixes;
+  bp.rise_speed = o.rise_speed;
   BodyRoot root(body, bp);
   positioning::RootFilter rf;
   Trace tr;
@@ -328,6 +330,28 @@ TEST(BodyRoot, FootContactOfARunWithinTwoSamples) {
   EXPECT_LT(s.skating_cm_s, 2.5);
   EXPECT_LT(s.jitter_p99_cm, 1.0);
   EXPECT_LT(s.vertical_rms_cm, 5.0);
+}
+
+// A point rising over the ground is leaving it: without that rule (rise_speed 0) the toe at
+// push-off, slower than release_speed for most of its rise, held the root down by its weight, a
+// runner's flight began too low and too slow, and each landing foot stood off the ground until
+// it settled (run: stance height p95 1.63 cm, vertical RMS 1.33 cm; with it 1.27, 0.63; walk 1.25
+// / 0.56 against 0.71 / 0.33).
+TEST(BodyRoot, ARisingToeLeavesTheGroundSoTheFlightBeginsWhereItShould) {
+  for (const char* gait : {"run", "walk"}) {
+    Options o;
+    o.gait = gait;
+    const Scores on = Score(Simulate(o));
+    o.rise_speed = 0;
+    const Scores off = Score(Simulate(o));
+    std::printf("%s: stance height p95 %.2f cm (without the rise rule %.2f), vertical RMS %.2f (%.2f) cm, jitter p99 %.3f (%.3f) cm\n",
+                gait, on.stance_height_p95_cm, off.stance_height_p95_cm, on.vertical_rms_cm, off.vertical_rms_cm, on.jitter_p99_cm,
+                off.jitter_p99_cm);
+    EXPECT_LT(on.stance_height_p95_cm, 0.85 * off.stance_height_p95_cm);
+    EXPECT_LT(on.vertical_rms_cm, 0.65 * off.vertical_rms_cm);
+    EXPECT_LE(on.jitter_p99_cm, off.jitter_p99_cm);
+    EXPECT_LE(on.timing_max, 2);
+  }
 }
 
 // Other draws of the mountings and the sensor noise: the detector is not fitted to one.

@@ -17,11 +17,14 @@
 //     and nothing in contact, the slowest point that is slow enough stands.
 //   - A point in contact keeps the place where its contact began (its anchor). Its weight follows
 //     its stillness (1 below `still_speed`, 0 at `release_speed`) and rises or falls over
-//     `ramp_time` (the anchor slipping with the point as it falls), so the root never steps. The
+//     `ramp_time` (the anchor slipping with the point as it falls), so the root never steps; a
+//     point rising over the ground loses its weight between `rise_speed` / 2 and `rise_speed`
+//     (a toe at push-off leaves the ground well before it is faster than `release_speed`). The
 //     root is the mean of anchor - (the point relative to the root), weighted by weight^4: a stance
 //     foot does not move, the root moves stance to stance with the legs, and with no point in
 //     contact it flies (the prediction). The root's velocity is the prediction corrected towards
-//     the kinematics' over 0.1 s.
+//     the kinematics' over 0.1 s (its vertical part over 0.3 s: the trunk's accelerometer, not a
+//     leg's orientation errors times its rotation, carries a runner into the flight).
 //   - An anchor's height relaxes to the ground (time constant `ground_time_constant`): the stance
 //     feet stand on it and the pelvis height follows from the legs.
 //
@@ -40,8 +43,10 @@
 //
 // Measured on simulated walks and runs through the real per-sensor filters
 // (tests/fusion/body_root_test.cc): contact onsets and ends within 2 samples of the simulator's;
-// stance feet within 1.9-2.1 cm of the truth (p95), skating 1.6-2.0 cm/s, root jitter p99
-// 0.5-0.8 cm (walk-run).
+// stance feet within 0.7 / 1.3 cm of the truth (p95, walk / run), skating 1.4 / 0.03 cm/s, root
+// jitter p99 0.52 / 0.74 cm, vertical root RMS 0.3 / 0.6 cm. A new ground from the fixes moves
+// the root and the anchors with it (a change of frame, not motion: it does not enter the
+// velocity).
 //
 // Method: a stance-anchored kinematic root as inertial motion-capture suits use (Roetenberg,
 // Luinge, Slycke, "Xsens MVN: full 6DOF human motion tracking using miniature inertial sensors",
@@ -61,6 +66,7 @@ struct BodyRootParams {
   double contact_speed = 0.5;        // m/s: a point slower than this over the ground begins a contact
   double release_speed = 0.8;        // m/s: and ends faster than this
   double still_speed = 0.2;          // m/s: a point in contact has its full weight below this
+  double rise_speed = 0.2;           // m/s: ... and none while it rises faster than this (full below half; 0 = off)
   double contact_height = 0.05;      // m above the ground: a contact begins below this (or at the lowest point)
   double ramp_time = 0.03;           // s: a point's weight rises (falls) over this as its contact begins (ends)
   double velocity_window = 0.01;     // s: span of the backward difference of a point's motion
@@ -130,6 +136,7 @@ class BodyRoot {
   double airborne_ = 0;  // s with no point in contact
   Out out_;
   double ground_z_ = 0;
+  double ground_applied_ = 0;  // the ground the root and anchors stand on (a new one moves them with it)
   int64_t ground_fixes_ = 0, ground_fix_t_ = -1;  // ground from the fixes: how many, the last's time
 };
 
