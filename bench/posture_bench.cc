@@ -320,8 +320,13 @@ ClipResult RunClip(const std::string& path, bool arm_only, uint64_t seed) {
       }
       const std::array<Vec3, body::kContactPoints> est_prev = prev ? points_of(*prev) : std::array<Vec3, body::kContactPoints>{};
       const double t_prev = prev ? (prev->utime - kEpoch) * 1e-6 : NAN;
-      for (int j = 0; j < body::kContactPoints; ++j) {
-        if (Norm(b[j] - a[j]) / 0.01 >= 0.25) continue;  // the true point does not stand
+      // A foot in contact, as mocap-demo scores it: its lower contact point (heel or toe) in the
+      // truth within 2 cm of the ground (the clip's floor, ClipStanceHeight) and slower than
+      // 10 cm/s on each axis; scored at the same point of the estimate.
+      for (int k = 0; k < 2; ++k) {
+        const int j = -tru[2 * k].z < -tru[2 * k + 1].z ? 2 * k : 2 * k + 1;
+        const Vec3 v = (b[j] - a[j]) / 0.01;
+        if (-tru[j].z - stance_h > 0.02 || std::hypot(v.x, v.y) > 0.10 || std::fabs(v.z) > 0.10) continue;
         height.push_back(100 * std::fabs(est[j].z - tru[j].z));
         if (t > t_prev) skate.push_back(100 * std::hypot(est[j].x - est_prev[j].x, est[j].y - est_prev[j].y) / (t - t_prev));
       }
