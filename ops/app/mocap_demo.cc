@@ -451,7 +451,9 @@ int main(int argc, char** argv) {
     }
   }
   // s for the processes to start before the wearers' t = 0 (a field site checks each body's plan first)
-  const double startup = field ? 6 + 0.5 * n_wearers : 2.5 + 0.05 * n_wearers;
+  // (field: 16 processes per body computer; under the sanitizers 3 bodies took longer than 7.5 s
+  // to publish every sensor's samples)
+  const double startup = field ? 8 + 1.0 * n_wearers : 2.5 + 0.05 * n_wearers;
   const int64_t epoch = io::NowUtime() + static_cast<int64_t>(startup * 1e6);
   const std::string site_file = out + "/site.conf";
   {
@@ -534,9 +536,14 @@ int main(int argc, char** argv) {
     void Posture(const lcm::ReceiveBuffer*, const std::string& ch) {
       if (ch.size() > 14) fd->PostureAtBase(ch.substr(6, ch.size() - 14));
     }
+    // Done only when fusiond captured every segment: a refusal (the wearer moving) or a capture
+    // that found some sensors not yet publishing (a slow body computer still starting them: seen
+    // under the sanitizers, those segments then stayed unaligned, 100+ deg off) is sent again.
     void Ack(const lcm::ReceiveBuffer* rb, const std::string&) {
       command_ack_t a;
-      if (!DecodeLcm(&a, rb->data, rb->data_size) || a.command_id != 1 || a.node.rfind("fusiond", 0) != 0) return;
+      if (!DecodeLcm(&a, rb->data, rb->data_size) || a.command_id != 1 || a.node.rfind("fusiond", 0) != 0 || !a.ok) return;
+      const std::string all = "captured for " + std::to_string(kNumSegments) + " segments";
+      if (a.message.find(all) == std::string::npos) return;
       std::lock_guard<std::mutex> l(*mu);
       acked.insert(a.wearer);
     }
