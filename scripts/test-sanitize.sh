@@ -9,4 +9,9 @@ if [ ! -f build-asan/CMakeCache.txt ]; then
     -DMOCAP_BUILD_BENCHMARKS=OFF
 fi
 cmake --build build-asan -j"$(nproc)"
-ctest --test-dir build-asan --output-on-failure -j"$(nproc)" --no-tests=error --timeout 900
+# The scenarios that run tens of real-time processes at once (the demos, the multicast daemons)
+# run one at a time after the rest: sanitized processes are 2-3x slower, and beside other tests a
+# 50-process demo's sensors started late (CI: a capture with sensors still silent, 17 deg).
+HEAVY='MocapDemo\.|SensordMulticast\.'
+ctest --test-dir build-asan --output-on-failure -j"$(nproc)" --no-tests=error --timeout 900 -E "$HEAVY"
+ctest --test-dir build-asan --output-on-failure -j1 --no-tests=error --timeout 900 -R "$HEAVY"

@@ -549,9 +549,9 @@ int main(int argc, char** argv) {
     }
   } field_rx{&mu, fd.get(), {}};
   link::MessageAuth auth;
+  lcm.subscribe(channels::CommandAck(""), &FieldRx::Ack, &field_rx);
   if (fd) {
     lcm.subscribe("MOCAP/[^/]+/POSTURE", &FieldRx::Posture, &field_rx);
-    lcm.subscribe(channels::CommandAck(""), &FieldRx::Ack, &field_rx);
     auth = link::MessageAuth(link::ParseSiteKey(io::ReadSecretFile(fd->site_key_file())), "demo/base",
                              static_cast<uint64_t>(io::NowUtime()));
   }
@@ -578,10 +578,11 @@ int main(int argc, char** argv) {
       for (const auto& ch : heard) sup_ptr->Heard(ch);
     }
     const double since_epoch = (io::NowUtime() - epoch) * 1e-6;
-    // Every wearer stands in the reference pose facing its start heading: capture (Eq. 26). In
-    // the field the command crosses the broker: sent again to a wearer whose fusion has not
-    // answered while it still stands.
-    const bool again = fd && captured && since_epoch < kStand - 0.3 && since_epoch - last_capture >= 0.25;
+    // Every wearer stands in the reference pose facing its start heading: capture (Eq. 26). Sent
+    // again, while it still stands, to a wearer whose fusion has not captured every segment (in
+    // the field the command crosses a lossy broker; on a loaded machine a sensor may not publish
+    // yet).
+    const bool again = captured && since_epoch < kStand - 0.3 && since_epoch - last_capture >= 0.25;
     if ((!captured && since_epoch >= kCaptureAt) || again) {
       std::set<std::string> acked;
       {
