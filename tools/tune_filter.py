@@ -25,7 +25,7 @@ Usage: tools/tune_filter.py [--eval build/bin/mocap-filter-eval] [--data DIR] [-
 import argparse, json, os, subprocess, sys, tempfile, time
 
 DEFAULT_PARAMS = ["scale_sigma_init", "scale_forgetting_time", "tau_acc", "mag_consistency",
-                  "tau_mag", "bias_sigma_motion", "bias_motion_acc", "bias_sigma_rest", "bias_forgetting_time", "rest_th_gyr", "rest_th_acc",
+                  "tau_mag", "bias_sigma_motion", "bias_sigma_rest", "bias_forgetting_time", "rest_th_gyr", "rest_th_acc",
                   "rest_min_time", "rest_filter_tau", "mag_norm_th", "mag_dip_th", "mag_min_undisturbed_time", "mag_ref_tau",
                   "mag_current_tau"]
 # BROAD's conditions by trial number (the README of ../shared/data/broad).

@@ -527,8 +527,8 @@ int main(int argc, char** argv) {
     }
   } node_rx{&mu, {}};
   lcm.subscribe("MOCAP/NODE/.*", &NodeRx::Handle, &node_rx);
-  // --field: the postures arriving at the base (recovery after the broker's restart) and the
-  // capture's answers.
+  // The capture's answers (every mode) and, with --field, the postures arriving at the base
+  // (recovery after the broker's restart).
   struct FieldRx {
     std::mutex* mu;
     demo::FieldDemo* fd;
