@@ -41,7 +41,7 @@ mocap_test(mocap_fusion_tests SOURCES
   DEPS mocap::fusion mocap::io mocap::sensor)
 # Figures measured on the bundled trial with the default parameters (see the test's comment).
 target_compile_definitions(mocap_fusion_tests PRIVATE
-  TRIAL36_TOTAL_9D=1.07 TRIAL36_INCL_9D=0.57 TRIAL36_INCL_6D=0.57)
+  TRIAL36_TOTAL_9D=1.60 TRIAL36_INCL_9D=0.55 TRIAL36_INCL_6D=0.55)
 
 mocap_test(mocap_tools_tests SOURCES tools/mocap_filter_cli_test.cc DEPS mocap::common ZLIB::ZLIB)
 target_compile_definitions(mocap_tools_tests PRIVATE MOCAP_FILTER_BIN="$<TARGET_FILE:mocap-filter>"

@@ -11,6 +11,14 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 constexpr int kRenormEvery = 16;  // unit-quaternion products drift ~1e-16 per step
+// The field's consistency (UpdateMag): per 1 s window, the change of the mean heading innovation
+// that the corrections applied and the rotation do not explain, beyond 3 sigma of its noise; a
+// rotation explains up to 10 % of the angle turned (the orientation-dependent residue of the
+// magnetometer's calibration, the gyro's scale and alignment errors); averaged over 10 s.
+constexpr double kConsWindow = 1.0, kConsRotation = 0.1, kConsTau = 10.0;
+// The heading row of the bias filter: trusted less as the innovation varies about its 5 s mean
+// beyond 1 deg RMS (a field that is not uniform says nothing true about the gyro's bias).
+constexpr double kRowTau = 5.0, kRowSigma = 1.0 * M_PI / 180.0;
 
 void Require(bool ok, const char* name, const char* what, double value) {
   if (!ok)
@@ -84,7 +92,6 @@ void AttitudeParams::Validate() const {
   Require(bias_sigma_init > 0, "bias_sigma_init", "> 0 deg/s", bias_sigma_init);
   Require(bias_forgetting_time > 0, "bias_forgetting_time", "> 0 s", bias_forgetting_time);
   Require(bias_sigma_motion >= 0, "bias_sigma_motion", ">= 0 deg/s", bias_sigma_motion);
-  Require(bias_motion_acc >= 0, "bias_motion_acc", ">= 0 m/s^2", bias_motion_acc);
   Require(bias_sigma_heading >= 0, "bias_sigma_heading", ">= 0 deg/s", bias_sigma_heading);
   Require(bias_sigma_rest > 0, "bias_sigma_rest", "> 0 deg/s", bias_sigma_rest);
   Require(bias_clip > 0, "bias_clip", "> 0 deg/s", bias_clip);
@@ -137,6 +144,7 @@ void AttitudeEstimator::Reset() {
   s_.c_dt = -1;
   s_.mag_ref_c = 1.0;
   s_.mag_on_home = true;
+  s_.cons_k_factor = 1.0;
   flags_ = kFlagInitialising;
 }
 
@@ -169,6 +177,7 @@ void AttitudeEstimator::Coefficients(double dt) {
   s_.c_dt = dt;
   s_.c_k_rest = dt / (params_.rest_filter_tau + dt);
   s_.c_k_mag = dt / (params_.tau_mag + dt);
+  s_.c_k_row = dt / (kRowTau + dt);
 }
 
 void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc) {
@@ -253,14 +262,6 @@ inline void FieldInN(const Quat& qh, Vec3 m_T, double* nx, double* ny) {
   *ny = sd * m_T.x + cd * m_T.y;
 }
 
-// The field's consistency (UpdateMag): per 1 s window, the change of the mean heading innovation
-// that the corrections applied and the rotation do not explain, beyond 3 sigma of its noise; a
-// rotation explains up to 10 % of the angle turned (the orientation-dependent residue of the
-// magnetometer's calibration, the gyro's scale and alignment errors); averaged over 10 s.
-constexpr double kConsWindow = 1.0, kConsRotation = 0.1, kConsTau = 10.0;
-// The heading row of the bias filter: trusted less as the innovation varies about its 5 s mean
-// beyond 1 deg RMS (a field that is not uniform says nothing true about the gyro's bias).
-constexpr double kRowTau = 5.0, kRowSigma = 1.0 * M_PI / 180.0;
 }  // namespace
 
 void AttitudeEstimator::SlowUpdate() {
@@ -368,7 +369,6 @@ void AttitudeEstimator::SlowUpdate() {
       const double g = std::min(1.0, T / (2.0 * s_.tau_eff));
       const double pmax = std::max({s_.P[0], s_.P[7], s_.P[14]});
       double rm = std::max(bias_var_motion_ / T, pmax * (1.0 / g - 1.0));
-      if (params_.bias_motion_acc > 0) rm *= 1.0 + s_.act_acc2 / (params_.bias_motion_acc * params_.bias_motion_acc);
       const double rh = bias_var_heading_ / T * (1.0 + s_.mag_e2_lp / (kRowSigma * kRowSigma));
       const double r[3] = {rm, rm, rh};
       // The heading row only in steady state: the field trusted without a break for tau_mag (the
@@ -478,7 +478,7 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
     s_.cons_sum = s_.cons_sum2 = s_.cons_n = s_.cons_corr = s_.cons_rot = s_.cons_time = 0.0;
     s_.cons_prev_valid = false;
   } else {
-    const double kc = dt / (kRowTau + dt), d = err - s_.mag_e_lp;
+    const double kc = s_.c_k_row, d = err - s_.mag_e_lp;
     Lp(s_.mag_e_lp, err, kc);
     Lp(s_.mag_e2_lp, d * d, kc);
   }
@@ -495,14 +495,15 @@ void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
       const double allowed = kConsRotation * s_.cons_rot + 3.0 * std::sqrt(2.0 * var / s_.cons_n);
       const double u = std::max(0.0, change - allowed);
       Lp(s_.cons_u2, u * u, s_.cons_time / (kConsTau + s_.cons_time));
+      if (mag_consistency_ > 0) s_.cons_k_factor = 1.0 / (1.0 + s_.cons_u2 / (mag_consistency_ * mag_consistency_));
     }
     s_.cons_prev_mean = mean;
     s_.cons_prev_valid = true;
     s_.cons_sum = s_.cons_sum2 = s_.cons_n = s_.cons_corr = s_.cons_rot = s_.cons_time = 0.0;
   }
-  double k_mag = s_.c_k_mag;
-  if (mag_consistency_ > 0) k_mag /= 1.0 + s_.cons_u2 / (mag_consistency_ * mag_consistency_);
-  double k = std::max(k_mag, 1.0 / s_.mag_heading_gain_n);
+  const double k_mag = s_.c_k_mag * s_.cons_k_factor;
+  // max(k_mag, 1 / gain_n) without the division once the start's average has grown past tau_mag
+  double k = s_.mag_heading_gain_n * k_mag < 1.0 ? 1.0 / s_.mag_heading_gain_n : k_mag;
   if (s_.recovery_time > 0) k = std::max(k, dt / (params_.saturation_tau_mag + dt));
   s_.block_heading += -k * err;
   s_.cons_corr += k * err;

@@ -32,7 +32,6 @@ const std::vector<Entry>& Table() {
       {{"bias_sigma_init", "deg/s", "initial and maximal bias uncertainty (1 sigma)"}, &AttitudeParams::bias_sigma_init},
       {{"bias_forgetting_time", "s", "time for the bias uncertainty to grow back to bias_sigma_init"}, &AttitudeParams::bias_forgetting_time},
       {{"bias_sigma_motion", "deg/s", "noise of the in-motion bias measurement (0 = off)"}, &AttitudeParams::bias_sigma_motion},
-      {{"bias_motion_acc", "m/s^2", "in-motion bias measurement: the linear acceleration that doubles its variance (0 = off)"}, &AttitudeParams::bias_motion_acc},
       {{"bias_sigma_heading", "deg/s", "noise of the heading bias measurement (0 = off)"}, &AttitudeParams::bias_sigma_heading},
       {{"bias_sigma_rest", "deg/s", "noise of the at-rest bias measurement"}, &AttitudeParams::bias_sigma_rest},
       {{"bias_clip", "deg/s", "bias estimate limit"}, &AttitudeParams::bias_clip},

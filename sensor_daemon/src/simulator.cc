@@ -27,7 +27,7 @@ Vec3 MagneticDipole::FieldAt(Vec3 moment, Vec3 r) {
 MargSimulator::MargSimulator(const Motion& motion, const SimulatorConfig& config)
     : motion_(motion), config_(config), gen_(config.errors, config.seed) {}
 
-MargSimulator::Truth MargSimulator::TruthAt(double t) const {
+MargSimulator::Truth MargSimulator::MotionTruth(double t) const {
   Truth tr;
   tr.motion = motion_.At(t);
   const Quat& q = tr.motion.q_WS;
@@ -46,26 +46,52 @@ MargSimulator::Truth MargSimulator::TruthAt(double t) const {
     else
       field_W += MagneticDipole::FieldAt(m.moment, p - (m.p_W + (m.t0 > -1e299 ? t - m.t0 : t) * m.velocity_W));
   }
-  Vec3 extra_force_S;
-  for (const auto& v : config_.vibrations)
-    if (t >= v.t0 && t < v.t1) extra_force_S += std::sin(2 * M_PI * v.frequency_hz * (t - v.t0)) * v.amplitude_S;
-  for (const auto& k : config_.taps)
-    if (t >= k.t0 && t < k.t0 + k.duration_s)
-      extra_force_S += k.peak_m_s2 * std::sin(2 * M_PI * (t - k.t0) / k.duration_s) * k.direction_S;
   tr.gyro = tr.motion.w_S;
-  tr.specific_force = RotateInverse(q, tr.motion.a_W - Vec3{0, 0, kGravity}) + extra_force_S;
+  tr.specific_force = RotateInverse(q, tr.motion.a_W - Vec3{0, 0, kGravity});
   tr.field = RotateInverse(q, field_W) + field_S_extra;
   return tr;
 }
 
+MargSimulator::Truth MargSimulator::TruthAt(double t) const {
+  Truth tr = MotionTruth(t);
+  tr.specific_force += ExtraForce(t);
+  return tr;
+}
+
+Vec3 MargSimulator::ExtraForce(double t) const {
+  Vec3 f;
+  for (const auto& v : config_.vibrations)
+    if (t >= v.t0 && t < v.t1) f += std::sin(2 * M_PI * v.frequency_hz * (t - v.t0)) * v.amplitude_S;
+  for (const auto& k : config_.taps)
+    if (t >= k.t0 && t < k.t0 + k.duration_s)
+      f += k.peak_m_s2 * std::sin(2 * M_PI * (t - k.t0) / k.duration_s) * k.direction_S;
+  return f;
+}
+
+Vec3 MargSimulator::ExtraForceMean(double a, double b) const {
+  if (!(b > a)) return ExtraForce(a);
+  // Each term is a sine of its own phase w (s - s0) over its own window [s0, s1): its integral
+  // over [a, b] is the cosine's difference over the overlap, divided by w.
+  Vec3 integral;
+  auto add = [&](double s0, double s1, double w, double amplitude, Vec3 dir) {
+    const double lo = std::max(a, s0), hi = std::min(b, s1);
+    if (hi <= lo) return;
+    integral += (amplitude * (std::cos(w * (lo - s0)) - std::cos(w * (hi - s0))) / w) * dir;
+  };
+  for (const auto& v : config_.vibrations) add(v.t0, v.t1, 2 * M_PI * v.frequency_hz, 1.0, v.amplitude_S);
+  for (const auto& k : config_.taps)
+    add(k.t0, k.t0 + k.duration_s, 2 * M_PI / k.duration_s, k.peak_m_s2, k.direction_S);
+  return (1.0 / (b - a)) * integral;
+}
+
 RawSample MargSimulator::Sample(double t, double rate_hz) {
-  const Truth tr = TruthAt(t);
+  const Truth tr = MotionTruth(t);
+  const double dt = 1.0 / rate_hz;
   Vec3 gyro = tr.gyro;
-  if (config_.gyro_interval_mean && t > 0) {
-    const double dt = 1.0 / rate_hz;
+  if (config_.gyro_interval_mean && t > 0)
     gyro = (1.0 / dt) * ToRotationVector(Conj(motion_.At(std::max(0.0, t - dt)).q_WS) * tr.motion.q_WS);
-  }
-  RawSample r = gen_.Read(std::llround(t * 1e6), gyro, tr.specific_force, tr.field, rate_hz);
+  const Vec3 force = tr.specific_force + (config_.accel_interval_mean && t > 0 ? ExtraForceMean(t - dt, t) : ExtraForce(t));
+  RawSample r = gen_.Read(std::llround(t * 1e6), gyro, force, tr.field, rate_hz);
   r.temperature = static_cast<float>(config_.temperature_c);
   return r;
 }

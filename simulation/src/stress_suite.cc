@@ -1,5 +1,6 @@
 #include "mocap/simulation/stress_suite.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -29,7 +30,7 @@ const Condition kConditions[] = {
     {"magnet_attached", "moving with a magnet attached 1-10 cm away for 20-35 % of the motion"},
     {"magnet_nearby", "moving in place near a magnet put on the table 4-10 cm away for 25-45 % of the motion"},
     {"magnet_passing", "a magnet carried past at 0.3-1 m/s, closest 2-10 cm, every 8-15 s"},
-    {"ferrous", "carried (0.3 m RMS) among four steel objects 0.5-1.5 m away (induced 5-30 A m^2)"},
+    {"ferrous", "carried (0.3 m RMS) among four steel objects (induced 5-30 A m^2, 0.2-0.4 m in radius), the path 5+ cm outside them"},
     {"gradient", "carried 1-1.5 m across a site whose field turns 11-30 deg across the workspace"},
     {"boards", "moving; boards with 5x the gyro bias walk, calibrated at another site (45 uT)"},
 };
@@ -204,14 +205,30 @@ StressRecording MakeStressRecording(const std::string& condition, int index, dou
     mo.translation_m = 0.3;
     mo.translation_band_hz = 0.2;
     const Vec3 b = Normalized(sc.site.FieldNed());
+    // A point dipole stands for the steel only outside it. A highly permeable sphere of radius R
+    // in a field B0 carries m = 4 pi R^3 B0 / mu0, so an object of moment m is R = cbrt(m 1e-7 / B0)
+    // across (5-30 A m^2 in 50 uT: 0.22-0.39 m); each is placed (drawn again, 5 cm farther out
+    // each time) so that the path stays at least 5 cm outside it.
+    const RandomMotion path(mo);
+    std::vector<Vec3> track;
+    for (double t = 0; t < mo.duration; t += 0.05) track.push_back(path.At(t).p_W);
+    const double b0_T = sc.site.strength_uT * 1e-6;
+    double nearest = 1e300;
     for (int k = 0; k < 4; ++k) {
       MagneticDipole dp;
-      const double dist = uni(0.5, 1.5), m = uni(5, 30), az = uni(-M_PI, M_PI);
-      dp.p_W = mo.start_W + Vec3{dist * std::cos(az), dist * std::sin(az), uni(-0.5, 0.8)};
+      const double m = uni(5, 30), radius = std::cbrt(m * 1e-7 / b0_T);
+      double clearance = -1;
+      for (int attempt = 0; clearance < 0.05; ++attempt) {
+        const double dist = uni(0.5, 1.5) + 0.05 * attempt, az = uni(-M_PI, M_PI);
+        dp.p_W = mo.start_W + Vec3{dist * std::cos(az), dist * std::sin(az), uni(-0.5, 0.8)};
+        clearance = 1e300;
+        for (const Vec3& x : track) clearance = std::min(clearance, Norm(x - dp.p_W) - radius);
+      }
+      nearest = std::min(nearest, clearance);
       dp.moment = m * b;  // magnetised by the earth's field
       sc.dipoles.push_back(dp);
     }
-    std::snprintf(d, sizeof d, "4 objects");
+    std::snprintf(d, sizeof d, "4 objects, the path %.0f cm from the nearest", 100 * nearest);
   } else if (condition == "gradient") {
     const double span = uni(11, 30);                  // deg across the workspace
     mo.translation_m = uni(0.5, 0.75);                // RMS per axis: +-2 sigma ~ 2-3 m

@@ -87,6 +87,53 @@ TEST(StressSimulator, TapsHaveNoNetVelocityAndVibrationIsInTheSpecificForce) {
   EXPECT_NEAR(sim.TruthAt(3.5).specific_force.y, 0, 1e-9);
 }
 
+// A knock of 5 ms sampled at 200 Hz: read as its mean over each sample interval, as an
+// accelerometer behind its digital low-pass reads it. The samples' sum times the interval is the
+// velocity the knock gave (none: a full period) whatever its phase against the sample clock,
+// where instantaneous samples land anywhere on the sine; each sample is the force's numerical
+// mean over its interval.
+TEST(StressSimulator, TheAccelerometerReadsAKnockAsItsMeanOverTheSampleInterval) {
+  sensor::StaticMotion still(Quat{1, 0, 0, 0});
+  constexpr double kRate = 200, kDt = 1 / kRate;
+  double worst_mean = 0, worst_instant = 0, peak_mean = 0;
+  for (int phase = 0; phase < 10; ++phase) {
+    sensor::SimulatorConfig c;
+    c.errors = sensor::ErrorModel::Ideal();
+    c.taps.push_back({1.0 + phase * 0.00037, 0.005, {1, 0, 0}, 120});
+    c.vibrations.push_back({2.0, 2.1, 37, {0, 30, 0}});
+    sensor::MargSimulator mean_sim(still, c);
+    c.accel_interval_mean = false;
+    sensor::MargSimulator instant_sim(still, c);
+    const double lsb = c.errors.lsb.accel;
+    double v_mean = 0, v_instant = 0;
+    for (int k = 190; k < 215; ++k) {
+      const double t = k * kDt;
+      v_mean += mean_sim.Sample(t, kRate).accel[0] * lsb * kDt;
+      v_instant += instant_sim.Sample(t, kRate).accel[0] * lsb * kDt;
+      // The analytic mean against the force integrated numerically over the interval.
+      double num = 0;
+      for (int j = 0; j < 1000; ++j) num += mean_sim.ExtraForce(t - kDt + (j + 0.5) * kDt / 1000).x / 1000;
+      EXPECT_NEAR(mean_sim.ExtraForceMean(t - kDt, t).x, num, 0.01) << "t " << t;
+      peak_mean = std::max(peak_mean, std::abs(num));
+    }
+    worst_mean = std::max(worst_mean, std::abs(v_mean));
+    worst_instant = std::max(worst_instant, std::abs(v_instant));
+    // Over the vibration too (y), against a numerical mean.
+    for (int k = 401; k < 420; ++k) {
+      const double t = k * kDt;
+      double num = 0;
+      for (int j = 0; j < 1000; ++j) num += mean_sim.ExtraForce(t - kDt + (j + 0.5) * kDt / 1000).y / 1000;
+      EXPECT_NEAR(mean_sim.Sample(t, kRate).accel[1] * lsb, num, 2 * lsb) << "t " << t;
+    }
+  }
+  std::printf("velocity from a 5 ms knock at 200 Hz: interval mean %.4f, instantaneous %.4f m/s (worst of 10 phases)\n",
+              worst_mean, worst_instant);
+  EXPECT_LT(worst_mean, 0.002);        // the count's rounding only
+  EXPECT_GT(worst_instant, 0.05);      // (0.19 m/s on either half period)
+  EXPECT_GT(peak_mean, 30);            // the knock is seen (38 m/s^2 at most of its 120 peak)
+  EXPECT_EQ(sensor::MargSimulator(still, {}).ExtraForceMean(1.0, 1.0).x, 0.0);
+}
+
 TEST(StressSimulator, GSensitivityAddsItsMatrixTimesTheSpecificForce) {
   // A level board at rest (specific force (0, 0, -g) in NED) and one on its side (+y up): the
   // gyro reads G f, f in the sensor frame, to a count.
@@ -165,9 +212,9 @@ TEST_P(StressClass, EstimatorStaysWithinItsBound) {
 INSTANTIATE_TEST_SUITE_P(
     Conditions, StressClass,
     ::testing::Values(Bound{"slow", 0.18, 0.06}, Bound{"rest", 0.14, 0.15}, Bound{"fast_rotation", 0.54, 0.27},
-                      Bound{"translation", 0.34, 0.14}, Bound{"vibration", 0.36, 0.31}, Bound{"tapping", 0.47, 0.16},
+                      Bound{"translation", 0.34, 0.14}, Bound{"vibration", 0.36, 0.31}, Bound{"tapping", 0.23, 0.16},
                       Bound{"magnet_attached", 0.26, 0.23}, Bound{"magnet_nearby", 0.26, 0.26},
-                      Bound{"magnet_passing", 0.45, 1.25}, Bound{"ferrous", 0.62, 0.58}, Bound{"gradient", 1.35, 1.15},
+                      Bound{"magnet_passing", 0.45, 1.25}, Bound{"ferrous", 0.62, 0.94}, Bound{"gradient", 1.35, 1.15},
                       Bound{"boards", 0.26, 0.39}),
     [](const ::testing::TestParamInfo<Bound>& i) { return std::string(i.param.condition); });
 
@@ -227,39 +274,6 @@ TEST(StressSuite, AFieldThatTurnsWithThePlaceDoesNotPullTheHeading) {
   EXPECT_GT(off.h9, 2.0 * on.h6);  // the field pulls a heading that trusts it
   EXPECT_LT(on.h9, 1.5 * on.h6);   // 1.04 against 0.79 here
   EXPECT_LT(on.h9, 0.6 * off.h9);
-}
-
-// Knocks (the tapping class, full length): the tilt corrections that follow an impact for
-// seconds are not the gyro's bias; with the in-motion bias measurement weighted by the recent
-// linear acceleration (bias_motion_acc = 8, off by default: a runner's feet skate more) the
-// inclination is better than without, on every trial but at most one, and on their mean
-// (mocap-bench-stress -n 4 -p bias_motion_acc=8 tapping: 0.585 -> 0.569 deg).
-TEST(StressSuite, KnocksDoNotTeachTheBiasWithTheAccelerationWeighting) {
-  fusion::AttitudeParams with, without;
-  with.bias_motion_acc = 8;
-  without.bias_motion_acc = 0;
-  double with_sum = 0, without_sum = 0;
-  int better = 0;
-  constexpr int kTrials = 4;
-  for (int k = 0; k < kTrials; ++k) {
-    const auto r = simulation::MakeStressRecording("tapping", k);
-    auto incl = [&](const fusion::AttitudeParams& p) {
-      fusion::AttitudeEstimator f(p);
-      std::vector<Quat> q;
-      for (size_t i = 0; i < r.t.size(); ++i) {
-        f.Update(r.gyr[i], r.acc[i], r.mag[i], i ? r.t[i] - r.t[i - 1] : 0);
-        q.push_back(f.Orientation());
-      }
-      return fusion::Rmse(fusion::HeadingAlignedErrors(q, r.truth, r.movement), r.movement).inclination * kDeg;
-    };
-    const double a = incl(with), b = incl(without);
-    std::printf("tapping_%d: inclination %.3f (without %.3f) deg\n", k, a, b);
-    with_sum += a;
-    without_sum += b;
-    better += a < b;
-  }
-  EXPECT_GE(better, kTrials - 1);
-  EXPECT_LT(with_sum, 0.985 * without_sum);
 }
 
 }  // namespace

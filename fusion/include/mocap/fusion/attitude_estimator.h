@@ -106,15 +106,6 @@ struct AttitudeParams {
   /// Noise of the bias measurement from the tilt corrections in motion (1 sigma), deg/s. 0 disables
   /// bias estimation in motion. Default 0.3.
   double bias_sigma_motion = 0.3;
-  /// Linear acceleration makes that measurement noisier: its variance is multiplied by
-  /// 1 + a_lin^2 / bias_motion_acc^2, a_lin the recent RMS linear acceleration (smoothed over
-  /// acc_adapt_tau), m/s^2. An impact or a shake moves the filtered specific force, and the tilt
-  /// corrections that follow for seconds are not the gyro's bias. 0 disables. Default 0 (off):
-  /// at 8 the stress suite's knocks improve (tapping 0.640 -> 0.593 deg over 8 trials, VQF 0.610)
-  /// and BROAD is level (1.794 -> 1.793), but a running wearer's foot and shank sensors, always
-  /// accelerating, learn their bias too slowly: the stance feet skate 2.38 -> 2.99 cm/s
-  /// (BodyRoot run test; 2.71 at 16, 2.56 at 32). For sensors that are knocked, not run with.
-  double bias_motion_acc = 0.0;
   /// Noise of the bias measurement from the heading corrections while the field is trusted
   /// (1 sigma), deg/s: it observes the bias about the earth vertical, which the accelerometer cannot.
   /// Weak by default: on real recordings the heading corrections also carry the magnetometer's
@@ -165,8 +156,10 @@ struct AttitudeParams {
   /// The field's consistency: a heading innovation that changes, per 1 s, by more than the
   /// corrections and the rotation explain (a field whose direction changes from place to place)
   /// slows the heading correction: tau_mag * (1 + (u / mag_consistency)^2) with u the RMS
-  /// unexplained change, deg per second, over 10 s. 0 disables. Default 0.5.
-  double mag_consistency = 0.5;
+  /// unexplained change, deg per second, over 10 s. 0 disables. Default 0.3 (0.5 before: the
+  /// stress suite's gradient class 9D / 6D heading 1.17 -> 1.09, ferrous 0.95 -> 0.92, BROAD
+  /// 1.794 -> 1.797 deg, its 9D heading with the offset removed 1.088 -> 1.042).
+  double mag_consistency = 0.3;
   /// Reject samples whose heading disagrees with the gyro-propagated heading by more than this
   /// once converged, deg (a disturbance with the right magnitude and dip). 0 disables. Default 0.
   double mag_heading_th = 0.0;
@@ -235,6 +228,7 @@ struct AttitudeState {
   // The field's consistency over 1 s windows: the innovation's change that neither the corrections
   // nor the rotation explain (a field that turns from place to place).
   double cons_sum, cons_sum2, cons_n, cons_corr, cons_rot, cons_time, cons_prev_mean, cons_u2;
+  double cons_k_factor;      // 1 / (1 + cons_u2 / mag_consistency^2): the heading gain's factor (once per window)
   bool cons_prev_valid;
   double mag_home_norm, mag_home_h, mag_home_z;
   bool mag_on_home;
@@ -249,7 +243,7 @@ struct AttitudeState {
   int64_t samples;
   int64_t skipped;
   // coefficients cached for the last dt (recomputed when dt changes)
-  double c_dt, c_k_rest, c_k_mag;
+  double c_dt, c_k_rest, c_k_mag, c_k_row;
 };
 
 /// Status bits of the last update (segment_orientation_t.FLAG_* use the same values).

@@ -80,6 +80,12 @@ struct SimulatorConfig {
   /// sample time to this one), as a MEMS gyro behind its digital low-pass does; false: the
   /// instantaneous rate. Default true.
   bool gyro_interval_mean = true;
+  /// The accelerometer reports the vibrations' and taps' force as its exact mean over the sample
+  /// interval (a knock shorter than the interval is seen smeared over the sample, as an
+  /// accelerometer behind its digital low-pass sees it, not as the instant the sample was taken
+  /// at, which turns a 5 ms knock at 200 Hz into a random 0-100 % of its peak); false: the
+  /// instantaneous force. Default true.
+  bool accel_interval_mean = true;
 };
 
 class MargSimulator {
@@ -95,12 +101,18 @@ class MargSimulator {
     Vec3 gyro, specific_force, field;
   };
   Truth TruthAt(double t) const;
+  /// The vibrations' and taps' specific force at t, sensor frame, m/s^2.
+  Vec3 ExtraForce(double t) const;
+  /// Its exact mean over [a, b] (a == b: ExtraForce(a)).
+  Vec3 ExtraForceMean(double a, double b) const;
   /// Set/reset pulse to the magnetometer (clears a polarity flip).
   void SetReset() { gen_.SetReset(); }
   bool mag_flipped() const { return gen_.flipped(); }
   const SimulatorConfig& config() const { return config_; }
 
  private:
+  /// TruthAt without the vibrations' and taps' force.
+  Truth MotionTruth(double t) const;
   const Motion& motion_;
   SimulatorConfig config_;
   ErrorGenerator gen_;
