@@ -209,6 +209,17 @@ add_test(NAME Tools.TuneFilterCrossValidates
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(Tools.TuneFilterCrossValidates PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "OK: 3 folds")
 
+# tools/field_deviation.py on a synthetic trial whose field turns 10 deg half-way (and, with the
+# benchmarks built, on the stress suite's uniform and gradient classes).
+if(MOCAP_BUILD_BENCHMARKS)
+  set(FIELD_DEVIATION_SUITE with-suite ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+endif()
+add_test(NAME Tools.FieldDeviationMeasuresTheField
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/field_deviation_test.py
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/field_deviation ${FIELD_DEVIATION_SUITE})
+set_tests_properties(Tools.FieldDeviationMeasuresTheField PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "OK: synthetic field"
+  FAIL_REGULAR_EXPRESSION "FAIL:")
+
 # mocap-vmc over real multicast, in a private network namespace (as the sensord multicast test).
 add_executable(mocap_vmc_live_tests interchange/vmc_live_test.cc)
 target_link_libraries(mocap_vmc_live_tests PRIVATE mocap::interchange mocap::lcmtypes mocap::io PkgConfig::LIBLO
