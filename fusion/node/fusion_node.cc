@@ -58,6 +58,9 @@ std::string FusionConfig::KeysHelp() {
          "  wearer.<name>.mount.<segment>  w x y z: a known sensor mounting, the sensor's orientation in the\n"
          "                        segment's frame (x forward, y right, z down in the reference pose); that\n"
          "                        segment is posed from the first sample, and a capture leaves it alone\n"
+         "  wearer.<name>.segments  the segments the wearer wears sensors on (space-separated names, or all):\n"
+         "                        a reference-pose capture is refused, naming them, while any has no live\n"
+         "                        sensor (mocap-launch sets it from the site; default: whatever is live)\n"
          "  publish_on_arrival    publish a wearer's posture as soon as every live segment has a new sample (at\n"
          "                        most one per 0.8 posture period of sample time); when no complete set has\n"
          "                        come for 1.5 periods (a stalled sensor) the rate_hz tick publishes. Either way a\n"
@@ -233,12 +236,28 @@ void FusionConfig::Set(const std::string& key, const std::string& v, const std::
       const Quat m{q[0], q[1], q[2], q[3]};
       if (!IsFinite(m) || !(Norm(m) > 0.5 && Norm(m) < 2)) throw std::invalid_argument(w + ": not a rotation (|q| far from 1)");
       wearer_mounts[name][*SegmentFromName(what.substr(6))] = Normalized(m);
+    } else if (what == "segments") {
+      std::istringstream in(v);
+      std::vector<Segment> segs;
+      for (std::string x; in >> x;) {
+        if (x == "all") {
+          for (int i = 0; i < body::kSegments; ++i) segs.push_back(static_cast<Segment>(i));
+        } else if (const auto seg = SegmentFromName(x)) {
+          segs.push_back(*seg);
+        } else {
+          throw std::invalid_argument(w + ": '" + x + "' is not a segment (pelvis, chest, head, l_upper_arm, ..., r_foot, or all)");
+        }
+      }
+      if (segs.empty()) throw std::invalid_argument(w + ": no segment named");
+      std::sort(segs.begin(), segs.end());
+      segs.erase(std::unique(segs.begin(), segs.end()), segs.end());
+      wearer_segments[name] = segs;
     } else if ((what.rfind("length.", 0) == 0 && SegmentFromName(what.substr(7))) || what == "hip_half_width" ||
                what == "shoulder_half_width" || what == "foot_drop" || what == "hip_drop") {
       wearer_dims[name][what] = ParseDouble(v, w);
     } else {
       throw std::invalid_argument(w + ": unknown key (wearer.<name>.height, .sex, .mass, .length.<segment>, .hip_half_width, "
-                                      ".shoulder_half_width, .foot_drop, .hip_drop, .mount.<segment>)");
+                                      ".shoulder_half_width, .foot_drop, .hip_drop, .mount.<segment>, .segments)");
     }
   } else {
     throw std::invalid_argument(w + ": unknown key (see --help)");
@@ -326,6 +345,10 @@ std::string FusionConfig::Dump() const {
     for (const auto& [seg, q] : m)
       o << "\nwearer." << n << ".mount." << SegmentName(seg) << " = " << std::setprecision(17) << q.w << " " << q.x << " "
         << q.y << " " << q.z << std::setprecision(6);
+  for (const auto& [n, segs] : wearer_segments) {
+    o << "\nwearer." << n << ".segments =";
+    for (const Segment seg : segs) o << " " << SegmentName(seg);
+  }
   o << "\npublish_on_arrival = " << (publish_on_arrival ? "true" : "false")
     << "\npublish_orientations = " << (publish_orientations ? "true" : "false") << "\nposture_instant = " << posture_instant
     << "\npredict_max = " << predict_max << "\nroot_source = " << root_source << "\nfunctional_calibration =";
@@ -601,6 +624,20 @@ void FusionNode::OnMarg(const lcm::ReceiveBuffer* rb, const std::string& channel
   }
 }
 
+std::string FusionNode::SilentSegments(const std::string& name, const Wearer& w) const {
+  const auto it = cfg_.wearer_segments.find(name);
+  if (it == cfg_.wearer_segments.end()) return "";
+  const int64_t now = SampleClock(w);
+  const auto mounts = cfg_.wearer_mounts.find(name);
+  std::string silent;
+  for (const Segment seg : it->second) {
+    if (mounts != cfg_.wearer_mounts.end() && mounts->second.count(seg)) continue;  // a capture leaves it alone
+    const SegmentState st = w.tracker->StateOf(seg, now);
+    if (st == SegmentState::kUntracked || st == SegmentState::kStale) silent += (silent.empty() ? "" : ", ") + std::string(SegmentName(seg));
+  }
+  return silent;
+}
+
 bool FusionNode::HasLiveSegment(const Wearer& w, int64_t now) const {
   for (int i = 0; i < body::kSegments; ++i) {
     const SegmentState st = w.tracker->StateOf(static_cast<Segment>(i), now);
@@ -691,6 +728,14 @@ void FusionNode::OnCommand(const lcm::ReceiveBuffer* rb, const std::string&) {
                           "); stand still in the reference pose and capture again";
             break;
           }
+          const std::string silent = SilentSegments(name, w);
+          if (!silent.empty()) {
+            ++captures_refused_;
+            ack.ok = false;
+            ack.message = "refused: no live sensor on " + silent +
+                          " (wearer." + name + ".segments); capture again when every sensor publishes";
+            break;
+          }
           ack.message = "reference pose captured for " + std::to_string(Capture(w, heading)) + " segments";
           break;
         }
@@ -747,8 +792,9 @@ void FusionNode::PublishPosture(Wearer& w, int64_t wall, bool on_arrival) {
   {
     if (cfg_.capture_after >= 0 && !w.auto_captured &&
         MonoUtime() - w.first_mono >= static_cast<int64_t>(cfg_.capture_after * 1e6)) {
-      // Only while the wearer stands still; else at the first posture when it does.
-      if (w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0).empty()) {
+      // Only while the wearer stands still with every listed sensor live; else at the first
+      // posture when it does.
+      if (w.tracker->Moving(cfg_.capture_max_rate_deg * M_PI / 180.0).empty() && SilentSegments(name, w).empty()) {
         Capture(w, cfg_.capture_heading_deg * M_PI / 180.0);
       } else if (!w.capture_waiting) {
         w.capture_waiting = true;

@@ -43,6 +43,10 @@ struct FusionConfig {
   /// wearer.<name>.mount.<segment> = w x y z: a known sensor mounting (the sensor in the segment
   /// frame); that segment needs no reference-pose capture.
   std::map<std::string, std::map<Segment, Quat>> wearer_mounts;
+  /// wearer.<name>.segments = the segments the wearer wears sensors on: a reference-pose capture
+  /// is refused while any of them has no live sensor (it would leave that segment unaligned).
+  /// Not set: whatever sensors are live are captured. mocap-launch sets it from the site.
+  std::map<std::string, std::vector<Segment>> wearer_segments;
   body::BodyDimensions DimensionsOf(const std::string& wearer) const;
   bool publish_orientations = false;  // also MOCAP/<w>/<seg>/ORIENT (segment_orientation_t) per posture
   bool publish_on_arrival = true;    // publish when all live segments have a new sample (else on the tick)
@@ -194,6 +198,8 @@ class FusionNode {
   void PublishNodeStatus(int64_t now_utime);
   void ExpireWearers();
   bool HasLiveSegment(const Wearer& w, int64_t now_utime) const;
+  /// The segments of wearer.<name>.segments without a live sensor, comma-separated ("" = none).
+  std::string SilentSegments(const std::string& name, const Wearer& w) const;
   bool TakeCommandToken();
   /// Now on the wearer's samples' clock.
   int64_t SampleClock(const Wearer& w) const { return WallUtime() - w.clock.offset(); }

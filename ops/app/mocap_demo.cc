@@ -536,14 +536,13 @@ int main(int argc, char** argv) {
     void Posture(const lcm::ReceiveBuffer*, const std::string& ch) {
       if (ch.size() > 14) fd->PostureAtBase(ch.substr(6, ch.size() - 14));
     }
-    // Done only when fusiond captured every segment: a refusal (the wearer moving) or a capture
-    // that found some sensors not yet publishing (a slow body computer still starting them: seen
-    // under the sanitizers, those segments then stayed unaligned, 100+ deg off) is sent again.
+    // Done only when fusiond captured: it refuses while the wearer moves or while a sensor of
+    // wearer.<name>.segments (set by the plan from the site) is not yet publishing (a slow body
+    // computer still starting them: seen under the sanitizers, such segments had stayed
+    // unaligned, 100+ deg off), and the capture is sent again.
     void Ack(const lcm::ReceiveBuffer* rb, const std::string&) {
       command_ack_t a;
       if (!DecodeLcm(&a, rb->data, rb->data_size) || a.command_id != 1 || a.node.rfind("fusiond", 0) != 0 || !a.ok) return;
-      const std::string all = "captured for " + std::to_string(kNumSegments) + " segments";
-      if (a.message.find(all) == std::string::npos) return;
       std::lock_guard<std::mutex> l(*mu);
       acked.insert(a.wearer);
     }
@@ -728,6 +727,9 @@ int main(int argc, char** argv) {
       std::lock_guard<std::mutex> l(mu);
       const auto r = root_replacements.find(w.name);
       js.Key("root_replacements").Integer(r != root_replacements.end() ? r->second : -1);  // -1: no health heard
+      // fusiond answered a capture with every listed sensor live (false: it never did while the
+      // wearer stood, and the scores above are of an unaligned body)
+      js.Key("reference_pose_captured").Bool(field_rx.acked.count(w.name) > 0);
     }
     js.EndObject();
   }
@@ -740,6 +742,10 @@ int main(int argc, char** argv) {
               static_cast<long long>(n_recv), static_cast<long long>(std::max<int64_t>(0, n_pub - n_recv)), postures);
   std::printf("   latency sample -> posture: p50 %.2f ms, p99 %.2f ms\n", p50, p99);
   PrintScores(ws, score);
+  for (const auto& w : ws)
+    if (!field_rx.acked.count(w.name))
+      std::printf("   %s: fusiond never captured the reference pose while the wearer stood (a sensor not publishing "
+                  "yet, see %s/logs): its scores are of an unaligned body\n", w.name.c_str(), out.c_str());
   if (fd) std::printf("%s", fd->Report().c_str());
   if (!no_render) std::printf("== wrote %s/demo.mp4, %s/demo.png, %s/demo_map.png\n", out.c_str(), out.c_str(), out.c_str());
   if (n_recv == 0) {

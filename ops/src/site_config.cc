@@ -263,8 +263,13 @@ std::vector<ProcessSpec> Plan(const SiteConfig& site, const PlanOptions& opt) {
     if (!site.auth_key_file.empty()) add_set(&p, "auth_key_file", site.auth_key_file, site.auth_where);
     if (site.declination_set) add_set(&p, "declination", std::to_string(site.declination_deg), "site.declination");
     for (const auto& w : site.wearers)
-      if (fused_here(w))
+      if (fused_here(w)) {
         for (const auto& x : w.body_sets) add_set(&p, x.key, x.value, x.where);
+        // the segments it wears sensors on: a capture waits for every one of them
+        std::string segs;
+        for (const auto& sc : w.sensors) segs += (segs.empty() ? "" : " ") + sc.segment;
+        if (!segs.empty()) add_set(&p, "wearer." + w.name + ".segments", segs, "");
+      }
     for (const auto& x : site.fusion_sets) add_set(&p, x.key, x.value, x.where);
     // A body computer's fusiond has a name of its own: the base's group hears every body's status.
     const std::string node = body_role ? "fusiond-" + opt.only_wearers[0] : "fusiond";

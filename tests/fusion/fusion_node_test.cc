@@ -355,6 +355,74 @@ TEST(FusionNode, NoCaptureWhileTheWearerMoves) {
   EXPECT_LT(SegmentAngleDeg(sink.postures["bob"].back(), Segment::kRightForearm, Quat{}), 1.0);
 }
 
+// wearer.<name>.segments: a capture while one of them has no live sensor (a body computer still
+// starting it) is refused, naming it, and would have left that segment unaligned; once it
+// publishes the capture takes every segment. capture_after waits for it too.
+TEST(FusionNode, NoCaptureWhileASensorOfTheWearerIsSilent) {
+  lcm::LCM lcm("memq://");
+  FusionConfig cfg;
+  cfg.capture_posture = body::StandingPosture::Zero();
+  cfg.Set("wearer.bob.segments", "pelvis r_forearm", "test");
+  TestClock clock;
+  FusionNode node(cfg, &lcm, &clock);
+  Sink sink;
+  lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
+  lcm.subscribe("MOCAP/CMD_ACK", &Sink::Ack, &sink);
+  std::vector<Sensor> sensors = {{"bob", Segment::kPelvis, Quat{}}, {"bob", Segment::kRightForearm, Quat{}}};
+  const Quat arm_pose = FromEulerZYX({0, 0, 30 * M_PI / 180});  // the arm's sensor sits 30 deg rolled
+  for (int step = 0; step < 300; ++step) {
+    for (auto& s : sensors) {
+      const bool arm = s.seg == Segment::kRightForearm;
+      if (arm && step < 150) continue;  // the forearm's sensor starts late
+      Hand(node, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock.Wall(), arm ? arm_pose : Quat{}));
+    }
+    if (step == 100 || step == 250) {
+      command_t c;
+      c.utime = clock.Wall();
+      c.command_id = step;
+      c.wearer = "bob";
+      c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
+      Hand(node, channels::Command(), c);
+    }
+    RunFor(node, clock, lcm, 10000);
+  }
+  ASSERT_EQ(sink.acks.size(), 2u);
+  EXPECT_FALSE(sink.acks[0].ok);
+  EXPECT_NE(sink.acks[0].message.find("no live sensor on r_forearm (wearer.bob.segments)"), std::string::npos)
+      << sink.acks[0].message;
+  EXPECT_TRUE(sink.acks[1].ok) << sink.acks[1].message;
+  EXPECT_NE(sink.acks[1].message.find("captured for 2 segments"), std::string::npos) << sink.acks[1].message;
+  EXPECT_EQ(node.captures_refused(), 1);
+  // Captured with the arm's sensor live: its 30 deg mounting became the reference.
+  EXPECT_LT(SegmentAngleDeg(sink.postures["bob"].back(), Segment::kRightForearm, Quat{}), 1.0);
+
+  // capture_after (0.5 s after the first sample) waits for the forearm's sensor as well.
+  lcm::LCM lcm2("memq://");
+  FusionConfig auto_cfg = cfg;
+  auto_cfg.capture_after = 0.5;
+  TestClock clock2;
+  FusionNode node2(auto_cfg, &lcm2, &clock2);
+  Sink sink2;
+  lcm2.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink2);
+  std::vector<Sensor> sensors2 = {{"bob", Segment::kPelvis, Quat{}}, {"bob", Segment::kRightForearm, Quat{}}};
+  for (int step = 0; step < 300; ++step) {
+    for (auto& s : sensors2) {
+      const bool arm = s.seg == Segment::kRightForearm;
+      if (arm && step < 150) continue;
+      Hand(node2, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock2.Wall(), arm ? arm_pose : Quat{}));
+    }
+    RunFor(node2, clock2, lcm2, 10000);
+  }
+  EXPECT_LT(SegmentAngleDeg(sink2.postures["bob"].back(), Segment::kRightForearm, Quat{}), 1.0);
+  // The key: segment names or all; anything else names the key.
+  FusionConfig bad;
+  EXPECT_THROW(bad.Set("wearer.bob.segments", "pelvis l_knee", "f:1"), std::invalid_argument);
+  EXPECT_THROW(bad.Set("wearer.bob.segments", "", "f:1"), std::invalid_argument);
+  bad.Set("wearer.bob.segments", "all", "f:1");
+  EXPECT_EQ(bad.wearer_segments["bob"].size(), 15u);
+  EXPECT_NE(bad.Dump().find("wearer.bob.segments = pelvis chest head"), std::string::npos) << bad.Dump();
+}
+
 // publish_orientations: with every posture, each live segment's filter output on
 // MOCAP/<w>/<seg>/ORIENT, stamped with its own newest sample.
 TEST(FusionNode, PublishesEachSegmentsOrientationWhenAsked) {

@@ -93,6 +93,11 @@ TEST(SiteConfig, PlanStartsOneDaemonPerSensorAndPassesTheKeys) {
   EXPECT_NE(fus.find("'wearers=ann bob'"), std::string::npos);
   EXPECT_NE(fus.find("wearer.ann.height=1.68"), std::string::npos);
   EXPECT_NE(fus.find("capture_after=3"), std::string::npos);
+  // each wearer's sensors: fusiond's capture waits for every one of them
+  EXPECT_NE(fus.find("'wearer.ann.segments=pelvis chest head l_upper_arm l_forearm l_hand r_upper_arm r_forearm r_hand "
+                     "l_thigh l_shank l_foot r_thigh r_shank r_foot'"),
+            std::string::npos)
+      << fus;
   // One wearer only; no fusion; with the logger.
   po.only_wearers = {"bob"};
   po.fusion = false;
