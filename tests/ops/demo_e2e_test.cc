@@ -21,6 +21,12 @@ double JsonNumber(const std::string& json, const std::string& key) {
   return std::stod(m[1]);
 }
 
+size_t Count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
 off_t FileSize(const std::string& p) {
   struct stat st{};
   return stat(p.c_str(), &st) == 0 ? st.st_size : -1;
@@ -53,6 +59,7 @@ TEST(MocapDemo, ThreeWearersOverMulticastNothingLostAccurateCleanExit) {
   EXPECT_GT(JsonNumber(json, "latency_p50_ms"), 0) << json;
   EXPECT_NE(json.find("\"clean_exit\": true"), std::string::npos) << json;
   EXPECT_EQ(JsonNumber(json, "restarts"), 0) << json;
+  EXPECT_EQ(Count(json, "\"reference_pose_captured\": true"), 3u) << json;  // every wearer captured
   EXPECT_GT(FileSize(dir + "/demo.mp4"), 10000);
   EXPECT_GT(FileSize(dir + "/demo.png"), 10000);
   EXPECT_GT(FileSize(dir + "/demo_map.png"), 10000);
@@ -105,6 +112,7 @@ TEST(MocapDemo, FieldSiteThroughTheBrokerWithLossARestartAndAnIntruder) {
   EXPECT_LT(JsonNumber(json, "segment_rmse_deg"), 2.0) << json;
   EXPECT_LT(JsonNumber(json, "joint_error_cm"), 1.0) << json;
   EXPECT_EQ(JsonNumber(json, "messages_lost"), 0) << json;  // on each body computer, sensors -> fusion
+  EXPECT_EQ(Count(json, "\"reference_pose_captured\": true"), 3u) << json;  // every wearer captured
   EXPECT_NE(json.find("\"clean_exit\": true"), std::string::npos) << json;
   EXPECT_GT(FileSize(dir + "/bodies/ann/demo.lcmlog"), 100000);
 }
