@@ -19,6 +19,27 @@ constexpr double kConsWindow = 1.0, kConsRotation = 0.1, kConsTau = 10.0;
 // The heading row of the bias filter: trusted less as the innovation varies about its 5 s mean
 // beyond 1 deg RMS (a field that is not uniform says nothing true about the gyro's bias).
 constexpr double kRowTau = 5.0, kRowSigma = 1.0 * M_PI / 180.0;
+// The rest test reads the accelerometer through a second-order low-pass at 2 Hz: what a hand, a
+// body or a vehicle does to a sensor (below a few Hz) ends rest as before, a machine's or a
+// mount's vibration (tens of Hz, 25x down at 10 Hz, 100x at 20 Hz) does not, so a sensor that
+// does not turn on a vibrating mount is still at rest for its gyro bias (the gyro decides that it
+// does not turn). Stress suite vibration 0.620 -> 0.474 deg (VQF 0.513), tapping 0.514 -> 0.491,
+// the other classes and BROAD level (1.797 -> 1.796).
+constexpr double kRestAccCutoffHz = 2.0;
+
+// Second-order Butterworth low-pass, cut-off sqrt(2) / (2 pi tau) (DC group delay tau), for a
+// sample interval dt: bilinear transform with prewarping. y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2.
+struct Butterworth2 {
+  double b0, b1, b2, a1, a2;
+};
+Butterworth2 ButterworthLowPass(double tau, double dt) {
+  const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
+  const double C = std::tan(M_PI * std::min(fc * dt, 0.45));
+  const double D = C * C + std::sqrt(2.0) * C + 1.0;
+  const double b0 = C * C / D;
+  return {b0, 2.0 * b0, b0, 2.0 * (C * C - 1.0) / D, (1.0 - std::sqrt(2.0) * C + C * C) / D};
+}
+
 
 void Require(bool ok, const char* name, const char* what, double value) {
   if (!ok)
@@ -168,6 +189,7 @@ void AttitudeEstimator::Initialise(Vec3 acc, Vec3 mag, bool use_mag) {
   std::copy(s_.R_lp1, s_.R_lp1 + 9, s_.R_lp2);
   s_.rest_gyr_lp = {};
   s_.rest_acc_lp = acc;
+  s_.ra_x1 = s_.ra_x2 = s_.ra_y1 = s_.ra_y2 = acc;
   s_.initialised = true;
   flags_ = kFlagInitialising | (use_mag ? 0u : static_cast<uint32_t>(kFlag6D));
 }
@@ -178,9 +200,22 @@ void AttitudeEstimator::Coefficients(double dt) {
   s_.c_k_rest = dt / (params_.rest_filter_tau + dt);
   s_.c_k_mag = dt / (params_.tau_mag + dt);
   s_.c_k_row = dt / (kRowTau + dt);
+  const Butterworth2 c = ButterworthLowPass(std::sqrt(2.0) / (2.0 * M_PI * kRestAccCutoffHz), dt);
+  s_.c_ra[0] = c.b0;
+  s_.c_ra[1] = c.b1;
+  s_.c_ra[2] = c.b2;
+  s_.c_ra[3] = c.a1;
+  s_.c_ra[4] = c.a2;
 }
 
-void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc) {
+void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc_raw) {
+  // The accelerometer through the rest test's pre-filter (direct form I).
+  const double* c = s_.c_ra;
+  const Vec3 acc = c[0] * acc_raw + c[1] * s_.ra_x1 + c[2] * s_.ra_x2 - c[3] * s_.ra_y1 - c[4] * s_.ra_y2;
+  s_.ra_x2 = s_.ra_x1;
+  s_.ra_x1 = acc_raw;
+  s_.ra_y2 = s_.ra_y1;
+  s_.ra_y1 = acc;
   const double k = s_.c_k_rest;
   Lp(s_.rest_gyr_lp, gyr, k);
   Lp(s_.rest_acc_lp, acc, k);
@@ -241,19 +276,6 @@ void KalmanUpdate6(double* P, const double* H, const double* z, const double* r,
 }  // namespace
 
 namespace {
-// Second-order Butterworth low-pass, cut-off sqrt(2) / (2 pi tau) (DC group delay tau), for a
-// sample interval dt: bilinear transform with prewarping. y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2.
-struct Butterworth2 {
-  double b0, b1, b2, a1, a2;
-};
-Butterworth2 ButterworthLowPass(double tau, double dt) {
-  const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
-  const double C = std::tan(M_PI * std::min(fc * dt, 0.45));
-  const double D = C * C + std::sqrt(2.0) * C + 1.0;
-  const double b0 = C * C / D;
-  return {b0, 2.0 * b0, b0, 2.0 * (C * C - 1.0) / D, (1.0 - std::sqrt(2.0) * C + C * C) / D};
-}
-
 // The horizontal field (x, y) in N: the tilt-frame field turned by the heading q_heading = (c, 0, 0, s)
 // (cos(d) = c^2 - s^2, sin(d) = 2cs).
 inline void FieldInN(const Quat& qh, Vec3 m_T, double* nx, double* ny) {

@@ -41,7 +41,7 @@ const std::vector<Entry>& Table() {
       {{"scale_clip", "1", "gain estimate limit: 1 +- this"}, &AttitudeParams::scale_clip},
       {{"rest_detection", "bool", "detect rest"}, nullptr, &AttitudeParams::rest_detection},
       {{"rest_th_gyr", "deg/s", "rest: gyro deviation threshold"}, &AttitudeParams::rest_th_gyr},
-      {{"rest_th_acc", "m/s^2", "rest: accelerometer deviation threshold"}, &AttitudeParams::rest_th_acc},
+      {{"rest_th_acc", "m/s^2", "rest: accelerometer deviation threshold (the accelerometer low-passed at 2 Hz)"}, &AttitudeParams::rest_th_acc},
       {{"rest_min_time", "s", "rest: minimum duration"}, &AttitudeParams::rest_min_time},
       {{"rest_filter_tau", "s", "rest: low-pass time constant"}, &AttitudeParams::rest_filter_tau},
       {{"rest_hold", "bool", "hold the attitude at rest (zero-rate update)"}, nullptr, &AttitudeParams::rest_hold},

@@ -101,6 +101,42 @@ TEST(AttitudeEstimator, InjectedGyroBiasIsEstimatedAtRest) {
   EXPECT_TRUE(f.rest());
 }
 
+// A sensor that does not turn, on a mount vibrating at 30 Hz with 1 g (a vehicle, a machine): at
+// rest for its gyro bias, which it learns (the rest test reads the accelerometer through a 2 Hz
+// low-pass; the raw deviation, 1 g, would never pass 0.5 m/s^2). Swayed at 1 Hz by 0.3 g (carried
+// without turning) it is not at rest.
+TEST(AttitudeEstimator, AVibratingMountThatDoesNotTurnIsAtRest) {
+  const Vec3 bias_deg{0.6, -0.4, 0.5};
+  const Quat q = FromEulerZYX({0.4, 0.2, -0.1});
+  auto run = [&](double f_hz, double amp, double* rest_fraction) {
+    testing::Trajectory tr = testing::Static(q);
+    tr.a_N = [=](double t) {
+      return Vec3{amp * std::sin(2 * M_PI * f_hz * t), 0.5 * amp * std::cos(2 * M_PI * f_hz * t), 0.3 * amp * std::sin(4 * M_PI * f_hz * t)};
+    };
+    const auto s = testing::Generate(tr, 0, 30, 200, MemsNoise(5, bias_deg));
+    AttitudeEstimator f;
+    int rest = 0, n = 0;
+    for (size_t i = 0; i < s.size(); ++i) {
+      f.Update(s[i].gyr, s[i].acc, s[i].mag, i ? s[i].t - s[i - 1].t : 0.0);
+      if (s[i].t > 10) {
+        ++n;
+        rest += f.rest();
+      }
+    }
+    *rest_fraction = static_cast<double>(rest) / n;
+    return f.bias();
+  };
+  double vibrating = 0, swayed = 1;
+  const Vec3 b = run(30, testing::kG, &vibrating);
+  std::printf("at rest: vibrating 30 Hz 1 g %.2f of the time, swayed 1 Hz 0.3 g %.2f\n", vibrating,
+              (run(1.0, 0.3 * testing::kG, &swayed), swayed));
+  EXPECT_GT(vibrating, 0.9);
+  EXPECT_NEAR(b.x / kDeg, bias_deg.x, 0.03);
+  EXPECT_NEAR(b.y / kDeg, bias_deg.y, 0.03);
+  EXPECT_NEAR(b.z / kDeg, bias_deg.z, 0.03);
+  EXPECT_LT(swayed, 0.05);
+}
+
 TEST(AttitudeEstimator, TenMinutesAtRestWithBiasedGyroDriftLessThanATenthDegree) {
   // 9D and 6D; 0.5 deg/s bias (drift 300 deg over 10 min if uncorrected). Drift is measured from
   // 30 s (rest detected, bias and heading settled) to 600 s, against the truth in 9D and against the

@@ -212,7 +212,7 @@ TEST_P(StressClass, EstimatorStaysWithinItsBound) {
 INSTANTIATE_TEST_SUITE_P(
     Conditions, StressClass,
     ::testing::Values(Bound{"slow", 0.18, 0.06}, Bound{"rest", 0.14, 0.15}, Bound{"fast_rotation", 0.54, 0.27},
-                      Bound{"translation", 0.34, 0.14}, Bound{"vibration", 0.36, 0.31}, Bound{"tapping", 0.23, 0.16},
+                      Bound{"translation", 0.34, 0.14}, Bound{"vibration", 0.29, 0.28}, Bound{"tapping", 0.23, 0.16},
                       Bound{"magnet_attached", 0.26, 0.23}, Bound{"magnet_nearby", 0.26, 0.26},
                       Bound{"magnet_passing", 0.45, 1.25}, Bound{"ferrous", 0.62, 0.94}, Bound{"gradient", 1.35, 1.15},
                       Bound{"boards", 0.26, 0.39}),

@@ -123,7 +123,8 @@ struct AttitudeParams {
   bool rest_detection = true;
   /// Rest requires |gyro - its low-pass| below this, deg/s. Default 2.
   double rest_th_gyr = 2.0;
-  /// Rest requires |acc - its low-pass| below this, m/s^2. Default 0.5.
+  /// Rest requires |acc - its low-pass| below this, m/s^2, the accelerometer read through a 2 Hz
+  /// low-pass first (a vibrating mount that does not turn is at rest). Default 0.5.
   double rest_th_acc = 0.5;
   /// ... for at least this long, s. Default 0.7.
   double rest_min_time = 0.7;
@@ -209,6 +210,7 @@ struct AttitudeState {
   bool R_bw_started;
   // rest detection
   Vec3 rest_gyr_lp, rest_acc_lp;
+  Vec3 ra_x1, ra_x2, ra_y1, ra_y2;  // the rest test's accelerometer pre-filter (Butterworth) state
   Vec3 rest_gyr_sum;         // sum of the gyro since the still condition began (the bias at rest)
   double rest_gyr_n;
   double recovery_time;      // s of fast convergence left after a gyro saturation
@@ -244,6 +246,7 @@ struct AttitudeState {
   int64_t skipped;
   // coefficients cached for the last dt (recomputed when dt changes)
   double c_dt, c_k_rest, c_k_mag, c_k_row;
+  double c_ra[5];            // the rest pre-filter's b0 b1 b2 a1 a2
 };
 
 /// Status bits of the last update (segment_orientation_t.FLAG_* use the same values).
