@@ -97,11 +97,14 @@ def main():
     ap.add_argument("--trials", type=int, default=4, help="--stress: trials per condition (default 4)")
     ap.add_argument("--scale", type=float, default=1.0, help="--stress: length of each trial's motion, relative (default 1)")
     ap.add_argument("--param", "-p", action="append", default=[], help="--stress: a mocap filter parameter NAME=VALUE (repeatable)")
+    ap.add_argument("conditions", nargs="*", help="--stress: only these condition classes (default: all)")
     a = ap.parse_args()
     try:
         import vqf  # noqa: F401
     except ImportError:
         sys.exit("compare_vqf: the vqf package is missing: pip install vqf")
+    if a.conditions and not a.stress:
+        sys.exit("compare_vqf: condition classes are for --stress")
     os.makedirs(a.out, exist_ok=True)
     if a.stress:
         return stress(a)
@@ -151,7 +154,7 @@ def stress(a):
     os.makedirs(vout, exist_ok=True)
     bench = os.path.join(a.bin, "mocap-bench-stress")
     common = ["--trials", str(a.trials), "--scale", str(a.scale)]
-    subprocess.run([bench, *common, "--write", suite], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([bench, *common, "--write", suite, *a.conditions], check=True, stdout=subprocess.DEVNULL)
     names = trials(suite)
     for i, n in enumerate(names):
         print("\r[%2d/%d] VQF on %s   " % (i + 1, len(names), n), end="", file=sys.stderr, flush=True)
@@ -162,7 +165,7 @@ def stress(a):
     print(file=sys.stderr)
     params = [x for p in a.param for x in ("-p", p)]
     js = os.path.join(a.out, "stress.json")
-    subprocess.run([bench, *common, *params, "--from", vout, "--label", "VQF", "--json", js], check=True)
+    subprocess.run([bench, *common, *params, "--from", vout, "--label", "VQF", "--json", js, *a.conditions], check=True)
     d = json.load(open(js))
     try:
         import matplotlib
