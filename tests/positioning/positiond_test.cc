@@ -117,8 +117,13 @@ class FakeDevice {
     close(slave);
     unlink(link.c_str());
     ASSERT_EQ(symlink(name, link.c_str()), 0);
+    link_ = link;
   }
+  // The cable pulled: the device node goes, as udev removes a USB adapter's. (Left in place, the
+  // link named a pty number the kernel gives the next pty opened, another test's running beside
+  // this one: the daemon "reopened" that and timed its gap from when it lost it again, 0.1 s.)
   void Pull() {
+    unlink(link_.c_str());
     close(master_);
     master_ = -1;
   }
@@ -136,6 +141,7 @@ class FakeDevice {
 
  private:
   int master_ = -1;
+  std::string link_;
 };
 
 std::vector<std::string> NmeaLines(const std::string& file) {

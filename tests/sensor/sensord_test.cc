@@ -107,8 +107,13 @@ class FakeBoard {
     slave_ = slave;
     unlink(link.c_str());
     ASSERT_EQ(symlink(name, link.c_str()), 0);
+    link_ = link;
   }
+  // The cable pulled: the device node goes, as udev removes a USB adapter's. (Left in place, the
+  // link named a pty number the kernel gives the next pty opened, another test's running beside
+  // this one: the daemon "reopened" that and timed its gap from when it lost it again, 0.1 s.)
   void Pull() {
+    unlink(link_.c_str());
     close(master_);
     master_ = -1;
     close(slave_);
@@ -145,6 +150,7 @@ class FakeBoard {
   sensor::StaticMotion motion_;
   sensor::MargSimulator sim_;
   int master_ = -1, slave_ = -1;
+  std::string link_;
   int64_t t_us_ = 1000000;
   int written_ = 0;
 };
