@@ -28,16 +28,24 @@ constexpr double kRowTau = 5.0, kRowSigma = 1.0 * M_PI / 180.0;
 constexpr double kRestAccCutoffHz = 2.0;
 
 // Second-order Butterworth low-pass, cut-off sqrt(2) / (2 pi tau) (DC group delay tau), for a
-// sample interval dt: bilinear transform with prewarping. y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2.
-struct Butterworth2 {
-  double b0, b1, b2, a1, a2;
-};
+// sample interval dt: bilinear transform with prewarping.
 Butterworth2 ButterworthLowPass(double tau, double dt) {
   const double fc = std::sqrt(2.0) / (2.0 * M_PI * tau);
   const double C = std::tan(M_PI * std::min(fc * dt, 0.45));
   const double D = C * C + std::sqrt(2.0) * C + 1.0;
   const double b0 = C * C / D;
   return {b0, 2.0 * b0, b0, 2.0 * (C * C - 1.0) / D, (1.0 - std::sqrt(2.0) * C + C * C) / D};
+}
+// One step of it, direct form I (the coefficients may change between steps without a jump):
+// x1, x2 the last two inputs, y1, y2 the last two outputs. T = double or Vec3.
+template <typename T>
+T Butterworth2Step(const Butterworth2& c, T x, T& x1, T& x2, T& y1, T& y2) {
+  const T y = c.b0 * x + c.b1 * x1 + c.b2 * x2 - c.a1 * y1 - c.a2 * y2;
+  x2 = x1;
+  x1 = x;
+  y2 = y1;
+  y1 = y;
+  return y;
 }
 
 
@@ -200,22 +208,12 @@ void AttitudeEstimator::Coefficients(double dt) {
   s_.c_k_rest = dt / (params_.rest_filter_tau + dt);
   s_.c_k_mag = dt / (params_.tau_mag + dt);
   s_.c_k_row = dt / (kRowTau + dt);
-  const Butterworth2 c = ButterworthLowPass(std::sqrt(2.0) / (2.0 * M_PI * kRestAccCutoffHz), dt);
-  s_.c_ra[0] = c.b0;
-  s_.c_ra[1] = c.b1;
-  s_.c_ra[2] = c.b2;
-  s_.c_ra[3] = c.a1;
-  s_.c_ra[4] = c.a2;
+  s_.c_rest_bw = ButterworthLowPass(std::sqrt(2.0) / (2.0 * M_PI * kRestAccCutoffHz), dt);
 }
 
 void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc_raw) {
-  // The accelerometer through the rest test's pre-filter (direct form I).
-  const double* c = s_.c_ra;
-  const Vec3 acc = c[0] * acc_raw + c[1] * s_.ra_x1 + c[2] * s_.ra_x2 - c[3] * s_.ra_y1 - c[4] * s_.ra_y2;
-  s_.ra_x2 = s_.ra_x1;
-  s_.ra_x1 = acc_raw;
-  s_.ra_y2 = s_.ra_y1;
-  s_.ra_y1 = acc;
+  // The accelerometer through the rest test's pre-filter.
+  const Vec3 acc = Butterworth2Step(s_.c_rest_bw, acc_raw, s_.ra_x1, s_.ra_x2, s_.ra_y1, s_.ra_y2);
   const double k = s_.c_k_rest;
   Lp(s_.rest_gyr_lp, gyr, k);
   Lp(s_.rest_acc_lp, acc, k);
@@ -318,13 +316,7 @@ void AttitudeEstimator::SlowUpdate() {
     // The same Butterworth as the tilt's, at the block rate (direct form I).
     const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
     const Butterworth2 c = ButterworthLowPass(tau, T);
-    auto step = [&](double x, double& y1, double& x1, double& x2, double& y2) {
-      const double y = c.b0 * x + c.b1 * x1 + c.b2 * x2 - c.a1 * y1 - c.a2 * y2;
-      x2 = x1;
-      x1 = x;
-      y2 = y1;
-      y1 = y;
-    };
+    auto step = [&](double x, double& y1, double& x1, double& x2, double& y2) { Butterworth2Step(c, x, x1, x2, y1, y2); };
     for (int i = 0; i < 9; ++i) {
       if (!s_.R_bw_started) {
         s_.R_x1[i] = s_.R_x2[i] = s_.R_y2[i] = s_.R_lp2[i];
@@ -710,25 +702,15 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
     if (params_.acc_butterworth) {
       if (tau != s_.bw_tau || dt != s_.bw_dt) {  // coefficients cached for (tau, dt)
-        const Butterworth2 c = ButterworthLowPass(tau, dt);
-        s_.bw_b0 = c.b0;
-        s_.bw_b1 = c.b1;
-        s_.bw_b2 = c.b2;
-        s_.bw_a1 = c.a1;
-        s_.bw_a2 = c.a2;
+        s_.bw = ButterworthLowPass(tau, dt);
         if (s_.bw_tau == 0)  // first use: a filter that has seen the start's mean forever
           s_.acc_x1 = s_.acc_x2 = s_.acc_y2 = s_.acc_lp2;
         s_.bw_tau = tau;
         s_.bw_dt = dt;
       }
-      // Direct form I (acc_lp2 is the last output): the time constant may change between samples
-      // (a recovery) without a jump.
-      const Vec3 y = s_.bw_b0 * a_I + s_.bw_b1 * s_.acc_x1 + s_.bw_b2 * s_.acc_x2 - s_.bw_a1 * s_.acc_lp2 -
-                     s_.bw_a2 * s_.acc_y2;
-      s_.acc_x2 = s_.acc_x1;
-      s_.acc_x1 = a_I;
-      s_.acc_y2 = s_.acc_lp2;
-      s_.acc_lp2 = y;
+      // acc_lp2 is the last output: the time constant may change between samples (a recovery)
+      // without a jump.
+      Butterworth2Step(s_.bw, a_I, s_.acc_x1, s_.acc_x2, s_.acc_lp2, s_.acc_y2);
     } else {
       const double k = dt / (0.5 * tau + dt);
       Lp(s_.acc_lp1, a_I, k);

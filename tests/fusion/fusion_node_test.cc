@@ -359,61 +359,56 @@ TEST(FusionNode, NoCaptureWhileTheWearerMoves) {
 // starting it) is refused, naming it, and would have left that segment unaligned; once it
 // publishes the capture takes every segment. capture_after waits for it too.
 TEST(FusionNode, NoCaptureWhileASensorOfTheWearerIsSilent) {
-  lcm::LCM lcm("memq://");
   FusionConfig cfg;
   cfg.capture_posture = body::StandingPosture::Zero();
   cfg.Set("wearer.bob.segments", "pelvis r_forearm", "test");
-  TestClock clock;
-  FusionNode node(cfg, &lcm, &clock);
-  Sink sink;
-  lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
-  lcm.subscribe("MOCAP/CMD_ACK", &Sink::Ack, &sink);
-  std::vector<Sensor> sensors = {{"bob", Segment::kPelvis, Quat{}}, {"bob", Segment::kRightForearm, Quat{}}};
   const Quat arm_pose = FromEulerZYX({0, 0, 30 * M_PI / 180});  // the arm's sensor sits 30 deg rolled
-  for (int step = 0; step < 300; ++step) {
-    for (auto& s : sensors) {
-      const bool arm = s.seg == Segment::kRightForearm;
-      if (arm && step < 150) continue;  // the forearm's sensor starts late
-      Hand(node, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock.Wall(), arm ? arm_pose : Quat{}));
+  // 3 s of a standing wearer whose forearm sensor starts at 1.5 s; captures commanded at 1 s and
+  // 2.5 s when `command`. Returns what the node published.
+  auto run = [&](const FusionConfig& c, bool command, int64_t* refused) {
+    lcm::LCM lcm("memq://");
+    TestClock clock;
+    FusionNode node(c, &lcm, &clock);
+    Sink sink;
+    lcm.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink);
+    lcm.subscribe("MOCAP/CMD_ACK", &Sink::Ack, &sink);
+    std::vector<Sensor> sensors = {{"bob", Segment::kPelvis, Quat{}}, {"bob", Segment::kRightForearm, Quat{}}};
+    for (int step = 0; step < 300; ++step) {
+      for (auto& s : sensors) {
+        const bool arm = s.seg == Segment::kRightForearm;
+        if (arm && step < 150) continue;  // the forearm's sensor starts late
+        Hand(node, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock.Wall(), arm ? arm_pose : Quat{}));
+      }
+      if (command && (step == 100 || step == 250)) {
+        command_t cmd;
+        cmd.utime = clock.Wall();
+        cmd.command_id = step;
+        cmd.wearer = "bob";
+        cmd.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
+        Hand(node, channels::Command(), cmd);
+      }
+      RunFor(node, clock, lcm, 10000);
     }
-    if (step == 100 || step == 250) {
-      command_t c;
-      c.utime = clock.Wall();
-      c.command_id = step;
-      c.wearer = "bob";
-      c.command = command_t::CMD_CAPTURE_REFERENCE_POSE;
-      Hand(node, channels::Command(), c);
-    }
-    RunFor(node, clock, lcm, 10000);
-  }
+    *refused = node.captures_refused();
+    return sink;
+  };
+  int64_t refused = 0;
+  const Sink sink = run(cfg, true, &refused);
   ASSERT_EQ(sink.acks.size(), 2u);
   EXPECT_FALSE(sink.acks[0].ok);
   EXPECT_NE(sink.acks[0].message.find("no live sensor on r_forearm (wearer.bob.segments)"), std::string::npos)
       << sink.acks[0].message;
   EXPECT_TRUE(sink.acks[1].ok) << sink.acks[1].message;
   EXPECT_NE(sink.acks[1].message.find("captured for 2 segments"), std::string::npos) << sink.acks[1].message;
-  EXPECT_EQ(node.captures_refused(), 1);
+  EXPECT_EQ(refused, 1);
   // Captured with the arm's sensor live: its 30 deg mounting became the reference.
-  EXPECT_LT(SegmentAngleDeg(sink.postures["bob"].back(), Segment::kRightForearm, Quat{}), 1.0);
+  EXPECT_LT(SegmentAngleDeg(sink.postures.at("bob").back(), Segment::kRightForearm, Quat{}), 1.0);
 
   // capture_after (0.5 s after the first sample) waits for the forearm's sensor as well.
-  lcm::LCM lcm2("memq://");
   FusionConfig auto_cfg = cfg;
   auto_cfg.capture_after = 0.5;
-  TestClock clock2;
-  FusionNode node2(auto_cfg, &lcm2, &clock2);
-  Sink sink2;
-  lcm2.subscribe("MOCAP/[^/]+/POSTURE", &Sink::Posture, &sink2);
-  std::vector<Sensor> sensors2 = {{"bob", Segment::kPelvis, Quat{}}, {"bob", Segment::kRightForearm, Quat{}}};
-  for (int step = 0; step < 300; ++step) {
-    for (auto& s : sensors2) {
-      const bool arm = s.seg == Segment::kRightForearm;
-      if (arm && step < 150) continue;
-      Hand(node2, channels::Marg(s.wearer, s.seg), SampleInPose(s, s.seq++, clock2.Wall(), arm ? arm_pose : Quat{}));
-    }
-    RunFor(node2, clock2, lcm2, 10000);
-  }
-  EXPECT_LT(SegmentAngleDeg(sink2.postures["bob"].back(), Segment::kRightForearm, Quat{}), 1.0);
+  const Sink auto_sink = run(auto_cfg, false, &refused);
+  EXPECT_LT(SegmentAngleDeg(auto_sink.postures.at("bob").back(), Segment::kRightForearm, Quat{}), 1.0);
   // The key: segment names or all; anything else names the key.
   FusionConfig bad;
   EXPECT_THROW(bad.Set("wearer.bob.segments", "pelvis l_knee", "f:1"), std::invalid_argument);

@@ -131,7 +131,12 @@ TEST(StressSimulator, TheAccelerometerReadsAKnockAsItsMeanOverTheSampleInterval)
   EXPECT_LT(worst_mean, 0.002);        // the count's rounding only
   EXPECT_GT(worst_instant, 0.05);      // (0.19 m/s on either half period)
   EXPECT_GT(peak_mean, 30);            // the knock is seen (38 m/s^2 at most of its 120 peak)
-  EXPECT_EQ(sensor::MargSimulator(still, {}).ExtraForceMean(1.0, 1.0).x, 0.0);
+  // An empty interval is the instant.
+  sensor::SimulatorConfig one;
+  one.taps.push_back({1.0, 0.005, {1, 0, 0}, 120});
+  const sensor::MargSimulator knocked(still, one);
+  EXPECT_EQ(knocked.ExtraForceMean(1.0012, 1.0012).x, knocked.ExtraForce(1.0012).x);
+  EXPECT_GT(knocked.ExtraForce(1.0012).x, 50);
 }
 
 TEST(StressSimulator, GSensitivityAddsItsMatrixTimesTheSpecificForce) {
@@ -272,7 +277,7 @@ TEST(StressSuite, AFieldThatTurnsWithThePlaceDoesNotPullTheHeading) {
   const TurningField off = CarriedThroughATurningField(0.0);
   std::printf("heading, offset removed: 9D %.3f (without the consistency test %.3f), 6D %.3f deg\n", on.h9, off.h9, on.h6);
   EXPECT_GT(off.h9, 2.0 * on.h6);  // the field pulls a heading that trusts it
-  EXPECT_LT(on.h9, 1.5 * on.h6);   // 1.04 against 0.79 here
+  EXPECT_LT(on.h9, 1.5 * on.h6);   // 1.02 against 0.79 here
   EXPECT_LT(on.h9, 0.6 * off.h9);
 }
 

@@ -119,8 +119,8 @@ class FakeBoard {
     close(slave_);
     slave_ = -1;
   }
-  // Waits (up to 20 s) until the daemon has read every byte written: on a loaded machine it may
-  // lag the writer by a second, and a pull would then be seen only after the backlog.
+  // Waits (up to 20 s) until the daemon has read every byte written, so that it sees the pull
+  // when it happens, not after a backlog of lines still queued in the pty.
   bool Drain() {
     for (int i = 0; i < 2000; ++i) {
       int n = 0;

@@ -178,13 +178,19 @@ struct AttitudeParams {
 
 /// Everything the estimator remembers between samples. Plain data: copy it to save, assign it back
 /// to restore; a restored estimator continues bit-for-bit like an uninterrupted one.
+/// A second-order low-pass's coefficients: y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2.
+struct Butterworth2 {
+  double b0, b1, b2, a1, a2;
+};
+
 struct AttitudeState {
   Quat q_IB;                 // gyro strapdown
   Quat q_tilt;               // I -> tilt-corrected frame T
   Quat q_heading;            // rotation about NED z, T -> N
   Vec3 acc_lp1, acc_lp2;     // two-stage low-pass of the specific force in I, m/s^2 (lp2: the output)
   Vec3 acc_x1, acc_x2, acc_y2;  // Butterworth state (direct form I: the last two inputs, the output before acc_lp2), m/s^2
-  double bw_b0, bw_b1, bw_b2, bw_a1, bw_a2, bw_tau, bw_dt;  // its coefficients, for tau and dt
+  Butterworth2 bw;           // its coefficients, for bw_tau and bw_dt
+  double bw_tau, bw_dt;
   double acc_time;           // time since start, s (for the averaging start)
   double tau_eff;            // current adapted tilt time constant, s
   double act_gyr2, act_acc2;  // smoothed |w|^2 (rad/s)^2 and |a_lin|^2 (m/s^2)^2
@@ -246,7 +252,7 @@ struct AttitudeState {
   int64_t skipped;
   // coefficients cached for the last dt (recomputed when dt changes)
   double c_dt, c_k_rest, c_k_mag, c_k_row;
-  double c_ra[5];            // the rest pre-filter's b0 b1 b2 a1 a2
+  Butterworth2 c_rest_bw;    // the rest test's accelerometer pre-filter
 };
 
 /// Status bits of the last update (segment_orientation_t.FLAG_* use the same values).
