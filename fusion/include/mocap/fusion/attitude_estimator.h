@@ -204,6 +204,10 @@ struct AttitudeState {
   Quat block_q;                    // sum of q_IB
   Vec3 block_u;                    // sum of the bias-corrected gyro, rad/s
   double block_c[2];               // sum of the tilt correction angles (x, y), rad
+  // The specific force's sum since the last tilt update (every kTiltEvery samples).
+  int tilt_n;
+  double tilt_dt;
+  Vec3 tilt_a;                     // m/s^2
   double block_heading;            // sum of the heading corrections, rad
   int block_heading_n;             // samples with a heading correction in the block
   double block_w2;                 // sum |w|^2, (rad/s)^2
@@ -306,7 +310,10 @@ class AttitudeEstimator {
   /// low-pass, so a sustained acceleration (speeding up, running a curve: v^2/r) does not tilt
   /// the estimate. Held until changed; zero (the default) leaves the filter exactly as without.
   /// An input, not part of state().
-  void SetLinearAcceleration(Vec3 a_N) { lin_acc_N_ = a_N; }
+  void SetLinearAcceleration(Vec3 a_N) {
+    lin_acc_N_ = a_N;
+    has_lin_acc_ = a_N.x != 0 || a_N.y != 0 || a_N.z != 0;
+  }
   const AttitudeParams& params() const { return params_; }
 
  private:
@@ -315,12 +322,14 @@ class AttitudeEstimator {
   void UpdateRest(Vec3 gyr, Vec3 acc);
   void UpdateMag(Vec3 mag, Vec3 gyr, double dt);
   void MagDisturbance(Vec3 gyr, double dt);
+  void TiltUpdate();
   void SlowUpdate();
 
   AttitudeParams params_;
   AttitudeState s_{};
   uint32_t flags_ = 0;
   Vec3 lin_acc_N_{0, 0, 0};
+  bool has_lin_acc_ = false;
   // Derived once from params_ (units converted).
   double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_, scale_var_init_;
   double acc_adapt_gyr_, acc_adapt_acc_, max_gyr_;
