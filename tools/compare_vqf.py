@@ -7,7 +7,9 @@ Accuracy: VQF runs every trial 9D and 6D with its defaults (its sampling time fr
 stamps); its quaternions (body to ENU, BROAD's frame) go to `mocap-filter-eval --from`, which
 scores them exactly as it scores mocap's own (BROAD's metric: RMSE over the movement samples).
 Speed: VQF.updateBatch over trial 06 (56 380 samples, the input mocap-bench-filter uses), ns per
-sample, against mocap-bench-filter's BM_Estimator9D / 6D on that trial, interleaved, repeated.
+sample, against mocap-bench-filter's BM_Estimator9D / 6D on that trial, in rounds (VQF, then mocap,
+seconds apart): the ratio is the median of the rounds' ratios, each measured under one load.
+--instructions adds callgrind's instruction counts per update of both (the same on a busy machine).
 
   python3 tools/compare_vqf.py [--data ../shared/data/broad] [--out vqf_out] [--bin build/bin]
 
@@ -85,12 +87,56 @@ def mocap_ns_per_sample(bin_dir, data):
     return out
 
 
+SPEED_TRIAL = "06_undisturbed_fast_rotation_A"
+
+
+def instructions(bin_dir, data, t, gyr, acc, mag):
+    """Instructions per 9D update of each filter on the speed trial, counted by valgrind's callgrind
+    (the same count on a loaded machine): VQF.updateBatch over the whole trial less over its first
+    1000 samples (the call's fixed cost), mocap's AttitudeEstimator::Update through mocap-filter."""
+    import shutil
+    import tempfile
+    if not shutil.which("valgrind"):
+        sys.exit("compare_vqf: --instructions needs valgrind (apt install valgrind)")
+
+    def count(cmd, toggle):
+        with tempfile.TemporaryDirectory() as d:
+            out = os.path.join(d, "cg.out")
+            r = subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=" + toggle, "--callgrind-out-file=" + out, *cmd],
+                               capture_output=True, text=True)
+            if r.returncode != 0:
+                sys.exit("compare_vqf: callgrind failed: " + r.stderr[-500:])
+            for line in open(out):
+                if line.startswith("totals:") or line.startswith("summary:"):
+                    return int(line.split()[1])
+        sys.exit("compare_vqf: no totals in callgrind's output")
+
+    path = os.path.join(data, SPEED_TRIAL + ".csv.gz")
+    prog = ("import sys; sys.path.insert(0, %r); import compare_vqf as c, numpy as np; from vqf import VQF; "
+            "t, g, a, m = c.load(%r); n = int(sys.argv[1]); "
+            "VQF(float(np.median(np.diff(t)))).updateBatch(*(np.ascontiguousarray(x[:n]) for x in (g, a, m)))"
+            % (os.path.dirname(os.path.abspath(__file__)), path))
+    print("counting instructions (callgrind, about a minute)", file=sys.stderr, flush=True)
+    v_all = count([sys.executable, "-c", prog, str(len(t))], "*updateBatch*")
+    v_few = count([sys.executable, "-c", prog, "1000"], "*updateBatch*")
+    vqf_ipu = (v_all - v_few) / (len(t) - 1000)
+    m_all = count([os.path.join(bin_dir, "mocap-filter"), "-q", "-i", path, "-o", os.devnull],
+                  "mocap::fusion::AttitudeEstimator::Update(*")
+    mocap_ipu = m_all / len(t)
+    print("instructions per 9D update on trial 06: mocap %.0f, VQF %.0f: %.2fx" % (mocap_ipu, vqf_ipu, mocap_ipu / vqf_ipu))
+    return {"mocap": mocap_ipu, "vqf": vqf_ipu, "ratio": mocap_ipu / vqf_ipu}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", default="../shared/data/broad")
     ap.add_argument("--out", default="vqf_out")
     ap.add_argument("--bin", default="build/bin")
-    ap.add_argument("--reps", type=int, default=5, help="timing repetitions of each side, interleaved (default 5)")
+    ap.add_argument("--reps", type=int, default=5, help="timing repetitions of each side per round (default 5)")
+    ap.add_argument("--speed-rounds", type=int, default=5,
+                    help="rounds of timing, VQF then mocap in each; the ratio reported is the median of the rounds' (default 5)")
+    ap.add_argument("--instructions", action="store_true",
+                    help="also count instructions per update of both (valgrind's callgrind: a figure the machine's load does not move)")
     ap.add_argument("--stress", action="store_true",
                     help="the stress suite instead of BROAD: mocap-bench-stress writes its trials into OUT/suite, VQF runs on them, "
                          "mocap-bench-stress scores both (table per condition, OUT/stress.json, OUT/stress.png)")
@@ -129,18 +175,26 @@ def main():
         rows.append({"trial": tm["name"], "mocap_9d": tm["total_9d"], "vqf_9d": tv["total_9d"], "mocap_6d_incl": tm["inclination_6d"],
                      "vqf_6d_incl": tv["inclination_6d"]})
         print("%-46s %9.3f %9.3f %7.2f | %9.3f %9.3f" % (tm["name"], tm["total_9d"], tv["total_9d"], r, tm["inclination_6d"], tv["inclination_6d"]))
-    # Speed, interleaved: VQF, mocap, VQF, mocap ...
-    t, gyr, acc, mag = load(os.path.join(a.data, "06_undisturbed_fast_rotation_A.csv.gz"))
-    vq, mo = [], []
-    for _ in range(2):
-        vq.append(vqf_ns_per_sample(t, gyr, acc, mag, a.reps))
-        mo.append(mocap_ns_per_sample(a.bin, a.data))
+    # Speed, interleaved: VQF, mocap, VQF, mocap ... Each round's two figures are measured
+    # seconds apart, under the same load: the ratio per round, and its median over the rounds.
+    t, gyr, acc, mag = load(os.path.join(a.data, SPEED_TRIAL + ".csv.gz"))
+    rounds = []
+    for r in range(a.speed_rounds):
+        print("\r[%d/%d] timing VQF and mocap on trial 06" % (r + 1, a.speed_rounds), end="", file=sys.stderr, flush=True)
+        rounds.append((vqf_ns_per_sample(t, gyr, acc, mag, a.reps), mocap_ns_per_sample(a.bin, a.data)))
+    print(file=sys.stderr)
     speed = {}
     for d in ("9D", "6D"):
-        vv = sorted(x[d] for x in vq)[0]
-        mm = sorted(x[d] for x in mo)[0]
-        speed[d] = {"vqf_ns": vv, "mocap_ns": mm, "ratio": mm / vv}
-        print("speed %s on trial 06 (%d samples): mocap %.0f ns, VQF %.0f ns per sample: %.2fx VQF's cost" % (d, len(t), mm, vv, mm / vv))
+        ratios = sorted(mo[d] / vq[d] for vq, mo in rounds)
+        vv = min(vq[d] for vq, _ in rounds)
+        mm = min(mo[d] for _, mo in rounds)
+        med = ratios[len(ratios) // 2]
+        speed[d] = {"vqf_ns": vv, "mocap_ns": mm, "ratio": med, "ratio_min": ratios[0], "ratio_max": ratios[-1],
+                    "rounds": len(rounds)}
+        print("speed %s on trial 06 (%d samples): mocap %.0f ns, VQF %.0f ns per sample (fastest of %d rounds); "
+              "per-round ratio median %.2fx VQF's cost (%.2f-%.2f)" % (d, len(t), mm, vv, len(rounds), med, ratios[0], ratios[-1]))
+    if a.instructions:
+        speed["instructions"] = instructions(a.bin, a.data, t, gyr, acc, mag)
     gm, gv = m["groups"][0], v["groups"][0]
     print("mean over %d trials: 9D total mocap %.3f / VQF %.3f deg; 9D inclination %.3f / %.3f; 6D inclination %.3f / %.3f"
           % (gm["trials"], gm["total_9d"], gv["total_9d"], gm["inclination_9d"], gv["inclination_9d"], gm["inclination_6d"], gv["inclination_6d"]))
