@@ -21,8 +21,10 @@ import argparse
 import gzip
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -90,12 +92,10 @@ def mocap_ns_per_sample(bin_dir, data):
 SPEED_TRIAL = "06_undisturbed_fast_rotation_A"
 
 
-def instructions(bin_dir, data, t, gyr, acc, mag):
+def instructions(bin_dir, data, n_samples):
     """Instructions per 9D update of each filter on the speed trial, counted by valgrind's callgrind
     (the same count on a loaded machine): VQF.updateBatch over the whole trial less over its first
     1000 samples (the call's fixed cost), mocap's AttitudeEstimator::Update through mocap-filter."""
-    import shutil
-    import tempfile
     if not shutil.which("valgrind"):
         sys.exit("compare_vqf: --instructions needs valgrind (apt install valgrind)")
 
@@ -117,12 +117,12 @@ def instructions(bin_dir, data, t, gyr, acc, mag):
             "VQF(float(np.median(np.diff(t)))).updateBatch(*(np.ascontiguousarray(x[:n]) for x in (g, a, m)))"
             % (os.path.dirname(os.path.abspath(__file__)), path))
     print("counting instructions (callgrind, about a minute)", file=sys.stderr, flush=True)
-    v_all = count([sys.executable, "-c", prog, str(len(t))], "*updateBatch*")
+    v_all = count([sys.executable, "-c", prog, str(n_samples)], "*updateBatch*")
     v_few = count([sys.executable, "-c", prog, "1000"], "*updateBatch*")
-    vqf_ipu = (v_all - v_few) / (len(t) - 1000)
+    vqf_ipu = (v_all - v_few) / (n_samples - 1000)
     m_all = count([os.path.join(bin_dir, "mocap-filter"), "-q", "-i", path, "-o", os.devnull],
                   "mocap::fusion::AttitudeEstimator::Update(*")
-    mocap_ipu = m_all / len(t)
+    mocap_ipu = m_all / n_samples
     print("instructions per 9D update on trial 06: mocap %.0f, VQF %.0f: %.2fx" % (mocap_ipu, vqf_ipu, mocap_ipu / vqf_ipu))
     return {"mocap": mocap_ipu, "vqf": vqf_ipu, "ratio": mocap_ipu / vqf_ipu}
 
@@ -194,7 +194,7 @@ def main():
         print("speed %s on trial 06 (%d samples): mocap %.0f ns, VQF %.0f ns per sample (fastest of %d rounds); "
               "per-round ratio median %.2fx VQF's cost (%.2f-%.2f)" % (d, len(t), mm, vv, len(rounds), med, ratios[0], ratios[-1]))
     if a.instructions:
-        speed["instructions"] = instructions(a.bin, a.data, t, gyr, acc, mag)
+        speed["instructions"] = instructions(a.bin, a.data, len(t))
     gm, gv = m["groups"][0], v["groups"][0]
     print("mean over %d trials: 9D total mocap %.3f / VQF %.3f deg; 9D inclination %.3f / %.3f; 6D inclination %.3f / %.3f"
           % (gm["trials"], gm["total_9d"], gv["total_9d"], gm["inclination_9d"], gv["inclination_9d"], gm["inclination_6d"], gv["inclination_6d"]))

@@ -11,9 +11,10 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 // The specific force's low-pass and the tilt correction run on the mean of every kTiltEvery
-// samples (20 ms at 200 Hz, against the low-pass's 3 s): a fifth of the per-sample cost, the
-// same figures as every sample (BROAD and the stress suite to the third decimal; 8 samples lose
-// 0.001-0.004 deg of inclination, 16 lose 0.004).
+// samples (20 ms at 200 Hz, against the low-pass's 3 s): the same figures as every sample (BROAD
+// and the stress suite within 0.001; 8 samples lose up to 0.004 deg of inclination, 16 lose
+// 0.004). The groups are the slow update's block in quarters: a sample ends one when
+// (block_n + 1) % kTiltEvery == 0.
 constexpr int kTiltEvery = 4;
 static_assert(AttitudeEstimator::kSlowEvery % kTiltEvery == 0, "the tilt updates divide the slow update's block");
 constexpr int kRenormEvery = 16;  // unit-quaternion products drift ~1e-16 per step
@@ -40,11 +41,10 @@ Butterworth2 ButterworthLowPass(double tau, double dt) {
   const double C = std::tan(M_PI * std::min(fc * dt, 0.45));
   const double D = C * C + std::sqrt(2.0) * C + 1.0;
   const double b0 = C * C / D;
-  return {b0, 2.0 * b0, b0, 2.0 * (C * C - 1.0) / D, (1.0 - std::sqrt(2.0) * C + C * C) / D};
+  return {b0, 2.0 * (C * C - 1.0) / D, (1.0 - std::sqrt(2.0) * C + C * C) / D};
 }
 // One step of it, direct form I (the coefficients may change between steps without a jump):
-// x1, x2 the last two inputs, y1, y2 the last two outputs. T = double or Vec3. The bilinear
-// low-pass's numerator is b0 (1, 2, 1): one multiplication for the three inputs.
+// x1, x2 the last two inputs, y1, y2 the last two outputs. T = double or Vec3.
 template <typename T>
 T Butterworth2Step(const Butterworth2& c, T x, T& x1, T& x2, T& y1, T& y2) {
   const T y = c.b0 * (x + x2 + x1 + x1) - c.a1 * y1 - c.a2 * y2;
@@ -704,7 +704,7 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   if (s_.acc_time < params_.tau_acc) flags_ |= kFlagInitialising;
   s_.tilt_a += a_I;
   s_.tilt_dt += dt;
-  if (++s_.tilt_n >= kTiltEvery) TiltUpdate();
+  if ((s_.block_n + 1) % kTiltEvery == 0) TiltUpdate();  // this sample ends a group of kTiltEvery
 
   // 3. Heading, with the tilt of the last tilt update (its steps are ~1e-5 rad).
   if (use_mag) {
@@ -730,8 +730,7 @@ void AttitudeEstimator::TiltUpdate() {
   // rate: the filter's time constant (seconds) is 150x the interval (20 ms at 200 Hz), so the mean
   // loses nothing the filter passes.
   const double T = s_.tilt_dt;
-  const Vec3 a_I = (1.0 / s_.tilt_n) * s_.tilt_a;
-  s_.tilt_n = 0;
+  const Vec3 a_I = (1.0 / kTiltEvery) * s_.tilt_a;
   s_.tilt_dt = 0;
   s_.tilt_a = {};
   if (s_.acc_time < params_.tau_acc) {
@@ -788,9 +787,10 @@ void AttitudeEstimator::TiltUpdate() {
   }
   {  // (cw, cx, cy, 0) * q_tilt, with the zero term dropped
     const Quat& t = s_.q_tilt;
-    s_.q_tilt = Normalized(Quat{cw * t.w - cx * t.x - cy * t.y, cw * t.x + cx * t.w - cy * t.z,
-                                cw * t.y + cx * t.z + cy * t.w, cw * t.z + cx * t.y - cy * t.x});
+    s_.q_tilt = {cw * t.w - cx * t.x - cy * t.y, cw * t.x + cx * t.w - cy * t.z,
+                 cw * t.y + cx * t.z + cy * t.w, cw * t.z + cx * t.y - cy * t.x};
   }
+  if (s_.block_n + 1 == AttitudeEstimator::kSlowEvery) s_.q_tilt = Normalized(s_.q_tilt);  // once a block
   s_.block_c[0] += 2.0 * cx;
   s_.block_c[1] += 2.0 * cy;
 }

@@ -178,9 +178,10 @@ struct AttitudeParams {
 
 /// Everything the estimator remembers between samples. Plain data: copy it to save, assign it back
 /// to restore; a restored estimator continues bit-for-bit like an uninterrupted one.
-/// A second-order low-pass's coefficients: y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2.
+/// A second-order low-pass's coefficients (bilinear transform, so the numerator is b0 (1, 2, 1)):
+/// y = b0 (x + 2 x1 + x2) - a1 y1 - a2 y2.
 struct Butterworth2 {
-  double b0, b1, b2, a1, a2;
+  double b0, a1, a2;
 };
 
 struct AttitudeState {
@@ -204,8 +205,7 @@ struct AttitudeState {
   Quat block_q;                    // sum of q_IB
   Vec3 block_u;                    // sum of the bias-corrected gyro, rad/s
   double block_c[2];               // sum of the tilt correction angles (x, y), rad
-  // The specific force's sum since the last tilt update (every kTiltEvery samples).
-  int tilt_n;
+  // The specific force's sum since the last tilt update (every kTiltEvery samples of the block).
   double tilt_dt;
   Vec3 tilt_a;                     // m/s^2
   double block_heading;            // sum of the heading corrections, rad
