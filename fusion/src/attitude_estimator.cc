@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "mocap/common/units.h"
 #include "mocap/fusion/gauss_newton_filter.h"  // InitialOrientation
 
 namespace mocap::fusion {
@@ -134,6 +135,7 @@ void AttitudeParams::Validate() const {
   Require(scale_sigma_init > 0 && scale_sigma_init < 0.5, "scale_sigma_init", "in (0, 0.5)", scale_sigma_init);
   Require(scale_forgetting_time > 0, "scale_forgetting_time", "> 0 s", scale_forgetting_time);
   Require(scale_clip > 0 && scale_clip < 0.5, "scale_clip", "in (0, 0.5)", scale_clip);
+  Require(gsens_sigma_init > 0 && gsens_sigma_init <= 10, "gsens_sigma_init", "in (0, 10] deg/s/g", gsens_sigma_init);
   Require(rest_th_gyr > 0, "rest_th_gyr", "> 0 deg/s", rest_th_gyr);
   Require(rest_th_acc > 0, "rest_th_acc", "> 0 m/s^2", rest_th_acc);
   Require(rest_min_time >= 0, "rest_min_time", ">= 0 s", rest_min_time);
@@ -160,6 +162,11 @@ AttitudeEstimator::AttitudeEstimator(const AttitudeParams& params) : params_(par
   bias_var_rest_ = params_.bias_sigma_rest * params_.bias_sigma_rest * d2;
   bias_clip_ = params_.bias_clip * kDeg;
   scale_var_init_ = params_.scale_sigma_init * params_.scale_sigma_init;
+  {
+    const double g = params_.gsens_sigma_init * kDeg / kGravity;  // rad/s per m/s^2
+    gsens_var_init_ = g * g;
+    gsens_clip_ = 10.0 * g;  // 10 sigma of the prior: a bound on a runaway fit, not a tuned limit
+  }
   acc_adapt_gyr_ = params_.acc_adapt_gyr * kDeg;
   max_gyr_ = params_.max_gyr * kDeg;
   acc_adapt_acc_ = params_.acc_adapt_acc;
@@ -176,6 +183,7 @@ void AttitudeEstimator::Reset() {
   s_ = AttitudeState{};
   s_.gain = {1, 1, 1};
   for (int i = 0; i < 6; ++i) s_.P[7 * i] = i < 3 ? bias_var_init_ : scale_var_init_;
+  for (int i = 0; i < 4; ++i) s_.gs_P[5 * i] = i == 0 ? bias_var_init_ : gsens_var_init_;
   s_.tau_eff = params_.tau_acc;
   s_.c_dt = -1;
   s_.mag_ref_c = 1.0;
@@ -236,9 +244,10 @@ void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc_raw) {
   // holds the motion before (a slowing turn ends with a tail of a few deg/s in it).
   if (still) {
     s_.rest_gyr_sum += gyr;
+    s_.rest_acc_sum += acc_raw;
     s_.rest_gyr_n += 1.0;
   } else {
-    s_.rest_gyr_sum = {};
+    s_.rest_gyr_sum = s_.rest_acc_sum = {};
     s_.rest_gyr_n = 0.0;
   }
 }
@@ -283,6 +292,11 @@ void KalmanUpdate6(double* P, const double* H, const double* z, const double* r,
 namespace {
 // The horizontal field (x, y) in N: the tilt-frame field turned by the heading q_heading = (c, 0, 0, s)
 // (cos(d) = c^2 - s^2, sin(d) = 2cs).
+inline Vec3 Gf(const double* G, Vec3 f) {
+  return {G[0] * f.x + G[1] * f.y + G[2] * f.z, G[3] * f.x + G[4] * f.y + G[5] * f.z,
+          G[6] * f.x + G[7] * f.y + G[8] * f.z};
+}
+
 inline void FieldInN(const Quat& qh, Vec3 m_T, double* nx, double* ny) {
   const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
   *nx = cd * m_T.x - sd * m_T.y;
@@ -356,9 +370,17 @@ void AttitudeEstimator::SlowUpdate() {
       s_.P[7 * (i + 3)] = std::min(s_.P[7 * (i + 3)] + gs, scale_var_init_);
     }
     if (s_.rest) {
-      // z = the gyro's mean since it became still - bias, H = [I 0].
+      // z = the gyro's mean since it became still - (bias + G f) at the mean specific force f
+      // (G refitted with this rest first), H = [I 0].
       const double H[18] = {1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0};
-      const Vec3 e = (1.0 / s_.rest_gyr_n) * s_.rest_gyr_sum - s_.bias;
+      const double inv = 1.0 / s_.rest_gyr_n;
+      const Vec3 g_mean = inv * s_.rest_gyr_sum;
+      Vec3 e = g_mean - s_.bias;
+      if (params_.gsens_estimation) {
+        const Vec3 f_mean = inv * s_.rest_acc_sum;
+        GsensUpdate(g_mean, f_mean, T);
+        e = e - Gf(s_.G, f_mean);
+      }
       const double z[3] = {e.x, e.y, e.z};
       const double r[3] = {bias_var_rest_ / T, bias_var_rest_ / T, bias_var_rest_ / T};
       KalmanUpdate6<3>(s_.P, H, z, r, &s_.bias, &s_.gain);
@@ -426,6 +448,31 @@ void AttitudeEstimator::SlowUpdate() {
   s_.block_heading = 0;
   s_.block_heading_n = 0;
   s_.block_w2 = s_.block_a2 = 0;
+}
+
+void AttitudeEstimator::GsensUpdate(Vec3 gyr_mean, Vec3 f, double T) {
+  // Recursive least squares (a Kalman filter of constant states) of gyr_mean[j] = c[j] + G[j] . f
+  // for the three axes at once: one regressor x = (1, f), one covariance. The intercept c forgets
+  // like the bias, G like the gain; the measurement noise is the bias filter's at rest.
+  double* P = s_.gs_P;
+  P[0] = std::min(P[0] + bias_var_init_ / params_.bias_forgetting_time * T, bias_var_init_);
+  const double gg = gsens_var_init_ / params_.scale_forgetting_time * T;
+  for (int i = 1; i < 4; ++i) P[5 * i] = std::min(P[5 * i] + gg, gsens_var_init_);
+  const double x[4] = {1.0, f.x, f.y, f.z};
+  double Px[4];
+  for (int i = 0; i < 4; ++i) Px[i] = P[4 * i] * x[0] + P[4 * i + 1] * x[1] + P[4 * i + 2] * x[2] + P[4 * i + 3] * x[3];
+  const double s = bias_var_rest_ / T + Px[0] * x[0] + Px[1] * x[1] + Px[2] * x[2] + Px[3] * x[3];
+  const double is = 1.0 / s;
+  const double g[3] = {gyr_mean.x, gyr_mean.y, gyr_mean.z};
+  for (int j = 0; j < 3; ++j) {
+    double* Gj = s_.G + 3 * j;
+    const double e = g[j] - s_.gs_c[j] - (Gj[0] * f.x + Gj[1] * f.y + Gj[2] * f.z);
+    const double k = e * is;
+    s_.gs_c[j] += Px[0] * k;
+    for (int i = 0; i < 3; ++i) Gj[i] = std::clamp(Gj[i] + Px[i + 1] * k, -gsens_clip_, gsens_clip_);
+  }
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) P[4 * i + j] -= Px[i] * Px[j] * is;
 }
 
 void AttitudeEstimator::UpdateMag(Vec3 mag, Vec3 gyr, double dt) {
@@ -671,7 +718,10 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     flags_ = kFlagSkipped;
     return;
   }
-  if (dt != s_.c_dt) Coefficients(dt);
+  // The coefficients follow dt, not its rounding: a stream's intervals taken from differences of
+  // timestamps differ in their last bits (BROAD trial 06: 22096 of 56380 samples), and recomputing
+  // them (a tan, divisions) for those cost 60 instructions per sample.
+  if (std::fabs(dt - s_.c_dt) > 1e-9 * dt) Coefficients(dt);
   ++s_.samples;
   // The recovery window runs down only while the heading is being corrected (or there is no
   // magnetometer): a disturbed field must not use it up.
@@ -684,9 +734,11 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
 
   // 1. Strapdown (Eq. 1, exact exponential over dt) with the bias- and gain-corrected rate. At
   // confident rest the attitude is held: the rotation is zero, only noise would be integrated.
-  const Vec3 u = gyr - s_.bias;
+  // The rate error: the bias and the g-sensitivity's G f.
+  const Vec3 err = params_.gsens_estimation ? s_.bias + Gf(s_.G, acc) : s_.bias;
+  const Vec3 u = gyr - err;
   const Vec3 w{s_.gain.x * u.x, s_.gain.y * u.y, s_.gain.z * u.z};
-  const Vec3 dev = s_.rest && s_.rest_gyr_n > 0 ? (1.0 / s_.rest_gyr_n) * s_.rest_gyr_sum - s_.bias : s_.rest_gyr_lp - s_.bias;
+  const Vec3 dev = s_.rest && s_.rest_gyr_n > 0 ? (1.0 / s_.rest_gyr_n) * s_.rest_gyr_sum - err : s_.rest_gyr_lp - err;
   const bool hold = s_.rest && params_.rest_hold && Dot(dev, dev) < 0.01 * rest_th_gyr2_;
   if (!hold) {
     s_.q_IB = s_.q_IB * FromRotationVector(dt * w);

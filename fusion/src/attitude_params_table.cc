@@ -39,6 +39,8 @@ const std::vector<Entry>& Table() {
       {{"scale_sigma_init", "1", "initial and maximal gyro gain uncertainty (fraction, 1 sigma)"}, &AttitudeParams::scale_sigma_init},
       {{"scale_forgetting_time", "s", "time for the gain uncertainty to grow back to scale_sigma_init"}, &AttitudeParams::scale_forgetting_time},
       {{"scale_clip", "1", "gain estimate limit: 1 +- this"}, &AttitudeParams::scale_clip},
+      {{"gsens_estimation", "bool", "estimate the gyro's g-sensitivity (rate error per specific force, 3x3)"}, nullptr, &AttitudeParams::gsens_estimation},
+      {{"gsens_sigma_init", "deg/s/g", "initial and maximal g-sensitivity uncertainty per element (1 sigma)"}, &AttitudeParams::gsens_sigma_init},
       {{"rest_detection", "bool", "detect rest"}, nullptr, &AttitudeParams::rest_detection},
       {{"rest_th_gyr", "deg/s", "rest: gyro deviation threshold"}, &AttitudeParams::rest_th_gyr},
       {{"rest_th_acc", "m/s^2", "rest: accelerometer deviation threshold (the accelerometer low-passed at 2 Hz)"}, &AttitudeParams::rest_th_acc},

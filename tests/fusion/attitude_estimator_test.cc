@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 
 #include "marg_test_signals.h"
@@ -241,6 +242,59 @@ TEST(AttitudeEstimator, SixDInclinationIsExactAndHeadingOnlyDriftsWithResidualBi
   EXPECT_LT(worst_inc, 0.5);
   // Residual bias after 20 s of rest ~0.003 deg/s -> < 0.2 deg over 30 s including noise.
   EXPECT_LT(std::fabs(h_end - h0), 0.5);
+}
+
+TEST(AttitudeEstimator, GSensitivityIsLearntFromRestsInSeveralOrientations) {
+  // A gyro whose rate error is G f (0.1-0.2 deg/s per g, a MEMS datasheet's figure): rests of 6 s
+  // in five orientations, each reached by a 90 deg turn, then 40 s of turning about a tilted axis
+  // (the specific force sweeps the body). 6D, so only the gyro carries the heading.
+  const double kPerG = kDeg / kG;  // rad/s per m/s^2 for 1 deg/s per g
+  const double G[9] = {0.15, -0.1, 0.05, 0.08, 0.2, -0.12, -0.05, 0.1, 0.18};
+  std::vector<testing::Sample> s;
+  Quat q = FromEulerZYX({0.3, 0.1, -0.2});
+  const Vec3 axes[5] = {{1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {0, 1, 1}, {0, 0, 1}};
+  auto append = [&](const testing::Trajectory& tr, double len, unsigned seed) {
+    auto seg = testing::Generate(tr, 0, len, 100, MemsNoise(seed));
+    const double t0 = s.empty() ? 0.0 : s.back().t + 0.01;
+    for (auto& m : seg) m.t += t0;
+    s.insert(s.end(), seg.begin(), seg.end());
+  };
+  for (int k = 0; k < 5; ++k) {
+    append(testing::Static(q), 6.0, 40 + k);
+    const auto turn = testing::ConstantRate(q, axes[k], 60 * kDeg);
+    append(turn, 1.5, 50 + k);
+    q = turn.q(1.5);
+  }
+  const size_t moving_from = s.size();
+  append(testing::ConstantRate(q, {1, 0.5, 0.8}, 25 * kDeg), 40.0, 60);
+  for (auto& m : s) {
+    const Vec3 f = m.acc;
+    m.gyr += kPerG * Vec3{G[0] * f.x + G[1] * f.y + G[2] * f.z, G[3] * f.x + G[4] * f.y + G[5] * f.z,
+                          G[6] * f.x + G[7] * f.y + G[8] * f.z};
+  }
+  auto drift = [&](bool gsens, double* g_err) {
+    AttitudeParams p;
+    p.gsens_estimation = gsens;
+    AttitudeEstimator f(p);
+    const auto r = RunFilter(&f, s, true);
+    double e2 = 0, n2 = 0;
+    for (int i = 0; i < 9; ++i) {
+      const double d = f.state().G[i] / kPerG - G[i];
+      e2 += d * d;
+      n2 += G[i] * G[i];
+    }
+    *g_err = std::sqrt(e2 / n2);
+    double h0, h1, inc;
+    SplitError(r.q[moving_from], s[moving_from].q_NB, &h0, &inc);
+    SplitError(r.q.back(), s.back().q_NB, &h1, &inc);
+    return std::fabs(h1 - h0);
+  };
+  double g_on, g_off;
+  const double on = drift(true, &g_on), off = drift(false, &g_off);
+  EXPECT_NEAR(g_off, 1.0, 1e-12);  // off: G stays zero
+  EXPECT_LT(g_on, 0.35) << "relative error of the learnt G";
+  std::printf("g-sensitivity: G relative error %.3f; 6D drift %.3f deg with, %.3f without\n", g_on, on, off);
+  EXPECT_LT(on, 0.4 * off) << "6D heading drift over the 40 s turn: " << on << " deg with G, " << off << " without";
 }
 
 TEST(AttitudeEstimator, LinearAccelerationDoesNotTiltTheEstimate) {

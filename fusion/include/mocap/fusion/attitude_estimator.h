@@ -16,6 +16,8 @@
 //        reference in magnitude and dip (magnetic disturbance rejection), slower while the field's
 //        direction changes more than the rotation explains (mag_consistency: a field that is not
 //        uniform); a new steady field is held to the direction it has, not turned to north.
+// Gyro g-sensitivity (the rate error per specific force, 3x3): fitted to the rests' gyro means
+// against their specific force; the bias filter works on the gyro less it.
 // Gyro bias and scale: a 6-state Kalman filter (bias per axis, gain per axis). At rest (detected
 // from gyro and accelerometer deviation) the gyro's mean since it became still measures the bias, and the
 // attitude is held (zero-rate update: no angle random walk at rest). In motion the tilt corrections
@@ -98,6 +100,14 @@ struct AttitudeParams {
   double scale_forgetting_time = 2000.0;
   /// The gain estimate is clipped to 1 +- this. Default 0.05.
   double scale_clip = 0.05;
+  /// Estimate the gyro's g-sensitivity: a rate error G f proportional to the specific force f (a
+  /// 3x3 matrix G; MEMS gyros' datasheets give ~0.1 deg/s per g), so a bias found at rest in one
+  /// orientation is wrong in another by G (f - f_rest). Learnt from the rests alone: the gyro's
+  /// mean at each rest against the specific force there (a least-squares fit of c + G f with c the
+  /// bias, forgotten with bias_forgetting_time, and G with scale_forgetting_time). Default true.
+  bool gsens_estimation = false;
+  /// Prior uncertainty of each element of G, 1 sigma, deg/s per g. Default 0.1.
+  double gsens_sigma_init = 0.1;
   /// Initial bias uncertainty (1 sigma), deg/s. Also the ceiling of the uncertainty. Default 0.5.
   double bias_sigma_init = 0.5;
   /// Time in which the bias uncertainty grows back from 0 to bias_sigma_init, s. Models bias
@@ -199,6 +209,12 @@ struct AttitudeState {
   Vec3 bias;
   Vec3 gain;
   double P[36];
+  // The g-sensitivity's fit over the rests: per gyro axis j, the rest mean = gs_c[j] + G[j] . f,
+  // every axis with the same regressor (1, f) and so one covariance gs_P (4x4, row major, rad/s
+  // units and rad/s per m/s^2).
+  double G[9];               // rad/s per m/s^2, row major
+  double gs_c[3];            // rad/s
+  double gs_P[16];
   // Block accumulators between slow updates (sums over the block).
   int block_n;
   double block_dt;
@@ -222,6 +238,7 @@ struct AttitudeState {
   Vec3 rest_gyr_lp, rest_acc_lp;
   Vec3 ra_x1, ra_x2, ra_y1, ra_y2;  // the rest test's accelerometer pre-filter (Butterworth) state
   Vec3 rest_gyr_sum;         // sum of the gyro since the still condition began (the bias at rest)
+  Vec3 rest_acc_sum;         // ... and of the specific force
   double rest_gyr_n;
   double recovery_time;      // s of fast convergence left after a gyro saturation
   double rest_time;          // s spent below the rest thresholds
@@ -324,6 +341,7 @@ class AttitudeEstimator {
   void MagDisturbance(Vec3 gyr, double dt);
   void TiltUpdate();
   void SlowUpdate();
+  void GsensUpdate(Vec3 gyr_mean, Vec3 f_mean, double T);
 
   AttitudeParams params_;
   AttitudeState s_{};
@@ -332,6 +350,7 @@ class AttitudeEstimator {
   bool has_lin_acc_ = false;
   // Derived once from params_ (units converted).
   double bias_var_init_, bias_var_motion_, bias_var_heading_, bias_var_rest_, bias_clip_, scale_var_init_;
+  double gsens_var_init_, gsens_clip_;
   double acc_adapt_gyr_, acc_adapt_acc_, max_gyr_;
   double rest_th_gyr2_, rest_th_acc2_, mag_cos_dip_th_, mag_new_min_gyr2_, mag_heading_th_, mag_consistency_;
 };
