@@ -44,6 +44,11 @@ Butterworth2 ButterworthLowPass(double tau, double dt) {
   const double b0 = C * C / D;
   return {b0, 2.0 * (C * C - 1.0) / D, (1.0 - std::sqrt(2.0) * C + C * C) / D};
 }
+// Whether an interval is the cached one: intervals from differences of timestamps differ in their
+// last bits (BROAD trial 06: 22096 of 56380 samples), and recomputing the coefficients (a tan,
+// divisions) for those cost 60 instructions per sample.
+inline bool SameInterval(double dt, double cached) { return std::fabs(dt - cached) <= 1e-9 * dt; }
+
 // One step of it, direct form I (the coefficients may change between steps without a jump):
 // x1, x2 the last two inputs, y1, y2 the last two outputs. T = double or Vec3.
 template <typename T>
@@ -220,13 +225,19 @@ void AttitudeEstimator::Initialise(Vec3 acc, Vec3 mag, bool use_mag) {
 void AttitudeEstimator::Coefficients(double dt) {
   // Recomputed only when dt changes (constant-rate streams pay this once).
   s_.c_dt = dt;
-  s_.c_k_rest = dt / (params_.rest_filter_tau + dt);
+  // The rest test runs on the tilt groups' means: its coefficients are for kTiltEvery samples.
+  const double dg = kTiltEvery * dt;
+  s_.c_k_rest = dg / (params_.rest_filter_tau + dg);
   s_.c_k_mag = dt / (params_.tau_mag + dt);
   s_.c_k_row = dt / (kRowTau + dt);
-  s_.c_rest_bw = ButterworthLowPass(std::sqrt(2.0) / (2.0 * M_PI * kRestAccCutoffHz), dt);
+  s_.c_rest_bw = ButterworthLowPass(std::sqrt(2.0) / (2.0 * M_PI * kRestAccCutoffHz), dg);
 }
 
-void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc_raw) {
+void AttitudeEstimator::UpdateRest(Vec3 gyr_sum, Vec3 acc_sum, double T) {
+  // On the means of a tilt group (kTiltEvery samples, T seconds): the thresholds are far above a
+  // mean's noise (2 deg/s against ~0.1), the pre-filter's 2 Hz far below the groups' rate.
+  constexpr double kInv = 1.0 / kTiltEvery;
+  const Vec3 gyr = kInv * gyr_sum, acc_raw = kInv * acc_sum;
   // The accelerometer through the rest test's pre-filter.
   const Vec3 acc = Butterworth2Step(s_.c_rest_bw, acc_raw, s_.ra_x1, s_.ra_x2, s_.ra_y1, s_.ra_y2);
   const double k = s_.c_k_rest;
@@ -238,14 +249,14 @@ void AttitudeEstimator::UpdateRest(Vec3 gyr, Vec3 acc_raw) {
   // deviations small but is not rest.
   const bool still = Dot(dg, dg) < rest_th_gyr2_ && Dot(da, da) < rest_th_acc2_ &&
                      Dot(s_.rest_gyr_lp, s_.rest_gyr_lp) < bias_clip_ * bias_clip_;
-  s_.rest_time = still ? s_.rest_time + s_.c_dt : 0.0;
+  s_.rest_time = still ? s_.rest_time + T : 0.0;
   s_.rest = still && s_.rest_time >= params_.rest_min_time;
   // The bias at rest is the mean of the gyro since it became still, not the low-pass, which still
   // holds the motion before (a slowing turn ends with a tail of a few deg/s in it).
   if (still) {
-    s_.rest_gyr_sum += gyr;
-    s_.rest_acc_sum += acc_raw;
-    s_.rest_gyr_n += 1.0;
+    s_.rest_gyr_sum += gyr_sum;
+    s_.rest_acc_sum += acc_sum;
+    s_.rest_gyr_n += kTiltEvery;
   } else {
     s_.rest_gyr_sum = s_.rest_acc_sum = {};
     s_.rest_gyr_n = 0.0;
@@ -336,7 +347,12 @@ void AttitudeEstimator::SlowUpdate() {
   if (params_.acc_butterworth && !starting) {
     // The same Butterworth as the tilt's, at the block rate (direct form I).
     const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
-    const Butterworth2 c = ButterworthLowPass(tau, T);
+    if (tau != s_.bwb_tau || !SameInterval(T, s_.bwb_dt)) {  // cached for (tau, T)
+      s_.bwb = ButterworthLowPass(tau, T);
+      s_.bwb_tau = tau;
+      s_.bwb_dt = T;
+    }
+    const Butterworth2& c = s_.bwb;
     auto step = [&](double x, double& y1, double& x1, double& x2, double& y2) { Butterworth2Step(c, x, x1, x2, y1, y2); };
     for (int i = 0; i < 9; ++i) {
       if (!s_.R_bw_started) {
@@ -718,10 +734,7 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     flags_ = kFlagSkipped;
     return;
   }
-  // The coefficients follow dt, not its rounding: a stream's intervals taken from differences of
-  // timestamps differ in their last bits (BROAD trial 06: 22096 of 56380 samples), and recomputing
-  // them (a tan, divisions) for those cost 60 instructions per sample.
-  if (std::fabs(dt - s_.c_dt) > 1e-9 * dt) Coefficients(dt);
+  if (!SameInterval(dt, s_.c_dt)) Coefficients(dt);
   ++s_.samples;
   // The recovery window runs down only while the heading is being corrected (or there is no
   // magnetometer): a disturbed field must not use it up.
@@ -729,7 +742,27 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     s_.recovery_time = std::max(0.0, s_.recovery_time - dt);
   flags_ = use_mag ? 0u : static_cast<uint32_t>(kFlag6D);
 
-  if (params_.rest_detection) UpdateRest(gyr, acc);
+  // 0. Rest, every kTiltEvery samples (this sample ends a group when (block_n + 1) % kTiltEvery == 0).
+  const bool group_end = (s_.block_n + 1) % kTiltEvery == 0;
+  if (params_.rest_detection) {
+    s_.rest_g4 += gyr;
+    s_.rest_a4 += acc;
+    if (group_end) {
+      UpdateRest(s_.rest_g4, s_.rest_a4, s_.tilt_dt + dt);
+      s_.rest_g4 = s_.rest_a4 = {};
+    }
+  }
+  if (s_.rest) {
+    // Rest ends at the sample whose gyro leaves it, not at its group's end: a hold that outlived
+    // the motion's first samples would lose their rotation (125 deg/s for 3 samples: 3.8 deg).
+    const Vec3 dg = gyr - s_.rest_gyr_lp;
+    if (Dot(dg, dg) >= rest_th_gyr2_) {
+      s_.rest = false;
+      s_.rest_time = 0.0;
+      s_.rest_gyr_sum = s_.rest_acc_sum = {};
+      s_.rest_gyr_n = 0.0;
+    }
+  }
   if (s_.rest) flags_ |= kFlagRest;
 
   // 1. Strapdown (Eq. 1, exact exponential over dt) with the bias- and gain-corrected rate. At
@@ -756,7 +789,7 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
   if (s_.acc_time < params_.tau_acc) flags_ |= kFlagInitialising;
   s_.tilt_a += a_I;
   s_.tilt_dt += dt;
-  if ((s_.block_n + 1) % kTiltEvery == 0) TiltUpdate();  // this sample ends a group of kTiltEvery
+  if (group_end) TiltUpdate();
 
   // 3. Heading, with the tilt of the last tilt update (its steps are ~1e-5 rad).
   if (use_mag) {
@@ -795,7 +828,7 @@ void AttitudeEstimator::TiltUpdate() {
     // the cut-off; with the adaptation it was session 10's filter).
     const double tau = s_.recovery_time > 0 ? std::min(s_.tau_eff, params_.saturation_tau_acc) : s_.tau_eff;
     if (params_.acc_butterworth) {
-      if (tau != s_.bw_tau || T != s_.bw_dt) {  // coefficients cached for (tau, T)
+      if (tau != s_.bw_tau || !SameInterval(T, s_.bw_dt)) {  // coefficients cached for (tau, T)
         s_.bw = ButterworthLowPass(tau, T);
         if (s_.bw_tau == 0)  // first use: a filter that has seen the start's mean forever
           s_.acc_x1 = s_.acc_x2 = s_.acc_y2 = s_.acc_lp2;

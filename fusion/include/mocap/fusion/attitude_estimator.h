@@ -234,11 +234,14 @@ struct AttitudeState {
   double R_lp1[9], R_lp2[9], RU_lp1[9], RU_lp2[9];  // low-passed block means
   double R_x1[9], R_x2[9], R_y2[9], RU_x1[9], RU_x2[9], RU_y2[9];  // their Butterworth state (lp2 = output)
   bool R_bw_started;
+  Butterworth2 bwb;          // their coefficients, for bwb_tau and the block's interval bwb_dt
+  double bwb_tau, bwb_dt;
   // rest detection
   Vec3 rest_gyr_lp, rest_acc_lp;
   Vec3 ra_x1, ra_x2, ra_y1, ra_y2;  // the rest test's accelerometer pre-filter (Butterworth) state
   Vec3 rest_gyr_sum;         // sum of the gyro since the still condition began (the bias at rest)
   Vec3 rest_acc_sum;         // ... and of the specific force
+  Vec3 rest_g4, rest_a4;     // gyro and specific force summed over the current tilt group
   double rest_gyr_n;
   double recovery_time;      // s of fast convergence left after a gyro saturation
   double rest_time;          // s spent below the rest thresholds
@@ -336,7 +339,7 @@ class AttitudeEstimator {
  private:
   void Initialise(Vec3 acc, Vec3 mag, bool use_mag);
   void Coefficients(double dt);
-  void UpdateRest(Vec3 gyr, Vec3 acc);
+  void UpdateRest(Vec3 gyr_sum, Vec3 acc_sum, double T);
   void UpdateMag(Vec3 mag, Vec3 gyr, double dt);
   void MagDisturbance(Vec3 gyr, double dt);
   void TiltUpdate();
