@@ -301,13 +301,14 @@ void KalmanUpdate6(double* P, const double* H, const double* z, const double* r,
 }  // namespace
 
 namespace {
-// The horizontal field (x, y) in N: the tilt-frame field turned by the heading q_heading = (c, 0, 0, s)
-// (cos(d) = c^2 - s^2, sin(d) = 2cs).
+// The g-sensitivity's rate error G f (G row major, f the specific force in the body frame).
 inline Vec3 Gf(const double* G, Vec3 f) {
   return {G[0] * f.x + G[1] * f.y + G[2] * f.z, G[3] * f.x + G[4] * f.y + G[5] * f.z,
           G[6] * f.x + G[7] * f.y + G[8] * f.z};
 }
 
+// The horizontal field (x, y) in N: the tilt-frame field turned by the heading q_heading = (c, 0, 0, s)
+// (cos(d) = c^2 - s^2, sin(d) = 2cs).
 inline void FieldInN(const Quat& qh, Vec3 m_T, double* nx, double* ny) {
   const double cd = qh.w * qh.w - qh.z * qh.z, sd = 2.0 * qh.w * qh.z;
   *nx = cd * m_T.x - sd * m_T.y;
