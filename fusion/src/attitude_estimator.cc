@@ -46,7 +46,8 @@ Butterworth2 ButterworthLowPass(double tau, double dt) {
 }
 // Whether an interval is the cached one: intervals from differences of timestamps differ in their
 // last bits (BROAD trial 06: 22096 of 56380 samples), and recomputing the coefficients (a tan,
-// divisions) for those cost 60 instructions per sample.
+// divisions) for those cost 35 instructions per 9D update there (callgrind: 995 -> 960), the
+// block low-pass's another 20.
 inline bool SameInterval(double dt, double cached) { return std::fabs(dt - cached) <= 1e-9 * dt; }
 
 // One step of it, direct form I (the coefficients may change between steps without a jump):
@@ -188,6 +189,7 @@ void AttitudeEstimator::Reset() {
   s_ = AttitudeState{};
   s_.gain = {1, 1, 1};
   for (int i = 0; i < 6; ++i) s_.P[7 * i] = i < 3 ? bias_var_init_ : scale_var_init_;
+  s_.G = Mat3{{{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}};
   for (int i = 0; i < 4; ++i) s_.gs_P[5 * i] = i == 0 ? bias_var_init_ : gsens_var_init_;
   s_.tau_eff = params_.tau_acc;
   s_.c_dt = -1;
@@ -249,18 +251,24 @@ void AttitudeEstimator::UpdateRest(Vec3 gyr_sum, Vec3 acc_sum, double T) {
   // deviations small but is not rest.
   const bool still = Dot(dg, dg) < rest_th_gyr2_ && Dot(da, da) < rest_th_acc2_ &&
                      Dot(s_.rest_gyr_lp, s_.rest_gyr_lp) < bias_clip_ * bias_clip_;
-  s_.rest_time = still ? s_.rest_time + T : 0.0;
-  s_.rest = still && s_.rest_time >= params_.rest_min_time;
+  if (!still) {
+    EndRest();
+    return;
+  }
+  s_.rest_time += T;
+  s_.rest = s_.rest_time >= params_.rest_min_time;
   // The bias at rest is the mean of the gyro since it became still, not the low-pass, which still
   // holds the motion before (a slowing turn ends with a tail of a few deg/s in it).
-  if (still) {
-    s_.rest_gyr_sum += gyr_sum;
-    s_.rest_acc_sum += acc_sum;
-    s_.rest_gyr_n += kTiltEvery;
-  } else {
-    s_.rest_gyr_sum = s_.rest_acc_sum = {};
-    s_.rest_gyr_n = 0.0;
-  }
+  s_.rest_gyr_sum += gyr_sum;
+  s_.rest_acc_sum += acc_sum;
+  s_.rest_gyr_n += kTiltEvery;
+}
+
+void AttitudeEstimator::EndRest() {
+  s_.rest = false;
+  s_.rest_time = 0.0;
+  s_.rest_gyr_sum = s_.rest_acc_sum = {};
+  s_.rest_gyr_n = 0.0;
 }
 
 // Kalman update of x = [bias, gain] (6 states) with M measurements z = H (x_true - x) + v,
@@ -301,12 +309,6 @@ void KalmanUpdate6(double* P, const double* H, const double* z, const double* r,
 }  // namespace
 
 namespace {
-// The g-sensitivity's rate error G f (G row major, f the specific force in the body frame).
-inline Vec3 Gf(const double* G, Vec3 f) {
-  return {G[0] * f.x + G[1] * f.y + G[2] * f.z, G[3] * f.x + G[4] * f.y + G[5] * f.z,
-          G[6] * f.x + G[7] * f.y + G[8] * f.z};
-}
-
 // The horizontal field (x, y) in N: the tilt-frame field turned by the heading q_heading = (c, 0, 0, s)
 // (cos(d) = c^2 - s^2, sin(d) = 2cs).
 inline void FieldInN(const Quat& qh, Vec3 m_T, double* nx, double* ny) {
@@ -396,7 +398,7 @@ void AttitudeEstimator::SlowUpdate() {
       if (params_.gsens_estimation) {
         const Vec3 f_mean = inv * s_.rest_acc_sum;
         GsensUpdate(g_mean, f_mean, T);
-        e = e - Gf(s_.G, f_mean);
+        e = e - s_.G * f_mean;
       }
       const double z[3] = {e.x, e.y, e.z};
       const double r[3] = {bias_var_rest_ / T, bias_var_rest_ / T, bias_var_rest_ / T};
@@ -482,7 +484,7 @@ void AttitudeEstimator::GsensUpdate(Vec3 gyr_mean, Vec3 f, double T) {
   const double is = 1.0 / s;
   const double g[3] = {gyr_mean.x, gyr_mean.y, gyr_mean.z};
   for (int j = 0; j < 3; ++j) {
-    double* Gj = s_.G + 3 * j;
+    double* Gj = s_.G.m[j];
     const double e = g[j] - s_.gs_c[j] - (Gj[0] * f.x + Gj[1] * f.y + Gj[2] * f.z);
     const double k = e * is;
     s_.gs_c[j] += Px[0] * k;
@@ -757,19 +759,14 @@ void AttitudeEstimator::Update(Vec3 gyr, Vec3 acc, Vec3 mag, double dt) {
     // Rest ends at the sample whose gyro leaves it, not at its group's end: a hold that outlived
     // the motion's first samples would lose their rotation (125 deg/s for 3 samples: 3.8 deg).
     const Vec3 dg = gyr - s_.rest_gyr_lp;
-    if (Dot(dg, dg) >= rest_th_gyr2_) {
-      s_.rest = false;
-      s_.rest_time = 0.0;
-      s_.rest_gyr_sum = s_.rest_acc_sum = {};
-      s_.rest_gyr_n = 0.0;
-    }
+    if (Dot(dg, dg) >= rest_th_gyr2_) EndRest();
   }
   if (s_.rest) flags_ |= kFlagRest;
 
   // 1. Strapdown (Eq. 1, exact exponential over dt) with the bias- and gain-corrected rate. At
   // confident rest the attitude is held: the rotation is zero, only noise would be integrated.
   // The rate error: the bias and the g-sensitivity's G f.
-  const Vec3 err = params_.gsens_estimation ? s_.bias + Gf(s_.G, acc) : s_.bias;
+  const Vec3 err = params_.gsens_estimation ? s_.bias + s_.G * acc : s_.bias;
   const Vec3 u = gyr - err;
   const Vec3 w{s_.gain.x * u.x, s_.gain.y * u.y, s_.gain.z * u.z};
   const Vec3 dev = s_.rest && s_.rest_gyr_n > 0 ? (1.0 / s_.rest_gyr_n) * s_.rest_gyr_sum - err : s_.rest_gyr_lp - err;

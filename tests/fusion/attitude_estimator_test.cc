@@ -249,7 +249,7 @@ TEST(AttitudeEstimator, GSensitivityIsLearntFromRestsInSeveralOrientations) {
   // in five orientations, each reached by a 90 deg turn, then 40 s of turning about a tilted axis
   // (the specific force sweeps the body). 6D, so only the gyro carries the heading.
   const double kPerG = kDeg / kG;  // rad/s per m/s^2 for 1 deg/s per g
-  const double G[9] = {0.15, -0.1, 0.05, 0.08, 0.2, -0.12, -0.05, 0.1, 0.18};
+  const Mat3 G{{{0.15, -0.1, 0.05}, {0.08, 0.2, -0.12}, {-0.05, 0.1, 0.18}}};  // deg/s per g
   std::vector<testing::Sample> s;
   Quat q = FromEulerZYX({0.3, 0.1, -0.2});
   const Vec3 axes[5] = {{1, 0, 0}, {0, 1, 0}, {1, 0, 0}, {0, 1, 1}, {0, 0, 1}};
@@ -267,22 +267,19 @@ TEST(AttitudeEstimator, GSensitivityIsLearntFromRestsInSeveralOrientations) {
   }
   const size_t moving_from = s.size();
   append(testing::ConstantRate(q, {1, 0.5, 0.8}, 25 * kDeg), 40.0, 60);
-  for (auto& m : s) {
-    const Vec3 f = m.acc;
-    m.gyr += kPerG * Vec3{G[0] * f.x + G[1] * f.y + G[2] * f.z, G[3] * f.x + G[4] * f.y + G[5] * f.z,
-                          G[6] * f.x + G[7] * f.y + G[8] * f.z};
-  }
+  for (auto& m : s) m.gyr += kPerG * (G * m.acc);
   auto drift = [&](bool gsens, double* g_err) {
     AttitudeParams p;
     p.gsens_estimation = gsens;
     AttitudeEstimator f(p);
     const auto r = RunFilter(&f, s, true);
     double e2 = 0, n2 = 0;
-    for (int i = 0; i < 9; ++i) {
-      const double d = f.state().G[i] / kPerG - G[i];
-      e2 += d * d;
-      n2 += G[i] * G[i];
-    }
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        const double d = f.state().G.m[r][c] / kPerG - G.m[r][c];
+        e2 += d * d;
+        n2 += G.m[r][c] * G.m[r][c];
+      }
     *g_err = std::sqrt(e2 / n2);
     double h0, h1, inc;
     SplitError(r.q[moving_from], s[moving_from].q_NB, &h0, &inc);

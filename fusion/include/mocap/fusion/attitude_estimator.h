@@ -104,7 +104,8 @@ struct AttitudeParams {
   /// 3x3 matrix G; MEMS gyros' datasheets give ~0.1 deg/s per g), so a bias found at rest in one
   /// orientation is wrong in another by G (f - f_rest). Learnt from the rests alone: the gyro's
   /// mean at each rest against the specific force there (a least-squares fit of c + G f with c the
-  /// bias, forgotten with bias_forgetting_time, and G with scale_forgetting_time). Default true.
+  /// bias, forgotten with bias_forgetting_time, and G with scale_forgetting_time). Default false
+  /// (fusion/README: it breaks two stress-suite targets that are met without it).
   bool gsens_estimation = false;
   /// Prior uncertainty of each element of G, 1 sigma, deg/s per g. Default 0.1.
   double gsens_sigma_init = 0.1;
@@ -212,7 +213,7 @@ struct AttitudeState {
   // The g-sensitivity's fit over the rests: per gyro axis j, the rest mean = gs_c[j] + G[j] . f,
   // every axis with the same regressor (1, f) and so one covariance gs_P (4x4, row major, rad/s
   // units and rad/s per m/s^2).
-  double G[9];               // rad/s per m/s^2, row major
+  Mat3 G;                    // rad/s per m/s^2 (zero until rests teach it)
   double gs_c[3];            // rad/s
   double gs_P[16];
   // Block accumulators between slow updates (sums over the block).
@@ -345,6 +346,7 @@ class AttitudeEstimator {
   void TiltUpdate();
   void SlowUpdate();
   void GsensUpdate(Vec3 gyr_mean, Vec3 f_mean, double T);
+  void EndRest();
 
   AttitudeParams params_;
   AttitudeState s_{};
